@@ -1,0 +1,69 @@
+cmake_minimum_required(VERSION 3.18)
+project(mvpose VERSION 0.1.0 LANGUAGES CXX)
+
+# One library (lib/), one executable (apps/), one test binary (tests/).
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(MVPOSE_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+# ccache, with the sloppiness a precompiled header needs to get cache hits.
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER
+      ${CMAKE_COMMAND} -E env
+      CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
+      ${CCACHE_PROGRAM})
+endif()
+
+# Debian's libtorch-dev by default; a CUDA LibTorch 2.x with -DTorch_DIR=...
+find_package(Torch REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Threads REQUIRED)
+
+set(MVPOSE_WARNINGS -Wall -Wextra)
+
+file(GLOB_RECURSE MVPOSE_LIB_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lib/*.cpp)
+add_library(mvpose STATIC ${MVPOSE_LIB_SOURCES})
+target_include_directories(mvpose PUBLIC ${PROJECT_SOURCE_DIR}/lib)
+# LibTorch's headers are not ours: include them as system headers so -Wextra speaks only of our code.
+target_include_directories(mvpose SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
+target_link_libraries(mvpose PUBLIC
+  ${TORCH_LIBRARIES} Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp spdlog::spdlog Threads::Threads)
+target_compile_options(mvpose PRIVATE ${MVPOSE_WARNINGS})
+target_compile_definitions(mvpose PUBLIC MVPOSE_VERSION="${PROJECT_VERSION}"
+  MVPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# torch/torch.h costs seconds per translation unit: compile it once.
+target_precompile_headers(mvpose PRIVATE ${PROJECT_SOURCE_DIR}/lib/pch.h)
+
+file(GLOB_RECURSE MVPOSE_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*.cpp)
+add_executable(mvpose_cli ${MVPOSE_APP_SOURCES})
+set_target_properties(mvpose_cli PROPERTIES OUTPUT_NAME mvpose RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+target_link_libraries(mvpose_cli PRIVATE mvpose CLI11::CLI11)
+target_compile_options(mvpose_cli PRIVATE ${MVPOSE_WARNINGS})
+target_precompile_headers(mvpose_cli REUSE_FROM mvpose)
+
+if(MVPOSE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  file(GLOB_RECURSE MVPOSE_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*.cpp)
+  add_executable(mvpose_tests ${MVPOSE_TEST_SOURCES})
+  target_link_libraries(mvpose_tests PRIVATE mvpose GTest::gtest GTest::gtest_main)
+  target_compile_options(mvpose_tests PRIVATE ${MVPOSE_WARNINGS})
+  target_precompile_headers(mvpose_tests REUSE_FROM mvpose)
+  # Tests that run the CLI or the Python scripts find them through these.
+  target_compile_definitions(mvpose_tests PRIVATE
+    MVPOSE_CLI_PATH="$<TARGET_FILE:mvpose_cli>"
+    MVPOSE_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+  add_dependencies(mvpose_tests mvpose_cli)
+  gtest_discover_tests(mvpose_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+endif()

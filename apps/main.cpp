@@ -1,0 +1,57 @@
+// mvpose: multi-view 3D human pose (Remelli et al., CVPR 2020). A thin main: subcommands live in
+// apps/<name>.cpp and register themselves (apps/command.h).
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <iostream>
+
+#include "command.h"
+#include "core/error.h"
+#include "core/logging.h"
+
+int main(int argc, char** argv) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("mvpose"));
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+
+  CLI::App app{"mvpose: lightweight multi-view 3D human pose estimation (Remelli et al., CVPR 2020)",
+               "mvpose"};
+  app.set_version_flag("--version", std::string("mvpose ") + MVPOSE_VERSION);
+  app.require_subcommand(1);
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error|off")
+      ->capture_default_str();
+  app.fallthrough();
+  app.parse_complete_callback([&] { mvpose::core::set_log_level(log_level); });
+
+  auto* help = app.add_subcommand("help", "Show help for mvpose or for one command");
+  std::string help_topic;
+  help->add_option("command", help_topic, "Command to describe");
+  help->callback([&] {
+    if (help_topic.empty()) {
+      std::cout << app.get_formatter()->make_help(&app, "mvpose", CLI::AppFormatMode::Normal);
+      return;
+    }
+    auto* topic = app.get_subcommand(help_topic);  // throws OptionNotFound if unknown
+    std::cout << topic->help();
+  });
+
+  mvpose::apps::setup_commands(app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::Error& e) {
+    return app.exit(e);
+  } catch (const mvpose::Error& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  } catch (const c10::Error& e) {
+    spdlog::error("LibTorch: {}", e.what_without_backtrace());
+    return 1;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,97 @@
+#pragma once
+
+// core::Config: defaults declared in code (a Schema), a YAML file on top (with `_base_`
+// inheritance), `key.sub=value` overrides last. Unknown keys and wrong types fail with the key
+// path, the file and line, and the nearest valid key.
+
+#include <yaml-cpp/yaml.h>
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace mvpose::core {
+
+enum class ValueType { kBool, kInt, kFloat, kString, kIntList, kFloatList, kStringList };
+
+std::string to_string(ValueType type);
+
+/// One declared option: its dotted path, type, default and a one-line doc.
+struct OptionSpec {
+  std::string path;
+  ValueType type;
+  YAML::Node default_value;
+  std::string doc;
+  /// For strings: the accepted values (empty: any).
+  std::vector<std::string> choices;
+};
+
+/// Every option of a command, declared once. Components add their own section
+/// (`geometry::declare_dlt_options(schema, "dlt")`), so a command's schema is the union of the
+/// components it wires together.
+class Schema {
+ public:
+  Schema& add_bool(const std::string& path, bool value, const std::string& doc);
+  Schema& add_int(const std::string& path, int64_t value, const std::string& doc);
+  Schema& add_float(const std::string& path, double value, const std::string& doc);
+  Schema& add_string(const std::string& path, const std::string& value, const std::string& doc,
+                     std::vector<std::string> choices = {});
+  Schema& add_int_list(const std::string& path, const std::vector<int64_t>& value,
+                       const std::string& doc);
+  Schema& add_float_list(const std::string& path, const std::vector<double>& value,
+                         const std::string& doc);
+  Schema& add_string_list(const std::string& path, const std::vector<std::string>& value,
+                          const std::string& doc);
+
+  const OptionSpec* find(const std::string& path) const;
+  /// True when `path` is a declared option or a prefix (section) of one.
+  bool is_section(const std::string& path) const;
+  /// The declared path closest to `path` by edit distance (for "did you mean").
+  std::string nearest(const std::string& path) const;
+  const std::vector<OptionSpec>& options() const { return options_; }
+
+ private:
+  Schema& add(OptionSpec spec);
+  std::vector<OptionSpec> options_;
+  std::map<std::string, size_t> index_;
+};
+
+/// A resolved configuration: every declared option has a value of its declared type.
+class Config {
+ public:
+  /// Defaults from `schema`, then `file` (skipped when empty), then `overrides` ("a.b=value",
+  /// the value parsed as YAML). Throws mvpose::Error naming the key, file and line.
+  static Config resolve(const Schema& schema, const std::string& file = "",
+                        const std::vector<std::string>& overrides = {});
+
+  bool get_bool(const std::string& path) const;
+  int64_t get_int(const std::string& path) const;
+  double get_float(const std::string& path) const;
+  std::string get_string(const std::string& path) const;
+  std::vector<int64_t> get_int_list(const std::string& path) const;
+  std::vector<double> get_float_list(const std::string& path) const;
+  std::vector<std::string> get_string_list(const std::string& path) const;
+
+  /// Sets one value after resolution (checked like an override); `origin` names who set it.
+  void set(const std::string& path, const std::string& yaml_value, const std::string& origin);
+
+  /// The resolved config as YAML, each key with its doc line as a comment.
+  std::string to_yaml(bool with_docs = true) const;
+  /// Writes to_yaml() atomically to `path`.
+  void save(const std::string& path) const;
+
+  const Schema& schema() const { return schema_; }
+
+ private:
+  explicit Config(Schema schema) : schema_(std::move(schema)) {}
+  const YAML::Node& value(const std::string& path, ValueType expected) const;
+  void assign(const std::string& path, const YAML::Node& node, const std::string& origin);
+  void merge_file(const std::string& file, int depth);
+  void merge_tree(const YAML::Node& tree, const std::string& prefix, const std::string& file);
+
+  Schema schema_;
+  std::map<std::string, YAML::Node> values_;
+};
+
+}  // namespace mvpose::core

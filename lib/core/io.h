@@ -1,0 +1,45 @@
+#pragma once
+
+// File helpers every writer uses: atomic writes (nothing half-written on failure) and a CSV
+// reader whose errors name the file, line and column.
+
+#include <functional>
+#include <map>
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace mvpose::core {
+
+/// Writes through `write` into a temporary file beside `path`, fsyncs, then renames it onto `path`.
+/// If `write` throws or the stream fails, the temporary file is removed and `path` is untouched.
+void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write);
+
+/// Same, for writers that need a file name (OpenCV, torch::save): `write` gets the temporary path.
+void write_path_atomic(const std::string& path, const std::function<void(const std::string&)>& write);
+
+/// Creates `dir` and its parents; throws mvpose::Error on failure.
+void make_directories(const std::string& dir);
+
+/// A CSV file with a header line. Fields are looked up by column name.
+class CsvTable {
+ public:
+  /// Reads the whole file; `required` columns must be in the header.
+  static CsvTable read(const std::string& path, const std::vector<std::string>& required);
+
+  size_t rows() const { return rows_.size(); }
+  bool has_column(const std::string& name) const { return columns_.count(name) > 0; }
+  const std::string& text(size_t row, const std::string& column) const;
+  double number(size_t row, const std::string& column) const;
+  int64_t integer(size_t row, const std::string& column) const;
+  /// "file:line" of a data row, for error messages.
+  std::string where(size_t row) const;
+
+ private:
+  std::string path_;
+  std::map<std::string, size_t> columns_;
+  std::vector<std::vector<std::string>> rows_;
+  std::vector<size_t> lines_;
+};
+
+}  // namespace mvpose::core

@@ -1,0 +1,104 @@
+#include "core/config.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/error.h"
+
+namespace mvpose::core {
+namespace {
+
+Schema example_schema() {
+  Schema schema;
+  schema.add_string("device", "auto", "auto|cpu|cuda|cuda:N")
+      .add_int("train.epochs", 20, "epochs of stage 1")
+      .add_float("train.lr", 2.5e-2, "learning rate")
+      .add_bool("train.augment", true, "rotation augmentation")
+      .add_string("model.fusion", "canonical", "fusion module", {"baseline", "fusion", "canonical"})
+      .add_int_list("data.cameras", {1, 3, 5, 7}, "cameras used")
+      .add_float_list("data.mean", {0.485, 0.456, 0.406}, "ImageNet mean");
+  return schema;
+}
+
+std::string write_temp(const std::string& name, const std::string& text) {
+  const auto dir = std::filesystem::temp_directory_path() / "mvpose_config_test";
+  std::filesystem::create_directories(dir);
+  const auto path = (dir / name).string();
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, DefaultsFromSchema) {
+  const auto config = Config::resolve(example_schema());
+  EXPECT_EQ(config.get_int("train.epochs"), 20);
+  EXPECT_DOUBLE_EQ(config.get_float("train.lr"), 2.5e-2);
+  EXPECT_EQ(config.get_string("model.fusion"), "canonical");
+  EXPECT_EQ(config.get_int_list("data.cameras"), (std::vector<int64_t>{1, 3, 5, 7}));
+}
+
+TEST(Config, FileThenOverridesInThatOrder) {
+  const auto file = write_temp("a.yaml", "train:\n  epochs: 5\n  lr: 0.1\nmodel:\n  fusion: baseline\n");
+  const auto config = Config::resolve(example_schema(), file, {"train.lr=0.5", "data.cameras=[2,4]"});
+  EXPECT_EQ(config.get_int("train.epochs"), 5);
+  EXPECT_DOUBLE_EQ(config.get_float("train.lr"), 0.5);
+  EXPECT_EQ(config.get_string("model.fusion"), "baseline");
+  EXPECT_EQ(config.get_int_list("data.cameras"), (std::vector<int64_t>{2, 4}));
+}
+
+TEST(Config, BaseFilesAreMergedFirst) {
+  write_temp("base.yaml", "train:\n  epochs: 7\n  lr: 0.3\n");
+  const auto child = write_temp("child.yaml", "_base_: base.yaml\ntrain:\n  lr: 0.2\n");
+  const auto config = Config::resolve(example_schema(), child);
+  EXPECT_EQ(config.get_int("train.epochs"), 7);
+  EXPECT_DOUBLE_EQ(config.get_float("train.lr"), 0.2);
+}
+
+TEST(Config, UnknownKeyNamesFileLineAndNearestKey) {
+  const auto file = write_temp("typo.yaml", "train:\n  epochs: 5\n  epohcs: 6\n");
+  const auto message = error_of([&] { Config::resolve(example_schema(), file); });
+  EXPECT_NE(message.find("typo.yaml:3"), std::string::npos) << message;
+  EXPECT_NE(message.find("train.epohcs"), std::string::npos) << message;
+  EXPECT_NE(message.find("did you mean 'train.epochs'"), std::string::npos) << message;
+}
+
+TEST(Config, WrongTypeIsAnErrorWithTheKeyPath) {
+  const auto message = error_of([&] { Config::resolve(example_schema(), "", {"train.epochs=1.5"}); });
+  EXPECT_NE(message.find("train.epochs"), std::string::npos) << message;
+  EXPECT_NE(message.find("expects int"), std::string::npos) << message;
+  EXPECT_NE(error_of([&] { Config::resolve(example_schema(), "", {"data.cameras=abc"}); }), "");
+  EXPECT_NE(error_of([&] { Config::resolve(example_schema(), "", {"train.augment=maybe"}); }), "");
+}
+
+TEST(Config, ChoicesAreEnforced) {
+  const auto message = error_of([&] { Config::resolve(example_schema(), "", {"model.fusion=late"}); });
+  EXPECT_NE(message.find("baseline|fusion|canonical"), std::string::npos) << message;
+}
+
+TEST(Config, MalformedOverrideAndMissingFile) {
+  EXPECT_NE(error_of([&] { Config::resolve(example_schema(), "", {"train.epochs"}); }), "");
+  EXPECT_NE(error_of([&] { Config::resolve(example_schema(), "/nonexistent/x.yaml"); }).find("not found"),
+            std::string::npos);
+}
+
+TEST(Config, PrintedConfigResolvesToTheSameValues) {
+  const auto config = Config::resolve(example_schema(), "", {"train.epochs=3", "data.mean=[0.1,0.2,0.3]"});
+  const auto path = write_temp("printed.yaml", config.to_yaml());
+  const auto again = Config::resolve(example_schema(), path);
+  EXPECT_EQ(again.get_int("train.epochs"), 3);
+  EXPECT_EQ(again.get_float_list("data.mean"), (std::vector<double>{0.1, 0.2, 0.3}));
+  EXPECT_EQ(again.to_yaml(), config.to_yaml());
+}
+
+}  // namespace
+}  // namespace mvpose::core
