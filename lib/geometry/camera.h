@@ -1,0 +1,103 @@
+#pragma once
+
+// geometry::Camera: a calibrated pinhole camera with lens distortion, and the transforms the data
+// pipeline applies to it. Conventions, stated once for the whole framework:
+//   x_cam = R x_world + t            (COLMAP's cam_from_world; world in millimetres inside mvpose)
+//   pixel = K · distort(x_cam / z)   (distortion acts on normalised image coordinates)
+//   pixel centres sit at integer coordinates (OpenCV's convention): the top-left pixel covers
+//   [-0.5, 0.5]², so an image of width W spans u in [-0.5, W - 0.5].
+// Every transform returns a new camera and is paired with the image warp that matches it
+// (`warp_from`), so that an image and its camera can never drift apart.
+
+#include <Eigen/Core>
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace mvpose::geometry {
+
+enum class DistortionModel {
+  kOpenCV,  ///< OpenCV's k1, k2, p1, p2, k3
+  kH36M,    ///< Human3.6M's own: same radial terms, tangential terms as its 2D labels were made
+};
+
+/// Parses "opencv" | "h36m"; throws mvpose::Error otherwise.
+DistortionModel parse_distortion_model(const std::string& name);
+std::string to_string(DistortionModel model);
+
+struct Distortion {
+  DistortionModel model = DistortionModel::kOpenCV;
+  /// k1, k2, p1, p2, k3 (the same slots for both models).
+  std::array<double, 5> coefficients{};
+  bool is_zero() const;
+  /// Distorts normalised image coordinates (x/z, y/z).
+  Eigen::Vector2d apply(const Eigen::Vector2d& normalised) const;
+  /// Inverts apply() iteratively (converges for the distortion of real lenses); throws
+  /// mvpose::Error if it does not converge.
+  Eigen::Vector2d remove(const Eigen::Vector2d& distorted) const;
+};
+
+class Camera {
+ public:
+  std::string name;
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();  ///< img_from_cam (pixels)
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  ///< cam_from_world rotation
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();      ///< cam_from_world translation (world units)
+  Distortion distortion;
+  int width = 0;   ///< image width in pixels
+  int height = 0;  ///< image height in pixels
+
+  /// Checks K (finite, positive focal lengths, invertible), R (orthonormal, det +1), t finite,
+  /// image size positive. Throws mvpose::Error naming the camera and what is wrong.
+  void validate() const;
+
+  /// P = K [R | t], 3x4, without distortion.
+  Eigen::Matrix<double, 3, 4> projection() const;
+  /// Camera centre in world coordinates, -Rᵀ t.
+  Eigen::Vector3d centre() const;
+  Eigen::Vector3d cam_from_world(const Eigen::Vector3d& world) const;
+
+  /// world [3, N] -> pixels [2, N]; `with_distortion` false gives the ideal pinhole image.
+  Eigen::Matrix2Xd project(const Eigen::Matrix3Xd& world, bool with_distortion = true) const;
+  /// Distorted pixels -> undistorted pixels of the same K (the ideal pinhole image).
+  Eigen::Matrix2Xd undistort_pixels(const Eigen::Matrix2Xd& pixels) const;
+  /// Pixels (undistorted) -> unit viewing rays in world coordinates [3, N].
+  Eigen::Matrix3Xd rays_world(const Eigen::Matrix2Xd& undistorted_pixels) const;
+
+  // ---- Transforms. Each keeps the camera centre; only K, R, distortion and size change. ----
+
+  /// The same camera with its distortion removed (the undistorted image).
+  Camera undistorted() const;
+  /// A crop whose top-left pixel is (x0, y0) in this image and whose size is width x height.
+  Camera cropped(double x0, double y0, int width, int height) const;
+  /// The image resized to width x height (pixel-centre convention kept, as cv::resize does).
+  Camera resized(int width, int height) const;
+  /// The camera rotated about its optical axis by `angle` radians (image content turns by
+  /// -angle about the principal point: a positive angle turns the camera counter-clockwise as
+  /// seen from behind it).
+  Camera rotated_about_optical_axis(double angle) const;
+  /// A virtual camera with the same centre whose optical axis passes through `pixel` of this
+  /// (undistorted) image, with principal point at the centre of a width x height image and focal
+  /// length `focal` (pixels). No distortion. The image warp is a homography (warp_from).
+  Camera repointed_at(const Eigen::Vector2d& pixel, int width, int height, double focal) const;
+
+  /// For a camera with the same centre as `source`: where each pixel of this camera's image
+  /// samples `source`'s image (distortion of `source` applied), as two float maps of
+  /// height x width for cv::remap. Throws if the centres differ by more than 1e-6 of the scale.
+  void warp_from(const Camera& source, std::vector<float>* map_x, std::vector<float>* map_y) const;
+};
+
+/// A rig: the cameras of one capture set-up, in a fixed order.
+struct Rig {
+  std::vector<Camera> cameras;
+  /// Index of the camera named `name`; throws mvpose::Error listing the known names.
+  size_t index_of(const std::string& name) const;
+};
+
+/// Reads a rig calibration YAML (README, "Rig calibration files"). Errors name file and line.
+Rig read_rig_yaml(const std::string& path);
+/// Writes a rig calibration YAML atomically, in the same shape read_rig_yaml reads.
+void write_rig_yaml(const Rig& rig, const std::string& path);
+
+}  // namespace mvpose::geometry
