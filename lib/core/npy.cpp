@@ -87,7 +87,8 @@ NpyArray read_npy(const std::string& path) {
   if (!std::regex_search(header, match, std::regex("'shape'\\s*:\\s*\\(([^)]*)\\)")))
     throw Error(path + ": .npy header without 'shape'");
   const std::string dims = match[1];
-  for (std::sregex_iterator it(dims.begin(), dims.end(), std::regex("\\d+")), end; it != end; ++it)
+  const std::regex digits("\\d+");
+  for (std::sregex_iterator it(dims.begin(), dims.end(), digits), end; it != end; ++it)
     array.shape.push_back(std::stoll(it->str()));
   const size_t size = dtype_size(array.dtype, path) * static_cast<size_t>(array.elements());
   array.bytes.resize(size);
