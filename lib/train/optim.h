@@ -1,0 +1,132 @@
+#pragma once
+
+// Optimisers, learning-rate schedules, gradient clipping and the training stages built from them.
+// The paper (§4): stage 1 trains on 2D-MPJPE for 20 epochs, stage 2 on 3D-MPJPE back-propagated
+// through the DLT, 50 epochs in total, SGD with learning rate 2.5e-2.
+
+#include <torch/torch.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+
+namespace mvpose::train {
+
+struct OptimOptions {
+  /// sgd|adam.
+  std::string algorithm = "sgd";
+  /// Base learning rate (the paper's 2.5e-2).
+  double lr = 2.5e-2;
+  /// SGD momentum (not given by the paper; 0.9 is the usual choice for ResNets).
+  double momentum = 0.9;
+  /// Nesterov momentum for SGD.
+  bool nesterov = false;
+  /// L2 weight decay (not given by the paper; torchvision's ResNet recipe uses 1e-4).
+  double weight_decay = 1e-4;
+  /// Adam's beta1 and beta2.
+  double adam_beta1 = 0.9;
+  double adam_beta2 = 0.999;
+  /// Adam's epsilon.
+  double adam_eps = 1e-8;
+  /// Gradients are rescaled to at most this global L2 norm; 0 disables clipping.
+  double clip_grad_norm = 0.0;
+
+  /// Throws mvpose::Error saying which field is out of range.
+  void check() const;
+};
+
+struct ScheduleOptions {
+  /// constant|step|cosine.
+  std::string kind = "constant";
+  /// step: epochs of the stage (0-based) from which the rate is multiplied by `gamma` once more.
+  std::vector<int64_t> milestones;
+  /// step: the factor applied at each milestone.
+  double gamma = 0.1;
+  /// cosine: the rate reached after the last epoch.
+  double min_lr = 0.0;
+
+  void check() const;
+};
+
+void declare_optim_options(core::Schema& schema, const std::string& prefix,
+                           const OptimOptions& defaults = {});
+OptimOptions optim_options_from(const core::Config& config, const std::string& prefix);
+
+void declare_schedule_options(core::Schema& schema, const std::string& prefix,
+                              const ScheduleOptions& defaults = {});
+ScheduleOptions schedule_options_from(const core::Config& config, const std::string& prefix);
+
+/// An optimiser over `parameters`; throws mvpose::Error on bad options.
+std::unique_ptr<torch::optim::Optimizer> make_optimizer(std::vector<torch::Tensor> parameters,
+                                                        const OptimOptions& options);
+
+/// The learning rate of epoch `epoch` (0-based) of a stage of `epochs` epochs.
+///   constant: base; step: base * gamma^(milestones <= epoch);
+///   cosine: min + (base - min) (1 + cos(pi epoch / epochs)) / 2 (base at epoch 0).
+double scheduled_lr(const ScheduleOptions& schedule, double base_lr, int64_t epoch, int64_t epochs);
+
+/// What a checkpoint keeps of a scheduler.
+struct SchedulerState {
+  int64_t epoch = 0;
+  double lr = 0.0;
+};
+
+/// Sets the learning rate of every parameter group of an optimiser, epoch by epoch.
+class LrScheduler {
+ public:
+  LrScheduler(torch::optim::Optimizer& optimizer, ScheduleOptions schedule, double base_lr,
+              int64_t epochs);
+  /// Applies the rate of `epoch` to the optimiser and returns it.
+  double set_epoch(int64_t epoch);
+  double lr() const { return state_.lr; }
+  SchedulerState state() const { return state_; }
+  /// Restores a saved state and applies its epoch's rate.
+  void restore(const SchedulerState& state) { set_epoch(state.epoch); }
+
+ private:
+  torch::optim::Optimizer& optimizer_;
+  ScheduleOptions schedule_;
+  double base_lr_;
+  int64_t epochs_;
+  SchedulerState state_;
+};
+
+/// Rescales the gradients of `parameters` so that their global L2 norm is at most `max_norm`
+/// (no change when `max_norm` <= 0). Returns the norm before clipping.
+double clip_gradients(const std::vector<torch::Tensor>& parameters, double max_norm);
+
+enum class StageLoss { kMpjpe2d, kMpjpe3d };
+
+std::string to_string(StageLoss loss);
+StageLoss stage_loss_from_string(const std::string& name);
+
+/// One training stage: a loss trained for some epochs with its own optimiser and schedule.
+struct Stage {
+  /// Name used in logs, metric rows and checkpoints ("stage1").
+  std::string name;
+  /// Disabled stages are skipped (and counted in no epoch total).
+  bool enabled = true;
+  /// mpjpe2d: per-view 2D loss; mpjpe3d: 3D loss through the DLT.
+  StageLoss loss = StageLoss::kMpjpe2d;
+  /// Epochs of this stage.
+  int64_t epochs = 1;
+  OptimOptions optim;
+  ScheduleOptions schedule;
+
+  void check() const;
+};
+
+/// The paper's two stages: 20 epochs of 2D-MPJPE, then 30 of 3D-MPJPE (50 in total).
+std::vector<Stage> paper_stages();
+
+void declare_stage_options(core::Schema& schema, const std::string& prefix, const Stage& defaults);
+Stage stage_from(const core::Config& config, const std::string& prefix, const std::string& name);
+
+/// Declares `<prefix>.stage1.*` and `<prefix>.stage2.*` with paper_stages() as defaults.
+void declare_stages_options(core::Schema& schema, const std::string& prefix = "train");
+/// The enabled stages in order; throws mvpose::Error when none is enabled.
+std::vector<Stage> stages_from(const core::Config& config, const std::string& prefix = "train");
+
+}  // namespace mvpose::train

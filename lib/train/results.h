@@ -1,0 +1,129 @@
+#pragma once
+
+// Evaluation results shaped like the paper's tables: per-sample errors are accumulated with the
+// sample's ids, then summarised per action, per subject, seen vs unseen subjects, per camera, and
+// overall; written as JSON and as markdown tables (several named results merged into one table,
+// one row per method, as in Tables 1-3 of Remelli et al. 2020).
+//
+// Means are over samples (frames) for 3D errors and over (sample, view) pairs for 2D errors; the
+// trials of an action are one action. A non-finite error (a failed prediction) is never part of a
+// mean: it is counted apart, in `non_finite`, shown in JSON and flagged in markdown.
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "train/losses.h"
+
+namespace mvpose::train {
+
+/// Which sample an error belongs to (the fields of data::SampleId that results are grouped by).
+struct SampleInfo {
+  std::string dataset;
+  std::string subject;
+  std::string action;
+  int64_t trial = 0;
+  int64_t frame = 0;
+  /// Camera name of each view, in view order.
+  std::vector<std::string> cameras;
+};
+
+/// The errors of one sample; std::nullopt where nothing was measured (an invalid view).
+struct SampleErrors {
+  /// 3D-MPJPE, world millimetres.
+  std::optional<double> mpjpe;
+  /// Root-relative 3D-MPJPE, millimetres.
+  std::optional<double> mpjpe_root_relative;
+  /// 2D-MPJPE of each view, crop pixels (empty when not measured).
+  std::vector<std::optional<double>> mpjpe_2d;
+};
+
+struct ErrorStat {
+  /// Mean of the finite errors (0 when there is none).
+  double mean = 0.0;
+  /// Number of finite errors in the mean.
+  int64_t count = 0;
+  /// Number of non-finite errors left out of the mean.
+  int64_t non_finite = 0;
+};
+
+/// One metric broken down by group.
+struct MetricBreakdown {
+  ErrorStat overall;
+  std::map<std::string, ErrorStat> per_action;
+  std::map<std::string, ErrorStat> per_subject;
+  /// "seen" and "unseen" (subjects), when a set of seen subjects was given.
+  std::map<std::string, ErrorStat> per_split;
+  /// split -> action -> stat, for the TotalCapture tables.
+  std::map<std::string, std::map<std::string, ErrorStat>> per_split_action;
+  /// Camera name -> stat (2D errors only, one entry per view).
+  std::map<std::string, ErrorStat> per_camera;
+};
+
+/// A summary of one method's evaluation.
+struct Results {
+  /// The method's name, the row title in merged tables ("canonical fusion").
+  std::string name;
+  int64_t samples = 0;
+  MetricBreakdown mpjpe;
+  MetricBreakdown mpjpe_root_relative;
+  MetricBreakdown mpjpe_2d;
+};
+
+class ResultsAccumulator {
+ public:
+  void add(const SampleInfo& info, const SampleErrors& errors);
+
+  // A batch of B samples, from losses.h (an undefined `mean` skips that metric):
+  // mpjpe, root_relative: [B]; mpjpe_2d: [B, V]; infos.size() == B, cameras.size() == V.
+  void add_batch(const std::vector<SampleInfo>& infos, const PoseErrors& mpjpe,
+                 const PoseErrors& root_relative, const PoseErrors& mpjpe_2d);
+
+  size_t size() const { return samples_.size(); }
+
+  /// The summary; subjects in `seen_subjects` form the "seen" split, the others "unseen" (no
+  /// split when the set is empty).
+  Results summarize(const std::string& name, const std::set<std::string>& seen_subjects = {}) const;
+
+ private:
+  std::vector<std::pair<SampleInfo, SampleErrors>> samples_;
+};
+
+/// Results as a JSON object; several as {"results": [...]}. Read by any JSON parser.
+std::string results_to_json(const Results& results);
+std::string results_to_json(const std::vector<Results>& results);
+/// Writes results_to_json atomically.
+void write_results_json(const std::string& path, const std::vector<Results>& results);
+
+enum class TableLayout {
+  /// Table 1 (Human3.6M): one column per action, then Mean.
+  kActions,
+  /// Tables 2-3 (TotalCapture): actions of seen subjects, actions of unseen subjects, then Mean.
+  kSplitActions,
+  /// Seen mean, unseen mean, Mean.
+  kSplits,
+  /// 2D error per camera, then Mean.
+  kCameras,
+};
+
+enum class TableMetric { kMpjpe, kMpjpeRootRelative, kMpjpe2d };
+
+struct MarkdownOptions {
+  TableLayout layout = TableLayout::kActions;
+  TableMetric metric = TableMetric::kMpjpe;
+  /// Column order (actions or cameras); empty: every one found in the results, sorted.
+  std::vector<std::string> columns;
+  /// Digits after the decimal point.
+  int decimals = 1;
+  /// Methods as columns and groups as rows instead (for narrow pages).
+  bool transpose = false;
+};
+
+/// One markdown table of several named results, one row per method. A cell whose group had
+/// non-finite errors is marked with `*` and explained under the table; a missing group is "-".
+std::string results_markdown(const std::vector<Results>& results, const MarkdownOptions& options);
+
+}  // namespace mvpose::train
