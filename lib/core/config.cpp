@@ -267,8 +267,15 @@ std::string Config::to_yaml(bool with_docs) const {
     }
     out << YAML::Key << parts.back() << YAML::Value;
     const YAML::Node& v = values_.at(option.path);
-    if (v.IsSequence()) out << YAML::Flow;
-    out << v;
+    if (v.IsSequence()) {
+      // Item by item: an empty node would leave the Flow manipulator pending, and the next
+      // section would then be written as a flow mapping.
+      out << YAML::Flow << YAML::BeginSeq;
+      for (const auto& item : v) out << item;
+      out << YAML::EndSeq;
+    } else {
+      out << v;
+    }
     if (with_docs && !option.doc.empty()) out << YAML::Comment(option.doc);
   }
   while (!open.empty()) out << YAML::EndMap, open.pop_back();
