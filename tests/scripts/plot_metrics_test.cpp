@@ -1,0 +1,49 @@
+// Runs scripts/plot_metrics.py on a run folder's CSVs written here.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "../train/test_helpers.h"
+
+namespace mvpose::train {
+namespace {
+
+bool has_matplotlib() {
+  return testing::python_available() &&
+         testing::run_command(std::string(testing::kPython) + " -c 'import matplotlib'").status ==
+             0;
+}
+
+bool is_png(const std::string& path) {
+  return testing::read_text(path).rfind("\x89PNG\r\n\x1a\n", 0) == 0;
+}
+
+TEST(PlotMetrics, WritesLossAndMpjpePngs) {
+  if (!has_matplotlib()) GTEST_SKIP() << "matplotlib is not available to " << testing::kPython;
+  const auto dir = testing::fresh_dir("plot_metrics");
+  testing::write_text(dir + "/metrics_steps.csv",
+                      "step,stage,epoch,loss,lr,grad_norm\n1,stage1,0,9.5,0.025,3\n"
+                      "2,stage1,0,7.25,0.025,2\n3,stage1,1,nan,0.025,1\n4,stage1,1,5,0.025,1\n");
+  testing::write_text(dir + "/metrics_epochs.csv",
+                      "step,stage,epoch,train_loss,val_mpjpe,lr\n2,stage1,0,8.4,60.5,0.025\n"
+                      "4,stage1,1,6,48.25,0.025\n");
+  const auto result = testing::run_command(std::string(testing::kPython) + " " +
+                                           MVPOSE_SOURCE_DIR "/scripts/plot_metrics.py " + dir +
+                                           " --out " + dir + "/plots");
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_TRUE(is_png(dir + "/plots/loss.png")) << result.output;
+  EXPECT_TRUE(is_png(dir + "/plots/mpjpe.png")) << result.output;
+}
+
+TEST(PlotMetrics, FailsWhenThereIsNothingToPlot) {
+  if (!has_matplotlib()) GTEST_SKIP() << "matplotlib is not available to " << testing::kPython;
+  const auto dir = testing::fresh_dir("plot_metrics_empty");
+  const auto result = testing::run_command(std::string(testing::kPython) + " " +
+                                           MVPOSE_SOURCE_DIR "/scripts/plot_metrics.py " + dir);
+  EXPECT_NE(result.status, 0) << result.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/loss.png"));
+}
+
+}  // namespace
+}  // namespace mvpose::train

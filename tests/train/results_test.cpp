@@ -1,0 +1,145 @@
+#include "train/results.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+#include "test_helpers.h"
+
+namespace mvpose::train {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+SampleInfo info(const std::string& subject, const std::string& action, int64_t frame) {
+  return {"totalcapture", subject, action, 1, frame, {"cam1", "cam3"}};
+}
+
+// Five samples; the hand-computed means are in the tests.
+//   S1 Walking 10, S1 Walking 20, S1 Acting 30, S4 Walking 40, S4 Acting NaN (a failed prediction)
+ResultsAccumulator example() {
+  ResultsAccumulator accumulator;
+  accumulator.add(info("S1", "Walking", 0), {10.0, 1.0, {2.0, 4.0}});
+  accumulator.add(info("S1", "Walking", 1), {20.0, 2.0, {6.0, std::nullopt}});
+  accumulator.add(info("S1", "Acting", 2), {30.0, 3.0, {8.0, 10.0}});
+  accumulator.add(info("S4", "Walking", 3), {40.0, 4.0, {}});
+  accumulator.add(info("S4", "Acting", 4), {kNaN, std::nullopt, {kNaN, 12.0}});
+  return accumulator;
+}
+
+TEST(Results, GroupsPerActionSubjectAndSplit) {
+  const auto r = example().summarize("baseline", {"S1", "S2", "S3"});
+  EXPECT_EQ(r.samples, 5);
+  EXPECT_DOUBLE_EQ(r.mpjpe.overall.mean, 25.0);  // (10 + 20 + 30 + 40) / 4
+  EXPECT_EQ(r.mpjpe.overall.count, 4);
+  EXPECT_EQ(r.mpjpe.overall.non_finite, 1);
+  EXPECT_DOUBLE_EQ(r.mpjpe.per_action.at("Walking").mean, 70.0 / 3.0);
+  EXPECT_DOUBLE_EQ(r.mpjpe.per_action.at("Acting").mean, 30.0);
+  EXPECT_EQ(r.mpjpe.per_action.at("Acting").non_finite, 1);
+  EXPECT_DOUBLE_EQ(r.mpjpe.per_subject.at("S1").mean, 20.0);
+  EXPECT_DOUBLE_EQ(r.mpjpe.per_split.at("seen").mean, 20.0);
+  EXPECT_DOUBLE_EQ(r.mpjpe.per_split.at("unseen").mean, 40.0);
+  EXPECT_DOUBLE_EQ(r.mpjpe.per_split_action.at("seen").at("Walking").mean, 15.0);
+  EXPECT_EQ(r.mpjpe.per_split_action.at("unseen").at("Acting").count, 0);
+  EXPECT_DOUBLE_EQ(r.mpjpe_root_relative.overall.mean, 2.5);
+  EXPECT_EQ(r.mpjpe_root_relative.overall.count, 4);
+}
+
+TEST(Results, TwoDimensionalErrorsPerCameraOverValidViews) {
+  const auto r = example().summarize("baseline");
+  EXPECT_TRUE(r.mpjpe_2d.per_split.empty());
+  EXPECT_DOUBLE_EQ(r.mpjpe_2d.overall.mean, 42.0 / 6.0);  // 2 4 6 8 10 12
+  EXPECT_EQ(r.mpjpe_2d.overall.non_finite, 1);
+  EXPECT_DOUBLE_EQ(r.mpjpe_2d.per_camera.at("cam1").mean, 16.0 / 3.0);
+  EXPECT_EQ(r.mpjpe_2d.per_camera.at("cam1").non_finite, 1);
+  EXPECT_DOUBLE_EQ(r.mpjpe_2d.per_camera.at("cam3").mean, 26.0 / 3.0);
+}
+
+TEST(Results, BatchFromTensorsMatchesSampleBySample) {
+  const PoseErrors mpjpe{torch::tensor({10.0, 20.0, 0.0}), torch::tensor({true, true, false})};
+  const PoseErrors relative{torch::tensor({1.0, kNaN, 3.0}), torch::tensor({true, true, true})};
+  const PoseErrors image{torch::tensor({2.0, 4.0, 6.0, 0.0, 8.0, 10.0}).reshape({3, 2}),
+                         torch::tensor({true, true, true, false, true, true}).reshape({3, 2})};
+  ResultsAccumulator batch;
+  batch.add_batch({info("S1", "Walking", 0), info("S1", "Walking", 1), info("S2", "Acting", 2)},
+                  mpjpe, relative, image);
+  const auto r = batch.summarize("m");
+  EXPECT_DOUBLE_EQ(r.mpjpe.overall.mean, 15.0);
+  EXPECT_EQ(r.mpjpe.overall.count, 2);
+  EXPECT_EQ(r.mpjpe_root_relative.overall.non_finite, 1);
+  EXPECT_DOUBLE_EQ(r.mpjpe_2d.per_camera.at("cam3").mean, 7.0);
+  EXPECT_EQ(r.mpjpe_2d.overall.count, 5);
+  EXPECT_THROW(batch.add_batch({info("S1", "Walking", 0)}, mpjpe, relative, image), Error);
+}
+
+TEST(Results, JsonIsReadByPython) {
+  if (!testing::python_available()) GTEST_SKIP() << testing::kPython << " not found";
+  const auto path = testing::fresh_dir("results_json") + "/results.json";
+  auto named = example().summarize("canonical \"fusion\"", {"S1"});
+  write_results_json(path, {named, example().summarize("baseline")});
+  const auto result = testing::run_command(
+      std::string(testing::kPython) + " -c \"import json; r=json.load(open('" + path +
+      "'))['results']; m=r[0]['metrics']; print(r[0]['name'], m['mpjpe']['per_split']['unseen']"
+      "['mean'], m['mpjpe']['overall']['non_finite'], m['mpjpe_2d']['per_camera']['cam3']['count'],"
+      " m['mpjpe']['per_split_action']['unseen']['Acting']['mean'], len(r[1]['metrics']"
+      "['mpjpe']['per_split']))\"");
+  EXPECT_EQ(result.status, 0) << result.output;
+  EXPECT_EQ(result.output, "canonical \"fusion\" 40 1 3 None 0\n");
+}
+
+TEST(Results, MarkdownMergesMethodsLikeTheActionTable) {
+  const auto a = example().summarize("Baseline");
+  ResultsAccumulator other;
+  other.add(info("S1", "Walking", 0), {12.25, 1.0, {}});
+  const auto b = other.summarize("Fusion");
+  MarkdownOptions options;
+  options.columns = {"Walking", "Acting"};
+  EXPECT_EQ(results_markdown({a, b}, options),
+            "| Method | Walking | Acting | Mean |\n"
+            "|---|---:|---:|---:|\n"
+            "| Baseline | 23.3 | 30.0* | 25.0* |\n"
+            "| Fusion | 12.2 | - | 12.2 |\n"
+            "\n\\* some predictions in this group were non-finite; they are left out of the mean "
+            "and counted in `non_finite` in the JSON results.\n");
+}
+
+TEST(Results, MarkdownSplitTableAndTranspose) {
+  ResultsAccumulator accumulator;
+  accumulator.add(info("S1", "Walking", 0), {10.0, 1.0, {}});
+  accumulator.add(info("S4", "Walking", 1), {30.0, 1.0, {}});
+  const auto r = accumulator.summarize("Ours", {"S1"});
+  MarkdownOptions options;
+  options.layout = TableLayout::kSplitActions;
+  options.decimals = 0;
+  EXPECT_EQ(results_markdown({r}, options),
+            "| Method | seen Walking | unseen Walking | Mean |\n"
+            "|---|---:|---:|---:|\n"
+            "| Ours | 10 | 30 | 20 |\n");
+  options.layout = TableLayout::kSplits;
+  options.transpose = true;
+  EXPECT_EQ(results_markdown({r}, options),
+            "|  | Ours |\n"
+            "|---|---:|\n"
+            "| seen | 10 |\n"
+            "| unseen | 30 |\n"
+            "| Mean | 20 |\n");
+  EXPECT_THROW(results_markdown({accumulator.summarize("no split")}, options), Error);
+}
+
+TEST(Results, MarkdownCameraTableOf2dErrors) {
+  MarkdownOptions options;
+  options.layout = TableLayout::kCameras;
+  options.metric = TableMetric::kMpjpe2d;
+  EXPECT_EQ(results_markdown({example().summarize("Baseline")}, options),
+            "| Method | cam1 | cam3 | Mean |\n"
+            "|---|---:|---:|---:|\n"
+            "| Baseline | 5.3* | 8.7 | 7.0* |\n"
+            "\n\\* some predictions in this group were non-finite; they are left out of the mean "
+            "and counted in `non_finite` in the JSON results.\n");
+}
+
+}  // namespace
+}  // namespace mvpose::train
