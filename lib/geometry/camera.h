@@ -59,6 +59,7 @@ class Camera {
   Eigen::Vector3d cam_from_world(const Eigen::Vector3d& world) const;
 
   /// world [3, N] -> pixels [2, N]; `with_distortion` false gives the ideal pinhole image.
+  /// Points on or behind the camera plane (z <= 0) project to NaN.
   Eigen::Matrix2Xd project(const Eigen::Matrix3Xd& world, bool with_distortion = true) const;
   /// Distorted pixels -> undistorted pixels of the same K (the ideal pinhole image).
   Eigen::Matrix2Xd undistort_pixels(const Eigen::Matrix2Xd& pixels) const;
@@ -75,16 +76,21 @@ class Camera {
   Camera resized(int width, int height) const;
   /// The camera rotated about its optical axis by `angle` radians (image content turns by
   /// -angle about the principal point: a positive angle turns the camera counter-clockwise as
-  /// seen from behind it).
+  /// seen from behind it). R' = Rz(angle) R and K is kept, so the image warp is the homography
+  /// K Rz K⁻¹; the tangential distortion coefficients turn with the image, so it stays exact.
   Camera rotated_about_optical_axis(double angle) const;
   /// A virtual camera with the same centre whose optical axis passes through `pixel` of this
   /// (undistorted) image, with principal point at the centre of a width x height image and focal
   /// length `focal` (pixels). No distortion. The image warp is a homography (warp_from).
+  /// `pixel` is in undistorted coordinates (undistort_pixels first for a raw-image pixel). The
+  /// virtual camera has no roll: its y axis is this camera's y axis with the component along the
+  /// new optical axis removed, so its x axis stays perpendicular to this camera's y axis.
   Camera repointed_at(const Eigen::Vector2d& pixel, int width, int height, double focal) const;
 
   /// For a camera with the same centre as `source`: where each pixel of this camera's image
   /// samples `source`'s image (distortion of `source` applied), as two float maps of
   /// height x width for cv::remap. Throws if the centres differ by more than 1e-6 of the scale.
+  /// Rays that point behind `source` map to -1e6 (outside, so cv::remap fills the border value).
   void warp_from(const Camera& source, std::vector<float>* map_x, std::vector<float>* map_y) const;
 };
 

@@ -1,0 +1,63 @@
+// mvpose triangulate: 3D points from 2D observations in a calibrated rig (DLT, §3.3).
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <string>
+
+#include "command.h"
+#include "geometry/camera.h"
+#include "geometry/triangulate_observations.h"
+
+namespace mvpose::apps {
+namespace {
+
+struct TriangulateArgs {
+  std::string cameras;
+  std::string points;
+  std::string out;
+  std::string method = "sii";
+  geometry::DltOptions dlt;
+};
+
+void run_triangulate(const TriangulateArgs& args) {
+  const auto rig = geometry::read_rig_yaml(args.cameras);
+  const auto observations = geometry::read_observations_csv(args.points, rig);
+  geometry::TriangulateOptions options;
+  options.method = geometry::parse_dlt_method(args.method);
+  options.dlt = args.dlt;
+  const auto points = geometry::triangulate_observations(rig, observations, options);
+  geometry::write_points_csv(args.out, points);
+  spdlog::info("triangulated {} points from {} observations in {} cameras -> {}", points.size(),
+               observations.size(), rig.cameras.size(), args.out);
+}
+
+void setup_triangulate(CLI::App& app) {
+  auto args = std::make_shared<TriangulateArgs>();
+  auto* command = app.add_subcommand(
+      "triangulate",
+      "Triangulate 2D observations (frame,joint,camera,u,v[,confidence]; distorted pixels) into "
+      "3D points (frame,joint,x,y,z,views) in the rig's world units");
+  command->add_option("--cameras", args->cameras, "Rig calibration YAML")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--points", args->points, "Observations CSV")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--out", args->out, "Output CSV of 3D points")->required();
+  command->add_option("--method", args->method, "DLT solver: sii (Algorithm 1) or svd")
+      ->check(CLI::IsMember({"sii", "svd"}))
+      ->capture_default_str();
+  command->add_option("--iterations", args->dlt.iterations, "Shifted inverse iterations (sii)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  command->add_option("--sigma", args->dlt.sigma, "Shift added to the conditioned AᵀA (sii)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  command->callback([args] { run_triangulate(*args); });
+}
+
+const bool registered = register_command(10, setup_triangulate);
+
+}  // namespace
+}  // namespace mvpose::apps

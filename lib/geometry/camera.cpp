@@ -1,0 +1,288 @@
+#include "geometry/camera.h"
+
+#include <Eigen/Dense>
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace mvpose::geometry {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Both tangential models are functions of q = (p2, p1) that turn with the image plane:
+//   OpenCV: δ = r² q + 2 (q·x) x        H36M: δ = r² q + (q·x) x
+// so a camera rotated about its optical axis keeps its model, with q rotated (see
+// rotated_about_optical_axis).
+double tangential_factor(DistortionModel model) {
+  return model == DistortionModel::kOpenCV ? 2.0 : 1.0;
+}
+
+// The distortion map x -> x_d of normalised coordinates and its Jacobian.
+Eigen::Vector2d distort(const Distortion& d, const Eigen::Vector2d& x, Eigen::Matrix2d* jacobian) {
+  const auto& c = d.coefficients;
+  const double k1 = c[0], k2 = c[1], k3 = c[4];
+  const Eigen::Vector2d q(c[3], c[2]);  // (p2, p1)
+  const double a = tangential_factor(d.model);
+  const double r2 = x.squaredNorm();
+  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  const double qx = q.dot(x);
+  if (jacobian) {
+    const double dradial_dr2 = k1 + r2 * (2.0 * k2 + 3.0 * r2 * k3);
+    // d/dx [radial x + r² q + a (q·x) x]
+    *jacobian = (radial + a * qx) * Eigen::Matrix2d::Identity() +
+                2.0 * dradial_dr2 * x * x.transpose() + 2.0 * q * x.transpose() +
+                a * x * q.transpose();
+  }
+  return radial * x + r2 * q + a * qx * x;
+}
+
+// Rotation by `angle` about the camera's z axis, in camera coordinates.
+Eigen::Matrix3d rotation_z(double angle) {
+  return Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+std::string camera_label(const Camera& camera) {
+  return "camera '" + camera.name + "'";
+}
+
+bool all_finite(const Eigen::MatrixXd& m) { return m.allFinite(); }
+
+}  // namespace
+
+DistortionModel parse_distortion_model(const std::string& name) {
+  if (name == "opencv") return DistortionModel::kOpenCV;
+  if (name == "h36m") return DistortionModel::kH36M;
+  throw Error("unknown distortion model '" + name + "': expected opencv or h36m");
+}
+
+std::string to_string(DistortionModel model) {
+  return model == DistortionModel::kOpenCV ? "opencv" : "h36m";
+}
+
+bool Distortion::is_zero() const {
+  for (double c : coefficients)
+    if (c != 0.0) return false;
+  return true;
+}
+
+Eigen::Vector2d Distortion::apply(const Eigen::Vector2d& normalised) const {
+  if (is_zero()) return normalised;
+  return distort(*this, normalised, nullptr);
+}
+
+Eigen::Vector2d Distortion::remove(const Eigen::Vector2d& distorted) const {
+  if (is_zero()) return distorted;
+  // Newton's method from x = x_d: the distortion of a real lens is a small perturbation of the
+  // identity inside the image, so this converges quadratically in a few steps.
+  constexpr int kMaxIterations = 50;
+  constexpr double kTolerance = 1e-14;  // normalised units: ~1e-11 px at f = 1000 px
+  Eigen::Vector2d x = distorted;
+  for (int i = 0; i < kMaxIterations; ++i) {
+    Eigen::Matrix2d jacobian;
+    const Eigen::Vector2d residual = distort(*this, x, &jacobian) - distorted;
+    if (!residual.allFinite()) break;
+    if (residual.norm() <= kTolerance * (1.0 + distorted.norm())) return x;
+    const double det = jacobian.determinant();
+    if (!std::isfinite(det) || std::abs(det) < 1e-12) break;
+    x -= jacobian.inverse() * residual;
+  }
+  std::ostringstream message;
+  message << "undistortion did not converge for normalised point (" << distorted.x() << ", "
+          << distorted.y() << ") with " << to_string(model) << " coefficients [";
+  for (size_t i = 0; i < coefficients.size(); ++i) message << (i ? ", " : "") << coefficients[i];
+  message << "]: the point lies outside the region where the distortion is invertible";
+  throw Error(message.str());
+}
+
+void Camera::validate() const {
+  const std::string who = camera_label(*this);
+  if (width <= 0 || height <= 0)
+    throw Error(who + ": image size must be positive, got " + std::to_string(width) + "x" +
+                std::to_string(height));
+  if (!all_finite(K)) throw Error(who + ": K has non-finite entries");
+  if (K(1, 0) != 0.0 || K(2, 0) != 0.0 || K(2, 1) != 0.0 || std::abs(K(2, 2) - 1.0) > 1e-12)
+    throw Error(who + ": K must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]]");
+  if (!(K(0, 0) > 0.0) || !(K(1, 1) > 0.0))
+    throw Error(who + ": K is singular or has non-positive focal lengths (fx = " +
+                std::to_string(K(0, 0)) + ", fy = " + std::to_string(K(1, 1)) + ")");
+  if (!all_finite(R)) throw Error(who + ": R has non-finite entries");
+  const double orthogonality = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (orthogonality > 1e-6 || R.determinant() < 0.0)
+    throw Error(who + ": R is not a rotation (|RᵀR - I| = " + std::to_string(orthogonality) +
+                ", det = " + std::to_string(R.determinant()) + ")");
+  if (!all_finite(t)) throw Error(who + ": t has non-finite entries");
+  for (double c : distortion.coefficients)
+    if (!std::isfinite(c)) throw Error(who + ": distortion has non-finite coefficients");
+}
+
+Eigen::Matrix<double, 3, 4> Camera::projection() const {
+  Eigen::Matrix<double, 3, 4> rt;
+  rt << R, t;
+  return K * rt;
+}
+
+Eigen::Vector3d Camera::centre() const { return -R.transpose() * t; }
+
+Eigen::Vector3d Camera::cam_from_world(const Eigen::Vector3d& world) const { return R * world + t; }
+
+Eigen::Matrix2Xd Camera::project(const Eigen::Matrix3Xd& world, bool with_distortion) const {
+  Eigen::Matrix2Xd pixels(2, world.cols());
+  const bool distort_points = with_distortion && !distortion.is_zero();
+  for (Eigen::Index i = 0; i < world.cols(); ++i) {
+    const Eigen::Vector3d cam = cam_from_world(world.col(i));
+    if (!(cam.z() > 0.0)) {
+      pixels.col(i).setConstant(kNaN);
+      continue;
+    }
+    Eigen::Vector2d x = cam.head<2>() / cam.z();
+    if (distort_points) x = distortion.apply(x);
+    pixels.col(i) = (K * x.homogeneous()).head<2>();
+  }
+  return pixels;
+}
+
+Eigen::Matrix2Xd Camera::undistort_pixels(const Eigen::Matrix2Xd& pixels) const {
+  if (distortion.is_zero()) return pixels;
+  const Eigen::Matrix3d cam_from_img = K.inverse();
+  Eigen::Matrix2Xd out(2, pixels.cols());
+  for (Eigen::Index i = 0; i < pixels.cols(); ++i) {
+    const Eigen::Vector2d distorted = (cam_from_img * pixels.col(i).homogeneous()).head<2>();
+    out.col(i) = (K * distortion.remove(distorted).homogeneous()).head<2>();
+  }
+  return out;
+}
+
+Eigen::Matrix3Xd Camera::rays_world(const Eigen::Matrix2Xd& undistorted_pixels) const {
+  const Eigen::Matrix3d world_from_img = R.transpose() * K.inverse();
+  Eigen::Matrix3Xd rays = world_from_img * undistorted_pixels.colwise().homogeneous();
+  rays.colwise().normalize();
+  return rays;
+}
+
+Camera Camera::undistorted() const {
+  Camera out = *this;
+  out.distortion = Distortion{};
+  return out;
+}
+
+Camera Camera::cropped(double x0, double y0, int crop_width, int crop_height) const {
+  if (crop_width <= 0 || crop_height <= 0)
+    throw Error(camera_label(*this) + ": crop size must be positive");
+  Camera out = *this;
+  // u' = u - x0: only the principal point moves.
+  out.K(0, 2) -= x0;
+  out.K(1, 2) -= y0;
+  out.width = crop_width;
+  out.height = crop_height;
+  return out;
+}
+
+Camera Camera::resized(int new_width, int new_height) const {
+  if (new_width <= 0 || new_height <= 0)
+    throw Error(camera_label(*this) + ": resize target must be positive");
+  const double sx = static_cast<double>(new_width) / width;
+  const double sy = static_cast<double>(new_height) / height;
+  // Pixel edges scale, centres follow: u' = (u + 0.5) sx - 0.5, as cv::resize samples.
+  Eigen::Matrix3d img_from_img;
+  img_from_img << sx, 0.0, 0.5 * sx - 0.5, 0.0, sy, 0.5 * sy - 0.5, 0.0, 0.0, 1.0;
+  Camera out = *this;
+  out.K = img_from_img * K;
+  out.width = new_width;
+  out.height = new_height;
+  return out;
+}
+
+Camera Camera::rotated_about_optical_axis(double angle) const {
+  const Eigen::Matrix3d rz = rotation_z(angle);
+  Camera out = *this;
+  out.R = rz * R;
+  out.t = rz * t;  // keeps the centre: -R'ᵀ t' = -Rᵀ t
+  // The new normalised coordinates are x' = Rz x, and the tangential term turns with them when
+  // q = (p2, p1) does, so the image warp stays the exact homography K Rz K⁻¹.
+  const Eigen::Vector2d q(distortion.coefficients[3], distortion.coefficients[2]);
+  const Eigen::Vector2d q_rotated = rz.topLeftCorner<2, 2>() * q;
+  out.distortion.coefficients[3] = q_rotated.x();
+  out.distortion.coefficients[2] = q_rotated.y();
+  return out;
+}
+
+Camera Camera::repointed_at(const Eigen::Vector2d& pixel, int new_width, int new_height,
+                            double focal) const {
+  if (new_width <= 0 || new_height <= 0 || !(focal > 0.0))
+    throw Error(camera_label(*this) + ": repointed camera needs a positive size and focal length");
+  const Eigen::Vector3d z = (K.inverse() * pixel.homogeneous()).normalized();
+  // 'Up' stays as close as possible to this camera's y axis: y is the camera y axis with its
+  // component along the new optical axis removed, so a crop of an upright person stays upright
+  // and the virtual camera has no roll relative to this one.
+  const Eigen::Vector3d y_old = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d y_unnormalised = y_old - y_old.dot(z) * z;
+  if (y_unnormalised.norm() < 1e-9)
+    throw Error(camera_label(*this) + ": cannot repoint along the camera's own y axis");
+  const Eigen::Vector3d y = y_unnormalised.normalized();
+  const Eigen::Vector3d x = y.cross(z);
+  Eigen::Matrix3d new_from_old;
+  new_from_old << x.transpose(), y.transpose(), z.transpose();
+  Camera out = *this;
+  out.R = new_from_old * R;
+  out.t = new_from_old * t;
+  out.K << focal, 0.0, 0.5 * (new_width - 1), 0.0, focal, 0.5 * (new_height - 1), 0.0, 0.0, 1.0;
+  out.distortion = Distortion{};
+  out.width = new_width;
+  out.height = new_height;
+  return out;
+}
+
+void Camera::warp_from(const Camera& source, std::vector<float>* map_x,
+                       std::vector<float>* map_y) const {
+  const Eigen::Vector3d c_this = centre(), c_source = source.centre();
+  const double scale = std::max({1.0, c_this.norm(), c_source.norm()});
+  if ((c_this - c_source).norm() > 1e-6 * scale)
+    throw Error(camera_label(*this) + " and " + camera_label(source) +
+                " have different centres: an image warp cannot map one onto the other");
+  // Rays go camera -> world -> source without the translation: the centres coincide.
+  const Eigen::Matrix3d source_from_this = source.R * R.transpose();
+  const Eigen::Matrix3d cam_from_img = K.inverse();
+  const size_t count = static_cast<size_t>(width) * static_cast<size_t>(height);
+  map_x->assign(count, 0.0f);
+  map_y->assign(count, 0.0f);
+  const bool distort_source = !source.distortion.is_zero();
+  // Where a target ray misses the source image plane (behind the camera): far outside any image,
+  // so cv::remap fills the border value there.
+  constexpr float kOutside = -1e6f;
+  for (int v = 0; v < height; ++v) {
+    for (int u = 0; u < width; ++u) {
+      Eigen::Vector2d x(u, v);
+      if (!distortion.is_zero())
+        x = distortion.remove((cam_from_img * x.homogeneous()).head<2>());
+      else
+        x = (cam_from_img * x.homogeneous()).head<2>();
+      const Eigen::Vector3d ray = source_from_this * x.homogeneous();
+      const size_t i = static_cast<size_t>(v) * width + u;
+      if (!(ray.z() > 0.0)) {
+        (*map_x)[i] = kOutside;
+        (*map_y)[i] = kOutside;
+        continue;
+      }
+      Eigen::Vector2d xs = ray.head<2>() / ray.z();
+      if (distort_source) xs = source.distortion.apply(xs);
+      const Eigen::Vector3d p = source.K * xs.homogeneous();
+      (*map_x)[i] = static_cast<float>(p.x());
+      (*map_y)[i] = static_cast<float>(p.y());
+    }
+  }
+}
+
+size_t Rig::index_of(const std::string& name) const {
+  std::string known;
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    if (cameras[i].name == name) return i;
+    known += (i ? ", " : "") + ("'" + cameras[i].name + "'");
+  }
+  throw Error("unknown camera '" + name + "'; the rig has " + (known.empty() ? "none" : known));
+}
+
+}  // namespace mvpose::geometry

@@ -1,0 +1,136 @@
+#include "geometry/triangulate_observations.h"
+
+#include <spdlog/fmt/fmt.h>
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <utility>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "geometry/camera_tensors.h"
+
+namespace mvpose::geometry {
+
+DltMethod parse_dlt_method(const std::string& name) {
+  if (name == "sii") return DltMethod::kSii;
+  if (name == "svd") return DltMethod::kSvd;
+  throw Error("unknown triangulation method '" + name + "': expected sii or svd");
+}
+
+std::vector<Observation> read_observations_csv(const std::string& path, const Rig& rig) {
+  const auto table = core::CsvTable::read(path, {"frame", "joint", "camera", "u", "v"});
+  const bool has_confidence = table.has_column("confidence");
+  std::vector<Observation> observations;
+  observations.reserve(table.rows());
+  for (size_t row = 0; row < table.rows(); ++row) {
+    Observation o;
+    o.where = table.where(row);
+    o.frame = table.integer(row, "frame");
+    o.joint = table.integer(row, "joint");
+    try {
+      o.camera = rig.index_of(table.text(row, "camera"));
+    } catch (const Error& e) {
+      throw Error(o.where + ": " + e.what());
+    }
+    o.pixel = Eigen::Vector2d(table.number(row, "u"), table.number(row, "v"));
+    if (has_confidence) o.confidence = table.number(row, "confidence");
+    if (!o.pixel.allFinite() || !std::isfinite(o.confidence))
+      throw Error(o.where + ": u, v and confidence must be finite numbers");
+    if (o.confidence < 0.0)
+      throw Error(o.where + ": confidence must be >= 0 (0 leaves the view out)");
+    observations.push_back(std::move(o));
+  }
+  return observations;
+}
+
+std::vector<TriangulatedPoint> triangulate_observations(const Rig& rig,
+                                                        const std::vector<Observation>& observations,
+                                                        const TriangulateOptions& options) {
+  for (const auto& camera : rig.cameras) camera.validate();
+  // One slot per (frame, joint); the map keeps them sorted by frame, then joint.
+  std::map<std::pair<int64_t, int64_t>, int64_t> slots;
+  for (const auto& o : observations) slots.emplace(std::make_pair(o.frame, o.joint), 0);
+  int64_t next = 0;
+  for (auto& slot : slots) slot.second = next++;
+
+  const int64_t n = static_cast<int64_t>(slots.size());
+  const int64_t views = static_cast<int64_t>(rig.cameras.size());
+  auto points = torch::zeros({n, views, 2}, torch::kFloat64);
+  auto confidences = torch::zeros({n, views}, torch::kFloat64);
+  auto p = points.accessor<double, 3>();
+  auto w = confidences.accessor<double, 2>();
+  std::vector<const Observation*> seen(static_cast<size_t>(n * views), nullptr);
+  for (const auto& o : observations) {
+    if (o.camera >= rig.cameras.size())
+      throw Error(o.where + ": camera index " + std::to_string(o.camera) + " is not in the rig");
+    const int64_t i = slots.at({o.frame, o.joint});
+    const int64_t v = static_cast<int64_t>(o.camera);
+    const Observation*& first = seen[static_cast<size_t>(i * views + v)];
+    if (first)
+      throw Error(o.where + ": camera '" + rig.cameras[o.camera].name + "' observes frame " +
+                  std::to_string(o.frame) + ", joint " + std::to_string(o.joint) +
+                  " a second time (first at " + first->where + ")");
+    first = &o;
+    // A view with confidence 0 is left out, so its pixel need not be undistortable.
+    if (o.confidence <= 0.0) continue;
+    Eigen::Vector2d undistorted;
+    try {
+      undistorted = rig.cameras[o.camera].undistort_pixels(o.pixel);
+    } catch (const Error& e) {
+      throw Error(o.where + ": " + e.what());
+    }
+    p[i][v][0] = undistorted.x();
+    p[i][v][1] = undistorted.y();
+    w[i][v] = o.confidence;
+  }
+
+  const auto projections = projection_tensor(rig.cameras).unsqueeze(0).expand({n, views, 3, 4});
+  torch::Tensor world;
+  if (n > 0) {
+    world = options.method == DltMethod::kSii
+                ? dlt_sii(points, projections, confidences, options.dlt)
+                : dlt_svd(points, projections, confidences, options.dlt);
+  } else {
+    world = torch::zeros({0, 3}, torch::kFloat64);
+  }
+  const auto view_counts = (confidences > 0).sum(1).to(torch::kInt64);
+  auto x = world.accessor<double, 2>();
+  auto counts = view_counts.accessor<int64_t, 1>();
+
+  std::vector<TriangulatedPoint> out;
+  out.reserve(slots.size());
+  int64_t underdetermined = 0;
+  for (const auto& [key, i] : slots) {
+    TriangulatedPoint point;
+    point.frame = key.first;
+    point.joint = key.second;
+    point.views = static_cast<int>(counts[i]);
+    if (point.views >= 2) {
+      point.world = Eigen::Vector3d(x[i][0], x[i][1], x[i][2]);
+    } else {
+      point.world.setConstant(std::numeric_limits<double>::quiet_NaN());
+      ++underdetermined;
+    }
+    out.push_back(point);
+  }
+  if (underdetermined > 0)
+    spdlog::warn("{} of {} points have fewer than 2 views with positive confidence: written as NaN",
+                 underdetermined, n);
+  return out;
+}
+
+void write_points_csv(const std::string& path, const std::vector<TriangulatedPoint>& points) {
+  core::write_file_atomic(path, [&](std::ostream& out) {
+    out << "frame,joint,x,y,z,views\n";
+    // fmt's shortest round-trip form: exact in float64, and `nan` for missing points.
+    for (const auto& p : points)
+      out << fmt::format("{},{},{},{},{},{}\n", p.frame, p.joint, p.world.x(), p.world.y(),
+                         p.world.z(), p.views);
+  });
+}
+
+}  // namespace mvpose::geometry
