@@ -1,8 +1,9 @@
 // mvpose triangulate: 3D points from 2D observations in a calibrated rig (DLT, §3.3).
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
+#include <memory>
 #include <string>
 
 #include "command.h"

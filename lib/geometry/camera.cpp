@@ -1,7 +1,6 @@
 #include "geometry/camera.h"
 
 #include <Eigen/Dense>
-
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -45,9 +44,7 @@ Eigen::Matrix3d rotation_z(double angle) {
   return Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
 }
 
-std::string camera_label(const Camera& camera) {
-  return "camera '" + camera.name + "'";
-}
+std::string camera_label(const Camera& camera) { return "camera '" + camera.name + "'"; }
 
 bool all_finite(const Eigen::MatrixXd& m) { return m.allFinite(); }
 
@@ -85,8 +82,13 @@ Eigen::Vector2d Distortion::remove(const Eigen::Vector2d& distorted) const {
     Eigen::Matrix2d jacobian;
     const Eigen::Vector2d residual = distort(*this, x, &jacobian) - distorted;
     if (!residual.allFinite()) break;
-    if (residual.norm() <= kTolerance * (1.0 + distorted.norm())) return x;
     const double det = jacobian.determinant();
+    if (residual.norm() <= kTolerance * (1.0 + distorted.norm())) {
+      // Past the radius where r (1 + k1 r² + ...) turns back, other preimages exist (folded or
+      // mirrored through the centre): only the one where the lens keeps orientation is the ray.
+      if (det > 0.0 && x.dot(distorted) >= 0.0) return x;
+      break;
+    }
     if (!std::isfinite(det) || std::abs(det) < 1e-12) break;
     x -= jacobian.inverse() * residual;
   }
@@ -110,7 +112,8 @@ void Camera::validate() const {
     throw Error(who + ": K is singular or has non-positive focal lengths (fx = " +
                 std::to_string(K(0, 0)) + ", fy = " + std::to_string(K(1, 1)) + ")");
   if (!all_finite(R)) throw Error(who + ": R has non-finite entries");
-  const double orthogonality = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double orthogonality =
+      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (orthogonality > 1e-6 || R.determinant() < 0.0)
     throw Error(who + ": R is not a rotation (|RᵀR - I| = " + std::to_string(orthogonality) +
                 ", det = " + std::to_string(R.determinant()) + ")");
@@ -255,14 +258,19 @@ void Camera::warp_from(const Camera& source, std::vector<float>* map_x,
   constexpr float kOutside = -1e6f;
   for (int v = 0; v < height; ++v) {
     for (int u = 0; u < width; ++u) {
-      Eigen::Vector2d x(u, v);
-      if (!distortion.is_zero())
-        x = distortion.remove((cam_from_img * x.homogeneous()).head<2>());
-      else
-        x = (cam_from_img * x.homogeneous()).head<2>();
-      const Eigen::Vector3d ray = source_from_this * x.homogeneous();
       const size_t i = static_cast<size_t>(v) * width + u;
-      if (!(ray.z() > 0.0)) {
+      Eigen::Vector2d x = (cam_from_img * Eigen::Vector3d(u, v, 1.0)).head<2>();
+      bool outside = false;
+      if (!distortion.is_zero()) {
+        // A pixel beyond the region where this camera's distortion is invertible sees no ray.
+        try {
+          x = distortion.remove(x);
+        } catch (const Error&) {
+          outside = true;
+        }
+      }
+      const Eigen::Vector3d ray = source_from_this * x.homogeneous();
+      if (outside || !(ray.z() > 0.0)) {
         (*map_x)[i] = kOutside;
         (*map_y)[i] = kOutside;
         continue;

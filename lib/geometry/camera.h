@@ -90,7 +90,8 @@ class Camera {
   /// For a camera with the same centre as `source`: where each pixel of this camera's image
   /// samples `source`'s image (distortion of `source` applied), as two float maps of
   /// height x width for cv::remap. Throws if the centres differ by more than 1e-6 of the scale.
-  /// Rays that point behind `source` map to -1e6 (outside, so cv::remap fills the border value).
+  /// Pixels whose ray points behind `source` (or lies beyond where this camera's distortion is
+  /// invertible) map to -1e6: outside, so cv::remap fills the border value there.
   void warp_from(const Camera& source, std::vector<float>* map_x, std::vector<float>* map_y) const;
 };
 

@@ -26,7 +26,8 @@ torch::Tensor to_tensor(const Eigen::MatrixXd& matrix) {
 }
 
 Eigen::MatrixXd to_eigen(const torch::Tensor& tensor) {
-  if (tensor.dim() != 2) throw Error("to_eigen: expected a 2-D tensor, got " + c10::str(tensor.sizes()));
+  if (tensor.dim() != 2)
+    throw Error("to_eigen: expected a 2-D tensor, got " + c10::str(tensor.sizes()));
   const auto cpu = tensor.detach().to(torch::kCPU, torch::kFloat64).contiguous();
   auto a = cpu.accessor<double, 2>();
   Eigen::MatrixXd out(cpu.size(0), cpu.size(1));

@@ -5,7 +5,6 @@
 #include <torch/types.h>
 
 #include <Eigen/Core>
-
 #include <vector>
 
 #include "geometry/camera.h"

@@ -47,9 +47,9 @@ std::vector<Observation> read_observations_csv(const std::string& path, const Ri
   return observations;
 }
 
-std::vector<TriangulatedPoint> triangulate_observations(const Rig& rig,
-                                                        const std::vector<Observation>& observations,
-                                                        const TriangulateOptions& options) {
+std::vector<TriangulatedPoint> triangulate_observations(
+    const Rig& rig, const std::vector<Observation>& observations,
+    const TriangulateOptions& options) {
   for (const auto& camera : rig.cameras) camera.validate();
   // One slot per (frame, joint); the map keeps them sorted by frame, then joint.
   std::map<std::pair<int64_t, int64_t>, int64_t> slots;

@@ -6,7 +6,6 @@
 // (triangulation.h) in float64.
 
 #include <Eigen/Core>
-
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -35,10 +34,10 @@ struct TriangulateOptions {
 struct Observation {
   int64_t frame = 0;
   int64_t joint = 0;
-  size_t camera = 0;                             ///< index into Rig::cameras
+  size_t camera = 0;                                ///< index into Rig::cameras
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  ///< distorted (raw image) pixel
-  double confidence = 1.0;                       ///< 0 removes the view
-  std::string where;                             ///< "file:line" for error messages
+  double confidence = 1.0;                          ///< 0 removes the view
+  std::string where;                                ///< "file:line" for error messages
 };
 
 /// One triangulated (frame, joint).
@@ -55,9 +54,9 @@ std::vector<Observation> read_observations_csv(const std::string& path, const Ri
 
 /// Triangulates every (frame, joint), sorted by frame then joint. Throws mvpose::Error if one
 /// camera observes the same (frame, joint) twice or a pixel cannot be undistorted.
-std::vector<TriangulatedPoint> triangulate_observations(const Rig& rig,
-                                                        const std::vector<Observation>& observations,
-                                                        const TriangulateOptions& options = {});
+std::vector<TriangulatedPoint> triangulate_observations(
+    const Rig& rig, const std::vector<Observation>& observations,
+    const TriangulateOptions& options = {});
 
 /// Writes `frame,joint,x,y,z,views` atomically (NaN coordinates written as `nan`).
 void write_points_csv(const std::string& path, const std::vector<TriangulatedPoint>& points);

@@ -1,0 +1,122 @@
+#include "geometry/triangulate_observations.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace mvpose::geometry {
+namespace {
+
+// Three undistorted cameras 3 m from the origin along x, y and -x, each looking at it.
+Rig three_cameras() {
+  Rig rig;
+  const Eigen::Vector3d centres[] = {{3000, 0, 0}, {0, 3000, 0}, {-3000, 0, 0}};
+  for (int i = 0; i < 3; ++i) {
+    Camera c;
+    c.name = "c" + std::to_string(i);
+    const Eigen::Vector3d z = -centres[i].normalized();
+    const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+    c.R << x.transpose(), z.cross(x).transpose(), z.transpose();
+    c.t = -c.R * centres[i];
+    c.K << 1000, 0, 500, 0, 1000, 500, 0, 0, 1;
+    c.width = c.height = 1000;
+    rig.cameras.push_back(c);
+  }
+  return rig;
+}
+
+// Pinhole projection written out here: x_cam = R X + t, u = fx x/z + cx.
+Eigen::Vector2d pinhole(const Camera& c, const Eigen::Vector3d& world) {
+  const Eigen::Vector3d x = c.R * world + c.t;
+  return Eigen::Vector2d(1000 * x.x() / x.z() + 500, 1000 * x.y() / x.z() + 500);
+}
+
+TEST(TriangulateObservations, RecoversPointsSortedByFrameThenJoint) {
+  const Rig rig = three_cameras();
+  const Eigen::Vector3d a(100, -50, 200), b(-30, 20, -10);
+  std::vector<Observation> obs;
+  for (size_t v = 0; v < 3; ++v) {
+    obs.push_back({5, 1, v, pinhole(rig.cameras[v], a), 1.0, "a"});
+    obs.push_back({2, 7, v, pinhole(rig.cameras[v], b), 0.5, "b"});
+  }
+  for (const auto method : {DltMethod::kSii, DltMethod::kSvd}) {
+    TriangulateOptions options;
+    options.method = method;
+    // Exact data: enough inverse iterations that DLT-SII reaches the null vector to 1e-6.
+    options.dlt.iterations = 8;
+    const auto points = triangulate_observations(rig, obs, options);
+    ASSERT_EQ(points.size(), 2u);
+    EXPECT_EQ(points[0].frame, 2);
+    EXPECT_EQ(points[0].joint, 7);
+    EXPECT_EQ(points[0].views, 3);
+    EXPECT_LT((points[0].world - b).norm(), 1e-6);
+    EXPECT_LT((points[1].world - a).norm(), 1e-6);
+  }
+}
+
+TEST(TriangulateObservations, ZeroConfidenceViewsDoNotCountAndOneViewGivesNaN) {
+  const Rig rig = three_cameras();
+  const Eigen::Vector3d a(10, 20, 30);
+  std::vector<Observation> obs = {{0, 0, 0, pinhole(rig.cameras[0], a), 1.0, "x:2"},
+                                  {0, 0, 1, Eigen::Vector2d(1e9, -1e9), 0.0, "x:3"}};
+  const auto points = triangulate_observations(rig, obs);
+  ASSERT_EQ(points.size(), 1u);
+  EXPECT_EQ(points[0].views, 1);
+  EXPECT_TRUE(points[0].world.array().isNaN().all());
+}
+
+TEST(TriangulateObservations, SameCameraTwiceIsAnErrorNamingBothRows) {
+  const Rig rig = three_cameras();
+  std::vector<Observation> obs = {{0, 0, 0, {500, 500}, 1.0, "obs.csv:2"},
+                                  {0, 0, 0, {501, 500}, 1.0, "obs.csv:3"}};
+  try {
+    triangulate_observations(rig, obs);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("obs.csv:3: camera 'c0'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("first at obs.csv:2"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TriangulateObservations, CsvRoundTripAndReaderErrors) {
+  const Rig rig = three_cameras();
+  const auto dir = std::filesystem::temp_directory_path() / "mvpose_triangulate_observations_test";
+  std::filesystem::create_directories(dir);
+  const auto obs_path = (dir / "obs.csv").string();
+  std::ofstream(obs_path) << "frame,joint,camera,u,v\n3,4,c2,510.5,499.25\n";
+  const auto obs = read_observations_csv(obs_path, rig);
+  ASSERT_EQ(obs.size(), 1u);
+  EXPECT_EQ(obs[0].camera, 2u);
+  EXPECT_EQ(obs[0].confidence, 1.0);
+  EXPECT_EQ(obs[0].pixel, Eigen::Vector2d(510.5, 499.25));
+  EXPECT_EQ(obs[0].where, obs_path + ":2");
+
+  std::ofstream(obs_path) << "frame,joint,camera,u,v,confidence\n3,4,c2,510.5,499.25,-1\n";
+  EXPECT_THROW(read_observations_csv(obs_path, rig), Error);
+
+  const auto out_path = (dir / "points.csv").string();
+  TriangulatedPoint p;
+  p.frame = 1;
+  p.joint = 2;
+  p.world = Eigen::Vector3d(0.1, -2.5, 1.0 / 3.0);
+  p.views = 3;
+  TriangulatedPoint missing;
+  missing.world.setConstant(std::nan(""));
+  missing.views = 1;
+  write_points_csv(out_path, {p, missing});
+  std::ifstream in(out_path);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(),
+            "frame,joint,x,y,z,views\n1,2,0.1,-2.5,0.3333333333333333,3\n"
+            "0,0,nan,nan,nan,1\n");
+}
+
+}  // namespace
+}  // namespace mvpose::geometry
