@@ -37,8 +37,12 @@ void setup_triangulate(CLI::App& app) {
   auto args = std::make_shared<TriangulateArgs>();
   auto* command = app.add_subcommand(
       "triangulate",
-      "Triangulate 2D observations (frame,joint,camera,u,v[,confidence]; distorted pixels) into "
-      "3D points (frame,joint,x,y,z,views) in the rig's world units");
+      "Triangulate 2D joint observations from a calibrated rig into 3D points (DLT)");
+  command->footer(
+      "Input: CSV with header frame,joint,camera,u,v[,confidence]; u, v are distorted pixels,\n"
+      "camera is a name in the rig, confidence 0 leaves a view out (default 1).\n"
+      "Output: CSV frame,joint,x,y,z,views sorted by frame then joint, in the rig's world units;\n"
+      "points seen in fewer than 2 views are written as nan.");
   command->add_option("--cameras", args->cameras, "Rig calibration YAML")
       ->required()
       ->check(CLI::ExistingFile);
