@@ -185,8 +185,10 @@ Camera Camera::cropped(double x0, double y0, int crop_width, int crop_height) co
 }
 
 Camera Camera::resized(int new_width, int new_height) const {
-  if (new_width <= 0 || new_height <= 0)
-    throw Error(camera_label(*this) + ": resize target must be positive");
+  if (new_width <= 0 || new_height <= 0 || width <= 0 || height <= 0)
+    throw Error(camera_label(*this) + ": resize needs positive sizes, from " +
+                std::to_string(width) + "x" + std::to_string(height) + " to " +
+                std::to_string(new_width) + "x" + std::to_string(new_height));
   const double sx = static_cast<double>(new_width) / width;
   const double sy = static_cast<double>(new_height) / height;
   // Pixel edges scale, centres follow: u' = (u + 0.5) sx - 0.5, as cv::resize samples.

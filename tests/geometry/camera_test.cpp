@@ -194,6 +194,19 @@ TEST(Distortion, RemoveThrowsWhereDistortionIsNotInvertible) {
   EXPECT_THROW(d.remove(Eigen::Vector2d(3.0, 0.0)), Error);
 }
 
+TEST(Distortion, RemoveFindsThePreimageInsideTheTurningRadius) {
+  Distortion d;
+  d.coefficients = {-0.5, 0.0, 0.0, 0.0, 0.0};
+  // r - r³/2 = 0.5 has roots -1.618, 0.618 and 1; the lens maps only [0, sqrt(2/3)] onto
+  // the image, so the answer is the middle one, found here by bisection on that interval.
+  double lo = 0.0, hi = std::sqrt(2.0 / 3.0);
+  for (int i = 0; i < 100; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (mid - 0.5 * mid * mid * mid < 0.5 ? lo : hi) = mid;
+  }
+  expect_near(d.remove(Eigen::Vector2d(0.5, 0.0)), Eigen::Vector2d(lo, 0.0), 1e-12);
+}
+
 TEST(Distortion, ParsesModelNames) {
   EXPECT_EQ(parse_distortion_model("opencv"), DistortionModel::kOpenCV);
   EXPECT_EQ(parse_distortion_model("h36m"), DistortionModel::kH36M);
