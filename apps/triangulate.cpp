@@ -1,0 +1,68 @@
+// mvpose triangulate: 3D points from 2D observations in a calibrated rig (DLT, §3.3).
+
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <memory>
+#include <string>
+
+#include "command.h"
+#include "geometry/camera.h"
+#include "geometry/triangulate_observations.h"
+
+namespace mvpose::apps {
+namespace {
+
+struct TriangulateArgs {
+  std::string cameras;
+  std::string points;
+  std::string out;
+  std::string method = "sii";
+  geometry::DltOptions dlt;
+};
+
+void run_triangulate(const TriangulateArgs& args) {
+  const auto rig = geometry::read_rig_yaml(args.cameras);
+  const auto observations = geometry::read_observations_csv(args.points, rig);
+  geometry::TriangulateOptions options;
+  options.method = geometry::parse_dlt_method(args.method);
+  options.dlt = args.dlt;
+  const auto points = geometry::triangulate_observations(rig, observations, options);
+  geometry::write_points_csv(args.out, points);
+  spdlog::info("triangulated {} points from {} observations in {} cameras -> {}", points.size(),
+               observations.size(), rig.cameras.size(), args.out);
+}
+
+void setup_triangulate(CLI::App& app) {
+  auto args = std::make_shared<TriangulateArgs>();
+  auto* command = app.add_subcommand(
+      "triangulate",
+      "Triangulate 2D joint observations from a calibrated rig into 3D points (DLT)");
+  command->footer(
+      "Input: CSV with header frame,joint,camera,u,v[,confidence]; u, v are distorted pixels,\n"
+      "camera is a name in the rig, confidence 0 leaves a view out (default 1).\n"
+      "Output: CSV frame,joint,x,y,z,views sorted by frame then joint, in the rig's world units;\n"
+      "points seen in fewer than 2 views are written as nan.");
+  command->add_option("--cameras", args->cameras, "Rig calibration YAML")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--points", args->points, "Observations CSV")
+      ->required()
+      ->check(CLI::ExistingFile);
+  command->add_option("--out", args->out, "Output CSV of 3D points")->required();
+  command->add_option("--method", args->method, "DLT solver: sii (Algorithm 1) or svd")
+      ->check(CLI::IsMember({"sii", "svd"}))
+      ->capture_default_str();
+  command->add_option("--iterations", args->dlt.iterations, "Shifted inverse iterations (sii)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  command->add_option("--sigma", args->dlt.sigma, "Shift added to the conditioned AᵀA (sii)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  command->callback([args] { run_triangulate(*args); });
+}
+
+const bool registered = register_command(10, setup_triangulate);
+
+}  // namespace
+}  // namespace mvpose::apps
