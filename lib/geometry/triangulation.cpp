@@ -2,122 +2,310 @@
 
 #include <torch/torch.h>
 
+#include <array>
+#include <cmath>
+#include <limits>
+
 #include "core/error.h"
 
 namespace mvpose::geometry {
 namespace {
 
-void check_shapes(const torch::Tensor& points, const torch::Tensor& projections,
+// Conditioning (why float32 works, and why σ = 1e-3 means something).
+// Raw P maps millimetres to pixels: a row u p³ᵀ - p¹ᵀ of A has entries from ~1 (pixels) to ~10⁷
+// (pixels x millimetres), so the spectrum of AᵀA depends on image size, focal length and world
+// unit, and a fixed shift σ is either swamped by it or swamps its smallest eigenvalue (PAPER.md:
+// unit rows with the world in millimetres give errors of metres in float32). We therefore solve
+// for the point in a normalised world frame x_world = c + s x, chosen from the rig alone:
+//   c = centroid of the used camera centres, s = their mean distance to c (the rig's size),
+// so the subject lies at |x| of order one (and near 0 for a rig around it, which is what makes the
+// fixed start (0, 0, 0, 1) good). Each row of A is then scaled to unit length, which makes it the
+// normal of the plane through the camera centre and the image line u = const: its residual at the
+// homogeneous point is the (rig-relative) angular reprojection error, whatever the pixel size.
+// Finally the confidences of a point are divided by their root mean square over its used views
+// (the solution is invariant to that, being a null vector), so that with n used views
+// trace(AᵀA) = 2n and all eigenvalues lie in [0, 2n]. In this frame σ = 1e-3 is a fixed fraction
+// of the spectrum: below the second eigenvalue (of order one for a rig whose views are spread
+// around the subject) by three orders of magnitude, so each iteration reduces the error by about
+// (λ_min + σ) / λ_2, i.e. ~1e-3 without noise and ~2e-2 at 70 px of noise in a 1000 px image
+// (λ_min grows with the squared noise, Theorem 1).
+struct Prepared {
+  torch::Tensor rows;    // [N, V, 2, 4] conditioned, weighted rows of A
+  torch::Tensor shift;   // [N, 3] c
+  torch::Tensor scale;   // [N] s
+  torch::Tensor enough;  // [N] at least two used views
+  torch::Tensor valid;   // [N] enough views, no degenerate camera, distinct centres
+};
+
+double sqrt_epsilon(torch::ScalarType type) {
+  return type == torch::kDouble ? std::sqrt(std::numeric_limits<double>::epsilon())
+                                : std::sqrt(std::numeric_limits<float>::epsilon());
+}
+
+void check_inputs(const torch::Tensor& points, const torch::Tensor& projections,
                   const torch::Tensor& confidences) {
-  if (points.dim() < 2 || points.size(-1) != 2)
-    throw Error("dlt: points must be [..., V, 2], got " + c10::str(points.sizes()));
+  if (!points.defined() || !projections.defined())
+    throw Error("dlt: points and projections must be defined tensors");
+  if (points.scalar_type() != torch::kFloat && points.scalar_type() != torch::kDouble)
+    throw Error("dlt: points must be float32 or float64, got " +
+                std::string(c10::toString(points.scalar_type())));
+  if (points.dim() < 2 || points.size(-1) != 2 || points.size(-2) < 1)
+    throw Error("dlt: points must be [..., V, 2] with V >= 1, got " + c10::str(points.sizes()));
   if (projections.dim() != points.dim() + 1 || projections.size(-1) != 4 ||
-      projections.size(-2) != 3 || projections.size(-3) != points.size(-2))
+      projections.size(-2) != 3 ||
+      projections.sizes().slice(0, points.dim() - 1) != points.sizes().slice(0, points.dim() - 1))
     throw Error("dlt: projections must be [..., V, 3, 4] matching points " +
                 c10::str(points.sizes()) + ", got " + c10::str(projections.sizes()));
   if (confidences.defined() && confidences.sizes() != points.sizes().slice(0, points.dim() - 1))
     throw Error("dlt: confidences must be [..., V] matching points " + c10::str(points.sizes()) +
                 ", got " + c10::str(confidences.sizes()));
+  if (projections.device() != points.device() ||
+      (confidences.defined() && confidences.device() != points.device()))
+    throw Error("dlt: points, projections and confidences must be on the same device");
 }
 
-torch::Tensor dehomogenise(const DltSystem& system, const torch::Tensor& x, at::IntArrayRef lead) {
-  // x: [N, 4] normalised homogeneous solution -> [..., 3] world
-  auto xyz = x.slice(1, 0, 3) / x.slice(1, 3, 4);
-  auto world = system.world_shift + system.world_scale.unsqueeze(1) * xyz;
-  const auto nan = torch::full_like(world, std::numeric_limits<double>::quiet_NaN());
-  world = torch::where(system.enough_views.unsqueeze(1), world, nan);
-  std::vector<int64_t> shape(lead.begin(), lead.end());
+// Divisor for unit vectors: the norm along the last dim, 1 where it is 0 (zero rows stay zero
+// and, unlike a clamp or torch's norm at 0, the backward is finite everywhere).
+torch::Tensor norm_or_one(const torch::Tensor& x) {
+  const auto squared = (x * x).sum(-1, /*keepdim=*/true);
+  return torch::where(squared > 0, squared, torch::ones_like(squared)).sqrt();
+}
+
+// The length along the last dim, keepdim, 0 for a zero vector with a finite backward there.
+torch::Tensor safe_length(const torch::Tensor& x) {
+  const auto squared = (x * x).sum(-1, /*keepdim=*/true);
+  return torch::where(squared > 0, norm_or_one(x), torch::zeros_like(squared));
+}
+
+// det: [...] determinants of m: [..., 3, 3] -> [...] bool. True where the block is singular to
+// working precision: |det| of m with its rows scaled to unit length (1 for a rotation,
+// cos(atan(cx/fx)) cos(atan(cy/fy)) for K R, whatever the units) at most √eps, or not finite.
+torch::Tensor singular_blocks(const torch::Tensor& det, const torch::Tensor& m) {
+  const auto unit_det = det.detach() / (m.detach() * m.detach()).sum(-1).sqrt().prod(-1);
+  return unit_det.abs().gt(sqrt_epsilon(m.scalar_type())).logical_not();
+}
+
+Prepared prepare(const torch::Tensor& points, const torch::Tensor& projections,
+                 const torch::Tensor& confidences, bool condition) {
+  check_inputs(points, projections, confidences);
+  const auto type = points.scalar_type();
+  const int64_t views = points.size(-2);
+  const int64_t n = points.numel() / (2 * views);
+  const auto options = points.options();
+  const auto zero = torch::zeros({}, options);
+  const auto one = torch::ones({}, options);
+
+  auto uv = points.reshape({n, views, 2});
+  auto proj = projections.reshape({n, views, 3, 4}).to(type);
+  auto weight = confidences.defined() ? confidences.reshape({n, views}).to(type)
+                                      : torch::ones({n, views}, options);
+  // Unused views may hold anything (zeros, NaN for a missing camera): replace them by a harmless
+  // camera before any arithmetic, so that neither the result nor any gradient sees them.
+  const auto used = weight > 0;  // false for NaN too
+  uv = torch::where(used.unsqueeze(-1), uv, zero);
+  proj = torch::where(used.view({n, views, 1, 1}), proj, torch::eye(3, 4, options));
+  weight = torch::where(used, weight, zero);
+  const auto used_count = used.sum(1);
+
+  Prepared out;
+  out.enough = used_count >= 2;
+  out.valid = out.enough;
+  out.shift = torch::zeros({n, 3}, options);
+  out.scale = torch::ones({n}, options);
+
+  // Rows u p³ᵀ - p¹ᵀ and v p³ᵀ - p²ᵀ (Eqs. 5-6).
+  const auto p3 = proj.select(2, 2);  // [N, V, 4]
+  auto rows = torch::stack({uv.select(2, 0).unsqueeze(-1) * p3 - proj.select(2, 0),
+                            uv.select(2, 1).unsqueeze(-1) * p3 - proj.select(2, 1)},
+                           2);  // [N, V, 2, 4]
+  if (!condition) {
+    out.rows = rows * weight.view({n, views, 1, 1});
+    return out;
+  }
+
+  // Camera centres C = -M⁻¹ p⁴ in closed form (adjugate of the 3x3 block M), no LAPACK call.
+  const double tolerance = sqrt_epsilon(type);
+  const auto m = proj.narrow(3, 0, 3);  // [N, V, 3, 3]
+  const auto m1 = m.select(2, 0), m2 = m.select(2, 1), m3 = m.select(2, 2);
+  const auto c23 = at::linalg_cross(m2, m3, -1);
+  const auto c31 = at::linalg_cross(m3, m1, -1);
+  const auto c12 = at::linalg_cross(m1, m2, -1);
+  const auto det = (m1 * c23).sum(-1);  // [N, V]
+  // A used camera whose block is singular to working precision has no finite centre: its point
+  // becomes NaN. Its determinant is replaced by 1 so that the arithmetic (and the backward pass
+  // of every other point sharing these tensors) stays finite.
+  const auto degenerate = used & singular_blocks(det, m);
+  const auto safe_det = torch::where(degenerate, one, det).unsqueeze(-1);
+  const auto p4 = proj.select(3, 3);  // [N, V, 3]
+  const auto centres = -(p4.narrow(2, 0, 1) * c23 + p4.narrow(2, 1, 1) * c31 +
+                         p4.narrow(2, 2, 1) * c12) / safe_det;  // [N, V, 3]
+  const auto in_rig = (used & degenerate.logical_not()).to(type).unsqueeze(-1);  // [N, V, 1]
+  const auto count = in_rig.sum(1).clamp_min(1);                                 // [N, 1]
+  const auto centroid = (centres * in_rig).sum(1) / count;                       // [N, 3]
+  const auto offsets = centres - centroid.unsqueeze(1);
+  const auto spread = (safe_length(offsets) * in_rig).sum(1) / count;  // [N, 1]
+  // Coincident centres leave the point on a ray, not a point: NaN as well.
+  const auto coincident =
+      spread.squeeze(1).detach().gt(tolerance * centroid.detach().norm(2, -1)).logical_not();
+  const auto scale = torch::where(coincident.unsqueeze(1), one, spread);  // [N, 1]
+  out.valid = out.enough & degenerate.any(1).logical_not() & coincident.logical_not();
+  out.shift = centroid;
+  out.scale = scale.squeeze(1);
+
+  // In the normalised frame P' = P [[s I, c], [0, 1]], so each row r becomes (s r₁₂₃, r₁₂₃·c + r₄).
+  const auto r123 = rows.narrow(3, 0, 3);
+  rows = torch::cat({r123 * scale.view({n, 1, 1, 1}),
+                     (r123 * centroid.view({n, 1, 1, 3})).sum(-1, true) + rows.narrow(3, 3, 1)},
+                    3);
+  rows = rows / norm_or_one(rows);
+  const auto mean_square = (weight * weight).sum(1, true) / used_count.clamp_min(1).unsqueeze(1);
+  weight = weight / torch::where(mean_square > 0, mean_square, one).sqrt();
+  out.rows = rows * weight.view({n, views, 1, 1});
+  return out;
+}
+
+// x: [N, 4] unit homogeneous solutions in the normalised frame -> [..., 3] world points.
+torch::Tensor to_world(const Prepared& prepared, const torch::Tensor& x, const torch::Tensor& points) {
+  const auto options = x.options();
+  const auto w = x.select(1, 3);
+  // |w| below √eps puts the point more than 1/√eps rig sizes away: a point at infinity.
+  const auto ok = prepared.valid & w.detach().abs().gt(sqrt_epsilon(x.scalar_type()));
+  const auto safe_w = torch::where(ok, w, torch::ones({}, options));
+  auto world = prepared.shift + prepared.scale.unsqueeze(1) * x.narrow(1, 0, 3) / safe_w.unsqueeze(1);
+  world = torch::where(ok.unsqueeze(1), world,
+                       torch::full({}, std::numeric_limits<double>::quiet_NaN(), options));
+  std::vector<int64_t> shape(points.sizes().begin(), points.sizes().end() - 2);
   shape.push_back(3);
   return world.reshape(shape);
 }
 
 }  // namespace
 
+void DltOptions::validate() const {
+  if (iterations < 1 || iterations > 100)
+    throw Error("dlt.iterations must be in [1, 100], got " + std::to_string(iterations));
+  if (!(sigma > 0) || !std::isfinite(sigma))
+    throw Error("dlt.sigma must be a positive finite number, got " + std::to_string(sigma));
+}
+
+void declare_dlt_options(core::Schema& schema, const std::string& prefix) {
+  const auto key = [&](const std::string& name) { return prefix.empty() ? name : prefix + "." + name; };
+  const DltOptions defaults;
+  schema.add_int(key("iterations"), defaults.iterations, "shifted inverse iterations T (Algorithm 1)")
+      .add_float(key("sigma"), defaults.sigma, "shift added to the conditioned AᵀA (Algorithm 1)")
+      .add_bool(key("condition"), defaults.condition,
+                "normalise world by the rig, unit rows, normalised confidences");
+}
+
+DltOptions dlt_options_from(const core::Config& config, const std::string& prefix) {
+  const auto key = [&](const std::string& name) { return prefix.empty() ? name : prefix + "." + name; };
+  DltOptions options;
+  options.iterations = config.get_int(key("iterations"));
+  options.sigma = config.get_float(key("sigma"));
+  options.condition = config.get_bool(key("condition"));
+  options.validate();
+  return options;
+}
+
 DltSystem build_dlt_system(const torch::Tensor& points, const torch::Tensor& projections,
                            const torch::Tensor& confidences, bool condition) {
-  check_shapes(points, projections, confidences);
-  const int64_t views = points.size(-2);
-  auto uv = points.reshape({-1, views, 2});
-  auto proj = projections.reshape({-1, views, 3, 4}).to(uv.scalar_type());
-  auto weight = confidences.defined() ? confidences.reshape({-1, views}).to(uv.scalar_type())
-                                      : torch::ones({uv.size(0), views}, uv.options());
-  const auto used = weight > 0;
-  // Views that are not used may carry anything (zeros, NaN for a missing camera): replace them by
-  // a harmless camera so that neither the result nor its gradient sees them.
-  const auto used_view = used.unsqueeze(-1).unsqueeze(-1);
-  uv = torch::where(used.unsqueeze(-1), uv, torch::zeros_like(uv));
-  auto harmless = torch::eye(3, 4, proj.options()).expand_as(proj);
-  proj = torch::where(used_view, proj, harmless);
-  weight = torch::where(used, weight, torch::zeros_like(weight));
+  auto prepared = prepare(points, projections, confidences, condition);
   DltSystem system;
-  system.enough_views = used.sum(1) >= 2;
-
-  const int64_t n = uv.size(0);
-  system.world_shift = torch::zeros({n, 3}, uv.options());
-  system.world_scale = torch::ones({n}, uv.options());
-  if (condition) {
-    // Conditioning (why float32 works): raw P maps millimetres to pixels, so AᵀA spans many
-    // orders of magnitude and the paper's shift σ = 1e-3 is meaningless against it. We move the
-    // world origin to the centroid of the used camera centres and scale it by their mean
-    // distance to that centroid (the rig's size, metres for a room), so the subject lies at
-    // coordinates of order one; then each row of A is scaled to unit length, so AᵀA has trace 2V
-    // whatever the image size and σ is a fixed fraction of its spectrum.
-    auto m = proj.slice(3, 0, 3);                        // [N, V, 3, 3]
-    auto p4 = proj.select(3, 3).unsqueeze(-1);           // [N, V, 3, 1]
-    auto centres = -at::linalg_solve(m, p4).squeeze(-1);  // [N, V, 3], camera centres
-    auto used_f = used.to(uv.scalar_type()).unsqueeze(-1);
-    auto count = used_f.sum(1).clamp_min(1);
-    auto centroid = (centres * used_f).sum(1) / count;  // [N, 3]
-    auto spread = ((centres - centroid.unsqueeze(1)).norm(2, -1, true) * used_f).sum(1) / count;
-    auto scale = spread.squeeze(1).clamp_min(1e-12);
-    system.world_shift = centroid;
-    system.world_scale = scale;
-    // P' = P S with S = [[s I, c], [0, 1]]: columns 0..2 scaled by s, column 3 += P[:, :3] c.
-    auto p4_new = p4.squeeze(-1) + torch::matmul(m, centroid.unsqueeze(1).unsqueeze(-1)).squeeze(-1);
-    proj = torch::cat({m * scale.view({n, 1, 1, 1}), p4_new.unsqueeze(-1)}, 3);
-  }
-  // Rows u p3ᵀ - p1ᵀ and v p3ᵀ - p2ᵀ (Algorithm 1).
-  auto p1 = proj.select(2, 0), p2 = proj.select(2, 1), p3 = proj.select(2, 2);  // [N, V, 4]
-  auto row_u = uv.select(2, 0).unsqueeze(-1) * p3 - p1;
-  auto row_v = uv.select(2, 1).unsqueeze(-1) * p3 - p2;
-  auto rows = torch::stack({row_u, row_v}, 2);  // [N, V, 2, 4]
-  if (condition) rows = rows / rows.norm(2, -1, true).clamp_min(1e-12);
-  rows = rows * weight.unsqueeze(-1).unsqueeze(-1);
-  system.a = rows.reshape({n, 2 * views, 4});
+  system.a = prepared.rows.reshape({prepared.rows.size(0), -1, 4});
+  system.world_shift = prepared.shift;
+  system.world_scale = prepared.scale;
+  system.enough_views = prepared.enough;
+  system.valid = prepared.valid;
   return system;
 }
 
 torch::Tensor dlt_sii(const torch::Tensor& points, const torch::Tensor& projections,
                       const torch::Tensor& confidences, const DltOptions& options) {
-  if (options.iterations < 1) throw Error("dlt_sii: iterations must be >= 1");
-  const auto system = build_dlt_system(points, projections, confidences, options.condition);
-  const auto& a = system.a;
-  const int64_t n = a.size(0);
+  options.validate();
+  const auto prepared = prepare(points, projections, confidences, options.condition);
+  const int64_t n = prepared.rows.size(0);
+  const auto a = prepared.rows.reshape({n, -1, 4});
+  // AᵀA by one batched product (a small-matrix kernel, not a LAPACK call per point); points that
+  // cannot be triangulated get the identity so that their (masked) arithmetic stays finite.
   auto ata = torch::matmul(a.transpose(1, 2), a);
-  auto shifted = ata + options.sigma * torch::eye(4, a.options()).unsqueeze(0);
-  auto inverse = at::linalg_inv(shifted);  // B in Algorithm 1
-  // Deterministic start: in the conditioned world the subject sits near the origin, so
-  // (0, 0, 0, 1) is already close to the solution and two iterations suffice.
-  auto x = torch::zeros({n, 4, 1}, a.options());
-  x.select(1, 3).fill_(1.0);
-  for (int64_t i = 0; i < options.iterations; ++i) {
-    x = torch::matmul(inverse, x);
-    x = x / x.norm(2, 1, true);
-  }
-  return dehomogenise(system, x.squeeze(-1), points.sizes().slice(0, points.dim() - 2));
+  ata = torch::where(prepared.valid.view({n, 1, 1}), ata, torch::eye(4, a.options()));
+  // One contiguous [N] tensor per entry: the 4x4 algebra below is elementwise over points, which
+  // vectorises on CPU and GPU alike and is differentiable by autograd.
+  const auto entries = ata.reshape({n, 16}).t().contiguous();
+  const auto h = [&](int i, int j) { return entries[4 * i + j]; };
+  const double sigma = options.sigma;
+
+  // Cholesky factor L of AᵀA + σI (B = (AᵀA + σI)⁻¹ in Algorithm 1, never formed). The matrix is
+  // symmetric positive definite with eigenvalues >= σ, so no pivoting is needed.
+  const auto l00 = (h(0, 0) + sigma).sqrt();
+  const auto i00 = l00.reciprocal();
+  const auto l10 = h(1, 0) * i00, l20 = h(2, 0) * i00, l30 = h(3, 0) * i00;
+  const auto l11 = (h(1, 1) + sigma - l10 * l10).sqrt();
+  const auto i11 = l11.reciprocal();
+  const auto l21 = (h(2, 1) - l20 * l10) * i11, l31 = (h(3, 1) - l30 * l10) * i11;
+  const auto l22 = (h(2, 2) + sigma - l20 * l20 - l21 * l21).sqrt();
+  const auto i22 = l22.reciprocal();
+  const auto l32 = (h(3, 2) - l30 * l20 - l31 * l21) * i22;
+  const auto i33 = (h(3, 3) + sigma - l30 * l30 - l31 * l31 - l32 * l32).rsqrt();
+
+  using Vec4 = std::array<torch::Tensor, 4>;
+  const auto back_substitute = [&](const Vec4& y) -> Vec4 {  // Lᵀ z = y
+    const auto z3 = y[3] * i33;
+    const auto z2 = (y[2] - l32 * z3) * i22;
+    const auto z1 = (y[1] - l21 * z2 - l31 * z3) * i11;
+    const auto z0 = (y[0] - l10 * z1 - l20 * z2 - l30 * z3) * i00;
+    return {z0, z1, z2, z3};
+  };
+  const auto forward_substitute = [&](const Vec4& x) -> Vec4 {  // L y = x
+    const auto y0 = x[0] * i00;
+    const auto y1 = (x[1] - l10 * y0) * i11;
+    const auto y2 = (x[2] - l20 * y0 - l21 * y1) * i22;
+    const auto y3 = (x[3] - l30 * y0 - l31 * y1 - l32 * y2) * i33;
+    return {y0, y1, y2, y3};
+  };
+  const auto normalised = [](const Vec4& z) -> Vec4 {
+    const auto inverse_norm = (z[0] * z[0] + z[1] * z[1] + z[2] * z[2] + z[3] * z[3]).rsqrt();
+    return {z[0] * inverse_norm, z[1] * inverse_norm, z[2] * inverse_norm, z[3] * inverse_norm};
+  };
+
+  // Deterministic start x = (0, 0, 0, 1), the centroid of the rig in the normalised frame (the
+  // paper starts from a random vector). For it L y = x has y = (0, 0, 0, 1/l33): the first
+  // iteration is a back substitution alone (the factor 1/l33 goes with the normalisation).
+  const auto zeros = torch::zeros_like(l00);
+  Vec4 x = normalised(back_substitute({zeros, zeros, zeros, torch::ones_like(l00)}));
+  for (int64_t iteration = 1; iteration < options.iterations; ++iteration)
+    x = normalised(back_substitute(forward_substitute(x)));
+  return to_world(prepared, torch::stack({x[0], x[1], x[2], x[3]}, 1), points);
 }
 
 torch::Tensor dlt_svd(const torch::Tensor& points, const torch::Tensor& projections,
                       const torch::Tensor& confidences, const DltOptions& options) {
-  const auto system = build_dlt_system(points, projections, confidences, options.condition);
-  auto svd = at::linalg_svd(system.a, /*full_matrices=*/false);
-  auto x = std::get<2>(svd).select(1, 3);  // last row of Vᴴ
-  return dehomogenise(system, x, points.sizes().slice(0, points.dim() - 2));
+  const auto prepared = prepare(points, projections, confidences, options.condition);
+  const int64_t n = prepared.rows.size(0);
+  auto a = prepared.rows.reshape({n, -1, 4});
+  if (a.size(1) < 4) a = torch::cat({a, torch::zeros({n, 4 - a.size(1), 4}, a.options())}, 1);
+  // SVD's backward divides by differences of singular values: points that cannot be triangulated
+  // get a stand-in with distinct singular values (4, 3, 2, 1) so that theirs stays finite.
+  auto stand_in = torch::zeros({a.size(1), 4}, a.options());
+  stand_in.narrow(0, 0, 4).copy_(torch::diag(torch::arange(4, 0, -1, a.options())));
+  a = torch::where(prepared.valid.view({n, 1, 1}), a, stand_in);
+  const auto vh = std::get<2>(at::linalg_svd(a, /*full_matrices=*/false));
+  return to_world(prepared, vh.select(1, 3), points);
 }
 
 int64_t count_underdetermined(const torch::Tensor& confidences, int64_t views) {
   if (!confidences.defined()) return views >= 2 ? 0 : 1;
   return ((confidences > 0).sum(-1) < 2).sum().item<int64_t>();
+}
+
+torch::Tensor degenerate_cameras(const torch::Tensor& projections) {
+  if (!projections.defined() || projections.dim() < 2 || projections.size(-1) != 4 ||
+      projections.size(-2) != 3)
+    throw Error("degenerate_cameras: projections must be [..., 3, 4], got " +
+                (projections.defined() ? c10::str(projections.sizes()) : std::string("undefined")));
+  const auto m = projections.detach().narrow(-1, 0, 3);
+  const auto det = (m.select(-2, 0) * at::linalg_cross(m.select(-2, 1), m.select(-2, 2), -1)).sum(-1);
+  return singular_blocks(det, m);
 }
 
 }  // namespace mvpose::geometry
