@@ -64,25 +64,20 @@ void check_inputs(const torch::Tensor& points, const torch::Tensor& projections,
     throw Error("dlt: points, projections and confidences must be on the same device");
 }
 
-// Divisor for unit vectors: the norm along the last dim, 1 where it is 0 (zero rows stay zero
-// and, unlike a clamp or torch's norm at 0, the backward is finite everywhere).
-torch::Tensor norm_or_one(const torch::Tensor& x) {
-  const auto squared = (x * x).sum(-1, /*keepdim=*/true);
-  return torch::where(squared > 0, squared, torch::ones_like(squared)).sqrt();
-}
-
-// The length along the last dim, keepdim, 0 for a zero vector with a finite backward there.
-torch::Tensor safe_length(const torch::Tensor& x) {
-  const auto squared = (x * x).sum(-1, /*keepdim=*/true);
-  return torch::where(squared > 0, norm_or_one(x), torch::zeros_like(squared));
+// Squared length along the last dim (keepdim), clamped away from 0 so that its square root and
+// reciprocal square root are finite, and so are their backward passes, for zero vectors too.
+torch::Tensor squared_length(const torch::Tensor& x) {
+  return (x * x).sum(-1, /*keepdim=*/true).clamp_min(std::numeric_limits<float>::min());
 }
 
 // det: [...] determinants of m: [..., 3, 3] -> [...] bool. True where the block is singular to
 // working precision: |det| of m with its rows scaled to unit length (1 for a rotation,
 // cos(atan(cx/fx)) cos(atan(cy/fy)) for K R, whatever the units) at most √eps, or not finite.
 torch::Tensor singular_blocks(const torch::Tensor& det, const torch::Tensor& m) {
-  const auto unit_det = det.detach() / (m.detach() * m.detach()).sum(-1).sqrt().prod(-1);
-  return unit_det.abs().gt(sqrt_epsilon(m.scalar_type())).logical_not();
+  const double tolerance = sqrt_epsilon(m.scalar_type());
+  const auto d = det.detach();
+  const auto row_products = (m.detach() * m.detach()).sum(-1).prod(-1);
+  return (d * d).gt(tolerance * tolerance * row_products).logical_not();
 }
 
 Prepared prepare(const torch::Tensor& points, const torch::Tensor& projections,
@@ -92,20 +87,28 @@ Prepared prepare(const torch::Tensor& points, const torch::Tensor& projections,
   const int64_t views = points.size(-2);
   const int64_t n = points.numel() / (2 * views);
   const auto options = points.options();
-  const auto zero = torch::zeros({}, options);
   const auto one = torch::ones({}, options);
+  // Without confidences every view is used: the masking below is skipped (it copies P).
+  const bool weighted = confidences.defined();
 
   auto uv = points.reshape({n, views, 2});
   auto proj = projections.reshape({n, views, 3, 4}).to(type);
-  auto weight = confidences.defined() ? confidences.reshape({n, views}).to(type)
-                                      : torch::ones({n, views}, options);
-  // Unused views may hold anything (zeros, NaN for a missing camera): replace them by a harmless
-  // camera before any arithmetic, so that neither the result nor any gradient sees them.
-  const auto used = weight > 0;  // false for NaN too
-  uv = torch::where(used.unsqueeze(-1), uv, zero);
-  proj = torch::where(used.view({n, views, 1, 1}), proj, torch::eye(3, 4, options));
-  weight = torch::where(used, weight, zero);
-  const auto used_count = used.sum(1);
+  torch::Tensor weight, used, used_count;
+  if (weighted) {
+    weight = confidences.reshape({n, views}).to(type);
+    // Unused views may hold anything (zeros, NaN for a missing camera): replace them by a
+    // harmless camera before any arithmetic, so that neither the result nor any gradient sees
+    // them.
+    used = weight > 0;  // false for NaN too
+    const auto zero = torch::zeros({}, options);
+    uv = torch::where(used.unsqueeze(-1), uv, zero);
+    proj = torch::where(used.view({n, views, 1, 1}), proj, torch::eye(3, 4, options));
+    weight = torch::where(used, weight, zero);
+    used_count = used.sum(1);
+  } else {
+    used = torch::ones({n, views}, options.dtype(torch::kBool));
+    used_count = torch::full({n}, views, options.dtype(torch::kLong));
+  }
 
   Prepared out;
   out.enough = used_count >= 2;
@@ -113,42 +116,39 @@ Prepared prepare(const torch::Tensor& points, const torch::Tensor& projections,
   out.shift = torch::zeros({n, 3}, options);
   out.scale = torch::ones({n}, options);
 
-  // Rows u p³ᵀ - p¹ᵀ and v p³ᵀ - p²ᵀ (Eqs. 5-6).
-  const auto p3 = proj.select(2, 2);  // [N, V, 4]
-  auto rows = torch::stack({uv.select(2, 0).unsqueeze(-1) * p3 - proj.select(2, 0),
-                            uv.select(2, 1).unsqueeze(-1) * p3 - proj.select(2, 1)},
-                           2);  // [N, V, 2, 4]
+  // Rows u p³ᵀ - p¹ᵀ and v p³ᵀ - p²ᵀ (Eqs. 5-6), both at once: [N, V, 2, 4].
+  auto rows = uv.unsqueeze(-1) * proj.narrow(2, 2, 1) - proj.narrow(2, 0, 2);
   if (!condition) {
-    out.rows = rows * weight.view({n, views, 1, 1});
+    out.rows = weighted ? rows * weight.view({n, views, 1, 1}) : rows;
     return out;
   }
 
   // Camera centres C = -M⁻¹ p⁴ in closed form (adjugate of the 3x3 block M), no LAPACK call.
-  const double tolerance = sqrt_epsilon(type);
   const auto m = proj.narrow(3, 0, 3);  // [N, V, 3, 3]
   const auto m1 = m.select(2, 0), m2 = m.select(2, 1), m3 = m.select(2, 2);
-  const auto c23 = at::linalg_cross(m2, m3, -1);
-  const auto c31 = at::linalg_cross(m3, m1, -1);
-  const auto c12 = at::linalg_cross(m1, m2, -1);
-  const auto det = (m1 * c23).sum(-1);  // [N, V]
+  const auto adjugate = torch::stack({at::linalg_cross(m2, m3, -1), at::linalg_cross(m3, m1, -1),
+                                      at::linalg_cross(m1, m2, -1)},
+                                     -1);                                   // columns of adj(M)
+  const auto det = (m1 * adjugate.select(-1, 0)).sum(-1);                  // [N, V]
   // A used camera whose block is singular to working precision has no finite centre: its point
   // becomes NaN. Its determinant is replaced by 1 so that the arithmetic (and the backward pass
   // of every other point sharing these tensors) stays finite.
-  const auto degenerate = used & singular_blocks(det, m);
-  const auto safe_det = torch::where(degenerate, one, det).unsqueeze(-1);
-  const auto p4 = proj.select(3, 3);  // [N, V, 3]
-  const auto centres = -(p4.narrow(2, 0, 1) * c23 + p4.narrow(2, 1, 1) * c31 +
-                         p4.narrow(2, 2, 1) * c12) / safe_det;  // [N, V, 3]
+  auto degenerate = singular_blocks(det, m);
+  if (weighted) degenerate = degenerate & used;
+  const auto safe_det = torch::where(degenerate, one, det);
+  const auto centres =
+      torch::matmul(adjugate, proj.narrow(3, 3, 1)).squeeze(-1) / (-safe_det).unsqueeze(-1);
   const auto in_rig = (used & degenerate.logical_not()).to(type).unsqueeze(-1);  // [N, V, 1]
   const auto count = in_rig.sum(1).clamp_min(1);                                 // [N, 1]
   const auto centroid = (centres * in_rig).sum(1) / count;                       // [N, 3]
-  const auto offsets = centres - centroid.unsqueeze(1);
-  const auto spread = (safe_length(offsets) * in_rig).sum(1) / count;  // [N, 1]
+  const auto spread =
+      (squared_length(centres - centroid.unsqueeze(1)).sqrt() * in_rig).sum(1) / count;  // [N, 1]
   // Coincident centres leave the point on a ray, not a point: NaN as well.
-  const auto coincident =
-      spread.squeeze(1).detach().gt(tolerance * centroid.detach().norm(2, -1)).logical_not();
+  const auto coincident = spread.squeeze(1).detach()
+                              .gt(sqrt_epsilon(type) * centroid.detach().norm(2, -1))
+                              .logical_not();
   const auto scale = torch::where(coincident.unsqueeze(1), one, spread);  // [N, 1]
-  out.valid = out.enough & degenerate.any(1).logical_not() & coincident.logical_not();
+  out.valid = out.enough & (degenerate.any(1) | coincident).logical_not();
   out.shift = centroid;
   out.scale = scale.squeeze(1);
 
@@ -157,10 +157,13 @@ Prepared prepare(const torch::Tensor& points, const torch::Tensor& projections,
   rows = torch::cat({r123 * scale.view({n, 1, 1, 1}),
                      (r123 * centroid.view({n, 1, 1, 3})).sum(-1, true) + rows.narrow(3, 3, 1)},
                     3);
-  rows = rows / norm_or_one(rows);
-  const auto mean_square = (weight * weight).sum(1, true) / used_count.clamp_min(1).unsqueeze(1);
-  weight = weight / torch::where(mean_square > 0, mean_square, one).sqrt();
-  out.rows = rows * weight.view({n, views, 1, 1});
+  rows = rows * squared_length(rows).rsqrt();
+  if (weighted) {
+    const auto mean_square = (weight * weight).sum(1, true) / used_count.clamp_min(1).unsqueeze(1);
+    weight = weight * mean_square.clamp_min(std::numeric_limits<float>::min()).rsqrt();
+    rows = rows * weight.view({n, views, 1, 1});
+  }
+  out.rows = rows;
   return out;
 }
 
@@ -231,51 +234,58 @@ torch::Tensor dlt_sii(const torch::Tensor& points, const torch::Tensor& projecti
   ata = torch::where(prepared.valid.view({n, 1, 1}), ata, torch::eye(4, a.options()));
   // One contiguous [N] tensor per entry: the 4x4 algebra below is elementwise over points, which
   // vectorises on CPU and GPU alike and is differentiable by autograd.
-  const auto entries = ata.reshape({n, 16}).t().contiguous();
+  // (unbind, not indexing: its backward is one stack instead of a zero-filled copy per entry)
+  const auto entries = ata.reshape({n, 16}).t().contiguous().unbind(0);
   const auto h = [&](int i, int j) { return entries[4 * i + j]; };
   const double sigma = options.sigma;
+  // a - b c, one fused kernel.
+  const auto minus = [](const torch::Tensor& a, const torch::Tensor& b, const torch::Tensor& c) {
+    return torch::addcmul(a, b, c, -1);
+  };
 
-  // Cholesky factor L of AᵀA + σI (B = (AᵀA + σI)⁻¹ in Algorithm 1, never formed). The matrix is
-  // symmetric positive definite with eigenvalues >= σ, so no pivoting is needed.
-  const auto l00 = (h(0, 0) + sigma).sqrt();
-  const auto i00 = l00.reciprocal();
+  // Cholesky factor L of AᵀA + σI (B = (AᵀA + σI)⁻¹ in Algorithm 1, never formed); only the
+  // off-diagonal entries and the reciprocals of the diagonal are needed. The matrix is symmetric
+  // positive definite with eigenvalues >= σ, so no pivoting is needed.
+  const auto i00 = (h(0, 0) + sigma).rsqrt();
   const auto l10 = h(1, 0) * i00, l20 = h(2, 0) * i00, l30 = h(3, 0) * i00;
-  const auto l11 = (h(1, 1) + sigma - l10 * l10).sqrt();
-  const auto i11 = l11.reciprocal();
-  const auto l21 = (h(2, 1) - l20 * l10) * i11, l31 = (h(3, 1) - l30 * l10) * i11;
-  const auto l22 = (h(2, 2) + sigma - l20 * l20 - l21 * l21).sqrt();
-  const auto i22 = l22.reciprocal();
-  const auto l32 = (h(3, 2) - l30 * l20 - l31 * l21) * i22;
-  const auto i33 = (h(3, 3) + sigma - l30 * l30 - l31 * l31 - l32 * l32).rsqrt();
+  const auto i11 = minus(h(1, 1) + sigma, l10, l10).rsqrt();
+  const auto l21 = minus(h(2, 1), l20, l10) * i11, l31 = minus(h(3, 1), l30, l10) * i11;
+  const auto i22 = minus(minus(h(2, 2) + sigma, l20, l20), l21, l21).rsqrt();
+  const auto l32 = minus(minus(h(3, 2), l30, l20), l31, l21) * i22;
+  const auto i33 = minus(minus(minus(h(3, 3) + sigma, l30, l30), l31, l31), l32, l32).rsqrt();
 
   using Vec4 = std::array<torch::Tensor, 4>;
   const auto back_substitute = [&](const Vec4& y) -> Vec4 {  // Lᵀ z = y
     const auto z3 = y[3] * i33;
-    const auto z2 = (y[2] - l32 * z3) * i22;
-    const auto z1 = (y[1] - l21 * z2 - l31 * z3) * i11;
-    const auto z0 = (y[0] - l10 * z1 - l20 * z2 - l30 * z3) * i00;
+    const auto z2 = minus(y[2], l32, z3) * i22;
+    const auto z1 = minus(minus(y[1], l21, z2), l31, z3) * i11;
+    const auto z0 = minus(minus(minus(y[0], l10, z1), l20, z2), l30, z3) * i00;
     return {z0, z1, z2, z3};
   };
   const auto forward_substitute = [&](const Vec4& x) -> Vec4 {  // L y = x
     const auto y0 = x[0] * i00;
-    const auto y1 = (x[1] - l10 * y0) * i11;
-    const auto y2 = (x[2] - l20 * y0 - l21 * y1) * i22;
-    const auto y3 = (x[3] - l30 * y0 - l31 * y1 - l32 * y2) * i33;
+    const auto y1 = minus(x[1], l10, y0) * i11;
+    const auto y2 = minus(minus(x[2], l20, y0), l21, y1) * i22;
+    const auto y3 = minus(minus(minus(x[3], l30, y0), l31, y1), l32, y2) * i33;
     return {y0, y1, y2, y3};
   };
-  const auto normalised = [](const Vec4& z) -> Vec4 {
-    const auto inverse_norm = (z[0] * z[0] + z[1] * z[1] + z[2] * z[2] + z[3] * z[3]).rsqrt();
-    return {z[0] * inverse_norm, z[1] * inverse_norm, z[2] * inverse_norm, z[3] * inverse_norm};
+  const auto normalised = [](const Vec4& z) {  // [4, N] unit columns
+    const auto x = torch::stack({z[0], z[1], z[2], z[3]});
+    return x * (x * x).sum(0).rsqrt();
+  };
+  const auto unpack = [](const torch::Tensor& x) -> Vec4 {
+    const auto rows = x.unbind(0);
+    return {rows[0], rows[1], rows[2], rows[3]};
   };
 
   // Deterministic start x = (0, 0, 0, 1), the centroid of the rig in the normalised frame (the
   // paper starts from a random vector). For it L y = x has y = (0, 0, 0, 1/l33): the first
   // iteration is a back substitution alone (the factor 1/l33 goes with the normalisation).
-  const auto zeros = torch::zeros_like(l00);
-  Vec4 x = normalised(back_substitute({zeros, zeros, zeros, torch::ones_like(l00)}));
+  const auto zeros = torch::zeros_like(i00);
+  auto x = normalised(back_substitute({zeros, zeros, zeros, torch::ones_like(i00)}));
   for (int64_t iteration = 1; iteration < options.iterations; ++iteration)
-    x = normalised(back_substitute(forward_substitute(x)));
-  return to_world(prepared, torch::stack({x[0], x[1], x[2], x[3]}, 1), points);
+    x = normalised(back_substitute(forward_substitute(unpack(x))));
+  return to_world(prepared, x.t(), points);
 }
 
 torch::Tensor dlt_svd(const torch::Tensor& points, const torch::Tensor& projections,
