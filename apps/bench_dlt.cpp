@@ -20,8 +20,9 @@ void setup_bench_dlt(CLI::App& app) {
       "dlt", "Figure 3: smallest singular value, accuracy and speed of DLT-SII against SVD");
   command->add_option("--out", options->out, "Folder for the CSVs")->capture_default_str();
   command->add_option("--threads", *threads, "CPU threads (0 = all cores)")->capture_default_str();
-  command->add_option("--device", options->device,
-                      "Timing devices: cpu, cuda (CPU and CUDA) or auto (CUDA when available)")
+  command
+      ->add_option("--device", options->device,
+                   "Timing devices: cpu, cuda (CPU and CUDA) or auto (CUDA when available)")
       ->capture_default_str();
   command->add_option("--repeats", options->repeats, "Timed runs per configuration (median)")
       ->capture_default_str();

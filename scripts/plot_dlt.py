@@ -26,7 +26,8 @@ def read(folder, name, columns):
         with open(path, newline="") as f:
             rows = list(csv.DictReader(f))
     except OSError as e:
-        sys.exit(f"plot_dlt: cannot read {path}: {e.strerror} (run `mvpose bench dlt --out {folder}`)")
+        sys.exit(f"plot_dlt: cannot read {path}: {e.strerror} "
+                 f"(run `mvpose bench dlt --out {folder}` first)")
     missing = [c for c in columns if rows and c not in rows[0]]
     if not rows or missing:
         sys.exit(f"plot_dlt: {path} is empty or lacks columns {missing}")

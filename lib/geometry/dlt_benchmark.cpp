@@ -4,7 +4,6 @@
 #include <torch/torch.h>
 
 #include <Eigen/Dense>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -112,7 +111,8 @@ void noise_panels(const DltBenchmarkOptions& options, DltBenchmarkResult* result
   const auto mean_error = [&](const torch::Tensor& estimate) {
     return (estimate.to(torch::kDouble) - world).norm(2, -1).mean().item<double>();
   };
-  const int64_t levels = static_cast<int64_t>(std::floor(options.max_noise / options.noise_step + 1e-9)) + 1;
+  const int64_t levels =
+      static_cast<int64_t>(std::floor(options.max_noise / options.noise_step + 1e-9)) + 1;
   core::Progress progress("dlt noise sweep", static_cast<size_t>(levels));
   for (int64_t level = 0; level < levels; ++level) {
     DltNoiseRow row;
@@ -168,8 +168,8 @@ void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::D
     for (int64_t batch : batches) {
       const auto world = subject_points(batch);
       const auto options32 = torch::TensorOptions().dtype(torch::kFloat).device(device);
-      const auto uv = (project(world, rig) + 5 * torch::randn({batch, 4, 2}, torch::kDouble))
-                          .to(options32);
+      const auto uv =
+          (project(world, rig) + 5 * torch::randn({batch, 4, 2}, torch::kDouble)).to(options32);
       const auto proj = rig.unsqueeze(0).expand({batch, 4, 3, 4}).contiguous().to(options32);
       const auto uv_grad = uv.clone().requires_grad_();
       const auto a = build_dlt_system(uv, proj, {}, true).a;

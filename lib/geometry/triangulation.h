@@ -24,7 +24,8 @@ namespace mvpose::geometry {
 struct DltOptions {
   /// Number of shifted inverse iterations T (Algorithm 1).
   int64_t iterations = 2;
-  /// Shift σ added to the diagonal of the conditioned AᵀA (Algorithm 1); see the .cpp for its scale.
+  /// Shift σ added to the diagonal of the conditioned AᵀA (Algorithm 1); see the .cpp for its
+  /// scale.
   double sigma = 1e-3;
   /// Condition A (world normalised by the rig, unit rows, confidences normalised); see the .cpp.
   bool condition = true;

@@ -21,9 +21,9 @@ TEST(BenchDlt, CommandWritesThreePanelsAndSigmaMinIsLinearInNoise) {
                               (out.string() + ".log") + " 2>&1";
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
 
-  const auto sigma = core::CsvTable::read(
-      (out / "singular_values.csv").string(),
-      {"noise_px", "mpjpe_2d_px", "sigma_min_mean", "sigma_min_std", "fit"});
+  const auto sigma =
+      core::CsvTable::read((out / "singular_values.csv").string(),
+                           {"noise_px", "mpjpe_2d_px", "sigma_min_mean", "sigma_min_std", "fit"});
   ASSERT_EQ(sigma.rows(), 8u);  // 0, 10, ..., 70 px
   // Theorem 1: E[σ_min(A*)] grows linearly with the noise; check it from the CSV with our own
   // least-squares line, and that it starts at (numerically) zero.
@@ -51,11 +51,11 @@ TEST(BenchDlt, CommandWritesThreePanelsAndSigmaMinIsLinearInNoise) {
   ASSERT_EQ(accuracy.rows(), 8u);
   EXPECT_GT(accuracy.number(7, "svd_mm"), accuracy.number(1, "svd_mm"));
 
-  const auto timing = core::CsvTable::read(
-      (out / "timing.csv").string(),
-      {"device", "batch", "svd_forward_s", "sii_forward_s", "forward_ratio",
-       "svd_forward_backward_s", "sii_forward_backward_s", "forward_backward_ratio",
-       "svd_only_forward_s"});
+  const auto timing =
+      core::CsvTable::read((out / "timing.csv").string(),
+                           {"device", "batch", "svd_forward_s", "sii_forward_s", "forward_ratio",
+                            "svd_forward_backward_s", "sii_forward_backward_s",
+                            "forward_backward_ratio", "svd_only_forward_s"});
   ASSERT_EQ(timing.rows(), 3u);  // cpu: 1, 10, 100
   EXPECT_EQ(timing.text(0, "device"), "cpu");
   EXPECT_EQ(timing.integer(2, "batch"), 100);

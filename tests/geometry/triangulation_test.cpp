@@ -4,7 +4,6 @@
 #include <torch/torch.h>
 
 #include <Eigen/Dense>
-
 #include <cmath>
 #include <limits>
 #include <random>
@@ -300,8 +299,8 @@ TEST(DltSii, NanForUnderdeterminedPointsAndFiniteGradientsElsewhere) {
   const auto rig = proj.clone().requires_grad_();
   const auto p = rig.unsqueeze(0).expand({n, 4, 3, 4});
   auto conf = torch::ones({n, 4}, torch::kDouble);
-  conf[0].zero_();                                  // no view
-  conf[1].narrow(0, 1, 3).zero_();                  // one view
+  conf[0].zero_();                                        // no view
+  conf[1].narrow(0, 1, 3).zero_();                        // one view
   conf[2][3] = std::numeric_limits<double>::quiet_NaN();  // NaN confidence = unused, 3 views left
   for (int method = 0; method < 2; ++method) {
     const auto estimate = method == 0 ? dlt_sii(uv, p, conf) : dlt_svd(uv, p, conf);
@@ -360,9 +359,9 @@ TEST(DltSii, DeterministicBitForBit) {
   const auto proj = to_tensor(h36m_like_rig()).to(torch::kFloat);
   const auto world = box_points(257, 16);
   torch::manual_seed(17);
-  const auto uv = (project(world, proj.to(torch::kDouble)) + 30 * torch::randn({257, 4, 2},
-                                                                               torch::kDouble))
-                      .to(torch::kFloat);
+  const auto uv =
+      (project(world, proj.to(torch::kDouble)) + 30 * torch::randn({257, 4, 2}, torch::kDouble))
+          .to(torch::kFloat);
   const auto p = expand_rig(proj, 257);
   EXPECT_TRUE(torch::equal(dlt_sii(uv, p), dlt_sii(uv, p)));
   EXPECT_TRUE(torch::equal(dlt_svd(uv, p), dlt_svd(uv, p)));
