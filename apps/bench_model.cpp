@@ -1,0 +1,118 @@
+// mvpose bench model: size, FLOPs and speed of the three fusion variants (the paper's Table 4).
+
+#include <torch/torch.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "command.h"
+#include "core/device.h"
+#include "core/error.h"
+#include "models/benchmark.h"
+#include "models/multiview_pose.h"
+
+namespace mvpose::apps {
+namespace {
+
+struct BenchModelArgs {
+  ConfigArgs config;
+  std::string device = "all";
+  std::string variants = "all";
+  int64_t depth = 0;
+  int64_t size = 0;
+  int64_t threads = 0;
+  models::ModelBenchOptions bench;
+};
+
+// The `bench` parent command, shared with the other benchmarks: created by whichever registers
+// first.
+CLI::App* bench_command(CLI::App& app) {
+  const auto found =
+      app.get_subcommands([](const CLI::App* sub) { return sub->get_name() == "bench"; });
+  if (!found.empty()) return found.front();
+  auto* bench = app.add_subcommand("bench", "Benchmarks (speed is measured here, not in tests)");
+  bench->require_subcommand(1);
+  return bench;
+}
+
+std::vector<std::string> variant_names(const std::string& variants) {
+  if (variants == "all") return {"baseline", "fusion", "canonical"};
+  models::parse_fusion_kind(variants);
+  return {variants};
+}
+
+std::vector<torch::Device> devices_of(const std::string& spec) {
+  if (spec != "all") return {core::resolve_device(spec)};
+  std::vector<torch::Device> devices{torch::kCPU};
+  if (torch::cuda::is_available()) devices.emplace_back(torch::kCUDA, 0);
+  return devices;
+}
+
+void run(const BenchModelArgs& args) {
+  core::Schema schema;
+  models::declare_model_options(schema, "model");
+  auto config = core::Config::resolve(schema);
+  if (!resolve_config(schema, args.config, &config)) return;
+  if (args.depth > 0) config.set("model.backbone.depth", std::to_string(args.depth), "--depth");
+  if (args.size > 0) config.set("model.input_size", std::to_string(args.size), "--size");
+  config.set("model.views", std::to_string(args.bench.views), "--views");
+  core::set_threads(args.threads);
+  auto options = models::model_options_from(config, "model");
+
+  std::printf(
+      "ResNet-%ld encoder, %ld px crops, %ld views per frame, throughput batch %ld, "
+      "median of %ld\n",
+      static_cast<long>(options.backbone.depth), static_cast<long>(options.input_size),
+      static_cast<long>(args.bench.views), static_cast<long>(args.bench.batch),
+      static_cast<long>(args.bench.repeats));
+  for (const auto& device : devices_of(args.device)) {
+    std::printf("\ndevice %s%s\n", device.str().c_str(),
+                device.is_cpu()
+                    ? (" (" + std::to_string(at::get_num_threads()) + " threads)").c_str()
+                    : "");
+    std::printf("%-10s %12s %9s %12s %12s %12s %10s %12s\n", "variant", "parameters", "MiB",
+                "GFLOP/frame", "s/frame", "frames/s", "GFLOP/s", "encoder s");
+    for (const auto& name : variant_names(args.variants)) {
+      options.fusion.kind = models::parse_fusion_kind(name);
+      const auto r = models::benchmark_model(options, device, args.bench);
+      std::printf("%-10s %12ld %9.1f %12.2f %12.4f %12.2f %10.1f %12.4f\n", name.c_str(),
+                  static_cast<long>(r.parameters), r.megabytes, 2e-9 * r.macs_per_frame,
+                  r.frame_seconds, r.frames_per_second(args.bench.batch),
+                  1e-9 * r.flops_per_second(), r.encoder_seconds);
+    }
+  }
+  std::printf(
+      "\npaper, Table 4 (ResNet-152, 256 px, Pascal TITAN X): baseline 244 MB, canonical "
+      "251 MB, 0.04 s per 4-view frame\n"
+      "(FLOPs = 2 x multiply-accumulates of every convolution; \"encoder s\" is the "
+      "encoder alone on one frame's crops)\n");
+}
+
+void setup(CLI::App& app) {
+  auto args = std::make_shared<BenchModelArgs>();
+  auto* command = bench_command(app)->add_subcommand(
+      "model", "Model size, FLOPs, latency and throughput per fusion variant (paper Table 4)");
+  add_config_options(command, args->config);
+  command->add_option("--device", args->device, "all (CPU, and CUDA if present)|cpu|cuda|cuda:N")
+      ->capture_default_str();
+  command->add_option("--variants", args->variants, "all|baseline|fusion|canonical")
+      ->capture_default_str();
+  command->add_option("--depth", args->depth, "override model.backbone.depth (e.g. 18)");
+  command->add_option("--size", args->size, "override model.input_size (e.g. 128)");
+  command->add_option("--views", args->bench.views, "views per frame")->capture_default_str();
+  command->add_option("--batch", args->bench.batch, "frames per batch for the throughput")
+      ->capture_default_str();
+  command->add_option("--repeats", args->bench.repeats, "timed passes per measurement")
+      ->capture_default_str();
+  command->add_option("--threads", args->threads, "CPU threads (0: all cores)")
+      ->capture_default_str();
+  command->callback([args] { run(*args); });
+}
+
+const bool registered = register_command(80, setup);
+
+}  // namespace
+}  // namespace mvpose::apps

@@ -1,0 +1,70 @@
+#include "models/decoder.h"
+
+#include <torch/nn/functional/activation.h>
+#include <torch/nn/init.h>
+
+#include <string>
+
+#include "core/error.h"
+#include "models/macs.h"
+
+namespace mvpose::models {
+namespace {
+
+torch::nn::ConvTranspose2d up2(int64_t in, int64_t out, int64_t kernel) {
+  // Output size (h - 1)·2 - 2·padding + kernel + output_padding = 2h for both kernels.
+  return torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(in, out, kernel)
+                                        .stride(2)
+                                        .padding(1)
+                                        .output_padding(kernel == 3 ? 1 : 0)
+                                        .bias(false));
+}
+
+}  // namespace
+
+void DecoderOptions::validate() const {
+  if (kernel != 3 && kernel != 4)
+    throw Error("model.decoder.kernel: must be 3 or 4, got " + std::to_string(kernel));
+  if (channels < 1) throw Error("model.decoder.channels: must be positive");
+  if (joints < 1) throw Error("model.joints: must be positive, got " + std::to_string(joints));
+  if (in_channels < 1) throw Error("decoder: in_channels must be positive");
+}
+
+DecoderImpl::DecoderImpl(const DecoderOptions& options) : options_(options) {
+  options_.validate();
+  const int64_t c = options_.channels;
+  deconv1 = register_module("deconv1", up2(options_.in_channels, c, options_.kernel));
+  bn1 = register_module("bn1", torch::nn::BatchNorm2d(c));
+  deconv2 = register_module("deconv2", up2(c, c, options_.kernel));
+  bn2 = register_module("bn2", torch::nn::BatchNorm2d(c));
+  deconv3 = register_module("deconv3", up2(c, c, options_.kernel));
+  bn3 = register_module("bn3", torch::nn::BatchNorm2d(c));
+  final_layer = register_module("final_layer",
+                                torch::nn::Conv2d(torch::nn::Conv2dOptions(c, options_.joints, 1)));
+  // Small initial weights (as the "simple baselines" decoder): heatmaps start nearly flat.
+  for (auto* weight : {&deconv1->weight, &deconv2->weight, &deconv3->weight, &final_layer->weight})
+    torch::nn::init::normal_(*weight, 0.0, 1e-3);
+  torch::nn::init::zeros_(final_layer->bias);
+}
+
+torch::Tensor DecoderImpl::forward(const torch::Tensor& features) {
+  namespace F = torch::nn::functional;
+  auto x = F::relu(bn1(deconv1(features)));
+  x = F::relu(bn2(deconv2(x)));
+  x = F::relu(bn3(deconv3(x)));
+  return final_layer(x);
+}
+
+int64_t DecoderImpl::macs(int64_t h, int64_t w) const {
+  int64_t total = 0;
+  for (const auto* deconv : {&deconv1, &deconv2, &deconv3}) {
+    int64_t oh = 0, ow = 0;
+    total += conv_transpose2d_macs(*deconv, h, w, &oh, &ow);
+    h = oh;
+    w = ow;
+  }
+  int64_t oh = 0, ow = 0;
+  return total + conv2d_macs(final_layer, h, w, &oh, &ow);
+}
+
+}  // namespace mvpose::models

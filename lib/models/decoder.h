@@ -1,0 +1,51 @@
+#pragma once
+
+// The shared decoder d (supplementary, "Architectures"): three stride-2 transposed convolutions
+// with BatchNorm and ReLU (2048 -> 256 -> 256 -> 256; 8x8 -> 64x64 at 256 px), then a 1x1
+// convolution to K heatmaps. (The main text says four transposed layers; the supplementary lists
+// three, and three are what take 8x8 to the stated 64x64.)
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/batchnorm.h>
+#include <torch/nn/modules/conv.h>
+#include <torch/nn/pimpl.h>
+
+#include <cstdint>
+
+namespace mvpose::models {
+
+struct DecoderOptions {
+  /// Input channels (the encoder's: 2048, or 512 for ResNet-18/34).
+  int64_t in_channels = 2048;
+  /// Width of the transposed convolutions.
+  int64_t channels = 256;
+  /// Number of heatmaps K (joints).
+  int64_t joints = 17;
+  /// Kernel of the transposed convolutions, 3 or 4 (the paper does not say). 3 (padding 1,
+  /// output padding 1) by default: with it ResNet-152 + decoder has the paper's Table 4 size
+  /// (244 MB); 4 (padding 1) is the "simple baselines" decoder.
+  int64_t kernel = 3;
+
+  /// Throws mvpose::Error naming the model.decoder.* key that is wrong.
+  void validate() const;
+};
+
+class DecoderImpl : public torch::nn::Module {
+ public:
+  explicit DecoderImpl(const DecoderOptions& options = {});
+  // features: [N, in_channels, h, w] -> heatmaps [N, joints, 8h, 8w]
+  torch::Tensor forward(const torch::Tensor& features);
+  /// Multiply-accumulates for one h x w feature map.
+  int64_t macs(int64_t h, int64_t w) const;
+  const DecoderOptions& options() const { return options_; }
+
+  torch::nn::ConvTranspose2d deconv1{nullptr}, deconv2{nullptr}, deconv3{nullptr};
+  torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr}, bn3{nullptr};
+  torch::nn::Conv2d final_layer{nullptr};
+
+ private:
+  DecoderOptions options_;
+};
+TORCH_MODULE(Decoder);
+
+}  // namespace mvpose::models

@@ -1,0 +1,79 @@
+#pragma once
+
+// models::MultiViewPose: the whole network of Remelli et al. 2020 (Fig. 2): shared encoder ->
+// fusion (baseline | fusion | canonical) -> shared decoder -> soft-argmax -> DLT-SII.
+
+#include <torch/nn/module.h>
+#include <torch/nn/pimpl.h>
+
+#include <cstdint>
+#include <string>
+
+#include "core/config.h"
+#include "geometry/triangulation.h"
+#include "models/decoder.h"
+#include "models/fusion.h"
+#include "models/resnet.h"
+#include "models/soft_argmax.h"
+
+namespace mvpose::models {
+
+struct ModelOptions {
+  /// The encoder (feature channels follow from its depth).
+  ResNetOptions backbone;
+  /// The fusion module; its feature_channels are set from the backbone.
+  FusionOptions fusion;
+  /// The decoder; its in_channels and joints are set from the backbone and `joints`.
+  DecoderOptions decoder;
+  /// Turning heatmaps into 2D joints.
+  SoftArgmaxOptions soft_argmax;
+  /// Number of joints K.
+  int64_t joints = 17;
+  /// Side of the square input crops in pixels (a multiple of 32: the encoder's output stride).
+  int64_t input_size = 256;
+  /// Weight each view's two DLT rows by the heatmap confidence as well as the validity mask.
+  bool heatmap_confidence = false;
+  /// The triangulation layer.
+  geometry::DltOptions dlt;
+
+  /// Throws mvpose::Error naming the model.* key that is wrong.
+  void validate() const;
+};
+
+/// Declares the model.* options (backbone, fusion, FTL, decoder, soft-argmax, sizes).
+void declare_model_options(core::Schema& schema, const std::string& prefix);
+ModelOptions model_options_from(const core::Config& config, const std::string& prefix);
+
+struct ModelOutput {
+  torch::Tensor heatmaps;   ///< [B, V, K, h, w] raw heatmaps, h = H / 4
+  torch::Tensor joints_2d;  ///< [B, V, K, 2] crop pixels of the input images
+  torch::Tensor joints_3d;  ///< [B, K, 3] world units of proj; NaN with fewer than 2 valid views
+  torch::Tensor p3d;        ///< [B, Cw, H / 32, W / 32] canonical only (undefined otherwise)
+};
+
+class MultiViewPoseImpl : public torch::nn::Module {
+ public:
+  explicit MultiViewPoseImpl(ModelOptions options = {});
+  // images: [B, V, 3, H, W] ImageNet-normalised; proj: [B, V, 3, 4] P = K [R | t] in crop pixels
+  // of these images; valid: [B, V] bool (false: the view is missing and ignored).
+  ModelOutput forward(const torch::Tensor& images, const torch::Tensor& proj,
+                      const torch::Tensor& valid);
+  /// Canonical only: p3d [B, Cw, h, w] seen by cameras proj [B, V', 3, 4] (any cameras, crop
+  /// pixels of H = 32h crops) -> joints_2d [B, V', K, 2] in those crops.
+  torch::Tensor decode(const torch::Tensor& p3d, const torch::Tensor& proj);
+  /// Multiply-accumulates of all convolutions for one set of `views` size x size crops.
+  int64_t macs(int64_t views, int64_t size) const;
+  const ModelOptions& options() const { return options_; }
+
+  ResNet encoder{nullptr};
+  Fusion fusion{nullptr};
+  Decoder decoder{nullptr};
+
+ private:
+  // features: [B, V, F, h, w] -> heatmaps [B, V, K, 8h, 8w], joints [B, V, K, 2], conf [B, V, K]
+  void decode_features(const torch::Tensor& features, ModelOutput* out, torch::Tensor* confidence);
+  ModelOptions options_;
+};
+TORCH_MODULE(MultiViewPose);
+
+}  // namespace mvpose::models

@@ -1,0 +1,268 @@
+#include "models/resnet.h"
+
+#include <torch/nn/functional/activation.h>
+#include <torch/nn/functional/pooling.h>
+#include <torch/nn/init.h>
+#include <torch/serialize.h>
+
+#include <fstream>
+#include <iterator>
+#include <map>
+
+#include "core/error.h"
+#include "models/macs.h"
+
+namespace mvpose::models {
+namespace {
+
+namespace F = torch::nn::functional;
+
+torch::nn::Conv2d conv(int64_t in, int64_t out, int64_t kernel, int64_t stride) {
+  return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, kernel)
+                               .stride(stride)
+                               .padding((kernel - 1) / 2)
+                               .bias(false));
+}
+
+// torchvision's downsample shortcut: a strided 1x1 conv and a BatchNorm, registered as
+// downsample.0 / downsample.1, only where the block changes resolution or width.
+torch::nn::Sequential make_downsample(int64_t in, int64_t out, int64_t stride) {
+  if (stride == 1 && in == out) return nullptr;
+  return torch::nn::Sequential(conv(in, out, 1, stride), torch::nn::BatchNorm2d(out));
+}
+
+int64_t downsample_macs(const torch::nn::Sequential& downsample, int64_t h, int64_t w) {
+  if (downsample.is_empty()) return 0;
+  int64_t oh = 0, ow = 0;
+  return conv2d_macs(torch::nn::Conv2d(downsample->ptr<torch::nn::Conv2dImpl>(0)), h, w, &oh, &ow);
+}
+
+struct DepthSpec {
+  bool bottleneck;
+  std::vector<int64_t> blocks;
+};
+
+DepthSpec depth_spec(int64_t depth) {
+  switch (depth) {
+    case 18:
+      return {false, {2, 2, 2, 2}};
+    case 34:
+      return {false, {3, 4, 6, 3}};
+    case 50:
+      return {true, {3, 4, 6, 3}};
+    case 101:
+      return {true, {3, 4, 23, 3}};
+    case 152:
+      return {true, {3, 8, 36, 3}};
+    default:
+      throw Error("model.backbone.depth: unknown ResNet depth " + std::to_string(depth) +
+                  " (use 18, 34, 50, 101 or 152)");
+  }
+}
+
+}  // namespace
+
+void ResNetOptions::validate() const { depth_spec(depth); }
+
+void declare_resnet_options(core::Schema& schema, const std::string& prefix) {
+  schema.add_int(prefix + ".depth", 152, "ResNet depth: 18|34|50|101|152 (paper: 152)")
+      .add_string(prefix + ".weights", "",
+                  "state dict from scripts/export_torchvision_weights.py; empty: random init")
+      .add_bool(prefix + ".frozen_bn", false, "keep the encoder's BatchNorm in eval mode");
+}
+
+ResNetOptions resnet_options_from(const core::Config& config, const std::string& prefix) {
+  ResNetOptions options;
+  options.depth = config.get_int(prefix + ".depth");
+  options.weights = config.get_string(prefix + ".weights");
+  options.frozen_bn = config.get_bool(prefix + ".frozen_bn");
+  options.validate();
+  return options;
+}
+
+BasicBlockImpl::BasicBlockImpl(int64_t in_channels, int64_t planes, int64_t stride) {
+  conv1 = register_module("conv1", conv(in_channels, planes, 3, stride));
+  bn1 = register_module("bn1", torch::nn::BatchNorm2d(planes));
+  conv2 = register_module("conv2", conv(planes, planes, 3, 1));
+  bn2 = register_module("bn2", torch::nn::BatchNorm2d(planes));
+  downsample = make_downsample(in_channels, planes * kExpansion, stride);
+  if (!downsample.is_empty()) register_module("downsample", downsample);
+}
+
+torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
+  auto y = F::relu(bn1(conv1(x)));
+  y = bn2(conv2(y));
+  return F::relu(y + (downsample.is_empty() ? x : downsample->forward(x)));
+}
+
+int64_t BasicBlockImpl::macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const {
+  int64_t h1 = 0, w1 = 0;
+  int64_t total = conv2d_macs(conv1, h, w, &h1, &w1);
+  total += conv2d_macs(conv2, h1, w1, out_h, out_w);
+  return total + downsample_macs(downsample, h, w);
+}
+
+BottleneckImpl::BottleneckImpl(int64_t in_channels, int64_t planes, int64_t stride) {
+  conv1 = register_module("conv1", conv(in_channels, planes, 1, 1));
+  bn1 = register_module("bn1", torch::nn::BatchNorm2d(planes));
+  conv2 = register_module("conv2", conv(planes, planes, 3, stride));
+  bn2 = register_module("bn2", torch::nn::BatchNorm2d(planes));
+  conv3 = register_module("conv3", conv(planes, planes * kExpansion, 1, 1));
+  bn3 = register_module("bn3", torch::nn::BatchNorm2d(planes * kExpansion));
+  downsample = make_downsample(in_channels, planes * kExpansion, stride);
+  if (!downsample.is_empty()) register_module("downsample", downsample);
+}
+
+torch::Tensor BottleneckImpl::forward(const torch::Tensor& x) {
+  auto y = F::relu(bn1(conv1(x)));
+  y = F::relu(bn2(conv2(y)));
+  y = bn3(conv3(y));
+  return F::relu(y + (downsample.is_empty() ? x : downsample->forward(x)));
+}
+
+int64_t BottleneckImpl::macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const {
+  int64_t h1 = 0, w1 = 0, h2 = 0, w2 = 0;
+  int64_t total = conv2d_macs(conv1, h, w, &h1, &w1);
+  total += conv2d_macs(conv2, h1, w1, &h2, &w2);
+  total += conv2d_macs(conv3, h2, w2, out_h, out_w);
+  return total + downsample_macs(downsample, h, w);
+}
+
+ResNetImpl::ResNetImpl(const ResNetOptions& options) : options_(options) {
+  const DepthSpec spec = depth_spec(options.depth);
+  conv1 = register_module("conv1", conv(3, 64, 7, 2));
+  bn1 = register_module("bn1", torch::nn::BatchNorm2d(64));
+  const int64_t expansion =
+      spec.bottleneck ? BottleneckImpl::kExpansion : BasicBlockImpl::kExpansion;
+  int64_t in_channels = 64;
+  torch::nn::Sequential* layers[] = {&layer1, &layer2, &layer3, &layer4};
+  for (int64_t stage = 0; stage < 4; ++stage) {
+    const int64_t planes = int64_t{64} << stage;
+    torch::nn::Sequential layer;
+    for (int64_t block = 0; block < spec.blocks[stage]; ++block) {
+      const int64_t stride = (stage > 0 && block == 0) ? 2 : 1;
+      if (spec.bottleneck) {
+        layer->push_back(Bottleneck(in_channels, planes, stride));
+      } else {
+        layer->push_back(BasicBlock(in_channels, planes, stride));
+      }
+      in_channels = planes * expansion;
+    }
+    *layers[stage] = register_module("layer" + std::to_string(stage + 1), layer);
+  }
+  out_channels_ = in_channels;
+
+  // torchvision's initialisation, so that a randomly initialised encoder behaves like theirs.
+  for (auto& module : modules(/*include_self=*/false)) {
+    if (auto* c = module->as<torch::nn::Conv2dImpl>()) {
+      torch::nn::init::kaiming_normal_(c->weight, 0.0, torch::kFanOut, torch::kReLU);
+    } else if (auto* b = module->as<torch::nn::BatchNorm2dImpl>()) {
+      torch::nn::init::ones_(b->weight);
+      torch::nn::init::zeros_(b->bias);
+    }
+  }
+  // An encoder loaded from torchvision carries no classifier: fc.* is skipped on purpose.
+  if (!options.weights.empty()) load_state_dict(*this, options.weights, {"fc."});
+  train(is_training());
+}
+
+torch::Tensor ResNetImpl::forward(const torch::Tensor& images) {
+  if (images.dim() != 4 || images.size(1) != 3)
+    throw Error("ResNet: images must be [N, 3, H, W], got " + c10::str(images.sizes()));
+  auto x = F::relu(bn1(conv1(images)));
+  x = F::max_pool2d(x, F::MaxPool2dFuncOptions(3).stride(2).padding(1));
+  return layer4->forward(layer3->forward(layer2->forward(layer1->forward(x))));
+}
+
+int64_t ResNetImpl::macs(int64_t h, int64_t w) const {
+  int64_t oh = 0, ow = 0;
+  int64_t total = conv2d_macs(conv1, h, w, &oh, &ow);
+  // Max pooling (3x3, stride 2, padding 1) halves the size, rounding up.
+  h = (oh + 1) / 2;
+  w = (ow + 1) / 2;
+  for (const auto* layer : {&layer1, &layer2, &layer3, &layer4}) {
+    for (const auto& block : (*layer)->children()) {
+      if (const auto* basic = block->as<BasicBlockImpl>()) {
+        total += basic->macs(h, w, &oh, &ow);
+      } else {
+        total += block->as<BottleneckImpl>()->macs(h, w, &oh, &ow);
+      }
+      h = oh;
+      w = ow;
+    }
+  }
+  return total;
+}
+
+void ResNetImpl::train(bool on) {
+  torch::nn::Module::train(on);
+  if (!options_.frozen_bn) return;
+  for (auto& module : modules(/*include_self=*/false))
+    if (module->as<torch::nn::BatchNorm2dImpl>()) module->eval();
+}
+
+std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file)
+    throw Error("weights file not found or unreadable: " + path +
+                " (write one with scripts/export_torchvision_weights.py)");
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(file)),
+                                std::istreambuf_iterator<char>());
+  torch::IValue loaded;
+  try {
+    loaded = torch::pickle_load(bytes);
+  } catch (const c10::Error& e) {
+    throw Error(path + ": not a dict saved by torch.save in the zip format (" +
+                e.what_without_backtrace() +
+                "); write it with scripts/export_torchvision_weights.py");
+  }
+  if (!loaded.isGenericDict())
+    throw Error(path + ": expected a dict of name -> tensor, got " + loaded.tagKind());
+  std::map<std::string, torch::Tensor> entries;
+  for (const auto& item : loaded.toGenericDict()) {
+    if (!item.key().isString() || !item.value().isTensor())
+      throw Error(path + ": expected a dict of name -> tensor; an entry is " +
+                  item.key().tagKind() + " -> " + item.value().tagKind());
+    entries[item.key().toStringRef()] = item.value().toTensor();
+  }
+  return entries;
+}
+
+void load_state_dict(torch::nn::Module& module, const std::string& path,
+                     const std::vector<std::string>& ignored_prefixes) {
+  const auto entries = read_tensor_dict(path);
+  auto ignored = [&](const std::string& name) {
+    for (const auto& prefix : ignored_prefixes)
+      if (name.compare(0, prefix.size(), prefix) == 0) return true;
+    return false;
+  };
+  // Parameters then buffers, each in module order, so the first problem named is the first one
+  // a reader meets in the network.
+  std::vector<std::pair<std::string, torch::Tensor>> targets;
+  for (const auto& item : module.named_parameters()) targets.emplace_back(item.key(), item.value());
+  for (const auto& item : module.named_buffers()) targets.emplace_back(item.key(), item.value());
+  for (const auto& [name, target] : targets) {
+    const auto it = entries.find(name);
+    if (it == entries.end())
+      throw Error(path + ": missing '" + name + "' " + c10::str(target.sizes()) +
+                  " (was it exported from a network of the same depth?)");
+    if (it->second.sizes() != target.sizes())
+      throw Error(path + ": '" + name + "' has shape " + c10::str(it->second.sizes()) +
+                  ", the model expects " + c10::str(target.sizes()));
+    if (it->second.scalar_type() != target.scalar_type())
+      throw Error(path + ": '" + name + "' has dtype " +
+                  std::string(c10::toString(it->second.scalar_type())) + ", the model expects " +
+                  c10::toString(target.scalar_type()));
+  }
+  std::map<std::string, bool> known;
+  for (const auto& [name, target] : targets) known[name] = true;
+  for (const auto& [name, value] : entries)
+    if (!known.count(name) && !ignored(name))
+      throw Error(path + ": unexpected '" + name + "' " + c10::str(value.sizes()) +
+                  " (the model has no such parameter or buffer)");
+
+  torch::NoGradGuard no_grad;
+  for (auto& [name, target] : targets) target.copy_(entries.at(name));
+}
+
+}  // namespace mvpose::models

@@ -1,0 +1,109 @@
+#pragma once
+
+// The encoder: a ResNet (He et al. 2016) whose module tree and parameter/buffer names are
+// torchvision's resnet18/34/50/101/152 exactly (conv1, bn1, layer1..layer4, each a Sequential of
+// BasicBlock or Bottleneck with conv1/bn1/conv2/bn2[/conv3/bn3] and downsample.0/.1), so that a
+// state dict exported from torchvision loads one to one. The classifier (avgpool, fc) is left out:
+// the paper's encoder ends at layer4, output stride 32 (256x256 crops -> 2048 x 8 x 8 for the
+// bottleneck depths, 512 x 8 x 8 for 18/34).
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/batchnorm.h>
+#include <torch/nn/modules/container/sequential.h>
+#include <torch/nn/modules/conv.h>
+#include <torch/nn/pimpl.h>
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+
+namespace mvpose::models {
+
+struct ResNetOptions {
+  /// 18, 34 (BasicBlock) or 50, 101, 152 (Bottleneck).
+  int64_t depth = 152;
+  /// State dict written by scripts/export_torchvision_weights.py; empty: random initialisation.
+  std::string weights;
+  /// Keep every BatchNorm in eval mode (running statistics frozen, batch statistics unused) even
+  /// when the model trains: small multi-view batches give noisy batch statistics.
+  bool frozen_bn = false;
+
+  /// Throws mvpose::Error for an unknown depth.
+  void validate() const;
+};
+
+/// Declares `<prefix>.depth`, `<prefix>.weights`, `<prefix>.frozen_bn`.
+void declare_resnet_options(core::Schema& schema, const std::string& prefix);
+ResNetOptions resnet_options_from(const core::Config& config, const std::string& prefix);
+
+/// torchvision's BasicBlock (ResNet-18/34): two 3x3 convolutions and an identity shortcut.
+class BasicBlockImpl : public torch::nn::Module {
+ public:
+  static constexpr int64_t kExpansion = 1;
+  BasicBlockImpl(int64_t in_channels, int64_t planes, int64_t stride);
+  // x: [N, in_channels, H, W] -> [N, planes, H / stride, W / stride]
+  torch::Tensor forward(const torch::Tensor& x);
+  /// Multiply-accumulates for one image of h x w pixels at the block input; sets *out_h, *out_w.
+  int64_t macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const;
+
+  torch::nn::Conv2d conv1{nullptr}, conv2{nullptr};
+  torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr};
+  torch::nn::Sequential downsample{nullptr};
+};
+TORCH_MODULE(BasicBlock);
+
+/// torchvision's Bottleneck (ResNet-50/101/152, "v1.5": the stride sits on the 3x3 conv).
+class BottleneckImpl : public torch::nn::Module {
+ public:
+  static constexpr int64_t kExpansion = 4;
+  BottleneckImpl(int64_t in_channels, int64_t planes, int64_t stride);
+  // x: [N, in_channels, H, W] -> [N, 4 planes, H / stride, W / stride]
+  torch::Tensor forward(const torch::Tensor& x);
+  int64_t macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const;
+
+  torch::nn::Conv2d conv1{nullptr}, conv2{nullptr}, conv3{nullptr};
+  torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr}, bn3{nullptr};
+  torch::nn::Sequential downsample{nullptr};
+};
+TORCH_MODULE(Bottleneck);
+
+class ResNetImpl : public torch::nn::Module {
+ public:
+  /// Builds the network, initialised as torchvision does, then loads `options.weights` if set.
+  explicit ResNetImpl(const ResNetOptions& options = {});
+  // images: [N, 3, H, W] (ImageNet-normalised) -> [N, out_channels(), H / 32, W / 32]
+  torch::Tensor forward(const torch::Tensor& images);
+  /// 512 for depths 18/34, 2048 for 50/101/152.
+  int64_t out_channels() const { return out_channels_; }
+  /// Multiply-accumulates of convolutions for one h x w image (counted from the module shapes).
+  int64_t macs(int64_t h, int64_t w) const;
+  /// Keeps BatchNorm in eval mode when options.frozen_bn is set.
+  void train(bool on = true) override;
+  const ResNetOptions& options() const { return options_; }
+
+  torch::nn::Conv2d conv1{nullptr};
+  torch::nn::BatchNorm2d bn1{nullptr};
+  torch::nn::Sequential layer1{nullptr}, layer2{nullptr}, layer3{nullptr}, layer4{nullptr};
+
+ private:
+  ResNetOptions options_;
+  int64_t out_channels_ = 0;
+};
+TORCH_MODULE(ResNet);
+
+/// Reads a dict of name -> tensor saved by Python `torch.save` in the zip format (what
+/// scripts/export_torchvision_weights.py writes). Throws mvpose::Error naming the file otherwise.
+std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path);
+
+/// Loads a state dict file (a dict of name -> tensor, saved by Python `torch.save` in the zip
+/// format, as scripts/export_torchvision_weights.py writes it) into `module`. Every parameter and
+/// buffer must be present with the same shape and dtype and the file must hold nothing else
+/// (keys starting with one of `ignored_prefixes` excepted); otherwise throws mvpose::Error naming
+/// the file and the first missing, unexpected or mismatched entry.
+void load_state_dict(torch::nn::Module& module, const std::string& path,
+                     const std::vector<std::string>& ignored_prefixes = {});
+
+}  // namespace mvpose::models

@@ -1,0 +1,40 @@
+#pragma once
+
+// Soft-argmax: the expected position under each heatmap (the paper's Eq. 4, integration over the
+// heatmap), in crop pixel coordinates of the input image. Pixel centres sit at integer
+// coordinates (geometry/camera.h): heatmap cell j of h cells for an H-pixel input (stride
+// s = H / h) covers input pixels [j s - 0.5, (j + 1) s - 0.5], so its centre is (j + 0.5) s - 0.5.
+
+#include <torch/types.h>
+
+#include <cstdint>
+#include <string>
+
+namespace mvpose::models {
+
+enum class HeatmapNormalisation {
+  /// Spatial softmax of beta x heatmap.
+  kSoftmax,
+  /// ReLU of the heatmap divided by its sum (Eq. 4 on the rectified heatmap).
+  kRelu,
+};
+
+HeatmapNormalisation parse_heatmap_normalisation(const std::string& name);  ///< softmax | relu
+
+struct SoftArgmaxOptions {
+  /// How a heatmap becomes a distribution over its cells.
+  HeatmapNormalisation normalisation = HeatmapNormalisation::kSoftmax;
+  /// Softmax multiplier β (the algebraic-triangulation peer uses 100).
+  double beta = 100.0;
+};
+
+struct SoftArgmaxResult {
+  torch::Tensor joints;      ///< [N, K, 2] (x, y) crop pixels of the input image
+  torch::Tensor confidence;  ///< [N, K] largest cell probability, in (0, 1]
+};
+
+// heatmaps: [N, K, h, w]; input_height/width: pixels of the image the heatmaps were made from
+SoftArgmaxResult soft_argmax(const torch::Tensor& heatmaps, int64_t input_height,
+                             int64_t input_width, const SoftArgmaxOptions& options = {});
+
+}  // namespace mvpose::models
