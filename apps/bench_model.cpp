@@ -82,6 +82,7 @@ void run(const BenchModelArgs& args) {
                   static_cast<long>(r.parameters), r.megabytes, 2e-9 * r.macs_per_frame,
                   r.frame_seconds, r.frames_per_second(args.bench.batch),
                   1e-9 * r.flops_per_second(), r.encoder_seconds);
+      std::fflush(stdout);  // rows appear as they are measured (a ResNet-152 row takes minutes)
     }
   }
   std::printf(

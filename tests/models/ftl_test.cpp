@@ -103,7 +103,8 @@ TEST(Ftl, LayoutsCutPointsFromChannelsOrFromTheFlattenedMap) {
   // A map of C = 3 channels over 1 x 2 positions, value = 10 c + s; the matrix sums a point's
   // coordinates into its first one, so the output reveals which values formed each point.
   const auto x = torch::tensor({0.0, 1.0, 10.0, 11.0, 20.0, 21.0}, kF64).view({1, 3, 1, 2});
-  const auto sum_first = torch::tensor({1.0, 1.0, 1.0, 0, 1, 0, 0, 0, 1}, kF64).view({1, 3, 3});
+  const auto sum_first =
+      torch::tensor({1.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}, kF64).view({1, 3, 3});
   // Per position: points (0, 10, 20) and (1, 11, 21).
   const auto per_position = ftl_apply(x, sum_first, FtlLayout::kPerPosition);
   EXPECT_DOUBLE_EQ(per_position[0][0][0][0].item<double>(), 30.0);

@@ -59,8 +59,9 @@ TEST(MultiViewPose, OutputShapesForEachVariant) {
     EXPECT_EQ(out.joints_3d.sizes(), torch::IntArrayRef({2, kJoints, 3}));
     EXPECT_TRUE(torch::isfinite(out.joints_3d).all().item<bool>());
     EXPECT_EQ(out.p3d.defined(), kind == FusionKind::kCanonical);
-    if (kind == FusionKind::kCanonical)
+    if (kind == FusionKind::kCanonical) {
       EXPECT_EQ(out.p3d.sizes(), torch::IntArrayRef({2, 12, 2, 2}));
+    }
   }
 }
 
@@ -108,8 +109,9 @@ TEST(MultiViewPose, A3dLossReachesTheFirstEncoderConvInEveryVariant) {
     ASSERT_TRUE(grad.defined());
     EXPECT_TRUE(torch::isfinite(grad).all().item<bool>());
     EXPECT_GT(grad.abs().sum().item<double>(), 0.0);
-    if (kind != FusionKind::kBaseline)
+    if (kind != FusionKind::kBaseline) {
       EXPECT_GT(model->fusion->fuse1->weight.grad().abs().sum().item<double>(), 0.0);
+    }
   }
 }
 

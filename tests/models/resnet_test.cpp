@@ -162,7 +162,7 @@ TEST(ResNet, LoadingNamesTheFirstMissingUnexpectedOrMismatchedEntry) {
   for (const auto& b : net->named_buffers()) full.insert(b.key(), b.value().clone());
 
   auto missing = full.copy();
-  missing.erase("layer3.1.bn2.bias");
+  ASSERT_EQ(missing.erase("layer3.1.bn2.bias"), 1u);
   EXPECT_NE(error_of([&] {
               load_state_dict(*net, save("missing.pt", missing));
             }).find("missing 'layer3.1.bn2.bias'"),
