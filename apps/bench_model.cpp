@@ -78,7 +78,7 @@ void run(const BenchModelArgs& args) {
     for (const auto& name : variant_names(args.variants)) {
       options.fusion.kind = models::parse_fusion_kind(name);
       const auto r = models::benchmark_model(options, device, args.bench);
-      std::printf("%-10s %12ld %9.1f %12.2f %12.4f %12.2f %10.1f %12.4f\n", name.c_str(),
+      std::printf("%-10s %12ld %9.1f %12.2f %12.4f %12.3f %10.1f %12.4f\n", name.c_str(),
                   static_cast<long>(r.parameters), r.megabytes, 2e-9 * r.macs_per_frame,
                   r.frame_seconds, r.frames_per_second(args.bench.batch),
                   1e-9 * r.flops_per_second(), r.encoder_seconds);
