@@ -11,6 +11,7 @@
 #include "command.h"
 #include "core/device.h"
 #include "core/error.h"
+#include "bench.h"
 #include "models/benchmark.h"
 #include "models/multiview_pose.h"
 
@@ -26,17 +27,6 @@ struct BenchModelArgs {
   int64_t threads = 0;
   models::ModelBenchOptions bench;
 };
-
-// The `bench` parent command, shared with the other benchmarks: created by whichever registers
-// first.
-CLI::App* bench_command(CLI::App& app) {
-  const auto found =
-      app.get_subcommands([](const CLI::App* sub) { return sub->get_name() == "bench"; });
-  if (!found.empty()) return found.front();
-  auto* bench = app.add_subcommand("bench", "Benchmarks (speed is measured here, not in tests)");
-  bench->require_subcommand(1);
-  return bench;
-}
 
 std::vector<std::string> variant_names(const std::string& variants) {
   if (variants == "all") return {"baseline", "fusion", "canonical"};
