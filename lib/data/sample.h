@@ -1,0 +1,95 @@
+#pragma once
+
+// What a dataset hands to the pipeline (RawSample: full images, calibrated cameras, boxes, 3D
+// labels) and what the pipeline hands to the models (Sample / Batch: crops as tensors with the
+// cameras that took them). Every format produces the same RawSample, so everything after
+// Dataset::get is shared.
+
+#include <torch/torch.h>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+#include "geometry/camera.h"
+
+namespace mvpose::data {
+
+/// Where a sample came from; enough to find its images again.
+struct SampleId {
+  std::string dataset;  ///< "h36m", "totalcapture", ...
+  std::string subject;  ///< "S9", "s1"
+  std::string action;   ///< action without the trial: "Directions", "acting"
+  int trial = 0;        ///< 1-based trial of the action (0 when the format has none)
+  int frame = 0;        ///< 0-based frame index in the sequence
+  std::vector<std::string> cameras;  ///< camera names, in view order
+
+  /// "S9/Directions-1/frame 000064" for logs and error messages.
+  std::string to_string() const;
+};
+
+/// Box in pixels of the original image, (top, left, bottom, right) as learnable-triangulation's
+/// bbox_by_camera_tlbr; all zero means the view is missing.
+struct Box {
+  double top = 0, left = 0, bottom = 0, right = 0;
+  bool empty() const { return !(bottom > top && right > left); }
+};
+
+/// One view of a RawSample.
+struct RawView {
+  /// The image file; read by the pipeline unless `image` is already set.
+  std::string image_path;
+  /// An image already in memory (BGR, 8-bit, as cv::imread gives); takes precedence over the path.
+  cv::Mat image;
+  /// The camera of the full image (its distortion is zero for undistorted image sets).
+  geometry::Camera camera;
+  /// The person's box in the full image.
+  Box box;
+  /// False for a view that is missing in the dataset: no image is read and the crop is black.
+  bool valid = true;
+};
+
+struct RawSample {
+  SampleId id;
+  std::vector<RawView> views;
+  /// [3, J] world millimetres.
+  Eigen::Matrix3Xd joints_3d;
+};
+
+/// A multi-view sample ready for a model. V views, J joints, H x W crops.
+struct Sample {
+  torch::Tensor images;     ///< [V, 3, H, W] float, ImageNet-normalised RGB
+  torch::Tensor K;          ///< [V, 3, 3] float, img_from_cam of the crop
+  torch::Tensor R;          ///< [V, 3, 3] float, cam_from_world rotation
+  torch::Tensor t;          ///< [V, 3] float, cam_from_world translation, mm
+  torch::Tensor proj;       ///< [V, 3, 4] float, P = K [R | t] in crop pixels
+  torch::Tensor joints_2d;  ///< [V, J, 2] float, crop pixels (undistorted projection)
+  torch::Tensor joints_3d;  ///< [J, 3] float, world mm
+  torch::Tensor valid;      ///< [V] bool
+  SampleId id;
+  /// The final (crop) cameras, in view order; `proj` etc. are these in tensor form.
+  std::vector<geometry::Camera> cameras;
+};
+
+/// B samples stacked: every tensor of Sample with a leading B.
+struct Batch {
+  torch::Tensor images;     ///< [B, V, 3, H, W]
+  torch::Tensor K;          ///< [B, V, 3, 3]
+  torch::Tensor R;          ///< [B, V, 3, 3]
+  torch::Tensor t;          ///< [B, V, 3]
+  torch::Tensor proj;       ///< [B, V, 3, 4]
+  torch::Tensor joints_2d;  ///< [B, V, J, 2]
+  torch::Tensor joints_3d;  ///< [B, J, 3]
+  torch::Tensor valid;      ///< [B, V]
+  std::vector<SampleId> ids;
+
+  int64_t size() const { return static_cast<int64_t>(ids.size()); }
+};
+
+/// Stacks samples into a batch; throws mvpose::Error when their view counts, crop sizes or joint
+/// counts differ (naming the first sample that differs).
+Batch collate(const std::vector<Sample>& samples);
+
+}  // namespace mvpose::data
