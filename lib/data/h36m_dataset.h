@@ -1,0 +1,42 @@
+#pragma once
+
+// Human3.6M in mvpose's plain label format (data/README.md; scripts/h36m/convert_labels.py makes
+// it from learnable-triangulation's labels) with the processed/ image tree of that tool.
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "data/dataset.h"
+#include "geometry/camera.h"
+
+namespace mvpose::data {
+
+class H36mDataset : public Dataset {
+ public:
+  /// Reads <root>/labels; throws mvpose::Error naming the file for missing or inconsistent labels
+  /// and for subjects, actions or cameras the labels lack.
+  explicit H36mDataset(const DatasetOptions& options);
+
+  size_t size() const override { return rows_.size(); }
+  RawSample get(size_t index) const override;
+  const JointSet& joints() const override { return *joint_set_; }
+  int views() const override { return static_cast<int>(camera_columns_.size()); }
+
+  /// The label row (index into the .npy arrays) of sample `index`.
+  size_t row(size_t index) const { return rows_.at(index); }
+
+ private:
+  DatasetOptions options_;
+  std::string labels_dir_;
+  const JointSet* joint_set_ = nullptr;
+  std::vector<std::string> subject_names_, camera_names_, action_names_;
+  std::map<int, geometry::Rig> rigs_;  // by subject index
+  std::vector<int> camera_columns_;    // selected cameras, as columns of bboxes.npy
+  std::vector<int32_t> subject_idx_, action_idx_, frame_idx_;
+  std::vector<float> joints_3d_;  // [F, J, 3]
+  std::vector<int32_t> bboxes_;   // [F, C, 4]
+  std::vector<size_t> rows_;      // selected rows
+};
+
+}  // namespace mvpose::data

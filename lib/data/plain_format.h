@@ -1,0 +1,34 @@
+#pragma once
+
+// Writing mvpose's plain dataset format (data/README.md) from C++: labels/meta.yaml, the per-subject
+// rig files and the .npy arrays. H36mDataset reads it; benchmarks and tests write fixtures with it.
+
+#include <string>
+#include <map>
+#include <vector>
+
+#include "geometry/camera.h"
+
+namespace mvpose::data {
+
+struct PlainLabels {
+  /// Joint set of joints_3d.
+  std::string joint_set = "h36m17";
+  std::vector<std::string> subject_names, camera_names, action_names;
+  /// Cameras per subject name, in camera_names order, t in mm.
+  std::map<std::string, geometry::Rig> rigs;
+  std::vector<int32_t> subject_idx, action_idx, frame_idx;  ///< [F]
+  std::vector<float> joints_3d;                             ///< [F, J, 3] world mm
+  std::vector<int32_t> bboxes;  ///< [F, C, 4] top, left, bottom, right; all zero = missing view
+};
+
+/// Writes <root>/labels/ (every file atomically); throws mvpose::Error on inconsistent sizes.
+void write_plain_labels(const std::string& root, const PlainLabels& labels);
+
+/// <root>/processed/<subject>/<action>/imageSequence[-undistorted]/<camera>/img_%06d.jpg
+/// (file number = frame + 1).
+std::string plain_image_path(const std::string& root, const std::string& subject,
+                             const std::string& action, const std::string& camera, int frame,
+                             bool undistorted = false);
+
+}  // namespace mvpose::data
