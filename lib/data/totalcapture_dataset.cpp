@@ -1,0 +1,288 @@
+#include "data/totalcapture_dataset.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+#include <spdlog/spdlog.h>
+
+#include "core/error.h"
+#include "core/io.h"
+
+namespace mvpose::data {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kMillimetresPerMetre = 1000.0;
+constexpr double kMillimetresPerInch = 25.4;
+const std::vector<std::string> kDefaultCameras = {"1", "3", "5", "7"};
+
+// A text file read line by line, for errors that name "file:line".
+class LineReader {
+ public:
+  explicit LineReader(const std::string& path) : path_(path), in_(path) {
+    if (!in_) throw Error(path + ": cannot open file");
+  }
+  /// The next non-empty line split into numbers; exactly `count` of them unless count < 0.
+  std::vector<double> numbers(int count, const std::string& what) {
+    std::string line;
+    do {
+      if (!std::getline(in_, line))
+        throw Error(path_ + ":" + std::to_string(line_ + 1) + ": file ends where " + what +
+                    " was expected");
+      ++line_;
+    } while (line.find_first_not_of(" \t\r") == std::string::npos);
+    std::vector<double> values;
+    const char* p = line.c_str();
+    while (true) {
+      while (*p == ' ' || *p == '\t' || *p == '\r' || *p == ',') ++p;
+      if (!*p) break;
+      char* end = nullptr;
+      const double v = std::strtod(p, &end);
+      if (end == p)
+        throw Error(where() + ": '" + std::string(p).substr(0, 20) + "' is not a number in " + what);
+      values.push_back(v);
+      p = end;
+    }
+    if (count >= 0 && static_cast<int>(values.size()) != count)
+      throw Error(where() + ": " + what + " needs " + std::to_string(count) + " numbers, found " +
+                  std::to_string(values.size()));
+    return values;
+  }
+  bool next_line(std::string* line) {
+    if (!std::getline(in_, *line)) return false;
+    ++line_;
+    return true;
+  }
+  std::string where() const { return path_ + ":" + std::to_string(line_); }
+
+ private:
+  std::string path_;
+  std::ifstream in_;
+  int line_ = 0;
+};
+
+// <root>/frames/<subject, lower case>/<sequence>/
+std::string frames_dir(const std::string& root, std::string subject, const std::string& sequence) {
+  for (auto& c : subject) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return root + "/frames/" + subject + "/" + sequence + "/";
+}
+
+}  // namespace
+
+FrameExtraction extract_totalcapture_frames(const std::string& videos_dir,
+                                            const std::string& out_root, int stride) {
+  if (stride < 1) throw Error("prepare totalcapture: --stride must be >= 1");
+  if (!fs::is_directory(videos_dir)) throw Error(videos_dir + ": not a directory");
+  const std::regex name(R"(TC_(S\d+)_([A-Za-z]+\d+)_cam(\d+)\.(mp4|avi|mov))", std::regex::icase);
+  std::vector<fs::path> videos;
+  for (const auto& entry : fs::recursive_directory_iterator(videos_dir))
+    if (entry.is_regular_file() &&
+        std::regex_match(entry.path().filename().string(), name))
+      videos.push_back(entry.path());
+  std::sort(videos.begin(), videos.end());
+  if (videos.empty())
+    throw Error(videos_dir + ": no videos named TC_<subject>_<sequence>_cam<k>.mp4 found");
+  FrameExtraction done;
+  for (const auto& video : videos) {
+    std::smatch m;
+    const std::string file = video.filename().string();
+    std::regex_match(file, m, name);
+    const std::string dir = frames_dir(out_root, m[1], m[2]) + "cam" + std::to_string(std::stoi(m[3]));
+    cv::VideoCapture capture(video.string());
+    if (!capture.isOpened())
+      throw Error(video.string() + ": OpenCV cannot open this video (is FFmpeg support built in?)");
+    core::make_directories(dir);
+    cv::Mat frame;
+    int index = 0;
+    size_t written = 0;
+    for (; capture.read(frame); ++index) {
+      if (index % stride != 0) continue;
+      char out_name[32];
+      std::snprintf(out_name, sizeof(out_name), "/%06d.jpg", index);
+      std::vector<unsigned char> jpeg;
+      cv::imencode(".jpg", frame, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95});
+      core::write_file_atomic(dir + out_name, [&](std::ostream& out) {
+        out.write(reinterpret_cast<const char*>(jpeg.data()),
+                  static_cast<std::streamsize>(jpeg.size()));
+      });
+      ++written;
+    }
+    if (index == 0) throw Error(video.string() + ": no frame could be decoded");
+    spdlog::info("{}: {} frames -> {}", file, written, dir);
+    ++done.videos;
+    done.frames += written;
+  }
+  return done;
+}
+
+geometry::Rig read_totalcapture_calibration(const std::string& path) {
+  LineReader reader(path);
+  const auto header = reader.numbers(2, "the header 'num_cameras distortion_order'");
+  const int count = static_cast<int>(header[0]);
+  const int order = static_cast<int>(header[1]);
+  if (count < 1 || count != header[0])
+    throw Error(reader.where() + ": bad camera count " + std::to_string(header[0]));
+  if (order < 0 || order > 3 || order != header[1])
+    throw Error(reader.where() + ": distortion order must be 0..3, got " + std::to_string(header[1]));
+  geometry::Rig rig;
+  for (int c = 0; c < count; ++c) {
+    const std::string cam = "camera " + std::to_string(c + 1);
+    geometry::Camera camera;
+    camera.name = std::to_string(c + 1);
+    const auto bounds = reader.numbers(4, cam + " 'min_row max_row min_col max_col'");
+    camera.height = static_cast<int>(bounds[1] - bounds[0] + 1);
+    camera.width = static_cast<int>(bounds[3] - bounds[2] + 1);
+    const auto intrinsics = reader.numbers(4, cam + " 'fx fy cx cy'");
+    camera.K << intrinsics[0], 0, intrinsics[2], 0, intrinsics[1], intrinsics[3], 0, 0, 1;
+    if (order > 0) {
+      const auto radial = reader.numbers(order, cam + " radial distortion");
+      // Radial terms only: k1, k2 then k3 in OpenCV's slots (k1, k2, p1, p2, k3).
+      const int slots[3] = {0, 1, 4};
+      for (int k = 0; k < order; ++k) camera.distortion.coefficients[slots[k]] = radial[k];
+    }
+    for (int r = 0; r < 3; ++r) {
+      const auto row = reader.numbers(3, cam + " rotation row " + std::to_string(r + 1));
+      camera.R.row(r) << row[0], row[1], row[2];
+    }
+    const auto t = reader.numbers(3, cam + " translation");
+    camera.t << t[0], t[1], t[2];
+    camera.t *= kMillimetresPerMetre;
+    try {
+      camera.validate();
+    } catch (const Error& e) {
+      throw Error(reader.where() + ": " + e.what());
+    }
+    rig.cameras.push_back(camera);
+  }
+  return rig;
+}
+
+TotalCaptureSkeleton read_totalcapture_skeleton(const std::string& path) {
+  LineReader reader(path);
+  TotalCaptureSkeleton skeleton;
+  std::string line;
+  if (!reader.next_line(&line)) throw Error(path + ": empty file, expected a header of joint names");
+  std::istringstream header(line);
+  for (std::string name; header >> name;) skeleton.joint_names.push_back(name);
+  const int joints = static_cast<int>(skeleton.joint_names.size());
+  if (joints == 0) throw Error(path + ":1: header has no joint names");
+  while (reader.next_line(&line)) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::vector<double> values;
+    const char* p = line.c_str();
+    while (true) {
+      while (*p == ' ' || *p == '\t' || *p == '\r') ++p;
+      if (!*p) break;
+      char* end = nullptr;
+      values.push_back(std::strtod(p, &end));
+      if (end == p)
+        throw Error(reader.where() + ": '" + std::string(p).substr(0, 20) + "' is not a number");
+      p = end;
+    }
+    if (static_cast<int>(values.size()) != 3 * joints)
+      throw Error(reader.where() + ": expected " + std::to_string(3 * joints) + " numbers (" +
+                  std::to_string(joints) + " joints x 3), found " + std::to_string(values.size()));
+    Eigen::Matrix3Xd frame(3, joints);
+    for (int j = 0; j < joints; ++j)
+      for (int k = 0; k < 3; ++k) frame(k, j) = values[3 * j + k] * kMillimetresPerInch;
+    skeleton.frames.push_back(frame);
+  }
+  return skeleton;
+}
+
+TotalCaptureDataset::TotalCaptureDataset(const DatasetOptions& options) : options_(options) {
+  const std::string calibration_path = options.root + "/calibration.cal";
+  const geometry::Rig rig = read_totalcapture_calibration(calibration_path);
+  const auto& names = options.cameras.empty() ? kDefaultCameras : options.cameras;
+  for (const auto& name : names) {
+    try {
+      cameras_.push_back(rig.cameras[rig.index_of(name)]);
+    } catch (const Error& e) {
+      throw Error(calibration_path + ": " + e.what());
+    }
+  }
+
+  // Sequences: every <root>/<subject>/<sequence>/gt_skel_gbl_pos.txt, in sorted order.
+  std::vector<std::pair<std::string, std::string>> found;
+  if (!fs::is_directory(options.root)) throw Error(options.root + ": not a directory");
+  for (const auto& s : fs::directory_iterator(options.root)) {
+    if (!s.is_directory() || s.path().filename() == "frames") continue;
+    for (const auto& q : fs::directory_iterator(s.path()))
+      if (fs::exists(q.path() / "gt_skel_gbl_pos.txt"))
+        found.emplace_back(s.path().filename().string(), q.path().filename().string());
+  }
+  std::sort(found.begin(), found.end());
+  for (const auto& subject : options.subjects)
+    if (std::none_of(found.begin(), found.end(), [&](const auto& f) { return f.first == subject; }))
+      throw Error(options.root + ": no sequences of subject '" + subject +
+                  "' (expected <root>/" + subject + "/<sequence>/gt_skel_gbl_pos.txt)");
+
+  for (const auto& [subject, name] : found) {
+    const bool subject_used = options.subjects.empty() ||
+                              std::count(options.subjects.begin(), options.subjects.end(), subject);
+    if (!subject_used || !action_selected(options.actions, name)) continue;
+    Sequence sequence{subject, name, options.root + "/" + subject + "/" + name +
+                                         "/gt_skel_gbl_pos.txt", {}};
+    const TotalCaptureSkeleton skeleton = read_totalcapture_skeleton(sequence.gt_path);
+    std::vector<int> columns;
+    try {
+      columns = map_joints(JointSet{"gt_skel_gbl_pos.txt header", skeleton.joint_names, {}, 0},
+                           totalcapture16());
+    } catch (const Error& e) {
+      throw Error(sequence.gt_path + ":1: " + e.what());
+    }
+    for (const auto& frame : skeleton.frames) {
+      Eigen::Matrix3Xd joints(3, columns.size());
+      for (size_t j = 0; j < columns.size(); ++j) joints.col(j) = frame.col(columns[j]);
+      sequence.joints.push_back(joints);
+    }
+    for (int f = 0; f < static_cast<int>(sequence.joints.size()); f += options.stride)
+      items_.push_back({sequences_.size(), f});
+    sequences_.push_back(std::move(sequence));
+  }
+  if (sequences_.empty())
+    throw Error(options.root + ": no TotalCapture sequences match the selection (expected "
+                "<root>/<subject>/<sequence>/gt_skel_gbl_pos.txt)");
+}
+
+RawSample TotalCaptureDataset::get(size_t index) const {
+  const Item& item = items_.at(index);
+  const Sequence& sequence = sequences_[item.sequence];
+  RawSample sample;
+  const auto [action, trial] = split_action_trial(sequence.name);
+  sample.id = {"totalcapture", sequence.subject, action, trial, item.frame, {}};
+  sample.joints_3d = sequence.joints[item.frame];
+  if (!sample.joints_3d.allFinite())
+    throw Error(sequence.gt_path + ":" + std::to_string(item.frame + 2) + ": non-finite joints");
+  char file[32];
+  std::snprintf(file, sizeof(file), "/%06d.jpg", item.frame);
+  for (const auto& camera : cameras_) {
+    RawView view;
+    view.camera = camera;
+    view.image_path = frames_dir(options_.root, sequence.subject, sequence.name) + "cam" +
+                      camera.name + file;
+    // The box is the projected skeleton grown by the margin (the raw data has no boxes).
+    const Eigen::Matrix2Xd pixels = camera.project(sample.joints_3d, true);
+    if (pixels.allFinite()) {
+      const Eigen::Vector2d lo = pixels.rowwise().minCoeff(), hi = pixels.rowwise().maxCoeff();
+      const Eigen::Vector2d grow = options_.bbox_margin * (hi - lo);
+      view.box = {lo.y() - grow.y(), lo.x() - grow.x(), hi.y() + grow.y(), hi.x() + grow.x()};
+    }
+    view.valid = !view.box.empty();
+    sample.id.cameras.push_back(camera.name);
+    sample.views.push_back(std::move(view));
+  }
+  return sample;
+}
+
+}  // namespace mvpose::data
