@@ -1,0 +1,192 @@
+#include "data/loader.h"
+
+#include <spdlog/spdlog.h>
+
+#include <numeric>
+
+#include "core/error.h"
+
+namespace mvpose::data {
+namespace {
+
+// splitmix64: a fixed, portable mixing function, so orders and seeds are the same on every
+// platform (std::shuffle's algorithm is implementation-defined).
+uint64_t mix(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+std::vector<size_t> epoch_order(size_t n, uint64_t seed, int epoch, bool shuffle) {
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t{0});
+  if (!shuffle) return order;
+  uint64_t state = mix(seed ^ mix(static_cast<uint64_t>(epoch) + 0x5151ull));
+  for (size_t i = n; i > 1; --i) {  // Fisher-Yates
+    state = mix(state);
+    std::swap(order[i - 1], order[state % i]);
+  }
+  return order;
+}
+
+}  // namespace
+
+void LoaderOptions::check(const std::string& prefix) const {
+  if (batch_size < 1) throw Error(prefix + ".batch_size must be >= 1");
+  if (workers < 0) throw Error(prefix + ".workers must be >= 0");
+  if (prefetch < 1) throw Error(prefix + ".prefetch must be >= 1");
+}
+
+void declare_loader_options(core::Schema& schema, const std::string& prefix) {
+  const LoaderOptions d;
+  schema.add_int(prefix + ".batch_size", d.batch_size, "samples per batch")
+      .add_int(prefix + ".workers", d.workers, "loader threads (0: the calling thread)")
+      .add_int(prefix + ".prefetch", d.prefetch, "batches built ahead")
+      .add_bool(prefix + ".skip_bad_samples", d.skip_bad_samples,
+                "skip (and count) samples with missing/corrupt images or bad labels");
+}
+
+LoaderOptions loader_options_from(const core::Config& config, const std::string& prefix) {
+  LoaderOptions o;
+  o.batch_size = static_cast<int>(config.get_int(prefix + ".batch_size"));
+  o.workers = static_cast<int>(config.get_int(prefix + ".workers"));
+  o.prefetch = static_cast<int>(config.get_int(prefix + ".prefetch"));
+  o.skip_bad_samples = config.get_bool(prefix + ".skip_bad_samples");
+  o.check(prefix);
+  return o;
+}
+
+uint64_t sample_seed(uint64_t seed, int epoch, size_t index) {
+  return mix(mix(mix(seed) ^ static_cast<uint64_t>(epoch)) ^ static_cast<uint64_t>(index));
+}
+
+Loader::Loader(std::shared_ptr<const Dataset> dataset, Pipeline pipeline, LoaderOptions options)
+    : dataset_(std::move(dataset)), pipeline_(std::move(pipeline)), options_(options) {
+  options_.check();
+  if (!dataset_ || dataset_->size() == 0) throw Error("loader: the dataset selection is empty");
+}
+
+Loader::~Loader() { stop_workers(); }
+
+size_t Loader::batches_per_epoch() const {
+  const size_t n = dataset_->size(), b = static_cast<size_t>(options_.batch_size);
+  return options_.drop_last ? n / b : (n + b - 1) / b;
+}
+
+void Loader::stop_workers() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  changed_.notify_all();
+  for (auto& thread : threads_) thread.join();
+  threads_.clear();
+}
+
+void Loader::start_epoch(int epoch) {
+  stop_workers();
+  epoch_ = epoch;
+  order_ = epoch_order(dataset_->size(), options_.seed, epoch, options_.shuffle);
+  batches_ = batches_per_epoch();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = false;
+    next_to_build_ = 0;
+    next_to_return_ = 0;
+    ready_.clear();
+    skipped_at_epoch_start_ = skipped_;
+  }
+  for (int w = 0; w < options_.workers; ++w) threads_.emplace_back([this] { work(); });
+}
+
+Loader::Result Loader::build(size_t batch_index) {
+  Result result;
+  try {
+    const size_t b = static_cast<size_t>(options_.batch_size);
+    const size_t begin = batch_index * b, end = std::min(order_.size(), begin + b);
+    std::vector<Sample> samples;
+    for (size_t i = begin; i < end; ++i) {
+      const size_t index = order_[i];
+      try {
+        samples.push_back(pipeline_.process(dataset_->get(index), sample_seed(options_.seed, epoch_, index)));
+      } catch (const Error& e) {
+        if (!options_.skip_bad_samples) throw;
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (skipped_++ == 0) first_skip_ = e.what();
+        spdlog::debug("skipping sample {}: {}", index, e.what());
+      }
+    }
+    if (!samples.empty()) result.batch = collate(samples);
+  } catch (...) {
+    result.error = std::current_exception();
+  }
+  return result;
+}
+
+void Loader::work() {
+  while (true) {
+    size_t k;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [this] {
+        return stop_ || (next_to_build_ < batches_ &&
+                         next_to_build_ < next_to_return_ + static_cast<size_t>(options_.prefetch));
+      });
+      if (stop_) return;
+      k = next_to_build_++;
+    }
+    Result result = build(k);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ready_.emplace(k, std::move(result));
+    }
+    changed_.notify_all();
+  }
+}
+
+bool Loader::next(Batch* batch) {
+  while (true) {
+    Result result;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      if (next_to_return_ >= batches_) {
+        const size_t skipped_now = skipped_ - skipped_at_epoch_start_;
+        if (skipped_now > 0) {
+          spdlog::warn("epoch {}: skipped {} bad sample(s); first: {}", epoch_, skipped_now,
+                       first_skip_);
+          skipped_at_epoch_start_ = skipped_;
+        }
+        return false;
+      }
+      if (threads_.empty()) {
+        lock.unlock();
+        result = build(next_to_return_);
+        lock.lock();
+      } else {
+        changed_.wait(lock, [this] { return ready_.count(next_to_return_) > 0; });
+        result = std::move(ready_.at(next_to_return_));
+        ready_.erase(next_to_return_);
+      }
+      ++next_to_return_;
+    }
+    changed_.notify_all();
+    if (result.error) std::rethrow_exception(result.error);
+    // A batch whose samples were all skipped is no batch: go on to the next one.
+    if (result.batch.size() == 0) continue;
+    *batch = std::move(result.batch);
+    return true;
+  }
+}
+
+size_t Loader::skipped() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return skipped_;
+}
+
+std::string Loader::first_skip_message() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return first_skip_;
+}
+
+}  // namespace mvpose::data

@@ -1,0 +1,101 @@
+#pragma once
+
+// data::Loader: batches of Samples from a Dataset through a Pipeline, built by worker threads
+// ahead of use. A batch depends only on (seed, epoch, its position): the epoch's order comes from
+// (seed, epoch) and each sample's augmentation from (seed, epoch, dataset index), so results are
+// the same for any number of workers and any thread timing.
+
+#include <condition_variable>
+#include <cstdint>
+#include <exception>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/config.h"
+#include "data/dataset.h"
+#include "data/pipeline.h"
+#include "data/sample.h"
+
+namespace mvpose::data {
+
+struct LoaderOptions {
+  /// Samples per batch.
+  int batch_size = 8;
+  /// Worker threads; 0 builds batches in the calling thread.
+  int workers = 4;
+  /// Batches built ahead of the one being consumed.
+  int prefetch = 4;
+  /// A new random order every epoch (from seed and epoch); dataset order otherwise.
+  bool shuffle = true;
+  /// Drop the last, smaller batch of an epoch.
+  bool drop_last = false;
+  /// Seed of the order and of the augmentation.
+  uint64_t seed = 0;
+  /// Skip samples whose images or labels are bad (counted and reported at the end of the epoch)
+  /// instead of failing.
+  bool skip_bad_samples = false;
+
+  void check(const std::string& prefix = "data") const;
+};
+
+/// Declares batch_size, workers, prefetch and skip_bad_samples under `prefix`.
+void declare_loader_options(core::Schema& schema, const std::string& prefix = "data");
+/// shuffle, drop_last and seed are left at their defaults: the command sets them.
+LoaderOptions loader_options_from(const core::Config& config, const std::string& prefix = "data");
+
+/// The seed of one sample's augmentation.
+uint64_t sample_seed(uint64_t seed, int epoch, size_t index);
+
+class Loader {
+ public:
+  Loader(std::shared_ptr<const Dataset> dataset, Pipeline pipeline, LoaderOptions options);
+  ~Loader();
+  Loader(const Loader&) = delete;
+  Loader& operator=(const Loader&) = delete;
+
+  /// Batches in one epoch.
+  size_t batches_per_epoch() const;
+  /// Starts (or restarts) an epoch; the workers begin building its first batches.
+  void start_epoch(int epoch);
+  /// The next batch of the epoch in order; false when the epoch is done. Rethrows a worker's
+  /// mvpose::Error (a bad sample when skip_bad_samples is off).
+  bool next(Batch* batch);
+
+  /// Samples skipped as bad since construction, and the first such error message.
+  size_t skipped() const;
+  std::string first_skip_message() const;
+
+ private:
+  struct Result {
+    Batch batch;
+    std::exception_ptr error;
+  };
+  Result build(size_t batch_index);
+  void stop_workers();
+  void work();
+
+  std::shared_ptr<const Dataset> dataset_;
+  Pipeline pipeline_;
+  LoaderOptions options_;
+
+  int epoch_ = 0;
+  std::vector<size_t> order_;
+  size_t batches_ = 0;
+
+  mutable std::mutex mutex_;
+  std::condition_variable changed_;
+  std::vector<std::thread> threads_;
+  bool stop_ = false;
+  size_t next_to_build_ = 0;
+  size_t next_to_return_ = 0;
+  std::map<size_t, Result> ready_;
+  size_t skipped_ = 0;
+  size_t skipped_at_epoch_start_ = 0;
+  std::string first_skip_;
+};
+
+}  // namespace mvpose::data

@@ -1,0 +1,119 @@
+#include "data/pipeline.h"
+
+#include <cmath>
+#include <random>
+
+#include "core/error.h"
+#include "data/transforms.h"
+
+namespace mvpose::data {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+torch::Tensor to_tensor(const Eigen::MatrixXd& m) {
+  torch::Tensor out = torch::empty({m.rows(), m.cols()}, torch::kFloat32);
+  auto a = out.accessor<float, 2>();
+  for (Eigen::Index r = 0; r < m.rows(); ++r)
+    for (Eigen::Index c = 0; c < m.cols(); ++c) a[r][c] = static_cast<float>(m(r, c));
+  return out;
+}
+
+// A box for a view without one: the projected joints, or the whole image when they are not in
+// front of the camera.
+Box fallback_box(const geometry::Camera& camera, const Eigen::Matrix3Xd& joints_3d) {
+  Box box = projected_box(camera, joints_3d);
+  if (box.empty()) box = {0.0, 0.0, double(camera.height - 1), double(camera.width - 1)};
+  return box;
+}
+
+// Human3.6M's camera 55011271 frames are 1000x1002 for some subjects although its calibration
+// says 1000x1000 (see the mmpose fixtures); a difference of a few rows is that, more is an error.
+constexpr int kSizeTolerance = 2;
+
+}  // namespace
+
+void PipelineOptions::check(const std::string& prefix) const {
+  if (input_size < 8) throw Error(prefix + ".input_size must be >= 8, got " + std::to_string(input_size));
+  if (!(crop_scale > 0.0)) throw Error(prefix + ".crop_scale must be > 0");
+  if (!(rotation_deg >= 0.0 && rotation_deg <= 180.0))
+    throw Error(prefix + ".augment.rotation_deg must be in [0, 180]");
+  if (!(color_jitter >= 0.0 && color_jitter < 1.0))
+    throw Error(prefix + ".augment.color_jitter must be in [0, 1)");
+}
+
+void declare_pipeline_options(core::Schema& schema, const std::string& prefix) {
+  const PipelineOptions d;
+  schema.add_int(prefix + ".input_size", d.input_size, "crop side in pixels")
+      .add_float(prefix + ".crop_scale", d.crop_scale, "crop side = max box side * crop_scale")
+      .add_float(prefix + ".augment.rotation_deg", d.rotation_deg,
+                 "training: in-plane rotation up to +-this many degrees (camera rolls with it)")
+      .add_float(prefix + ".augment.color_jitter", d.color_jitter,
+                 "training: brightness/contrast/saturation factors in [1-x, 1+x]");
+}
+
+PipelineOptions pipeline_options_from(const core::Config& config, const std::string& prefix) {
+  PipelineOptions o;
+  o.input_size = static_cast<int>(config.get_int(prefix + ".input_size"));
+  o.crop_scale = config.get_float(prefix + ".crop_scale");
+  o.rotation_deg = config.get_float(prefix + ".augment.rotation_deg");
+  o.color_jitter = config.get_float(prefix + ".augment.color_jitter");
+  o.check(prefix);
+  return o;
+}
+
+Pipeline::Pipeline(PipelineOptions options) : options_(std::move(options)) { options_.check(); }
+
+Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
+  const int size = options_.input_size;
+  const int views = static_cast<int>(raw.views.size());
+  const int joints = static_cast<int>(raw.joints_3d.cols());
+  if (views == 0) throw Error(raw.id.to_string() + ": sample has no views");
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> angle_deg(-options_.rotation_deg, options_.rotation_deg);
+
+  Sample sample;
+  sample.id = raw.id;
+  sample.images = torch::zeros({views, 3, size, size}, torch::kFloat32);
+  sample.K = torch::empty({views, 3, 3}, torch::kFloat32);
+  sample.R = torch::empty({views, 3, 3}, torch::kFloat32);
+  sample.t = torch::empty({views, 3}, torch::kFloat32);
+  sample.proj = torch::empty({views, 3, 4}, torch::kFloat32);
+  sample.joints_2d = torch::empty({views, joints, 2}, torch::kFloat32);
+  sample.joints_3d = to_tensor(raw.joints_3d).t().contiguous();
+  sample.valid = torch::zeros({views}, torch::kBool);
+
+  for (int v = 0; v < views; ++v) {
+    const RawView& view = raw.views[v];
+    // Draw the augmentation for every view, used or not, so one view's validity never changes
+    // another view's draw.
+    const double angle = options_.augment ? angle_deg(rng) * kPi / 180.0 : 0.0;
+    std::mt19937_64 view_rng(rng());
+    const bool valid = view.valid && !view.box.empty();
+    const Box box = valid ? view.box : fallback_box(view.camera, raw.joints_3d);
+    const geometry::Camera crop = crop_camera(view.camera, box, options_.crop_scale, size, angle);
+    if (valid) {
+      const cv::Mat image = view.image.empty() ? read_image(view.image_path) : view.image;
+      if (std::abs(image.cols - view.camera.width) > kSizeTolerance ||
+          std::abs(image.rows - view.camera.height) > kSizeTolerance)
+        throw Error((view.image_path.empty() ? raw.id.to_string() : view.image_path) + ": image is " +
+                    std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                    " but camera '" + view.camera.name + "' is calibrated for " +
+                    std::to_string(view.camera.width) + "x" + std::to_string(view.camera.height));
+      cv::Mat rgb = to_rgb_float(warp_image(image, view.camera, crop));
+      if (options_.augment) color_jitter(&rgb, options_.color_jitter, &view_rng);
+      sample.images[v] = to_normalised_tensor(rgb, options_.mean, options_.std);
+    }
+    sample.valid[v] = valid;
+    sample.K[v] = to_tensor(crop.K);
+    sample.R[v] = to_tensor(crop.R);
+    sample.t[v] = to_tensor(crop.t).view({3});
+    sample.proj[v] = to_tensor(crop.projection());
+    // The crop is undistorted, so the pinhole projection is exact.
+    sample.joints_2d[v] = to_tensor(crop.project(raw.joints_3d, false)).t();
+    sample.cameras.push_back(crop);
+  }
+  return sample;
+}
+
+}  // namespace mvpose::data

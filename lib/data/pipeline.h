@@ -1,0 +1,59 @@
+#pragma once
+
+// data::Pipeline: RawSample -> Sample, the same for every dataset format. Per view: a square crop
+// around the person's box, undistorted, seen by a virtual camera pointed at the crop centre,
+// resized to the network input, optionally rolled about the optical axis (the paper's in-plane
+// rotation augmentation, Sec. 4) and colour-jittered, then ImageNet-normalised. All geometric
+// steps are one warp of the source image, and the sample carries the virtual cameras, so joints
+// projected with `proj` land on the image content.
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "core/config.h"
+#include "data/sample.h"
+
+namespace mvpose::data {
+
+struct PipelineOptions {
+  /// Crop side in pixels (square crops).
+  int input_size = 256;
+  /// Crop side = max(box width, box height) * crop_scale.
+  double crop_scale = 1.0;
+  /// Apply the augmentations below; training sets it, evaluation never does.
+  bool augment = false;
+  /// Maximum in-plane rotation in degrees (uniform in [-x, x]); the camera rolls with the crop.
+  double rotation_deg = 30.0;
+  /// Colour jitter strength (brightness, contrast, saturation factors in [1 - x, 1 + x]).
+  double color_jitter = 0.3;
+  /// Per-channel RGB mean and std of the normalisation (ImageNet's).
+  std::array<double, 3> mean{0.485, 0.456, 0.406};
+  std::array<double, 3> std{0.229, 0.224, 0.225};
+
+  void check(const std::string& prefix = "data") const;
+};
+
+/// Declares input_size, crop_scale, augment.rotation_deg and augment.color_jitter under `prefix`.
+void declare_pipeline_options(core::Schema& schema, const std::string& prefix = "data");
+/// `augment` is left false: the command decides whether it trains.
+PipelineOptions pipeline_options_from(const core::Config& config,
+                                      const std::string& prefix = "data");
+
+class Pipeline {
+ public:
+  explicit Pipeline(PipelineOptions options);
+
+  /// Runs every transform on `raw`; `seed` fixes the augmentation. Throws mvpose::Error naming
+  /// the image file for missing or corrupt images. Views marked invalid get a zero image (the
+  /// normalised mean colour) and a crop camera pointed at the projected joints, so `proj` stays
+  /// meaningful.
+  Sample process(const RawSample& raw, uint64_t seed) const;
+
+  const PipelineOptions& options() const { return options_; }
+
+ private:
+  PipelineOptions options_;
+};
+
+}  // namespace mvpose::data

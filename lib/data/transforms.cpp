@@ -1,0 +1,119 @@
+#include "data/transforms.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <fstream>
+#include <iterator>
+
+#include "core/error.h"
+
+namespace mvpose::data {
+
+geometry::Camera crop_camera(const geometry::Camera& source, const Box& box, double scale, int size,
+                             double rotation) {
+  if (box.empty()) throw Error("crop_camera: empty box for camera '" + source.name + "'");
+  const Eigen::Vector2d centre(0.5 * (box.left + box.right), 0.5 * (box.top + box.bottom));
+  const double side = std::max(box.right - box.left, box.bottom - box.top) * scale;
+  const Eigen::Matrix2Xd undistorted = source.undistort_pixels(centre);
+  // A focal length scaled by size / side shows `side` source pixels (near the centre) as `size`
+  // crop pixels: the resize is part of the same warp.
+  const double focal = 0.5 * (source.K(0, 0) + source.K(1, 1)) * size / side;
+  geometry::Camera crop = source.repointed_at(undistorted.col(0), size, size, focal);
+  if (rotation != 0.0) crop = crop.rotated_about_optical_axis(rotation);
+  return crop;
+}
+
+Box projected_box(const geometry::Camera& camera, const Eigen::Matrix3Xd& joints_3d) {
+  const Eigen::Matrix2Xd pixels = camera.project(joints_3d, true);
+  if (pixels.cols() == 0 || !pixels.allFinite()) return {};
+  const Eigen::Vector2d lo = pixels.rowwise().minCoeff(), hi = pixels.rowwise().maxCoeff();
+  return {lo.y(), lo.x(), hi.y(), hi.x()};
+}
+
+cv::Mat warp_image(const cv::Mat& image, const geometry::Camera& source,
+                   const geometry::Camera& target) {
+  std::vector<float> map_x, map_y;
+  target.warp_from(source, &map_x, &map_y);
+  const cv::Mat mx(target.height, target.width, CV_32F, map_x.data());
+  const cv::Mat my(target.height, target.width, CV_32F, map_y.data());
+  cv::Mat out;
+  cv::remap(image, out, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  return out;
+}
+
+cv::Mat read_image(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": image missing or unreadable");
+  const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
+                                         std::istreambuf_iterator<char>());
+  // A JPEG ends with the EOI marker FF D9 (possibly followed by padding); OpenCV decodes a
+  // truncated one into a partly grey image without reporting it.
+  const bool jpeg = bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8;
+  if (jpeg) {
+    size_t end = bytes.size();
+    while (end > 2 && bytes[end - 1] == 0x00) --end;
+    if (end < 4 || bytes[end - 2] != 0xFF || bytes[end - 1] != 0xD9)
+      throw Error(path + ": truncated JPEG (no end-of-image marker); re-extract this frame");
+  }
+  cv::Mat image;
+  if (!bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  if (image.empty()) throw Error(path + ": not a decodable image (corrupt or empty file)");
+  return image;
+}
+
+void color_jitter(cv::Mat* rgb, double strength, std::mt19937_64* rng) {
+  if (strength <= 0.0) return;
+  std::uniform_real_distribution<double> factor(1.0 - strength, 1.0 + strength);
+  const double brightness = factor(*rng), contrast = factor(*rng), saturation = factor(*rng);
+  *rgb *= brightness;
+  cv::Mat gray;
+  cv::cvtColor(*rgb, gray, cv::COLOR_RGB2GRAY);
+  const double mean_gray = cv::mean(gray)[0];
+  // Contrast blends with the mean grey level, saturation with the pixel's own grey level.
+  *rgb = *rgb * contrast + cv::Scalar::all((1.0 - contrast) * mean_gray);
+  cv::cvtColor(*rgb, gray, cv::COLOR_RGB2GRAY);
+  cv::Mat gray3;
+  cv::cvtColor(gray, gray3, cv::COLOR_GRAY2RGB);
+  cv::addWeighted(*rgb, saturation, gray3, 1.0 - saturation, 0.0, *rgb);
+  *rgb = cv::max(*rgb, 0.0);
+  *rgb = cv::min(*rgb, 1.0);
+}
+
+cv::Mat to_rgb_float(const cv::Mat& bgr) {
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  rgb.convertTo(rgb, CV_32FC3, 1.0 / 255.0);
+  return rgb;
+}
+
+torch::Tensor to_normalised_tensor(const cv::Mat& rgb, const std::array<double, 3>& mean,
+                                   const std::array<double, 3>& std) {
+  cv::Mat contiguous = rgb.isContinuous() ? rgb : rgb.clone();
+  torch::Tensor hwc = torch::from_blob(contiguous.data, {rgb.rows, rgb.cols, 3}, torch::kFloat32);
+  torch::Tensor chw = hwc.permute({2, 0, 1}).clone();
+  const auto m = torch::tensor({mean[0], mean[1], mean[2]}, torch::kFloat32).view({3, 1, 1});
+  const auto s = torch::tensor({std[0], std[1], std[2]}, torch::kFloat32).view({3, 1, 1});
+  return (chw - m) / s;
+}
+
+cv::Mat to_bgr_image(const torch::Tensor& image, const std::array<double, 3>& mean,
+                     const std::array<double, 3>& std) {
+  const auto m = torch::tensor({mean[0], mean[1], mean[2]}, torch::kFloat32).view({3, 1, 1});
+  const auto s = torch::tensor({std[0], std[1], std[2]}, torch::kFloat32).view({3, 1, 1});
+  torch::Tensor rgb = (image.detach().to(torch::kCPU, torch::kFloat32) * s + m)
+                          .clamp(0, 1)
+                          .mul(255)
+                          .round()
+                          .to(torch::kUInt8)
+                          .permute({1, 2, 0})
+                          .contiguous();
+  cv::Mat wrapped(static_cast<int>(rgb.size(0)), static_cast<int>(rgb.size(1)), CV_8UC3,
+                  rgb.data_ptr());
+  cv::Mat bgr;
+  cv::cvtColor(wrapped, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
+}
+
+}  // namespace mvpose::data
