@@ -1,0 +1,97 @@
+#include "data/visualize.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <Eigen/Dense>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "data/transforms.h"
+
+namespace mvpose::data {
+
+cv::Mat draw_sample(const Sample& sample, const JointSet* joints, const PipelineOptions& options) {
+  const int64_t views = sample.images.size(0);
+  const int64_t count = sample.joints_2d.size(1);
+  const bool bones = joints && joints->size() == count;
+  std::vector<cv::Mat> crops;
+  for (int64_t v = 0; v < views; ++v) {
+    cv::Mat crop = to_bgr_image(sample.images[v], options.mean, options.std);
+    const auto p = sample.joints_2d[v].to(torch::kCPU).contiguous();
+    const auto a = p.accessor<float, 2>();
+    auto at = [&](int64_t j) { return cv::Point2d(a[j][0], a[j][1]); };
+    // Drawing at 4x sub-pixel precision (shift 2) keeps dots where the labels are.
+    constexpr int kShift = 2;
+    auto fixed = [&](const cv::Point2d& q) { return cv::Point(cvRound(q.x * 4), cvRound(q.y * 4)); };
+    if (bones)
+      for (const auto& [i, j] : joints->bones)
+        cv::line(crop, fixed(at(i)), fixed(at(j)), cv::Scalar(0, 200, 255), 1, cv::LINE_AA, kShift);
+    for (int64_t j = 0; j < count; ++j)
+      cv::circle(crop, fixed(at(j)), 3 * 4, cv::Scalar(0, 255, 0), 1, cv::LINE_AA, kShift);
+    if (!sample.valid[v].item<bool>()) {
+      cv::line(crop, {0, 0}, {crop.cols - 1, crop.rows - 1}, cv::Scalar(0, 0, 255), 2);
+      cv::line(crop, {crop.cols - 1, 0}, {0, crop.rows - 1}, cv::Scalar(0, 0, 255), 2);
+    }
+    const std::string label = v < static_cast<int64_t>(sample.id.cameras.size())
+                                  ? sample.id.cameras[v]
+                                  : std::to_string(v);
+    cv::putText(crop, label, {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1);
+    crops.push_back(crop);
+  }
+  cv::Mat row;
+  cv::hconcat(crops, row);
+  return row;
+}
+
+void write_sample_png(const Sample& sample, const JointSet* joints, const PipelineOptions& options,
+                      const std::string& path) {
+  std::vector<unsigned char> png;
+  if (!cv::imencode(".png", draw_sample(sample, joints, options), png))
+    throw Error(path + ": PNG encoding failed");
+  core::write_file_atomic(path, [&](std::ostream& out) {
+    out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+  });
+}
+
+Eigen::Vector3d rig_look_at_point(const geometry::Rig& rig) {
+  if (rig.cameras.size() < 2) throw Error("rig_look_at_point: needs at least two cameras");
+  // Minimises sum_i |(I - d_i d_iᵀ)(x - c_i)|² over x: one 3x3 linear system.
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const auto& camera : rig.cameras) {
+    const Eigen::Vector3d d = camera.R.row(2).transpose();  // optical axis in world coordinates
+    const Eigen::Matrix3d m = Eigen::Matrix3d::Identity() - d * d.transpose();
+    A += m;
+    b += m * camera.centre();
+  }
+  if (std::abs(A.determinant()) < 1e-12)
+    throw Error("rig_look_at_point: the optical axes are parallel; give the point explicitly");
+  return A.ldlt().solve(b);
+}
+
+RawSample raw_sample_around_point(const geometry::Rig& rig, const std::vector<std::string>& images,
+                                  const Eigen::Vector3d& point, double extent) {
+  if (images.size() != rig.cameras.size())
+    throw Error("raw_sample_around_point: " + std::to_string(images.size()) + " images for " +
+                std::to_string(rig.cameras.size()) + " cameras");
+  RawSample sample;
+  sample.id.dataset = "rig";
+  sample.joints_3d.resize(3, 9);
+  sample.joints_3d.col(0) = point;
+  for (int c = 0; c < 8; ++c)
+    sample.joints_3d.col(c + 1) =
+        point + 0.5 * extent * Eigen::Vector3d(c & 1 ? 1 : -1, c & 2 ? 1 : -1, c & 4 ? 1 : -1);
+  for (size_t v = 0; v < images.size(); ++v) {
+    RawView view;
+    view.camera = rig.cameras[v];
+    view.image_path = images[v];
+    view.box = projected_box(view.camera, sample.joints_3d);
+    view.valid = !view.box.empty();
+    sample.id.cameras.push_back(view.camera.name);
+    sample.views.push_back(std::move(view));
+  }
+  return sample;
+}
+
+}  // namespace mvpose::data

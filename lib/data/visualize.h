@@ -1,0 +1,34 @@
+#pragma once
+
+// Pictures of samples: the crops of a Sample in a row with the projected joints and bones, so a
+// look at one PNG shows whether images and cameras agree.
+
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+#include "data/joints.h"
+#include "data/pipeline.h"
+#include "data/sample.h"
+#include "geometry/camera.h"
+
+namespace mvpose::data {
+
+/// The sample's crops side by side (8-bit BGR), joints_2d as dots and `joints`' bones as lines
+/// (no bones when `joints` is null or its size differs from J); invalid views are crossed out.
+cv::Mat draw_sample(const Sample& sample, const JointSet* joints, const PipelineOptions& options);
+
+/// Writes draw_sample() as PNG, atomically.
+void write_sample_png(const Sample& sample, const JointSet* joints, const PipelineOptions& options,
+                      const std::string& path);
+
+/// The point nearest (least squares) to every camera's optical axis: where a rig looks.
+Eigen::Vector3d rig_look_at_point(const geometry::Rig& rig);
+
+/// A RawSample of one rig and one image per camera (same order), boxed around a cube of side
+/// `extent` (world units) centred on `point`; joints_3d is the point and the cube's 8 corners.
+RawSample raw_sample_around_point(const geometry::Rig& rig, const std::vector<std::string>& images,
+                                  const Eigen::Vector3d& point, double extent);
+
+}  // namespace mvpose::data
