@@ -1,0 +1,55 @@
+// `mvpose bench data`: samples per second of the full data path on a generated dataset.
+
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <iostream>
+#include <thread>
+
+#include "command.h"
+#include "data/benchmark.h"
+
+namespace mvpose::apps {
+namespace {
+
+// `bench` is shared by every benchmark: get it or create it.
+CLI::App* bench_parent(CLI::App& app) {
+  try {
+    return app.get_subcommand("bench");
+  } catch (const CLI::OptionNotFound&) {
+    auto* parent = app.add_subcommand("bench", "Benchmarks");
+    parent->require_subcommand(1);
+    return parent;
+  }
+}
+
+void setup_bench_data(CLI::App& app) {
+  auto options = std::make_shared<data::DataBenchOptions>();
+  options->dir = (std::filesystem::temp_directory_path() / "mvpose_bench_data").string();
+  auto workers = std::make_shared<int>(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  auto* command = bench_parent(app)->add_subcommand(
+      "data", "Samples/s of decode + undistort + warp + resize + augment + batch, 1 and N workers");
+  command->add_option("--dir", options->dir, "folder for the generated dataset")->capture_default_str();
+  command->add_option("--views", options->views, "views per sample")->capture_default_str();
+  command->add_option("--frames", options->frames, "samples per timed epoch")->capture_default_str();
+  command->add_option("--image-size", options->image_size, "source JPEG side")->capture_default_str();
+  command->add_option("--input-size", options->input_size, "crop side")->capture_default_str();
+  command->add_option("--batch-size", options->batch_size, "batch size")->capture_default_str();
+  command->add_option("--workers", *workers, "the larger worker count (default: all cores)")
+      ->capture_default_str();
+  command->callback([options, workers] {
+    options->workers = {1};
+    if (*workers > 1) options->workers.push_back(*workers);
+    const auto results = data::benchmark_data_pipeline(*options);
+    std::cout << "views,image_size,input_size,batch_size,workers,samples,seconds,samples_per_s\n";
+    for (const auto& r : results)
+      std::cout << options->views << "," << options->image_size << "," << options->input_size << ","
+                << options->batch_size << "," << r.workers << "," << r.samples << "," << r.seconds
+                << "," << r.samples_per_second << "\n";
+  });
+}
+
+const bool registered = register_command(90, setup_bench_data);
+
+}  // namespace
+}  // namespace mvpose::apps

@@ -1,0 +1,47 @@
+// `mvpose prepare totalcapture`: frames out of TotalCapture's videos, in the layout its loader
+// reads (lib/data/totalcapture_dataset.h).
+
+#include <spdlog/spdlog.h>
+
+#include "command.h"
+#include "data/totalcapture_dataset.h"
+
+namespace mvpose::apps {
+namespace {
+
+// `prepare` is a parent shared by every dataset's preparation step: get it or create it.
+CLI::App* prepare_parent(CLI::App& app) {
+  try {
+    return app.get_subcommand("prepare");
+  } catch (const CLI::OptionNotFound&) {
+    auto* parent = app.add_subcommand("prepare", "Prepare a dataset for mvpose's loaders");
+    parent->require_subcommand(1);
+    return parent;
+  }
+}
+
+struct PrepareTotalCaptureArgs {
+  std::string videos;
+  std::string out;
+  int stride = 1;
+};
+
+void setup_prepare_totalcapture(CLI::App& app) {
+  auto args = std::make_shared<PrepareTotalCaptureArgs>();
+  auto* command = prepare_parent(app)->add_subcommand(
+      "totalcapture", "Extract TotalCapture video frames to <out>/frames/<subject>/<seq>/cam<k>/");
+  command->add_option("--videos", args->videos, "folder with TC_<S>_<seq>_cam<k>.mp4 videos")
+      ->required();
+  command->add_option("--out", args->out, "dataset root to write frames/ into")->required();
+  command->add_option("--stride", args->stride, "keep every stride-th frame")->capture_default_str();
+  command->callback([args] {
+    const auto done = data::extract_totalcapture_frames(args->videos, args->out, args->stride);
+    spdlog::info("extracted {} frames from {} videos into {}/frames", done.frames, done.videos,
+                 args->out);
+  });
+}
+
+const bool registered = register_command(20, setup_prepare_totalcapture);
+
+}  // namespace
+}  // namespace mvpose::apps

@@ -1,0 +1,100 @@
+// `mvpose viz sample`: a dataset sample after the pipeline (crops, projected joints, bones) as a
+// PNG, from a config'd dataset and index, or from a rig file, one image per camera and a 3D point.
+
+#include <spdlog/spdlog.h>
+
+#include <sstream>
+
+#include "command.h"
+#include "core/error.h"
+#include "data/dataset.h"
+#include "data/pipeline.h"
+#include "data/visualize.h"
+#include "geometry/camera.h"
+
+namespace mvpose::apps {
+namespace {
+
+// `viz` is a parent for every picture-making command: get it or create it.
+CLI::App* viz_parent(CLI::App& app) {
+  try {
+    return app.get_subcommand("viz");
+  } catch (const CLI::OptionNotFound&) {
+    auto* parent = app.add_subcommand("viz", "Draw samples, predictions and rigs to PNG");
+    parent->require_subcommand(1);
+    return parent;
+  }
+}
+
+struct VizSampleArgs {
+  ConfigArgs config;
+  int64_t index = 0;
+  bool augment = false;
+  uint64_t seed = 0;
+  std::string out = "sample.png";
+  std::string rig;
+  std::vector<std::string> images;
+  std::vector<double> point;
+  double extent = 2000.0;
+};
+
+core::Schema viz_sample_schema() {
+  core::Schema schema;
+  data::declare_dataset_options(schema, "data");
+  data::declare_pipeline_options(schema, "data");
+  return schema;
+}
+
+void run_viz_sample(const VizSampleArgs& args) {
+  core::Config config = core::Config::resolve(viz_sample_schema());
+  if (!resolve_config(viz_sample_schema(), args.config, &config)) return;
+  data::PipelineOptions pipeline_options = data::pipeline_options_from(config, "data");
+  pipeline_options.augment = args.augment;
+  const data::Pipeline pipeline(pipeline_options);
+  if (!args.rig.empty()) {
+    const geometry::Rig rig = geometry::read_rig_yaml(args.rig);
+    if (!args.point.empty() && args.point.size() != 3)
+      throw Error("--point needs three numbers x,y,z (world units of the rig)");
+    const Eigen::Vector3d point = args.point.empty()
+                                      ? data::rig_look_at_point(rig)
+                                      : Eigen::Vector3d(args.point[0], args.point[1], args.point[2]);
+    spdlog::info("cropping around ({:.1f}, {:.1f}, {:.1f}), cube of side {}", point.x(), point.y(),
+                 point.z(), args.extent);
+    const auto sample = pipeline.process(
+        data::raw_sample_around_point(rig, args.images, point, args.extent), args.seed);
+    data::write_sample_png(sample, nullptr, pipeline_options, args.out);
+  } else {
+    const auto dataset = data::make_dataset(data::dataset_options_from(config, "data"));
+    if (args.index < 0 || static_cast<size_t>(args.index) >= dataset->size())
+      throw Error("--index " + std::to_string(args.index) + " is outside the dataset's " +
+                  std::to_string(dataset->size()) + " samples");
+    const auto sample = pipeline.process(dataset->get(static_cast<size_t>(args.index)), args.seed);
+    spdlog::info("sample {}: {}", args.index, sample.id.to_string());
+    data::write_sample_png(sample, &dataset->joints(), pipeline_options, args.out);
+  }
+  spdlog::info("wrote {}", args.out);
+}
+
+void setup_viz_sample(CLI::App& app) {
+  auto args = std::make_shared<VizSampleArgs>();
+  auto* command = viz_parent(app)->add_subcommand(
+      "sample", "Draw one sample's crops with projected joints (dataset from data.*, or --rig)");
+  add_config_options(command, args->config);
+  command->add_option("--index", args->index, "sample index in the dataset")->capture_default_str();
+  command->add_flag("--augment", args->augment, "apply the training augmentation");
+  command->add_option("--seed", args->seed, "augmentation seed")->capture_default_str();
+  command->add_option("--out,-o", args->out, "PNG to write")->capture_default_str();
+  command->add_option("--rig", args->rig, "rig YAML instead of a dataset (with --images)");
+  command->add_option("--images", args->images, "one image per rig camera, in rig order")
+      ->delimiter(',');
+  command->add_option("--point", args->point, "x,y,z to crop around (default: where the rig looks)")
+      ->delimiter(',');
+  command->add_option("--extent", args->extent, "side of the cube around the point (world units)")
+      ->capture_default_str();
+  command->callback([args] { run_viz_sample(*args); });
+}
+
+const bool registered = register_command(60, setup_viz_sample);
+
+}  // namespace
+}  // namespace mvpose::apps
