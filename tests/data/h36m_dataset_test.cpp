@@ -1,0 +1,236 @@
+#include "data/h36m_dataset.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "core/error.h"
+#include "core/npy.h"
+#include "data/fixture.h"
+#include "data/pipeline.h"
+#include "data/plain_format.h"
+#include "dots.h"
+
+namespace mvpose::data {
+namespace {
+
+namespace fs = std::filesystem;
+
+// learnable-triangulation's labels file with its exact structured dtypes: two subjects, two
+// cameras, S1 Directions-1 frames 0..3, S9 Greeting-2 frame 0 (a damaged trial), S1 Walking-1
+// frame 0 whose camera 55011271 box is all zero. Values are simple closed forms the test checks.
+const char* kMakeLabels = R"PY(
+import sys
+import numpy as np
+out = sys.argv[1]
+subjects = ['S1', 'S9']
+cams = ['54138969', '55011271']
+actions = ['Directions-1', 'Greeting-2', 'Walking-1']
+cameras = np.empty((2, 2), dtype=[('R', np.float32, (3, 3)), ('t', np.float32, (3, 1)),
+                                  ('K', np.float32, (3, 3)), ('dist', np.float32, 5)])
+for s in range(2):
+    for c in range(2):
+        a = 0.5 + 0.25 * c + 0.125 * s
+        cameras[s, c]['R'] = [[np.cos(a), 0, -np.sin(a)], [0, 1, 0], [np.sin(a), 0, np.cos(a)]]
+        cameras[s, c]['t'] = [[10.0 * s], [20.0 * c], [5000.0]]
+        cameras[s, c]['K'] = [[1100.0 + c, 0, 500.0], [0, 1101.0 + c, 499.0], [0, 0, 1]]
+        cameras[s, c]['dist'] = [-0.2, 0.25, -1.5e-3, -1e-3, -3e-3]
+rows = [(0, 0, f) for f in range(4)] + [(1, 1, 0), (0, 2, 0)]
+table = np.empty(len(rows), dtype=[('subject_idx', np.int8), ('action_idx', np.int8),
+                                   ('frame_idx', np.int16), ('keypoints', np.float32, (17, 3)),
+                                   ('bbox_by_camera_tlbr', np.int16, (2, 4))])
+for i, (s, a, f) in enumerate(rows):
+    table[i]['subject_idx'] = s
+    table[i]['action_idx'] = a
+    table[i]['frame_idx'] = f
+    table[i]['keypoints'] = 100.0 * i + 10.0 * np.arange(17)[:, None] + np.arange(3)[None, :]
+    table[i]['bbox_by_camera_tlbr'] = [[100 + i, 200, 500 + i, 600], [110, 210 + i, 510, 610 + i]]
+table[5]['bbox_by_camera_tlbr'][1] = 0
+np.save(out, dict(subject_names=subjects, camera_names=cams, action_names=actions,
+                  cameras=cameras, table=table), allow_pickle=True)
+)PY";
+
+int run(const std::string& command) { return std::system(command.c_str()); }
+
+class H36mLabels : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = (fs::temp_directory_path() / "mvpose_h36m_dataset_test").string();
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    std::ofstream(root_ + "/make.py") << kMakeLabels;
+    const std::string npy = root_ + "/human36m-multiview-labels-GTbboxes.npy";
+    ASSERT_EQ(run("/usr/bin/python3 " + root_ + "/make.py " + npy), 0);
+    ASSERT_EQ(run("/usr/bin/python3 " MVPOSE_SOURCE_DIR "/scripts/h36m/convert_labels.py " + npy +
+                  " " + root_ + " > /dev/null"),
+              0);
+  }
+  static DatasetOptions options() {
+    DatasetOptions o;
+    o.root = root_;
+    return o;
+  }
+  static void write_image(const std::string& path, int width, int height) {
+    fs::create_directories(fs::path(path).parent_path());
+    cv::imwrite(path, cv::Mat(height, width, CV_8UC3, cv::Scalar(10, 20, 30)));
+  }
+  static std::string root_;
+};
+std::string H36mLabels::root_;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST_F(H36mLabels, ConverterOutputReadsBackTheSameValues) {
+  auto o = options();
+  o.drop_damaged = false;
+  const H36mDataset dataset(o);
+  ASSERT_EQ(dataset.size(), 6u);
+  EXPECT_EQ(dataset.views(), 2);
+  const RawSample s = dataset.get(2);  // S1 Directions-1 frame 2 (row 2)
+  EXPECT_EQ(s.id.subject, "S1");
+  EXPECT_EQ(s.id.action, "Directions");
+  EXPECT_EQ(s.id.trial, 1);
+  EXPECT_EQ(s.id.frame, 2);
+  EXPECT_EQ(s.id.cameras, (std::vector<std::string>{"54138969", "55011271"}));
+  for (int j = 0; j < 17; ++j)
+    for (int k = 0; k < 3; ++k) EXPECT_FLOAT_EQ(s.joints_3d(k, j), 200.0 + 10.0 * j + k);
+  EXPECT_EQ(s.views[0].box.top, 102);
+  EXPECT_EQ(s.views[0].box.bottom, 502);
+  EXPECT_EQ(s.views[1].box.left, 212);
+  EXPECT_EQ(s.views[1].box.right, 612);
+  EXPECT_EQ(s.views[0].image_path,
+            root_ + "/processed/S1/Directions-1/imageSequence/54138969/img_000003.jpg");
+  const auto& camera = s.views[1].camera;  // S1, camera index 1: a = 0.75
+  EXPECT_EQ(camera.name, "55011271");
+  EXPECT_NEAR(camera.R(0, 0), std::cos(0.75), 1e-6);
+  EXPECT_NEAR(camera.R(2, 0), std::sin(0.75), 1e-6);
+  EXPECT_NEAR(camera.t.y(), 20.0, 1e-6);
+  EXPECT_NEAR(camera.t.z(), 5000.0, 1e-6);
+  EXPECT_NEAR(camera.K(0, 0), 1101.0, 1e-6);
+  EXPECT_NEAR(camera.K(1, 2), 499.0, 1e-6);
+  EXPECT_EQ(camera.distortion.model, geometry::DistortionModel::kH36M);
+  EXPECT_NEAR(camera.distortion.coefficients[2], -1.5e-3, 1e-9);
+  EXPECT_EQ(camera.width, 1000);
+  EXPECT_EQ(camera.height, 1000);
+  EXPECT_EQ(s.views[0].camera.height, 1002);
+}
+
+TEST_F(H36mLabels, SelectionStrideAndDamagedTrials) {
+  auto o = options();
+  EXPECT_EQ(H36mDataset(o).size(), 5u);  // S9 Greeting-2 dropped by default
+  o.stride = 2;
+  EXPECT_EQ(H36mDataset(o).size(), 3u);  // Directions-1 frames 0 and 2, Walking-1 frame 0
+  o.stride = 1;
+  o.subjects = {"S9"};
+  o.drop_damaged = false;
+  EXPECT_EQ(H36mDataset(o).size(), 1u);
+  o.subjects = {};
+  o.actions = {"Walking"};
+  o.cameras = {"55011271"};
+  const H36mDataset walking(o);
+  ASSERT_EQ(walking.size(), 1u);
+  EXPECT_EQ(walking.views(), 1);
+  const RawSample s = walking.get(0);
+  EXPECT_FALSE(s.views[0].valid);  // all-zero box: a missing view, not an error
+  EXPECT_EQ(s.id.cameras, (std::vector<std::string>{"55011271"}));
+}
+
+TEST_F(H36mLabels, UndistortedImagesSwitchPathAndDistortion) {
+  auto o = options();
+  o.undistorted_images = true;
+  const RawSample s = H36mDataset(o).get(0);
+  EXPECT_TRUE(s.views[0].camera.distortion.is_zero());
+  EXPECT_NE(s.views[0].image_path.find("/imageSequence-undistorted/54138969/img_000001.jpg"),
+            std::string::npos);
+}
+
+TEST_F(H36mLabels, MissingViewIsSkippedByThePipelineAndRealViewsAreRead) {
+  auto o = options();
+  o.actions = {"Walking-1"};
+  const H36mDataset dataset(o);
+  const RawSample raw = dataset.get(0);
+  write_image(raw.views[0].image_path, 1000, 1002);
+  PipelineOptions p;
+  p.input_size = 32;
+  const Sample sample = Pipeline(p).process(raw, 0);
+  EXPECT_TRUE(sample.valid[0].item<bool>());
+  EXPECT_FALSE(sample.valid[1].item<bool>());
+  // The image (BGR 10, 20, 30) is read as RGB 30, 20, 10 and normalised with ImageNet's constants.
+  EXPECT_NEAR(sample.images[0][0][16][16].item<float>(), (30 / 255.0 - 0.485) / 0.229, 1e-2);
+  EXPECT_NEAR(sample.images[0][2][16][16].item<float>(), (10 / 255.0 - 0.406) / 0.225, 1e-2);
+}
+
+TEST_F(H36mLabels, BadInputsAreErrorsNamingTheFile) {
+  auto o = options();
+  o.cameras = {"12345"};
+  EXPECT_NE(error_of([&] { H36mDataset{o}; }).find("meta.yaml: no camera '12345' (known: 54138969, 55011271)"),
+            std::string::npos);
+  o = options();
+  o.subjects = {"S2"};
+  EXPECT_NE(error_of([&] { H36mDataset{o}; }).find("no subject 'S2'"), std::string::npos);
+  o = options();
+  o.root = root_ + "/nowhere";
+  EXPECT_NE(error_of([&] { H36mDataset{o}; }).find("nowhere/labels/meta.yaml: missing"),
+            std::string::npos);
+
+  // A copy of the labels with a NaN joint and one with a corrupt .npy.
+  const std::string bad = root_ + "_bad";
+  fs::remove_all(bad);
+  fs::create_directories(bad);
+  fs::copy(root_ + "/labels", bad + "/labels", fs::copy_options::recursive);
+  auto joints = core::read_npy(bad + "/labels/joints_3d.npy");
+  std::vector<float> values = joints.as<float>();
+  values[17 * 3 + 4] = std::nanf("");  // row 1, joint 1, y
+  core::write_npy(bad + "/labels/joints_3d.npy", core::make_npy(values, joints.shape));
+  o = options();
+  o.root = bad;
+  const H36mDataset dataset(o);
+  EXPECT_NE(error_of([&] { dataset.get(1); }).find("joints_3d.npy: row 1 (h36m:S1/Directions-1/frame 000001) has non-finite joints"),
+            std::string::npos);
+  std::ofstream(bad + "/labels/frame_idx.npy") << "not a numpy file";
+  EXPECT_NE(error_of([&] { H36mDataset{o}; }).find("frame_idx.npy"), std::string::npos);
+}
+
+// The content check for the plain format: a generated dataset with dots at the distorted
+// projections of its joints, read by the dataset class and run through the pipeline.
+TEST(H36mDataset, FixtureImagesShowTheirJointsWhereTheSampleSays) {
+  const std::string root = (fs::temp_directory_path() / "mvpose_h36m_fixture_test").string();
+  fs::remove_all(root);
+  FixtureOptions fixture;
+  fixture.frames = 2;
+  fixture.distortion.model = geometry::DistortionModel::kH36M;
+  write_fixture_dataset(root, fixture);
+  DatasetOptions o;
+  o.root = root;
+  const H36mDataset dataset(o);
+  ASSERT_EQ(dataset.size(), 2u);
+  PipelineOptions p;
+  p.input_size = 128;
+  p.crop_scale = 1.0;
+  p.augment = true;
+  const Pipeline pipeline(p);
+  int checked = 0;
+  for (size_t i = 0; i < dataset.size(); ++i) {
+    const Sample sample = pipeline.process(dataset.get(i), 100 + i);
+    EXPECT_LT(testing::max_reprojection_error(sample.proj, sample.joints_3d, sample.joints_2d), 0.5);
+    for (int v = 0; v < 4; ++v)
+      checked += testing::expect_dots_at(testing::red_channel(sample.images[v]), sample.joints_2d[v],
+                                         1.0, 4);
+  }
+  EXPECT_GE(checked, 20);
+}
+
+}  // namespace
+}  // namespace mvpose::data

@@ -1,0 +1,140 @@
+#include "data/loader.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "core/error.h"
+#include "data/fixture.h"
+
+namespace mvpose::data {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::shared_ptr<const Dataset> fixture_dataset(const std::string& name, int frames) {
+  const std::string root = (fs::temp_directory_path() / name).string();
+  fs::remove_all(root);
+  FixtureOptions fixture;
+  fixture.frames = frames;
+  fixture.width = 96;
+  fixture.height = 80;
+  write_fixture_dataset(root, fixture);
+  DatasetOptions o;
+  o.root = root;
+  return make_dataset(o);
+}
+
+std::vector<Batch> epoch(Loader* loader, int e) {
+  std::vector<Batch> batches;
+  loader->start_epoch(e);
+  Batch batch;
+  while (loader->next(&batch)) batches.push_back(batch);
+  return batches;
+}
+
+PipelineOptions small_augmented() {
+  PipelineOptions p;
+  p.input_size = 32;
+  p.augment = true;
+  return p;
+}
+
+TEST(Loader, SameSeedSameBatchesForAnyWorkerCount) {
+  const auto dataset = fixture_dataset("mvpose_loader_test", 7);
+  LoaderOptions o;
+  o.batch_size = 3;
+  o.seed = 42;
+  o.workers = 0;
+  Loader serial(dataset, Pipeline(small_augmented()), o);
+  o.workers = 3;
+  o.prefetch = 2;
+  Loader threaded(dataset, Pipeline(small_augmented()), o);
+  for (int e = 0; e < 2; ++e) {
+    const auto a = epoch(&serial, e), b = epoch(&threaded, e);
+    ASSERT_EQ(a.size(), 3u);  // 3 + 3 + 1
+    ASSERT_EQ(b.size(), a.size());
+    for (size_t i = 0; i < a.size(); ++i) {
+      EXPECT_TRUE(torch::equal(a[i].images, b[i].images));
+      EXPECT_TRUE(torch::equal(a[i].proj, b[i].proj));
+      EXPECT_TRUE(torch::equal(a[i].joints_2d, b[i].joints_2d));
+      for (size_t k = 0; k < a[i].ids.size(); ++k) EXPECT_EQ(a[i].ids[k].frame, b[i].ids[k].frame);
+    }
+  }
+  const auto batches = epoch(&serial, 0);
+  const Batch& first = batches[0];
+  EXPECT_EQ(first.images.sizes(), (torch::IntArrayRef{3, 4, 3, 32, 32}));
+  EXPECT_EQ(first.proj.sizes(), (torch::IntArrayRef{3, 4, 3, 4}));
+  EXPECT_EQ(first.joints_2d.sizes(), (torch::IntArrayRef{3, 4, 17, 2}));
+  EXPECT_EQ(first.joints_3d.sizes(), (torch::IntArrayRef{3, 17, 3}));
+  EXPECT_EQ(first.valid.sizes(), (torch::IntArrayRef{3, 4}));
+}
+
+TEST(Loader, EveryEpochVisitsEverySampleOnceInANewOrder) {
+  const auto dataset = fixture_dataset("mvpose_loader_order_test", 9);
+  LoaderOptions o;
+  o.batch_size = 2;
+  o.workers = 2;
+  o.seed = 5;
+  PipelineOptions p;
+  p.input_size = 16;
+  Loader loader(dataset, Pipeline(p), o);
+  std::vector<std::vector<int>> orders;
+  for (int e = 0; e < 3; ++e) {
+    std::vector<int> frames;
+    for (const auto& batch : epoch(&loader, e))
+      for (const auto& id : batch.ids) frames.push_back(id.frame);
+    EXPECT_EQ(std::set<int>(frames.begin(), frames.end()).size(), 9u);
+    EXPECT_EQ(frames.size(), 9u);
+    orders.push_back(frames);
+  }
+  EXPECT_NE(orders[0], orders[1]);
+  EXPECT_NE(orders[1], orders[2]);
+}
+
+TEST(Loader, BadSampleIsAnErrorOrASkipThatIsCounted) {
+  const auto dataset = fixture_dataset("mvpose_loader_bad_test", 4);
+  const RawSample raw = dataset->get(2);
+  std::ofstream(raw.views[1].image_path, std::ios::trunc) << "garbage, not a JPEG";
+  LoaderOptions o;
+  o.batch_size = 2;
+  o.workers = 2;
+  o.shuffle = false;
+  PipelineOptions p;
+  p.input_size = 16;
+  {
+    Loader loader(dataset, Pipeline(p), o);
+    try {
+      epoch(&loader, 0);
+      FAIL() << "no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(raw.views[1].image_path + ": not a decodable image"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  o.skip_bad_samples = true;
+  Loader loader(dataset, Pipeline(p), o);
+  size_t samples = 0;
+  for (const auto& batch : epoch(&loader, 0)) samples += batch.ids.size();
+  EXPECT_EQ(samples, 3u);
+  EXPECT_EQ(loader.skipped(), 1u);
+  EXPECT_NE(loader.first_skip_message().find("not a decodable image"), std::string::npos);
+}
+
+TEST(Loader, OptionsComeFromTheConfig) {
+  core::Schema schema;
+  declare_loader_options(schema, "data");
+  const auto o = loader_options_from(
+      core::Config::resolve(schema, "", {"data.workers=7", "data.skip_bad_samples=true"}), "data");
+  EXPECT_EQ(o.workers, 7);
+  EXPECT_TRUE(o.skip_bad_samples);
+  EXPECT_EQ(o.batch_size, 8);
+  EXPECT_THROW(loader_options_from(core::Config::resolve(schema, "", {"data.workers=-1"}), "data"),
+               Error);
+}
+
+}  // namespace
+}  // namespace mvpose::data

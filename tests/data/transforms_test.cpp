@@ -1,0 +1,103 @@
+#include "data/transforms.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/error.h"
+
+namespace mvpose::data {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::array<double, 3> kMean{0.485, 0.456, 0.406}, kStd{0.229, 0.224, 0.225};
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(Normalisation, IsImageNetsInRgbOrder) {
+  const cv::Mat blue(4, 5, CV_8UC3, cv::Scalar(255, 0, 0));  // BGR
+  const torch::Tensor t = to_normalised_tensor(to_rgb_float(blue), kMean, kStd);
+  ASSERT_EQ(t.sizes(), (torch::IntArrayRef{3, 4, 5}));
+  EXPECT_NEAR(t[0][2][3].item<float>(), (0.0 - 0.485) / 0.229, 1e-5);  // R
+  EXPECT_NEAR(t[1][2][3].item<float>(), (0.0 - 0.456) / 0.224, 1e-5);  // G
+  EXPECT_NEAR(t[2][2][3].item<float>(), (1.0 - 0.406) / 0.225, 1e-5);  // B
+  const cv::Mat back = to_bgr_image(t, kMean, kStd);
+  EXPECT_EQ(back.at<cv::Vec3b>(1, 1), cv::Vec3b(255, 0, 0));
+}
+
+TEST(ColorJitter, IsSeededBoundedAndOffAtZeroStrength) {
+  cv::Mat base(8, 8, CV_32FC3);
+  cv::randu(base, 0.0, 1.0);
+  cv::Mat a = base.clone(), b = base.clone(), c = base.clone(), off = base.clone();
+  std::mt19937_64 r1(3), r2(3), r3(4), r4(3);
+  color_jitter(&a, 0.4, &r1);
+  color_jitter(&b, 0.4, &r2);
+  color_jitter(&c, 0.4, &r3);
+  color_jitter(&off, 0.0, &r4);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(a, c, cv::NORM_INF), 1e-3);
+  EXPECT_EQ(cv::norm(off, base, cv::NORM_INF), 0.0);
+  double lo, hi;
+  cv::minMaxLoc(a.reshape(1), &lo, &hi);
+  EXPECT_GE(lo, 0.0);
+  EXPECT_LE(hi, 1.0);
+}
+
+TEST(ReadImage, MissingCorruptAndTruncatedFilesAreErrorsNamingTheFile) {
+  const fs::path dir = fs::temp_directory_path() / "mvpose_read_image_test";
+  fs::create_directories(dir);
+  const std::string missing = (dir / "missing.jpg").string();
+  fs::remove(missing);
+  EXPECT_NE(error_of([&] { read_image(missing); }).find(missing + ": image missing"), std::string::npos);
+  const std::string garbage = (dir / "garbage.jpg").string();
+  std::ofstream(garbage) << "this is not an image";
+  EXPECT_NE(error_of([&] { read_image(garbage); }).find(garbage + ": not a decodable image"),
+            std::string::npos);
+  const std::string good = (dir / "good.jpg").string();
+  cv::Mat noise(40, 40, CV_8UC3);
+  cv::randu(noise, 0, 255);
+  cv::imwrite(good, noise);
+  EXPECT_EQ(read_image(good).size(), cv::Size(40, 40));
+  const auto size = fs::file_size(good);
+  fs::copy_file(good, dir / "truncated.jpg", fs::copy_options::overwrite_existing);
+  fs::resize_file(dir / "truncated.jpg", size / 2);
+  const std::string truncated = (dir / "truncated.jpg").string();
+  EXPECT_NE(error_of([&] { read_image(truncated); }).find(truncated + ": truncated JPEG"),
+            std::string::npos);
+}
+
+TEST(CropCamera, LooksAtTheBoxCentreAndScalesItsSideToTheCrop) {
+  geometry::Camera camera;
+  camera.name = "c";
+  camera.K << 800, 0, 330, 0, 800, 250, 0, 0, 1;
+  camera.width = 640;
+  camera.height = 480;
+  const Box box{100, 200, 300, 360};  // 160 wide, 200 tall
+  const geometry::Camera crop = crop_camera(camera, box, 1.25, 100);
+  // Points on the rays through the box centre and through its top and bottom edge midpoints.
+  auto world = [&](double u, double v) {
+    return Eigen::Vector3d((u - 330) / 800 * 3000, (v - 250) / 800 * 3000, 3000);
+  };
+  Eigen::Matrix3Xd points(3, 3);
+  points << world(280, 200), world(280, 100), world(280, 300);
+  const Eigen::Matrix2Xd px = crop.project(points, false);
+  EXPECT_NEAR(px(0, 0), 49.5, 1e-6);
+  EXPECT_NEAR(px(1, 0), 49.5, 1e-6);
+  // 200 px of box at scale 1.25 is 250 source px -> 100 crop px: the box spans ~80 px (exactly so
+  // only for a box at the principal point; off-axis the virtual camera sees it a little smaller).
+  EXPECT_NEAR(px(1, 2) - px(1, 1), 80.0, 1.0);
+}
+
+}  // namespace
+}  // namespace mvpose::data
