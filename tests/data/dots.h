@@ -44,7 +44,8 @@ inline torch::Tensor red_channel(const torch::Tensor& normalised) {
 /// `intensity` [H, W] within `tolerance` px; returns how many points were checked.
 inline int expect_dots_at(const torch::Tensor& intensity, const torch::Tensor& points,
                           double tolerance = 1.0, int radius = 5) {
-  const auto p = points.contiguous().accessor<float, 2>();
+  const torch::Tensor contiguous = points.contiguous();
+  const auto p = contiguous.accessor<float, 2>();
   const int count = static_cast<int>(points.size(0));
   const double h = intensity.size(0), w = intensity.size(1);
   int checked = 0;

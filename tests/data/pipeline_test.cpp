@@ -243,7 +243,7 @@ TEST(Pipeline, RealH36mFramesKeepTheirLabelsThroughEveryTransform) {
     const std::string path = fixtures + "/" + subject + "/" + file.substr(0, file.rfind('_')) + "/" + file;
     YAML::Node annotation;
     for (const auto& a : coco["annotations"])
-      if (a["image_id"].as<int>() == image_node["id"].as<int>()) annotation = a;
+      if (a["image_id"].as<int>() == image_node["id"].as<int>()) annotation.reset(a);
     ASSERT_TRUE(annotation) << file;
     SCOPED_TRACE(file);
 

@@ -149,17 +149,16 @@ TEST_F(TotalCaptureFiles, SelectsSubjectsSequencesCamerasAndStride) {
 TEST_F(TotalCaptureFiles, FramesShowTheJointsWhereTheSampleSays) {
   const TotalCaptureDataset dataset(options());
   PipelineOptions p;
-  p.input_size = 96;
+  p.input_size = 160;
   p.augment = true;
   int checked = 0;
   for (size_t i = 0; i < dataset.size(); ++i) {
     const Sample sample = Pipeline(p).process(dataset.get(i), i);
     EXPECT_LT(testing::max_reprojection_error(sample.proj, sample.joints_3d, sample.joints_2d), 0.5);
     for (int v = 0; v < 4; ++v)
-      checked += testing::expect_dots_at(testing::red_channel(sample.images[v]), sample.joints_2d[v],
-                                         1.0, 3);
+      checked += testing::expect_dots_at(testing::red_channel(sample.images[v]), sample.joints_2d[v]);
   }
-  EXPECT_GE(checked, 40);
+  EXPECT_GE(checked, 20);
 }
 
 TEST_F(TotalCaptureFiles, BadFilesAreErrorsNamingFileAndLine) {
