@@ -1,6 +1,7 @@
 #include "data/h36m_dataset.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -60,7 +61,9 @@ int run(const std::string& command) { return std::system(command.c_str()); }
 class H36mLabels : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = (fs::temp_directory_path() / "mvpose_h36m_dataset_test").string();
+    // One folder per process: ctest runs the tests of this suite in parallel.
+    root_ = (fs::temp_directory_path() /
+             ("mvpose_h36m_dataset_test_" + std::to_string(::getpid()))).string();
     fs::remove_all(root_);
     fs::create_directories(root_);
     std::ofstream(root_ + "/make.py") << kMakeLabels;

@@ -1,10 +1,12 @@
 #include "data/totalcapture_dataset.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -44,7 +46,9 @@ std::string error_of(const std::function<void()>& f) {
 class TotalCaptureFiles : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    root_ = (fs::temp_directory_path() / "mvpose_totalcapture_test").string();
+    // One folder per process: ctest runs the tests of this suite in parallel.
+    root_ = (fs::temp_directory_path() /
+             ("mvpose_totalcapture_test_" + std::to_string(::getpid()))).string();
     fs::remove_all(root_);
     FixtureOptions o;
     o.views = 8;
@@ -77,11 +81,17 @@ class TotalCaptureFiles : public ::testing::Test {
         gt << p.x() << " " << p.y() << " " << p.z() << (j < 20 ? " " : "\n");
         mm.col(j) = p * 25.4;
       }
+      // Dots only for the 16 evaluation joints: the other Vicon joints are not in the sample.
+      Eigen::Matrix3Xd evaluated(3, 16);
+      for (int j = 0; j < 16; ++j) {
+        const auto it = std::find(kVicon21.begin(), kVicon21.end(), totalcapture16().joints[j]);
+        evaluated.col(j) = mm.col(it - kVicon21.begin());
+      }
       for (const auto& camera : rig_.cameras) {
         const std::string path = root_ + "/frames/" + subject + "/" + name + "/cam" +
                                  camera.name.substr(3) + "/" + frame_name(f);
         fs::create_directories(fs::path(path).parent_path());
-        cv::imwrite(path, render_dots(camera.width, camera.height, camera.project(mm, true), 1.5,
+        cv::imwrite(path, render_dots(camera.width, camera.height, camera.project(evaluated, true), 1.5,
                                       false, 0),
                     {cv::IMWRITE_JPEG_QUALITY, 98});
       }
