@@ -26,13 +26,17 @@ CLI::App* bench_parent(CLI::App& app) {
 void setup_bench_data(CLI::App& app) {
   auto options = std::make_shared<data::DataBenchOptions>();
   options->dir = (std::filesystem::temp_directory_path() / "mvpose_bench_data").string();
-  auto workers = std::make_shared<int>(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  auto workers =
+      std::make_shared<int>(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   auto* command = bench_parent(app)->add_subcommand(
       "data", "Samples/s of decode + undistort + warp + resize + augment + batch, 1 and N workers");
-  command->add_option("--dir", options->dir, "folder for the generated dataset")->capture_default_str();
+  command->add_option("--dir", options->dir, "folder for the generated dataset")
+      ->capture_default_str();
   command->add_option("--views", options->views, "views per sample")->capture_default_str();
-  command->add_option("--frames", options->frames, "samples per timed epoch")->capture_default_str();
-  command->add_option("--image-size", options->image_size, "source JPEG side")->capture_default_str();
+  command->add_option("--frames", options->frames, "samples per timed epoch")
+      ->capture_default_str();
+  command->add_option("--image-size", options->image_size, "source JPEG side")
+      ->capture_default_str();
   command->add_option("--input-size", options->input_size, "crop side")->capture_default_str();
   command->add_option("--batch-size", options->batch_size, "batch size")->capture_default_str();
   command->add_option("--workers", *workers, "the larger worker count (default: all cores)")

@@ -33,7 +33,8 @@ void setup_prepare_totalcapture(CLI::App& app) {
   command->add_option("--videos", args->videos, "folder with TC_<S>_<seq>_cam<k>.mp4 videos")
       ->required();
   command->add_option("--out", args->out, "dataset root to write frames/ into")->required();
-  command->add_option("--stride", args->stride, "keep every stride-th frame")->capture_default_str();
+  command->add_option("--stride", args->stride, "keep every stride-th frame")
+      ->capture_default_str();
   command->callback([args] {
     const auto done = data::extract_totalcapture_frames(args->videos, args->out, args->stride);
     spdlog::info("extracted {} frames from {} videos into {}/frames", done.frames, done.videos,

@@ -55,9 +55,9 @@ void run_viz_sample(const VizSampleArgs& args) {
     const geometry::Rig rig = geometry::read_rig_yaml(args.rig);
     if (!args.point.empty() && args.point.size() != 3)
       throw Error("--point needs three numbers x,y,z (world units of the rig)");
-    const Eigen::Vector3d point = args.point.empty()
-                                      ? data::rig_look_at_point(rig)
-                                      : Eigen::Vector3d(args.point[0], args.point[1], args.point[2]);
+    const Eigen::Vector3d point =
+        args.point.empty() ? data::rig_look_at_point(rig)
+                           : Eigen::Vector3d(args.point[0], args.point[1], args.point[2]);
     spdlog::info("cropping around ({:.1f}, {:.1f}, {:.1f}), cube of side {}", point.x(), point.y(),
                  point.z(), args.extent);
     const auto sample = pipeline.process(

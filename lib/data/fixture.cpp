@@ -1,9 +1,8 @@
 #include "data/fixture.h"
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <cmath>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 
 #include "core/io.h"
@@ -42,7 +41,8 @@ geometry::Rig fixture_rig(const FixtureOptions& options) {
     const double distance = 4000.0 + 150.0 * v;
     const Eigen::Vector3d centre(distance * std::cos(azimuth), distance * std::sin(azimuth),
                                  1200.0 + 100.0 * v);
-    rig.cameras.push_back(look_at("cam" + std::to_string(v + 1), centre, {0.0, 0.0, 900.0}, options));
+    rig.cameras.push_back(
+        look_at("cam" + std::to_string(v + 1), centre, {0.0, 0.0, 900.0}, options));
   }
   return rig;
 }
@@ -84,7 +84,8 @@ PlainLabels write_fixture_dataset(const std::string& root, const FixtureOptions&
   std::uniform_real_distribution<double> horizontal(-350.0, 350.0), vertical(100.0, 1700.0);
   for (int f = 0; f < options.frames; ++f) {
     Eigen::Matrix3Xd joints_3d(3, joints);
-    for (int j = 0; j < joints; ++j) joints_3d.col(j) << horizontal(rng), horizontal(rng), vertical(rng);
+    for (int j = 0; j < joints; ++j)
+      joints_3d.col(j) << horizontal(rng), horizontal(rng), vertical(rng);
     labels.subject_idx.push_back(0);
     labels.action_idx.push_back(0);
     labels.frame_idx.push_back(f);
@@ -106,7 +107,8 @@ PlainLabels write_fixture_dataset(const std::string& root, const FixtureOptions&
       std::vector<unsigned char> jpeg;
       cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95});
       core::write_file_atomic(path, [&](std::ostream& out) {
-        out.write(reinterpret_cast<const char*>(jpeg.data()), static_cast<std::streamsize>(jpeg.size()));
+        out.write(reinterpret_cast<const char*>(jpeg.data()),
+                  static_cast<std::streamsize>(jpeg.size()));
       });
     }
   }

@@ -5,9 +5,8 @@
 // joint's distorted projection (and optional noise texture). Content and labels agree by
 // construction, so a pipeline that keeps images and cameras together finds the dots at joints_2d.
 
-#include <opencv2/core.hpp>
-
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <string>
 
 #include "data/plain_format.h"
@@ -24,7 +23,8 @@ struct FixtureOptions {
   int width = 320;
   int height = 240;
   /// Distortion of every camera (k1, k2, p1, p2, k3) and its model.
-  geometry::Distortion distortion{geometry::DistortionModel::kOpenCV, {-0.2, 0.05, 1e-3, -5e-4, 0.0}};
+  geometry::Distortion distortion{geometry::DistortionModel::kOpenCV,
+                                  {-0.2, 0.05, 1e-3, -5e-4, 0.0}};
   /// Standard deviation of the joint dots in pixels.
   double dot_sigma = 1.5;
   /// Add random noise texture to the background (realistic JPEG decode cost for benchmarks).

@@ -42,7 +42,8 @@ core::NpyArray read_labels(const std::string& dir, const std::string& name,
   if (!ok) {
     std::string got, want;
     for (auto s : array.shape) got += (got.empty() ? "" : ", ") + std::to_string(s);
-    for (auto s : expected_shape) want += (want.empty() ? "" : ", ") + (s < 0 ? "?" : std::to_string(s));
+    for (auto s : expected_shape)
+      want += (want.empty() ? "" : ", ") + (s < 0 ? "?" : std::to_string(s));
     throw Error(path + ": shape [" + got + "], expected [" + want + "]");
   }
   return array;
@@ -112,8 +113,9 @@ H36mDataset::H36mDataset(const DatasetOptions& options)
   for (const auto& name : options.subjects)
     subject_used[find_name(subject_names_, name, "subject", meta_path)] = true;
   for (const auto& name : options.actions) {
-    const bool known = std::any_of(action_names_.begin(), action_names_.end(),
-                                   [&](const std::string& a) { return action_selected({name}, a); });
+    const bool known =
+        std::any_of(action_names_.begin(), action_names_.end(),
+                    [&](const std::string& a) { return action_selected({name}, a); });
     if (!known) find_name(action_names_, name, "action", meta_path);  // throws, listing names
   }
   std::vector<bool> action_used(action_names_.size());
@@ -128,8 +130,8 @@ H36mDataset::H36mDataset(const DatasetOptions& options)
     rows_.push_back(f);
     if (!rigs_.count(s)) {
       const std::string rig_path = labels_dir_ + "/cameras/" + subject_names_[s] + ".yaml";
-      if (!fs::exists(rig_path)) throw Error(rig_path + ": missing camera file of subject " +
-                                             subject_names_[s]);
+      if (!fs::exists(rig_path))
+        throw Error(rig_path + ": missing camera file of subject " + subject_names_[s]);
       geometry::Rig rig = geometry::read_rig_yaml(rig_path);
       try {
         for (const auto& name : selected_cameras) rig.index_of(name);

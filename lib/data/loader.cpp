@@ -109,7 +109,8 @@ Loader::Result Loader::build(size_t batch_index) {
     for (size_t i = begin; i < end; ++i) {
       const size_t index = order_[i];
       try {
-        samples.push_back(pipeline_.process(dataset_->get(index), sample_seed(options_.seed, epoch_, index)));
+        samples.push_back(
+            pipeline_.process(dataset_->get(index), sample_seed(options_.seed, epoch_, index)));
       } catch (const Error& e) {
         if (!options_.skip_bad_samples) throw;
         std::lock_guard<std::mutex> lock(mutex_);

@@ -34,7 +34,8 @@ constexpr int kSizeTolerance = 2;
 }  // namespace
 
 void PipelineOptions::check(const std::string& prefix) const {
-  if (input_size < 8) throw Error(prefix + ".input_size must be >= 8, got " + std::to_string(input_size));
+  if (input_size < 8)
+    throw Error(prefix + ".input_size must be >= 8, got " + std::to_string(input_size));
   if (!(crop_scale > 0.0)) throw Error(prefix + ".crop_scale must be > 0");
   if (!(rotation_deg >= 0.0 && rotation_deg <= 180.0))
     throw Error(prefix + ".augment.rotation_deg must be in [0, 180]");
@@ -96,8 +97,8 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
       const cv::Mat image = view.image.empty() ? read_image(view.image_path) : view.image;
       if (std::abs(image.cols - view.camera.width) > kSizeTolerance ||
           std::abs(image.rows - view.camera.height) > kSizeTolerance)
-        throw Error((view.image_path.empty() ? raw.id.to_string() : view.image_path) + ": image is " +
-                    std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+        throw Error((view.image_path.empty() ? raw.id.to_string() : view.image_path) +
+                    ": image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
                     " but camera '" + view.camera.name + "' is calibrated for " +
                     std::to_string(view.camera.width) + "x" + std::to_string(view.camera.height));
       cv::Mat rgb = to_rgb_float(warp_image(image, view.camera, crop));

@@ -24,8 +24,8 @@ void write_plain_labels(const std::string& root, const PlainLabels& labels) {
   core::make_directories(dir + "/cameras");
 
   YAML::Emitter meta;
-  meta << YAML::BeginMap << YAML::Key << "joint_set" << YAML::Value << labels.joint_set
-       << YAML::Key << "world_unit" << YAML::Value << "mm";
+  meta << YAML::BeginMap << YAML::Key << "joint_set" << YAML::Value << labels.joint_set << YAML::Key
+       << "world_unit" << YAML::Value << "mm";
   auto list = [&](const char* key, const std::vector<std::string>& values) {
     meta << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq;
     for (const auto& v : values) meta << YAML::DoubleQuoted << v;
@@ -35,7 +35,8 @@ void write_plain_labels(const std::string& root, const PlainLabels& labels) {
   list("camera_names", labels.camera_names);
   list("action_names", labels.action_names);
   meta << YAML::EndMap;
-  core::write_file_atomic(dir + "/meta.yaml", [&](std::ostream& out) { out << meta.c_str() << "\n"; });
+  core::write_file_atomic(dir + "/meta.yaml",
+                          [&](std::ostream& out) { out << meta.c_str() << "\n"; });
 
   for (const auto& subject : labels.subject_names) {
     const auto it = labels.rigs.find(subject);

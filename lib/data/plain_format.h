@@ -1,10 +1,11 @@
 #pragma once
 
-// Writing mvpose's plain dataset format (data/README.md) from C++: labels/meta.yaml, the per-subject
-// rig files and the .npy arrays. H36mDataset reads it; benchmarks and tests write fixtures with it.
+// Writing mvpose's plain dataset format (data/README.md) from C++: labels/meta.yaml, the
+// per-subject rig files and the .npy arrays. H36mDataset reads it; benchmarks and tests write
+// fixtures with it.
 
-#include <string>
 #include <map>
+#include <string>
 #include <vector>
 
 #include "geometry/camera.h"

@@ -9,7 +9,6 @@
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
-
 #include <string>
 #include <vector>
 
@@ -19,11 +18,11 @@ namespace mvpose::data {
 
 /// Where a sample came from; enough to find its images again.
 struct SampleId {
-  std::string dataset;  ///< "h36m", "totalcapture", ...
-  std::string subject;  ///< "S9", "s1"
-  std::string action;   ///< action without the trial: "Directions", "acting"
-  int trial = 0;        ///< 1-based trial of the action (0 when the format has none)
-  int frame = 0;        ///< 0-based frame index in the sequence
+  std::string dataset;               ///< "h36m", "totalcapture", ...
+  std::string subject;               ///< "S9", "s1"
+  std::string action;                ///< action without the trial: "Directions", "acting"
+  int trial = 0;                     ///< 1-based trial of the action (0 when the format has none)
+  int frame = 0;                     ///< 0-based frame index in the sequence
   std::vector<std::string> cameras;  ///< camera names, in view order
 
   /// "S9/Directions-1/frame 000064" for logs and error messages.

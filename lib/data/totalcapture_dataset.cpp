@@ -1,5 +1,7 @@
 #include "data/totalcapture_dataset.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -7,12 +9,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <regex>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
-#include <spdlog/spdlog.h>
+#include <regex>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/io.h"
@@ -49,7 +49,8 @@ class LineReader {
       char* end = nullptr;
       const double v = std::strtod(p, &end);
       if (end == p)
-        throw Error(where() + ": '" + std::string(p).substr(0, 20) + "' is not a number in " + what);
+        throw Error(where() + ": '" + std::string(p).substr(0, 20) + "' is not a number in " +
+                    what);
       values.push_back(v);
       p = end;
     }
@@ -86,8 +87,7 @@ FrameExtraction extract_totalcapture_frames(const std::string& videos_dir,
   const std::regex name(R"(TC_(S\d+)_([A-Za-z]+\d+)_cam(\d+)\.(mp4|avi|mov))", std::regex::icase);
   std::vector<fs::path> videos;
   for (const auto& entry : fs::recursive_directory_iterator(videos_dir))
-    if (entry.is_regular_file() &&
-        std::regex_match(entry.path().filename().string(), name))
+    if (entry.is_regular_file() && std::regex_match(entry.path().filename().string(), name))
       videos.push_back(entry.path());
   std::sort(videos.begin(), videos.end());
   if (videos.empty())
@@ -97,7 +97,8 @@ FrameExtraction extract_totalcapture_frames(const std::string& videos_dir,
     std::smatch m;
     const std::string file = video.filename().string();
     std::regex_match(file, m, name);
-    const std::string dir = frames_dir(out_root, m[1], m[2]) + "cam" + std::to_string(std::stoi(m[3]));
+    const std::string dir =
+        frames_dir(out_root, m[1], m[2]) + "cam" + std::to_string(std::stoi(m[3]));
     cv::VideoCapture capture(video.string());
     if (!capture.isOpened())
       throw Error(video.string() + ": OpenCV cannot open this video (is FFmpeg support built in?)");
@@ -133,7 +134,8 @@ geometry::Rig read_totalcapture_calibration(const std::string& path) {
   if (count < 1 || count != header[0])
     throw Error(reader.where() + ": bad camera count " + std::to_string(header[0]));
   if (order < 0 || order > 3 || order != header[1])
-    throw Error(reader.where() + ": distortion order must be 0..3, got " + std::to_string(header[1]));
+    throw Error(reader.where() + ": distortion order must be 0..3, got " +
+                std::to_string(header[1]));
   geometry::Rig rig;
   for (int c = 0; c < count; ++c) {
     const std::string cam = "camera " + std::to_string(c + 1);
@@ -171,7 +173,8 @@ TotalCaptureSkeleton read_totalcapture_skeleton(const std::string& path) {
   LineReader reader(path);
   TotalCaptureSkeleton skeleton;
   std::string line;
-  if (!reader.next_line(&line)) throw Error(path + ": empty file, expected a header of joint names");
+  if (!reader.next_line(&line))
+    throw Error(path + ": empty file, expected a header of joint names");
   std::istringstream header(line);
   for (std::string name; header >> name;) skeleton.joint_names.push_back(name);
   const int joints = static_cast<int>(skeleton.joint_names.size());
@@ -224,15 +227,15 @@ TotalCaptureDataset::TotalCaptureDataset(const DatasetOptions& options) : option
   std::sort(found.begin(), found.end());
   for (const auto& subject : options.subjects)
     if (std::none_of(found.begin(), found.end(), [&](const auto& f) { return f.first == subject; }))
-      throw Error(options.root + ": no sequences of subject '" + subject +
-                  "' (expected <root>/" + subject + "/<sequence>/gt_skel_gbl_pos.txt)");
+      throw Error(options.root + ": no sequences of subject '" + subject + "' (expected <root>/" +
+                  subject + "/<sequence>/gt_skel_gbl_pos.txt)");
 
   for (const auto& [subject, name] : found) {
     const bool subject_used = options.subjects.empty() ||
                               std::count(options.subjects.begin(), options.subjects.end(), subject);
     if (!subject_used || !action_selected(options.actions, name)) continue;
-    Sequence sequence{subject, name, options.root + "/" + subject + "/" + name +
-                                         "/gt_skel_gbl_pos.txt", {}};
+    Sequence sequence{
+        subject, name, options.root + "/" + subject + "/" + name + "/gt_skel_gbl_pos.txt", {}};
     const TotalCaptureSkeleton skeleton = read_totalcapture_skeleton(sequence.gt_path);
     std::vector<int> columns;
     try {
@@ -251,7 +254,8 @@ TotalCaptureDataset::TotalCaptureDataset(const DatasetOptions& options) : option
     sequences_.push_back(std::move(sequence));
   }
   if (sequences_.empty())
-    throw Error(options.root + ": no TotalCapture sequences match the selection (expected "
+    throw Error(options.root +
+                ": no TotalCapture sequences match the selection (expected "
                 "<root>/<subject>/<sequence>/gt_skel_gbl_pos.txt)");
 }
 
@@ -269,8 +273,8 @@ RawSample TotalCaptureDataset::get(size_t index) const {
   for (const auto& camera : cameras_) {
     RawView view;
     view.camera = camera;
-    view.image_path = frames_dir(options_.root, sequence.subject, sequence.name) + "cam" +
-                      camera.name + file;
+    view.image_path =
+        frames_dir(options_.root, sequence.subject, sequence.name) + "cam" + camera.name + file;
     // The box is the projected skeleton grown by the margin (the raw data has no boxes).
     const Eigen::Matrix2Xd pixels = camera.project(sample.joints_3d, true);
     if (pixels.allFinite()) {

@@ -3,9 +3,8 @@
 // The image transforms of the sample pipeline, each paired with the camera transform that
 // matches it (geometry::Camera), so that a crop and its camera never drift apart.
 
-#include <opencv2/core.hpp>
-
 #include <array>
+#include <opencv2/core.hpp>
 #include <random>
 #include <string>
 

@@ -1,9 +1,8 @@
 #include "data/visualize.h"
 
+#include <Eigen/Dense>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <Eigen/Dense>
 
 #include "core/error.h"
 #include "core/io.h"
@@ -23,7 +22,9 @@ cv::Mat draw_sample(const Sample& sample, const JointSet* joints, const Pipeline
     auto at = [&](int64_t j) { return cv::Point2d(a[j][0], a[j][1]); };
     // Drawing at 4x sub-pixel precision (shift 2) keeps dots where the labels are.
     constexpr int kShift = 2;
-    auto fixed = [&](const cv::Point2d& q) { return cv::Point(cvRound(q.x * 4), cvRound(q.y * 4)); };
+    auto fixed = [&](const cv::Point2d& q) {
+      return cv::Point(cvRound(q.x * 4), cvRound(q.y * 4));
+    };
     if (bones)
       for (const auto& [i, j] : joints->bones)
         cv::line(crop, fixed(at(i)), fixed(at(j)), cv::Scalar(0, 200, 255), 1, cv::LINE_AA, kShift);

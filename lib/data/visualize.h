@@ -4,7 +4,6 @@
 // look at one PNG shows whether images and cameras agree.
 
 #include <opencv2/core.hpp>
-
 #include <string>
 #include <vector>
 

@@ -25,15 +25,17 @@ TEST(DatasetOptions, ComeFromTheConfigAndAreChecked) {
   core::Schema schema;
   declare_dataset_options(schema, "data");
   const auto o = dataset_options_from(
-      core::Config::resolve(schema, "", {"data.root=/x", "data.format=totalcapture",
-                                         "data.cameras=['1','3']", "data.stride=64"}),
+      core::Config::resolve(
+          schema, "",
+          {"data.root=/x", "data.format=totalcapture", "data.cameras=['1','3']", "data.stride=64"}),
       "data");
   EXPECT_EQ(o.format, "totalcapture");
   EXPECT_EQ(o.cameras, (std::vector<std::string>{"1", "3"}));
   EXPECT_EQ(o.stride, 64);
   EXPECT_TRUE(o.drop_damaged);
   EXPECT_FALSE(o.undistorted_images);
-  EXPECT_THROW(dataset_options_from(core::Config::resolve(schema, "", {"data.root=/x", "data.stride=0"}), "data"),
+  EXPECT_THROW(dataset_options_from(
+                   core::Config::resolve(schema, "", {"data.root=/x", "data.stride=0"}), "data"),
                Error);
   EXPECT_THROW(dataset_options_from(core::Config::resolve(schema), "data"), Error);  // no root
 }

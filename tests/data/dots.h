@@ -7,7 +7,6 @@
 #include <torch/torch.h>
 
 #include <Eigen/Core>
-
 #include <cmath>
 #include <vector>
 
@@ -20,7 +19,8 @@ inline Eigen::Vector2d dot_centroid(const torch::Tensor& image, const Eigen::Vec
   const auto a = image.accessor<float, 2>();
   const int h = static_cast<int>(image.size(0)), w = static_cast<int>(image.size(1));
   double sum = 0, su = 0, sv = 0;
-  const int u0 = static_cast<int>(std::lround(guess.x())), v0 = static_cast<int>(std::lround(guess.y()));
+  const int u0 = static_cast<int>(std::lround(guess.x())),
+            v0 = static_cast<int>(std::lround(guess.y()));
   for (int v = v0 - radius; v <= v0 + radius; ++v)
     for (int u = u0 - radius; u <= u0 + radius; ++u) {
       if (u < 0 || v < 0 || u >= w || v >= h) continue;
@@ -51,16 +51,17 @@ inline int expect_dots_at(const torch::Tensor& intensity, const torch::Tensor& p
   int checked = 0;
   for (int j = 0; j < count; ++j) {
     const Eigen::Vector2d q(p[j][0], p[j][1]);
-    if (q.x() < radius + 1 || q.y() < radius + 1 || q.x() > w - radius - 2 || q.y() > h - radius - 2)
+    if (q.x() < radius + 1 || q.y() < radius + 1 || q.x() > w - radius - 2 ||
+        q.y() > h - radius - 2)
       continue;
     bool isolated = true;
     for (int k = 0; k < count; ++k)
       if (k != j && (Eigen::Vector2d(p[k][0], p[k][1]) - q).norm() < 2.5 * radius) isolated = false;
     if (!isolated) continue;
     const Eigen::Vector2d found = dot_centroid(intensity, q, radius);
-    EXPECT_LT((found - q).norm(), tolerance) << "point " << j << " expected at (" << q.x() << ", "
-                                             << q.y() << "), dot found at (" << found.x() << ", "
-                                             << found.y() << ")";
+    EXPECT_LT((found - q).norm(), tolerance)
+        << "point " << j << " expected at (" << q.x() << ", " << q.y() << "), dot found at ("
+        << found.x() << ", " << found.y() << ")";
     ++checked;
   }
   return checked;
@@ -71,8 +72,8 @@ inline int expect_dots_at(const torch::Tensor& intensity, const torch::Tensor& p
 inline double max_reprojection_error(const torch::Tensor& proj, const torch::Tensor& joints_3d,
                                      const torch::Tensor& joints_2d) {
   const auto P = proj.to(torch::kFloat64);
-  const auto X = torch::cat({joints_3d.to(torch::kFloat64),
-                             torch::ones({joints_3d.size(0), 1}, torch::kFloat64)}, 1);
+  const auto X = torch::cat(
+      {joints_3d.to(torch::kFloat64), torch::ones({joints_3d.size(0), 1}, torch::kFloat64)}, 1);
   const auto x = torch::einsum("vij,nj->vni", {P, X});
   const auto uv = x.slice(2, 0, 2) / x.slice(2, 2, 3);
   return (uv - joints_2d.to(torch::kFloat64)).norm(2, {2}).max().item<double>();

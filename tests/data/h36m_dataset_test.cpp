@@ -3,12 +3,11 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 #include "core/npy.h"
@@ -62,8 +61,8 @@ class H36mLabels : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     // One folder per process: ctest runs the tests of this suite in parallel.
-    root_ = (fs::temp_directory_path() /
-             ("mvpose_h36m_dataset_test_" + std::to_string(::getpid()))).string();
+    root_ = (fs::temp_directory_path() / ("mvpose_h36m_dataset_test_" + std::to_string(::getpid())))
+                .string();
     fs::remove_all(root_);
     fs::create_directories(root_);
     std::ofstream(root_ + "/make.py") << kMakeLabels;
@@ -178,7 +177,9 @@ TEST_F(H36mLabels, MissingViewIsSkippedByThePipelineAndRealViewsAreRead) {
 TEST_F(H36mLabels, BadInputsAreErrorsNamingTheFile) {
   auto o = options();
   o.cameras = {"12345"};
-  EXPECT_NE(error_of([&] { H36mDataset{o}; }).find("meta.yaml: no camera '12345' (known: 54138969, 55011271)"),
+  EXPECT_NE(error_of([&] {
+              H36mDataset{o};
+            }).find("meta.yaml: no camera '12345' (known: 54138969, 55011271)"),
             std::string::npos);
   o = options();
   o.subjects = {"S2"};
@@ -200,8 +201,11 @@ TEST_F(H36mLabels, BadInputsAreErrorsNamingTheFile) {
   o = options();
   o.root = bad;
   const H36mDataset dataset(o);
-  EXPECT_NE(error_of([&] { dataset.get(1); }).find("joints_3d.npy: row 1 (h36m:S1/Directions-1/frame 000001) has non-finite joints"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of([&] {
+        dataset.get(1);
+      }).find("joints_3d.npy: row 1 (h36m:S1/Directions-1/frame 000001) has non-finite joints"),
+      std::string::npos);
   std::ofstream(bad + "/labels/frame_idx.npy") << "not a numpy file";
   EXPECT_NE(error_of([&] { H36mDataset{o}; }).find("frame_idx.npy"), std::string::npos);
 }
@@ -227,10 +231,11 @@ TEST(H36mDataset, FixtureImagesShowTheirJointsWhereTheSampleSays) {
   int checked = 0;
   for (size_t i = 0; i < dataset.size(); ++i) {
     const Sample sample = pipeline.process(dataset.get(i), 100 + i);
-    EXPECT_LT(testing::max_reprojection_error(sample.proj, sample.joints_3d, sample.joints_2d), 0.5);
+    EXPECT_LT(testing::max_reprojection_error(sample.proj, sample.joints_3d, sample.joints_2d),
+              0.5);
     for (int v = 0; v < 4; ++v)
-      checked += testing::expect_dots_at(testing::red_channel(sample.images[v]), sample.joints_2d[v],
-                                         1.0, 4);
+      checked += testing::expect_dots_at(testing::red_channel(sample.images[v]),
+                                         sample.joints_2d[v], 1.0, 4);
   }
   EXPECT_GE(checked, 20);
 }

@@ -3,10 +3,9 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <cmath>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 #include "data/fixture.h"
@@ -38,7 +37,8 @@ geometry::Camera source_camera(geometry::DistortionModel model) {
 Eigen::Matrix3Xd grid_points(const geometry::Camera& camera) {
   Eigen::Matrix3Xd points(3, 9);
   for (int i = 0; i < 9; ++i) {
-    const Eigen::Vector3d in_cam(700.0 + 280.0 * (i % 3), 350.0 + 280.0 * (i / 3), 3000.0 + 90.0 * i);
+    const Eigen::Vector3d in_cam(700.0 + 280.0 * (i % 3), 350.0 + 280.0 * (i / 3),
+                                 3000.0 + 90.0 * i);
     points.col(i) = camera.R.transpose() * (in_cam - camera.t);
   }
   return points;
@@ -50,7 +50,8 @@ RawSample one_view_sample(const geometry::Camera& camera, const Eigen::Matrix3Xd
   raw.joints_3d = points;
   RawView view;
   view.camera = camera;
-  view.image = render_dots(camera.width, camera.height, camera.project(points, true), 1.5, false, 0);
+  view.image =
+      render_dots(camera.width, camera.height, camera.project(points, true), 1.5, false, 0);
   const Box tight = projected_box(camera, points);
   view.box = {tight.top - 20, tight.left - 20, tight.bottom + 20, tight.right + 20};
   raw.views.push_back(view);
@@ -122,7 +123,8 @@ TEST(Pipeline, SameSeedSameSampleOtherSeedOtherAugmentation) {
   options.input_size = 64;
   options.augment = true;
   const Pipeline pipeline(options);
-  const Sample a = pipeline.process(raw, 11), b = pipeline.process(raw, 11), c = pipeline.process(raw, 12);
+  const Sample a = pipeline.process(raw, 11), b = pipeline.process(raw, 11),
+               c = pipeline.process(raw, 12);
   EXPECT_TRUE(torch::equal(a.images, b.images));
   EXPECT_TRUE(torch::equal(a.proj, b.proj));
   EXPECT_FALSE(torch::allclose(a.proj, c.proj));
@@ -203,8 +205,9 @@ TEST(Pipeline, ImageOfTheWrongSizeIsAnError) {
     Pipeline(PipelineOptions{}).process(raw, 0);
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("image is 640x480 but camera 'src' is calibrated for 1000x480"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("image is 640x480 but camera 'src' is calibrated for 1000x480"),
+        std::string::npos)
         << e.what();
   }
 }
@@ -212,16 +215,17 @@ TEST(Pipeline, ImageOfTheWrongSizeIsAnError) {
 TEST(Pipeline, OptionsComeFromTheConfig) {
   core::Schema schema;
   declare_pipeline_options(schema, "data");
-  const auto config = core::Config::resolve(schema, "", {"data.input_size=128", "data.crop_scale=1.25",
-                                                         "data.augment.rotation_deg=10"});
+  const auto config = core::Config::resolve(
+      schema, "", {"data.input_size=128", "data.crop_scale=1.25", "data.augment.rotation_deg=10"});
   const auto options = pipeline_options_from(config, "data");
   EXPECT_EQ(options.input_size, 128);
   EXPECT_DOUBLE_EQ(options.crop_scale, 1.25);
   EXPECT_DOUBLE_EQ(options.rotation_deg, 10.0);
   EXPECT_DOUBLE_EQ(options.color_jitter, 0.3);
   EXPECT_FALSE(options.augment);
-  EXPECT_THROW(pipeline_options_from(core::Config::resolve(schema, "", {"data.crop_scale=0"}), "data"),
-               Error);
+  EXPECT_THROW(
+      pipeline_options_from(core::Config::resolve(schema, "", {"data.crop_scale=0"}), "data"),
+      Error);
 }
 
 // The four real Human3.6M frames of the mmpose fixtures: their 3D labels projected with the H36M
@@ -236,11 +240,13 @@ TEST(Pipeline, RealH36mFramesKeepTheirLabelsThroughEveryTransform) {
       YAML::LoadFile(shared + "/data/real/h36m-cameras/h36m_cameras_mmpose_pkl.json")["cameras"];
   int frames = 0;
   for (const auto& image_node : coco["images"]) {
-    const std::string file = image_node["file_name"].as<std::string>();  // S1_Directions_1.54138969_000001.jpg
+    const std::string file =
+        image_node["file_name"].as<std::string>();  // S1_Directions_1.54138969_000001.jpg
     const std::string subject = file.substr(0, file.find('_'));
     const size_t dot = file.find('.');
     const std::string camera_id = file.substr(dot + 1, file.find('_', dot) - dot - 1);
-    const std::string path = fixtures + "/" + subject + "/" + file.substr(0, file.rfind('_')) + "/" + file;
+    const std::string path =
+        fixtures + "/" + subject + "/" + file.substr(0, file.rfind('_')) + "/" + file;
     YAML::Node annotation;
     for (const auto& a : coco["annotations"])
       if (a["image_id"].as<int>() == image_node["id"].as<int>()) annotation.reset(a);
@@ -261,17 +267,18 @@ TEST(Pipeline, RealH36mFramesKeepTheirLabelsThroughEveryTransform) {
     camera.t = -camera.R * centre;
     camera.K << c["f"][0][0].as<double>(), 0, c["c"][0][0].as<double>(), 0,
         c["f"][1][0].as<double>(), c["c"][1][0].as<double>(), 0, 0, 1;
-    camera.distortion = {geometry::DistortionModel::kH36M,
-                         {c["k"][0][0].as<double>(), c["k"][1][0].as<double>(),
-                          c["p"][0][0].as<double>(), c["p"][1][0].as<double>(),
-                          c["k"][2][0].as<double>()}};
+    camera.distortion = {
+        geometry::DistortionModel::kH36M,
+        {c["k"][0][0].as<double>(), c["k"][1][0].as<double>(), c["p"][0][0].as<double>(),
+         c["p"][1][0].as<double>(), c["k"][2][0].as<double>()}};
     camera.width = c["w"].as<int>();
     camera.height = c["h"].as<int>();
 
     Eigen::Matrix3Xd world(3, 17);
     Eigen::Matrix2Xd labels(2, 17);
     for (int j = 0; j < 17; ++j) {
-      for (int k = 0; k < 3; ++k) world(k, j) = annotation["keypoints_3d"][4 * j + k].as<double>() * 1000.0;
+      for (int k = 0; k < 3; ++k)
+        world(k, j) = annotation["keypoints_3d"][4 * j + k].as<double>() * 1000.0;
       for (int k = 0; k < 2; ++k) labels(k, j) = annotation["keypoints"][3 * j + k].as<double>();
     }
     ASSERT_LT((camera.project(world, true) - labels).colwise().norm().maxCoeff(), 0.01);
@@ -283,13 +290,15 @@ TEST(Pipeline, RealH36mFramesKeepTheirLabelsThroughEveryTransform) {
     };
     const auto bbox = annotation["bbox"];
     const Box box{bbox[1].as<double>(), bbox[0].as<double>(),
-                  bbox[1].as<double>() + bbox[3].as<double>(), bbox[0].as<double>() + bbox[2].as<double>()};
+                  bbox[1].as<double>() + bbox[3].as<double>(),
+                  bbox[0].as<double>() + bbox[2].as<double>()};
     const Eigen::Vector2d box_centre(0.5 * (box.left + box.right), 0.5 * (box.top + box.bottom));
     std::vector<std::pair<std::string, geometry::Camera>> steps;
     steps.emplace_back("crop", camera.cropped(box.left, box.top, 400, 400));
     steps.emplace_back("undistort", steps.back().second.undistorted());
-    steps.emplace_back("virtual camera",
-                       camera.repointed_at(camera.undistort_pixels(box_centre).col(0), 256, 256, 700.0));
+    steps.emplace_back(
+        "virtual camera",
+        camera.repointed_at(camera.undistort_pixels(box_centre).col(0), 256, 256, 700.0));
     steps.emplace_back("rotation", steps.back().second.rotated_about_optical_axis(-0.5));
     for (const auto& [name, s] : steps)
       EXPECT_LT((s.project(world, true) - labels_in(s)).colwise().norm().maxCoeff(), 0.5) << name;
@@ -312,7 +321,8 @@ TEST(Pipeline, RealH36mFramesKeepTheirLabelsThroughEveryTransform) {
     const auto got = sample.joints_2d[0].to(torch::kFloat64);
     for (int j = 0; j < 17; ++j)
       EXPECT_LT(std::hypot(got[j][0].item<double>() - expected(0, j),
-                           got[j][1].item<double>() - expected(1, j)), 0.5)
+                           got[j][1].item<double>() - expected(1, j)),
+                0.5)
           << "joint " << j;
     ++frames;
   }

@@ -36,7 +36,8 @@ TEST(Collate, DifferentViewCountsAreAnError) {
     collate({sample_of(4, 8, 17, 0), sample_of(3, 8, 17, 1)});
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("test:S1/Walk-1/frame 000001 has 3 views"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("test:S1/Walk-1/frame 000001 has 3 views"),
+              std::string::npos)
         << e.what();
   }
 }

@@ -3,15 +3,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/videoio.hpp>
-
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 #include <sstream>
 
 #include "core/error.h"
@@ -25,9 +24,10 @@ namespace {
 namespace fs = std::filesystem;
 
 const std::vector<std::string> kVicon21 = {
-    "Hips", "Spine", "Spine1", "Spine2", "Spine3", "Neck", "Head", "RightShoulder", "RightArm",
-    "RightForeArm", "RightHand", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand",
-    "RightUpLeg", "RightLeg", "RightFoot", "LeftUpLeg", "LeftLeg", "LeftFoot"};
+    "Hips",      "Spine",         "Spine1",   "Spine2",       "Spine3",    "Neck",
+    "Head",      "RightShoulder", "RightArm", "RightForeArm", "RightHand", "LeftShoulder",
+    "LeftArm",   "LeftForeArm",   "LeftHand", "RightUpLeg",   "RightLeg",  "RightFoot",
+    "LeftUpLeg", "LeftLeg",       "LeftFoot"};
 
 // Joint j of frame f in inches: spread over a person-sized volume, distinct per frame.
 Eigen::Vector3d inches(int f, int j) {
@@ -47,8 +47,8 @@ class TotalCaptureFiles : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     // One folder per process: ctest runs the tests of this suite in parallel.
-    root_ = (fs::temp_directory_path() /
-             ("mvpose_totalcapture_test_" + std::to_string(::getpid()))).string();
+    root_ = (fs::temp_directory_path() / ("mvpose_totalcapture_test_" + std::to_string(::getpid())))
+                .string();
     fs::remove_all(root_);
     FixtureOptions o;
     o.views = 8;
@@ -91,8 +91,9 @@ class TotalCaptureFiles : public ::testing::Test {
         const std::string path = root_ + "/frames/" + subject + "/" + name + "/cam" +
                                  camera.name.substr(3) + "/" + frame_name(f);
         fs::create_directories(fs::path(path).parent_path());
-        cv::imwrite(path, render_dots(camera.width, camera.height, camera.project(evaluated, true), 1.5,
-                                      false, 0),
+        cv::imwrite(path,
+                    render_dots(camera.width, camera.height, camera.project(evaluated, true), 1.5,
+                                false, 0),
                     {cv::IMWRITE_JPEG_QUALITY, 98});
       }
     }
@@ -164,9 +165,11 @@ TEST_F(TotalCaptureFiles, FramesShowTheJointsWhereTheSampleSays) {
   int checked = 0;
   for (size_t i = 0; i < dataset.size(); ++i) {
     const Sample sample = Pipeline(p).process(dataset.get(i), i);
-    EXPECT_LT(testing::max_reprojection_error(sample.proj, sample.joints_3d, sample.joints_2d), 0.5);
+    EXPECT_LT(testing::max_reprojection_error(sample.proj, sample.joints_3d, sample.joints_2d),
+              0.5);
     for (int v = 0; v < 4; ++v)
-      checked += testing::expect_dots_at(testing::red_channel(sample.images[v]), sample.joints_2d[v]);
+      checked +=
+          testing::expect_dots_at(testing::red_channel(sample.images[v]), sample.joints_2d[v]);
   }
   EXPECT_GE(checked, 20);
 }
@@ -181,34 +184,40 @@ TEST_F(TotalCaptureFiles, BadFilesAreErrorsNamingFileAndLine) {
   fs::remove_all(bad);
   fs::create_directories(bad);
   std::ofstream(bad + "/calibration.cal") << "1 1\n0 239 0 319\n350 350 160\n";
-  EXPECT_NE(error_of([&] { read_totalcapture_calibration(bad + "/calibration.cal"); })
-                .find("calibration.cal:3: camera 1 'fx fy cx cy' needs 4 numbers, found 3"),
+  EXPECT_NE(error_of([&] {
+              read_totalcapture_calibration(bad + "/calibration.cal");
+            }).find("calibration.cal:3: camera 1 'fx fy cx cy' needs 4 numbers, found 3"),
             std::string::npos);
   std::ofstream(bad + "/calibration.cal") << "1 1\n0 239 0 319\n350 350 160 x\n";
-  EXPECT_NE(error_of([&] { read_totalcapture_calibration(bad + "/calibration.cal"); })
-                .find("calibration.cal:3: 'x' is not a number"),
+  EXPECT_NE(error_of([&] {
+              read_totalcapture_calibration(bad + "/calibration.cal");
+            }).find("calibration.cal:3: 'x' is not a number"),
             std::string::npos);
 
   std::ofstream(bad + "/gt.txt") << "Hips\tSpine\n1 2 3 4 5 6\n1 2 3 4 5\n";
-  EXPECT_NE(error_of([&] { read_totalcapture_skeleton(bad + "/gt.txt"); })
-                .find("gt.txt:3: expected 6 numbers (2 joints x 3), found 5"),
+  EXPECT_NE(error_of([&] {
+              read_totalcapture_skeleton(bad + "/gt.txt");
+            }).find("gt.txt:3: expected 6 numbers (2 joints x 3), found 5"),
             std::string::npos);
 
   // A NaN in the ground truth: the sample is an error naming the file and line.
-  fs::copy(root_ + "/calibration.cal", bad + "/calibration.cal", fs::copy_options::overwrite_existing);
+  fs::copy(root_ + "/calibration.cal", bad + "/calibration.cal",
+           fs::copy_options::overwrite_existing);
   fs::create_directories(bad + "/s1/rom1");
   std::ostringstream gt;
   for (const auto& joint : kVicon21) gt << joint << "\t";
   gt << "\n";
   for (int f = 0; f < 2; ++f)
-    for (int j = 0; j < 21; ++j) gt << (f == 1 && j == 0 ? "nan" : "1.5") << " 2 3" << (j < 20 ? " " : "\n");
+    for (int j = 0; j < 21; ++j)
+      gt << (f == 1 && j == 0 ? "nan" : "1.5") << " 2 3" << (j < 20 ? " " : "\n");
   std::ofstream(bad + "/s1/rom1/gt_skel_gbl_pos.txt") << gt.str();
   o = options();
   o.root = bad;
   const TotalCaptureDataset dataset(o);
   EXPECT_NO_THROW(dataset.get(0));
-  EXPECT_NE(error_of([&] { dataset.get(1); }).find("s1/rom1/gt_skel_gbl_pos.txt:3: non-finite joints"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of([&] { dataset.get(1); }).find("s1/rom1/gt_skel_gbl_pos.txt:3: non-finite joints"),
+      std::string::npos);
 }
 
 TEST(PrepareTotalCapture, ExtractsVideoFramesIntoTheLoaderLayout) {
@@ -219,7 +228,8 @@ TEST(PrepareTotalCapture, ExtractsVideoFramesIntoTheLoaderLayout) {
   {
     cv::VideoWriter writer(video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 60.0, {64, 48});
     ASSERT_TRUE(writer.isOpened());
-    for (int f = 0; f < 3; ++f) writer.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar::all(40 + 80 * f)));
+    for (int f = 0; f < 3; ++f)
+      writer.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar::all(40 + 80 * f)));
   }
   const std::string command = std::string(MVPOSE_CLI_PATH) + " prepare totalcapture --videos " +
                               (dir / "videos").string() + " --out " + (dir / "out").string() +
@@ -233,7 +243,8 @@ TEST(PrepareTotalCapture, ExtractsVideoFramesIntoTheLoaderLayout) {
     EXPECT_NEAR(cv::mean(frame)[0], 40 + 80 * f, 4.0) << name;
   }
   EXPECT_NE(std::system((std::string(MVPOSE_CLI_PATH) + " prepare totalcapture --videos " +
-                         dir.string() + "/out --out " + dir.string() + "/o2 2> /dev/null").c_str()),
+                         dir.string() + "/out --out " + dir.string() + "/o2 2> /dev/null")
+                            .c_str()),
             0);
 }
 

@@ -2,10 +2,9 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 
@@ -59,7 +58,8 @@ TEST(ReadImage, MissingCorruptAndTruncatedFilesAreErrorsNamingTheFile) {
   fs::create_directories(dir);
   const std::string missing = (dir / "missing.jpg").string();
   fs::remove(missing);
-  EXPECT_NE(error_of([&] { read_image(missing); }).find(missing + ": image missing"), std::string::npos);
+  EXPECT_NE(error_of([&] { read_image(missing); }).find(missing + ": image missing"),
+            std::string::npos);
   const std::string garbage = (dir / "garbage.jpg").string();
   std::ofstream(garbage) << "this is not an image";
   EXPECT_NE(error_of([&] { read_image(garbage); }).find(garbage + ": not a decodable image"),

@@ -3,10 +3,9 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <cstdlib>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 #include "data/fixture.h"
@@ -38,9 +37,9 @@ TEST(VizSample, DrawsADatasetSampleFromTheConfig) {
   fixture.frames = 2;
   write_fixture_dataset((dir / "root").string(), fixture);
   const std::string png = (dir / "sample.png").string();
-  const std::string command = std::string(MVPOSE_CLI_PATH) + " viz sample data.root=" +
-                              (dir / "root").string() + " data.input_size=64 --index 1 --out " +
-                              png + " 2> /dev/null";
+  const std::string command = std::string(MVPOSE_CLI_PATH) +
+                              " viz sample data.root=" + (dir / "root").string() +
+                              " data.input_size=64 --index 1 --out " + png + " 2> /dev/null";
   ASSERT_EQ(std::system(command.c_str()), 0);
   const cv::Mat drawn = cv::imread(png);
   ASSERT_FALSE(drawn.empty());
@@ -89,7 +88,8 @@ TEST(VizSample, CropsRealPanopticViewsAroundTheRigCentre) {
   const Eigen::Vector3d point = rig_look_at_point(rig);
   PipelineOptions options;
   options.input_size = 192;
-  const Sample sample = Pipeline(options).process(raw_sample_around_point(rig, images, point, 1800), 0);
+  const Sample sample =
+      Pipeline(options).process(raw_sample_around_point(rig, images, point, 1800), 0);
   EXPECT_LT(testing::max_reprojection_error(sample.proj, sample.joints_3d, sample.joints_2d), 0.5);
   EXPECT_EQ(sample.valid.sum().item<int64_t>(), 5);
   EXPECT_NEAR(sample.joints_2d[0][0][0].item<float>(), 95.5, 1.0);
