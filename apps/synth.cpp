@@ -1,0 +1,42 @@
+// `mvpose synth --config configs/data/small.yaml --out data/synth-small [key=value ...]`:
+// generates the framework's own multi-view dataset (lib/synth/generator.h).
+
+#include <spdlog/spdlog.h>
+
+#include <memory>
+
+#include "command.h"
+#include "core/error.h"
+#include "synth/generator.h"
+
+namespace mvpose::apps {
+namespace {
+
+void setup_synth(CLI::App& app) {
+  auto* command = app.add_subcommand(
+      "synth", "Generate a synthetic multi-view human dataset (mvpose's plain format)");
+  auto args = std::make_shared<ConfigArgs>();
+  auto out = std::make_shared<std::string>();
+  add_config_options(command, *args);
+  command->add_option("--out,-o", *out, "Dataset folder to create (must not exist)");
+  command->callback([args, out] {
+    core::Schema schema;
+    synth::declare_synth_options(schema);
+    core::Config config = core::Config::resolve(schema);
+    if (!resolve_config(schema, *args, &config)) return;
+    if (out->empty()) throw Error("synth: --out DIR is required (the dataset folder to create)");
+    const auto options = synth::synth_options_from(config);
+    const auto summary = synth::generate_dataset(options, *out, config.to_yaml(false));
+    spdlog::info("synth: {} frames, {} images in {:.1f} s -> {} ({:.1f}% of in-image joint views "
+                 "hidden by a nearer surface)",
+                 summary.frames, summary.images, summary.seconds, *out,
+                 summary.joint_views > 0
+                     ? 100.0 * summary.hidden_joint_views / summary.joint_views
+                     : 0.0);
+  });
+}
+
+const bool registered = register_command(20, setup_synth);
+
+}  // namespace
+}  // namespace mvpose::apps

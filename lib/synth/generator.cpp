@@ -1,0 +1,445 @@
+#include "synth/generator.h"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "core/logging.h"
+#include "core/npy.h"
+#include "synth/mocap.h"
+
+namespace mvpose::synth {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string key(const std::string& prefix, const std::string& name) {
+  return prefix.empty() ? name : prefix + "." + name;
+}
+
+// One entry of action_names before the trial suffix: a procedural action or a mocap clip.
+struct ActionSpec {
+  std::string name;        // "Walking", "Mocap_131_01"
+  bool procedural = true;
+  Action action = Action::kWalking;
+  int clip = -1;
+};
+
+struct Subject {
+  std::string name;
+  bool test = false;
+  BodyShape shape;
+  Appearance appearance;
+  geometry::Rig rig;
+  int active_cameras = 0;
+};
+
+// Labels of one sequence, in frame order.
+struct SequenceLabels {
+  std::vector<int32_t> frame_idx;
+  std::vector<float> joints;     // [F, 17, 3]
+  std::vector<int32_t> bboxes;   // [F, C, 4]
+  std::vector<uint8_t> visible;  // [F, C, 17]
+  int64_t images = 0, hidden = 0, in_view = 0;
+};
+
+const std::vector<std::string>& h36m_subjects() {
+  static const std::vector<std::string> names = {"S1", "S5", "S6", "S7", "S8", "S9", "S11"};
+  return names;
+}
+
+geometry::Rig subject_rig(const RigOptions& options, const std::string& name, int index,
+                          uint64_t seed, int* active) {
+  if (options.preset == "h36m") {
+    *active = 4;
+    if (!fs::exists(options.h36m_calibration)) return h36m_builtin_rig();
+    const auto& real = h36m_subjects();
+    static const std::set<std::string> known = {"S1", "S2", "S3", "S4",  "S5", "S6",
+                                                "S7", "S8", "S9", "S10", "S11"};
+    const std::string subject = known.count(name) ? name : real[index % real.size()];
+    return h36m_rig_from_file(options.h36m_calibration, subject);
+  }
+  if (options.preset == "totalcapture") {
+    *active = 8;
+    return totalcapture_rig();
+  }
+  Random rng = Random::keyed(seed, {3, static_cast<uint64_t>(index)});
+  return random_rig(options, rng, active);
+}
+
+// tlbr box of the projected joints plus a margin, clipped to the image; all zero when the body
+// is behind the camera or entirely outside the image.
+std::array<int32_t, 4> joint_bbox(const geometry::Camera& camera, const Joints& joints,
+                                  double margin) {
+  Eigen::Matrix3Xd world(3, joints.size());
+  for (size_t j = 0; j < joints.size(); ++j) {
+    if (camera.cam_from_world(joints[j]).z() < 100.0) return {0, 0, 0, 0};
+    world.col(j) = joints[j];
+  }
+  const Eigen::Matrix2Xd uv = camera.project(world, true);
+  const Eigen::Vector2d lo = uv.rowwise().minCoeff(), hi = uv.rowwise().maxCoeff();
+  const double m = margin * std::max(hi.x() - lo.x(), hi.y() - lo.y());
+  const double left = std::max(0.0, lo.x() - m), top = std::max(0.0, lo.y() - m);
+  const double right = std::min(camera.width - 1.0, hi.x() + m);
+  const double bottom = std::min(camera.height - 1.0, hi.y() + m);
+  if (right - left < 2.0 || bottom - top < 2.0) return {0, 0, 0, 0};
+  return {static_cast<int32_t>(std::floor(top)), static_cast<int32_t>(std::floor(left)),
+          static_cast<int32_t>(std::ceil(bottom)), static_cast<int32_t>(std::ceil(right))};
+}
+
+std::string image_path(const std::string& root, const std::string& subject,
+                       const std::string& action, const std::string& camera, int frame) {
+  char file[32];
+  std::snprintf(file, sizeof(file), "img_%06d.jpg", frame + 1);
+  return root + "/processed/" + subject + "/" + action + "/imageSequence/" + camera + "/" + file;
+}
+
+void write_meta(const std::string& path, const SynthOptions& options,
+                const std::vector<Subject>& subjects, const std::vector<std::string>& cameras,
+                const std::vector<std::string>& actions, const std::string& settings_yaml) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "joint_set" << YAML::Value << "h36m17";
+  out << YAML::Key << "world_unit" << YAML::Value << "mm";
+  out << YAML::Key << "subject_names" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& s : subjects) out << YAML::DoubleQuoted << s.name;
+  out << YAML::EndSeq;
+  out << YAML::Key << "camera_names" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& c : cameras) out << YAML::DoubleQuoted << c;
+  out << YAML::EndSeq;
+  out << YAML::Key << "action_names" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& a : actions) out << YAML::DoubleQuoted << a;
+  out << YAML::EndSeq;
+  out << YAML::Key << "train_subjects" << YAML::Value << YAML::Flow << options.train_subjects;
+  out << YAML::Key << "test_subjects" << YAML::Value << YAML::Flow << options.test_subjects;
+  out << YAML::Key << "fps" << YAML::Value << options.fps;
+  out << YAML::Key << "test_frame_step" << YAML::Value << options.test_frame_step;
+  out << YAML::Key << "extra_labels" << YAML::Value
+      << "joints_visible.npy: uint8 [F, C, J], 1 where no nearer surface hides the joint";
+  if (!settings_yaml.empty()) out << YAML::Key << "generator" << YAML::Value << YAML::Load(settings_yaml);
+  out << YAML::EndMap;
+  core::write_file_atomic(path, [&](std::ostream& stream) { stream << out.c_str() << "\n"; });
+}
+
+core::NpyArray make_u8(const std::vector<uint8_t>& values, std::vector<int64_t> shape) {
+  core::NpyArray array;
+  array.dtype = "|u1";
+  array.shape = std::move(shape);
+  array.bytes.assign(values.begin(), values.end());
+  return array;
+}
+
+}  // namespace
+
+void SynthOptions::validate() const {
+  if (train_subjects.empty() && test_subjects.empty())
+    throw Error("data.train_subjects and data.test_subjects are both empty: name some subjects");
+  std::set<std::string> names;
+  for (const auto& list : {train_subjects, test_subjects})
+    for (const auto& name : list) {
+      if (name.empty() || name.find('/') != std::string::npos)
+        throw Error("data subject name '" + name + "' must be non-empty and contain no '/'");
+      if (!names.insert(name).second)
+        throw Error("subject '" + name + "' is listed twice in data.train_subjects/test_subjects");
+    }
+  if (motion.source != "mocap" && actions.empty())
+    throw Error("data.actions is empty: name procedural actions or set motion.source=mocap");
+  for (const auto& action : actions) parse_action(action);
+  if (trials < 1 || trials > 100) throw Error("data.trials must be in [1, 100]");
+  if (frames < 1 || frames > 1000000) throw Error("data.frames must be in [1, 1000000]");
+  if (!(fps > 0 && fps <= 1000)) throw Error("data.fps must be in (0, 1000]");
+  if (train_frame_step < 1 || test_frame_step < 1)
+    throw Error("data.train_frame_step and data.test_frame_step must be >= 1");
+  if (!(bbox_margin >= 0 && bbox_margin <= 2)) throw Error("data.bbox_margin must be in [0, 2]");
+  if (threads < 0) throw Error("threads must be >= 0 (0: all cores)");
+  motion.validate();
+  rig.validate();
+  render.validate();
+}
+
+void declare_synth_options(core::Schema& schema, const std::string& prefix) {
+  const SynthOptions d;
+  schema.add_int(key(prefix, "seed"), static_cast<int64_t>(d.seed), "seed of every random draw")
+      .add_int(key(prefix, "threads"), d.threads, "worker threads (0: all cores)")
+      .add_string_list(key(prefix, "data.train_subjects"), d.train_subjects, "training subjects")
+      .add_string_list(key(prefix, "data.test_subjects"), d.test_subjects, "test subjects (unseen)")
+      .add_string_list(key(prefix, "data.actions"), d.actions,
+                       "procedural actions: walking|reaching|crouching|sitting|waving")
+      .add_int(key(prefix, "data.trials"), d.trials, "trials per action and subject")
+      .add_int(key(prefix, "data.frames"), d.frames, "frames per sequence")
+      .add_float(key(prefix, "data.fps"), d.fps, "frame rate (Hz)")
+      .add_int(key(prefix, "data.train_frame_step"), d.train_frame_step,
+               "keep every n-th frame of training subjects")
+      .add_int(key(prefix, "data.test_frame_step"), d.test_frame_step,
+               "keep every n-th frame of test subjects")
+      .add_float(key(prefix, "data.bbox_margin"), d.bbox_margin,
+                 "bbox margin around projected joints (fraction of the longer side)")
+      .add_bool(key(prefix, "data.images"), d.images, "write images (false: labels only)");
+  declare_motion_options(schema, key(prefix, "motion"));
+  declare_rig_options(schema, key(prefix, "rig"));
+  declare_render_options(schema, key(prefix, "render"));
+}
+
+SynthOptions synth_options_from(const core::Config& config, const std::string& prefix) {
+  SynthOptions o;
+  const int64_t seed = config.get_int(key(prefix, "seed"));
+  if (seed < 0) throw Error("seed must be >= 0 (got " + std::to_string(seed) + ")");
+  o.seed = static_cast<uint64_t>(seed);
+  o.threads = static_cast<int>(config.get_int(key(prefix, "threads")));
+  o.train_subjects = config.get_string_list(key(prefix, "data.train_subjects"));
+  o.test_subjects = config.get_string_list(key(prefix, "data.test_subjects"));
+  o.actions = config.get_string_list(key(prefix, "data.actions"));
+  o.trials = static_cast<int>(config.get_int(key(prefix, "data.trials")));
+  o.frames = static_cast<int>(config.get_int(key(prefix, "data.frames")));
+  o.fps = config.get_float(key(prefix, "data.fps"));
+  o.train_frame_step = static_cast<int>(config.get_int(key(prefix, "data.train_frame_step")));
+  o.test_frame_step = static_cast<int>(config.get_int(key(prefix, "data.test_frame_step")));
+  o.bbox_margin = config.get_float(key(prefix, "data.bbox_margin"));
+  o.images = config.get_bool(key(prefix, "data.images"));
+  o.motion = motion_options_from(config, key(prefix, "motion"));
+  o.rig = rig_options_from(config, key(prefix, "rig"));
+  o.render = render_options_from(config, key(prefix, "render"));
+  o.validate();
+  return o;
+}
+
+SynthSummary generate_dataset(const SynthOptions& options, const std::string& out_dir,
+                              const std::string& settings_yaml) {
+  options.validate();
+  const auto start = std::chrono::steady_clock::now();
+  if (out_dir.empty()) throw Error("synth: --out is empty; give the dataset folder to create");
+  if (fs::exists(out_dir))
+    throw Error("synth: '" + out_dir + "' already exists; remove it or choose another --out");
+
+  // Motion sources.
+  std::vector<MocapClip> clips;
+  if (options.motion.source != "procedural")
+    clips = load_mocap_dir(options.motion.mocap_dir, options.motion.bvh_unit_mm,
+                           options.motion.amc_fps);
+  std::vector<ActionSpec> specs;
+  if (options.motion.source != "mocap")
+    for (const auto& name : options.actions) {
+      ActionSpec spec;
+      spec.action = parse_action(name);
+      spec.name = display_name(spec.action);
+      specs.push_back(spec);
+    }
+  for (size_t c = 0; c < clips.size(); ++c) {
+    ActionSpec spec;
+    spec.procedural = false;
+    spec.clip = static_cast<int>(c);
+    spec.name = "Mocap_" + clips[c].name;
+    std::replace(spec.name.begin(), spec.name.end(), '-', '_');
+    specs.push_back(spec);
+  }
+  std::vector<std::string> action_names;
+  for (const auto& spec : specs)
+    for (int k = 0; k < options.trials; ++k)
+      action_names.push_back(spec.name + "-" + std::to_string(k + 1));
+
+  // Subjects: build, clothes and rig.
+  std::vector<Subject> subjects;
+  for (const auto* list : {&options.train_subjects, &options.test_subjects})
+    for (const auto& name : *list) {
+      Subject s;
+      s.name = name;
+      s.test = list == &options.test_subjects;
+      const uint64_t index = subjects.size();
+      s.shape = random_body_shape(Random::keyed(options.seed, {1, index}).next(),
+                                  options.motion.scale_sd, options.motion.bone_sd);
+      s.appearance = random_appearance(Random::keyed(options.seed, {2, index}).next(),
+                                       options.render.left_right_contrast);
+      s.rig = subject_rig(options.rig, name, static_cast<int>(index), options.seed,
+                          &s.active_cameras);
+      subjects.push_back(s);
+    }
+  std::vector<std::string> camera_names;
+  for (const auto& camera : subjects[0].rig.cameras) camera_names.push_back(camera.name);
+  const int cameras = static_cast<int>(camera_names.size());
+  const LimbColourMode colour_mode = parse_limb_colour_mode(options.render.limb_colour);
+
+  const std::string temp = out_dir + ".partial." + std::to_string(::getpid());
+  fs::remove_all(temp);
+  core::make_directories(temp + "/labels/cameras");
+
+  struct Job {
+    int subject, spec, trial;
+  };
+  std::vector<Job> jobs;
+  int64_t total_views = 0;
+  for (int s = 0; s < static_cast<int>(subjects.size()); ++s)
+    for (int a = 0; a < static_cast<int>(specs.size()); ++a)
+      for (int k = 0; k < options.trials; ++k) {
+        jobs.push_back({s, a, k});
+        const int step = subjects[s].test ? options.test_frame_step : options.train_frame_step;
+        total_views += static_cast<int64_t>((options.frames + step - 1) / step);
+      }
+  std::vector<SequenceLabels> results(jobs.size());
+
+  std::mutex progress_mutex;
+  core::Progress progress("synth", static_cast<size_t>(total_views));
+  std::atomic<size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+
+  const auto run_job = [&](size_t j) {
+    const Job& job = jobs[j];
+    const Subject& subject = subjects[job.subject];
+    const ActionSpec& spec = specs[job.spec];
+    const std::string action = action_names[job.spec * options.trials + job.trial];
+    const auto keys = [&](uint64_t kind) {
+      return Random::keyed(options.seed, {kind, static_cast<uint64_t>(job.subject),
+                                          static_cast<uint64_t>(job.spec),
+                                          static_cast<uint64_t>(job.trial)});
+    };
+    Random rng = keys(4);
+    const StageOptions& stage = options.motion.stage;
+    const double facing = draw_facing(stage, rng);
+    std::vector<Joints> motion;
+    if (spec.procedural) {
+      motion = procedural_motion(spec.action, subject.shape, options.frames, options.fps, facing,
+                                 stage, rng);
+    } else {
+      motion = sample_clip(clips[spec.clip], options.frames, options.fps, rng);
+      for (auto& frame : motion) frame = retarget(frame, subject.shape);
+    }
+    motion = place_in_volume(std::move(motion), facing, subject.shape.ankle_height, stage, rng);
+    Random scene_rng = keys(5);
+    const auto occluders = random_occluders(subject.rig, subject.active_cameras,
+                                            options.render.occluders, stage, scene_rng);
+    std::vector<cv::Mat> backgrounds(cameras);
+    if (options.images)
+      for (int c = 0; c < subject.active_cameras; ++c) {
+        Random bg_rng = Random::keyed(options.seed, {6, static_cast<uint64_t>(job.subject),
+                                                     static_cast<uint64_t>(job.spec),
+                                                     static_cast<uint64_t>(job.trial),
+                                                     static_cast<uint64_t>(c)});
+        backgrounds[c] = render_background(subject.rig.cameras[c], options.render, bg_rng);
+        core::make_directories(fs::path(image_path(temp, subject.name, action, camera_names[c], 0))
+                                   .parent_path()
+                                   .string());
+      }
+    SequenceLabels& labels = results[j];
+    const int step = subject.test ? options.test_frame_step : options.train_frame_step;
+    for (int f = 0; f < options.frames && !failed; f += step) {
+      labels.frame_idx.push_back(f);
+      for (const auto& p : motion[f])
+        for (int a = 0; a < 3; ++a) labels.joints.push_back(static_cast<float>(p[a]));
+      for (int c = 0; c < cameras; ++c) {
+        const auto& camera = subject.rig.cameras[c];
+        std::array<int32_t, 4> box{0, 0, 0, 0};
+        if (c < subject.active_cameras) box = joint_bbox(camera, motion[f], options.bbox_margin);
+        labels.bboxes.insert(labels.bboxes.end(), box.begin(), box.end());
+        std::array<bool, joint::kCount> visible{};
+        if (c < subject.active_cameras && options.images) {
+          Random view_rng = Random::keyed(
+              options.seed, {7, static_cast<uint64_t>(job.subject),
+                             static_cast<uint64_t>(job.spec), static_cast<uint64_t>(job.trial),
+                             static_cast<uint64_t>(f), static_cast<uint64_t>(c)});
+          const RenderedView view =
+              render_view(camera, backgrounds[c], motion[f], subject.appearance, colour_mode,
+                          occluders, options.render, view_rng);
+          visible = view.visible;
+          const auto bytes = encode_jpeg(view.image, options.render.jpeg_quality);
+          core::write_file_atomic(
+              image_path(temp, subject.name, action, camera_names[c], f),
+              [&](std::ostream& out) {
+                out.write(reinterpret_cast<const char*>(bytes.data()),
+                          static_cast<std::streamsize>(bytes.size()));
+              });
+          ++labels.images;
+          Eigen::Matrix3Xd world(3, joint::kCount);
+          for (int k = 0; k < joint::kCount; ++k) world.col(k) = motion[f][k];
+          const Eigen::Matrix2Xd uv = camera.project(world, true);
+          for (int k = 0; k < joint::kCount; ++k) {
+            const bool inside = uv(0, k) >= 0 && uv(1, k) >= 0 && uv(0, k) <= camera.width - 1 &&
+                                uv(1, k) <= camera.height - 1;
+            labels.in_view += inside ? 1 : 0;
+            labels.hidden += inside && !visible[k] ? 1 : 0;
+          }
+        }
+        for (int k = 0; k < joint::kCount; ++k) labels.visible.push_back(visible[k] ? 1 : 0);
+      }
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      progress.advance();
+    }
+  };
+
+  const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
+  const size_t workers =
+      std::min<size_t>(jobs.size(), options.threads > 0 ? options.threads : hardware);
+  std::vector<std::thread> threads;
+  for (size_t w = 0; w < workers; ++w)
+    threads.emplace_back([&] {
+      for (size_t j = next++; j < jobs.size() && !failed; j = next++) {
+        try {
+          run_job(j);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(progress_mutex);
+          if (!failed.exchange(true)) error = std::current_exception();
+        }
+      }
+    });
+  for (auto& thread : threads) thread.join();
+  if (failed) {
+    std::error_code ignored;
+    fs::remove_all(temp, ignored);
+    std::rethrow_exception(error);
+  }
+  progress.finish();
+
+  try {
+    SynthSummary summary;
+    std::vector<int32_t> subject_idx, action_idx, frame_idx, bboxes;
+    std::vector<float> joints;
+    std::vector<uint8_t> visible;
+    for (size_t j = 0; j < jobs.size(); ++j) {
+      const auto& r = results[j];
+      const int32_t action = jobs[j].spec * options.trials + jobs[j].trial;
+      for (size_t f = 0; f < r.frame_idx.size(); ++f) {
+        subject_idx.push_back(jobs[j].subject);
+        action_idx.push_back(action);
+      }
+      frame_idx.insert(frame_idx.end(), r.frame_idx.begin(), r.frame_idx.end());
+      joints.insert(joints.end(), r.joints.begin(), r.joints.end());
+      bboxes.insert(bboxes.end(), r.bboxes.begin(), r.bboxes.end());
+      visible.insert(visible.end(), r.visible.begin(), r.visible.end());
+      summary.images += r.images;
+      summary.hidden_joint_views += r.hidden;
+      summary.joint_views += r.in_view;
+    }
+    const int64_t rows = static_cast<int64_t>(frame_idx.size());
+    const std::string labels = temp + "/labels/";
+    core::write_npy(labels + "subject_idx.npy", core::make_npy(subject_idx, {rows}));
+    core::write_npy(labels + "action_idx.npy", core::make_npy(action_idx, {rows}));
+    core::write_npy(labels + "frame_idx.npy", core::make_npy(frame_idx, {rows}));
+    core::write_npy(labels + "joints_3d.npy", core::make_npy(joints, {rows, joint::kCount, 3}));
+    core::write_npy(labels + "bboxes.npy", core::make_npy(bboxes, {rows, cameras, 4}));
+    core::write_npy(labels + "joints_visible.npy",
+                    make_u8(visible, {rows, cameras, joint::kCount}));
+    for (const auto& s : subjects) geometry::write_rig_yaml(s.rig, labels + "cameras/" + s.name + ".yaml");
+    write_meta(labels + "meta.yaml", options, subjects, camera_names, action_names, settings_yaml);
+    fs::rename(temp, out_dir);
+    summary.frames = rows;
+    summary.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return summary;
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove_all(temp, ignored);
+    throw;
+  }
+}
+
+}  // namespace mvpose::synth

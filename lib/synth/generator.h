@@ -1,0 +1,68 @@
+#pragma once
+
+// `mvpose synth`: writes a multi-view human dataset in mvpose's plain format (DATASET_FORMAT.md:
+// labels/meta.yaml, labels/cameras/<subject>.yaml, .npy arrays, JPEG image sequences), so that
+// training and evaluation run end to end with no download. Sequences are generated in parallel;
+// every random draw is keyed by (seed, subject, action, trial, frame, camera), so the output is
+// identical for any thread count.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "synth/motion.h"
+#include "synth/render.h"
+#include "synth/rigs.h"
+
+namespace mvpose::synth {
+
+struct SynthOptions {
+  /// Seed of every random draw.
+  uint64_t seed = 0;
+  /// Worker threads (0: all cores). The output does not depend on it.
+  int threads = 0;
+  /// Subjects of the training split.
+  std::vector<std::string> train_subjects = {"S1", "S5", "S6", "S7", "S8"};
+  /// Subjects of the test split (unseen: their build and clothes differ from every training one).
+  std::vector<std::string> test_subjects = {"S9", "S11"};
+  /// Procedural actions (walking|reaching|crouching|sitting|waving).
+  std::vector<std::string> actions = {"walking", "reaching", "crouching", "sitting", "waving"};
+  /// Trials per action and subject (action names `<Action>-<trial>`).
+  int trials = 2;
+  /// Frames per sequence, at `fps`.
+  int frames = 400;
+  double fps = 50.0;
+  /// Keep every n-th frame of training subjects.
+  int train_frame_step = 1;
+  /// Keep every n-th frame of test subjects (frame_idx keeps the original index).
+  int test_frame_step = 4;
+  /// Bounding-box margin around the projected joints, as a fraction of the box's longer side.
+  double bbox_margin = 0.15;
+  /// Write images (false: labels only).
+  bool images = true;
+  MotionOptions motion;
+  RigOptions rig;
+  RenderOptions render;
+  void validate() const;
+};
+
+/// Declares seed, threads, data.*, motion.*, rig.* and render.* under `prefix` ("" for none).
+void declare_synth_options(core::Schema& schema, const std::string& prefix = "");
+SynthOptions synth_options_from(const core::Config& config, const std::string& prefix = "");
+
+struct SynthSummary {
+  int64_t frames = 0;  ///< rows of the label arrays
+  int64_t images = 0;  ///< JPEG files written
+  int64_t hidden_joint_views = 0;  ///< (frame, camera, joint) triples hidden by a nearer surface
+  int64_t joint_views = 0;         ///< (frame, camera, joint) triples inside the image
+  double seconds = 0.0;
+};
+
+/// Generates the dataset into a temporary folder beside `out_dir` and renames it to `out_dir`
+/// at the end, so nothing half-written is ever at `out_dir`. Throws mvpose::Error if `out_dir`
+/// exists. `settings_yaml` (the resolved config) is stored in meta.yaml under `generator`.
+SynthSummary generate_dataset(const SynthOptions& options, const std::string& out_dir,
+                              const std::string& settings_yaml = "");
+
+}  // namespace mvpose::synth

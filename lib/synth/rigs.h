@@ -1,0 +1,59 @@
+#pragma once
+
+// Camera rigs for the synthetic generator: the Human3.6M studio (its real calibration when the
+// shared calibration file is present), a TotalCapture-like studio whose eight cameras differ in
+// height, distance and tilt (PAPER.md, Hazards: a regular ring makes unseen cameras seen), and
+// random rigs.
+
+#include <cstdint>
+#include <string>
+
+#include "core/config.h"
+#include "geometry/camera.h"
+#include "synth/random.h"
+
+namespace mvpose::synth {
+
+struct RigOptions {
+  /// "h36m" | "totalcapture" | "random".
+  std::string preset = "h36m";
+  /// Human3.6M calibration (karfly's camera-parameters.json); built-in values when absent.
+  std::string h36m_calibration = MVPOSE_SOURCE_DIR "/../shared/data/real/h36m-cameras/"
+                                                   "camera-parameters.json";
+  /// Random rig: number of cameras drawn in [min_cameras, max_cameras] (views beyond are
+  /// marked missing).
+  int min_cameras = 3;
+  int max_cameras = 6;
+  /// Random rig: camera height range (mm).
+  double min_height = 600.0, max_height = 2800.0;
+  /// Random rig: distance of the camera from the volume centre (mm).
+  double min_distance = 3000.0, max_distance = 6500.0;
+  /// Random rig: focal length range (pixels at the image width given below).
+  double min_focal = 900.0, max_focal = 1500.0;
+  /// Random rig: image size.
+  int width = 1000, height = 1000;
+  /// Scale of the random lens distortion (1: small realistic OpenCV coefficients, 0: none).
+  double distortion = 1.0;
+  void validate() const;
+};
+
+void declare_rig_options(core::Schema& schema, const std::string& prefix);
+RigOptions rig_options_from(const core::Config& config, const std::string& prefix);
+
+/// Human3.6M's four cameras for real subject `subject` ("S1".."S11") from `calibration_json`
+/// (Human3.6M distortion model), 1000x1000. Throws mvpose::Error when the file is malformed.
+geometry::Rig h36m_rig_from_file(const std::string& calibration_json, const std::string& subject);
+/// Built-in values close to Human3.6M's (four corner cameras about 5 m away, 1.5 m high).
+geometry::Rig h36m_builtin_rig();
+/// Eight 1920x1080 cameras around a 4 m volume at irregular azimuths, heights, distances and
+/// tilts, with small OpenCV distortion.
+geometry::Rig totalcapture_rig();
+/// A new random rig of options.max_cameras cameras; `active` receives how many are in use.
+geometry::Rig random_rig(const RigOptions& options, Random& rng, int* active);
+
+/// A camera at `centre` looking at `target` (world mm, z up) with `roll` about its axis (rad).
+geometry::Camera look_at_camera(const std::string& name, const Eigen::Vector3d& centre,
+                                const Eigen::Vector3d& target, double roll, double focal,
+                                int width, int height);
+
+}  // namespace mvpose::synth

@@ -1,0 +1,223 @@
+#include "synth/generator.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/npy.h"
+#include "geometry/camera.h"
+
+namespace mvpose::synth {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A tiny dataset: one training and one test subject on small random rigs, two short sequences.
+core::Config tiny_config(std::vector<std::string> extra = {}) {
+  core::Schema schema;
+  declare_synth_options(schema);
+  std::vector<std::string> overrides = {
+      "data.train_subjects=[A]", "data.test_subjects=[B]", "data.actions=[walking, crouching]",
+      "data.trials=1",           "data.frames=8",          "data.test_frame_step=3",
+      "rig.preset=random",       "rig.width=160",          "rig.height=120",
+      "rig.min_focal=150",       "rig.max_focal=200",      "rig.min_cameras=3",
+      "rig.max_cameras=3",       "render.occluders=2"};
+  overrides.insert(overrides.end(), extra.begin(), extra.end());
+  return core::Config::resolve(schema, "", overrides);
+}
+
+std::string fresh_dir(const std::string& name) {
+  const auto dir = fs::temp_directory_path() / ("mvpose_synth_test_" + name);
+  fs::remove_all(dir);
+  return dir.string();
+}
+
+std::string read_bytes(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  std::stringstream s;
+  s << file.rdbuf();
+  return s.str();
+}
+
+// Every file of a folder, by relative path, with its bytes.
+std::map<std::string, std::string> snapshot(const std::string& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(root))
+    if (e.is_regular_file())
+      files[fs::relative(e.path(), root).string()] = read_bytes(e.path().string());
+  return files;
+}
+
+class Generated : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = fresh_dir("main");
+    auto options = synth_options_from(tiny_config({"threads=1"}));
+    summary_ = generate_dataset(options, root_, "seed: 0\n");
+  }
+  static std::string root_;
+  static SynthSummary summary_;
+};
+std::string Generated::root_;
+SynthSummary Generated::summary_;
+
+TEST_F(Generated, WritesTheDatasetFormat) {
+  const YAML::Node meta = YAML::LoadFile(root_ + "/labels/meta.yaml");
+  EXPECT_EQ(meta["joint_set"].as<std::string>(), "h36m17");
+  EXPECT_EQ(meta["world_unit"].as<std::string>(), "mm");
+  EXPECT_EQ(meta["subject_names"].as<std::vector<std::string>>(),
+            (std::vector<std::string>{"A", "B"}));
+  EXPECT_EQ(meta["camera_names"].as<std::vector<std::string>>(),
+            (std::vector<std::string>{"1", "2", "3"}));
+  EXPECT_EQ(meta["action_names"].as<std::vector<std::string>>(),
+            (std::vector<std::string>{"Walking-1", "Crouching-1"}));
+  EXPECT_TRUE(meta["generator"]);
+  // Training subject: 8 frames per sequence; test subject: frames 0, 3, 6.
+  const int64_t rows = 2 * 8 + 2 * 3;
+  EXPECT_EQ(summary_.frames, rows);
+  const auto subject = core::read_npy(root_ + "/labels/subject_idx.npy");
+  const auto frame = core::read_npy(root_ + "/labels/frame_idx.npy");
+  const auto joints = core::read_npy(root_ + "/labels/joints_3d.npy");
+  const auto boxes = core::read_npy(root_ + "/labels/bboxes.npy");
+  EXPECT_EQ(subject.dtype, "<i4");
+  EXPECT_EQ(joints.dtype, "<f4");
+  EXPECT_EQ(joints.shape, (std::vector<int64_t>{rows, 17, 3}));
+  EXPECT_EQ(boxes.shape, (std::vector<int64_t>{rows, 3, 4}));
+  const auto frames = frame.as<int32_t>();
+  EXPECT_EQ(frames[16], 0);
+  EXPECT_EQ(frames[17], 3);
+  EXPECT_EQ(frames[18], 6);
+  EXPECT_EQ(subject.as<int32_t>()[rows - 1], 1);
+  // The image of every row and camera exists, named frame_idx + 1.
+  EXPECT_TRUE(fs::exists(root_ + "/processed/B/Crouching-1/imageSequence/2/img_000007.jpg"));
+  EXPECT_FALSE(fs::exists(root_ + "/processed/B/Crouching-1/imageSequence/2/img_000002.jpg"));
+  const cv::Mat image = cv::imread(root_ + "/processed/A/Walking-1/imageSequence/1/img_000001.jpg");
+  EXPECT_EQ(image.cols, 160);
+  EXPECT_EQ(image.rows, 120);
+  // Nothing is left beside the dataset.
+  for (const auto& e : fs::directory_iterator(fs::path(root_).parent_path()))
+    EXPECT_EQ(e.path().string().find(root_ + ".partial"), std::string::npos) << e.path();
+}
+
+TEST_F(Generated, SavedJointsProjectWithSavedCamerasInsideSavedBoxes) {
+  const auto joints = core::read_npy(root_ + "/labels/joints_3d.npy").as<float>();
+  const auto boxes = core::read_npy(root_ + "/labels/bboxes.npy").as<int32_t>();
+  const auto subject = core::read_npy(root_ + "/labels/subject_idx.npy").as<int32_t>();
+  const std::vector<std::string> names = {"A", "B"};
+  const int64_t rows = static_cast<int64_t>(subject.size());
+  int checked = 0;
+  for (int64_t f = 0; f < rows; ++f) {
+    const auto rig = geometry::read_rig_yaml(root_ + "/labels/cameras/" + names[subject[f]] + ".yaml");
+    ASSERT_EQ(rig.cameras.size(), 3u);
+    Eigen::Matrix3Xd world(3, 17);
+    for (int j = 0; j < 17; ++j)
+      for (int a = 0; a < 3; ++a) world(a, j) = joints[(f * 17 + j) * 3 + a];
+    for (int c = 0; c < 3; ++c) {
+      const int32_t* box = &boxes[(f * 3 + c) * 4];
+      if (box[0] == 0 && box[1] == 0 && box[2] == 0 && box[3] == 0) continue;
+      const Eigen::Matrix2Xd uv = rig.cameras[c].project(world, true);
+      for (int j = 0; j < 17; ++j) {
+        const bool inside_image = uv(0, j) >= 0 && uv(1, j) >= 0 && uv(0, j) <= 159 &&
+                                  uv(1, j) <= 119;
+        if (!inside_image) continue;
+        EXPECT_GE(uv(1, j), box[0]);
+        EXPECT_GE(uv(0, j), box[1]);
+        EXPECT_LE(uv(1, j), box[2]);
+        EXPECT_LE(uv(0, j), box[3]);
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 17 * 22);
+}
+
+TEST_F(Generated, SomeJointsAreHiddenInSomeViews) {
+  const auto visible = core::read_npy(root_ + "/labels/joints_visible.npy");
+  EXPECT_EQ(visible.dtype, "|u1");
+  const auto flags = visible.as<int32_t>();
+  int64_t hidden = 0;
+  for (int32_t v : flags) hidden += v == 0;
+  EXPECT_GT(hidden, 0);
+  EXPECT_GT(summary_.hidden_joint_views, 0);
+  EXPECT_LT(summary_.hidden_joint_views, summary_.joint_views);
+}
+
+TEST_F(Generated, SameSeedGivesIdenticalFilesForAnyThreadCount) {
+  const std::string other = fresh_dir("threads");
+  generate_dataset(synth_options_from(tiny_config({"threads=3"})), other, "seed: 0\n");
+  const auto a = snapshot(root_), b = snapshot(other);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [path, bytes] : a) {
+    ASSERT_TRUE(b.count(path)) << path;
+    EXPECT_TRUE(b.at(path) == bytes) << path << " differs";
+  }
+  const std::string reseeded = fresh_dir("seed");
+  generate_dataset(synth_options_from(tiny_config({"seed=5", "data.images=false"})), reseeded);
+  EXPECT_NE(read_bytes(reseeded + "/labels/joints_3d.npy"),
+            read_bytes(root_ + "/labels/joints_3d.npy"));
+  fs::remove_all(other);
+  fs::remove_all(reseeded);
+}
+
+TEST(Generator, ExistingOutputAndBadMocapFolderFailWithoutLeavingFiles) {
+  const std::string dir = fresh_dir("exists");
+  fs::create_directories(dir);
+  auto options = synth_options_from(tiny_config({"data.images=false"}));
+  EXPECT_THROW(generate_dataset(options, dir), Error);
+  fs::remove_all(dir);
+  auto mocap = synth_options_from(tiny_config({"motion.source=mocap",
+                                               "motion.mocap_dir=/nonexistent/clips"}));
+  EXPECT_THROW(generate_dataset(mocap, dir), Error);
+  EXPECT_FALSE(fs::exists(dir));
+}
+
+TEST(Generator, BadConfigsAreErrorsNamingTheKey) {
+  const auto message = [](std::vector<std::string> extra) {
+    try {
+      synth_options_from(tiny_config(std::move(extra)));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message({"data.actions=[dancing]"}).find("dancing"), std::string::npos);
+  EXPECT_NE(message({"data.trials=0"}).find("data.trials"), std::string::npos);
+  EXPECT_NE(message({"data.test_subjects=[A]"}).find("twice"), std::string::npos);
+  EXPECT_NE(message({"render.noise=-3"}).find("render.noise"), std::string::npos);
+  EXPECT_NE(message({"rig.min_cameras=5"}).find("rig.min_cameras"), std::string::npos);
+  EXPECT_NE(message({"motion.source=video"}).find("motion.source"), std::string::npos);
+  EXPECT_NE(message({"seed=-1"}).find("seed"), std::string::npos);
+}
+
+TEST(Generator, MocapSourceNamesActionsAfterClips) {
+  const std::string clips = std::string(MVPOSE_SHARED_DIR) + "/data/real/cmu-mocap-asfamc-02";
+  if (!fs::exists(clips)) GTEST_SKIP() << "CMU ASF/AMC clip not found at " << clips;
+  const std::string dir = fresh_dir("mocap");
+  const auto summary = generate_dataset(
+      synth_options_from(tiny_config({"motion.source=mix", "motion.mocap_dir=" + clips,
+                                      "data.actions=[sitting]", "data.images=false"})),
+      dir);
+  const YAML::Node meta = YAML::LoadFile(dir + "/labels/meta.yaml");
+  EXPECT_EQ(meta["action_names"].as<std::vector<std::string>>(),
+            (std::vector<std::string>{"Sitting-1", "Mocap_02_01-1"}));
+  EXPECT_EQ(summary.frames, 2 * 8 + 2 * 3);
+  const auto joints = core::read_npy(dir + "/labels/joints_3d.npy").as<float>();
+  // The mocap rows of subject A (rows 8..15): feet on the floor, head well above.
+  float lowest = 1e9f, top = -1e9f;
+  for (int f = 8; f < 16; ++f) {
+    lowest = std::min({lowest, joints[(f * 17 + 0) * 3 + 2], joints[(f * 17 + 5) * 3 + 2]});
+    top = std::max(top, joints[(f * 17 + 9) * 3 + 2]);
+  }
+  EXPECT_LT(lowest, 150.0f);
+  EXPECT_GT(top, 1400.0f);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace mvpose::synth
