@@ -30,6 +30,12 @@ int symmetric_partner(int j) {
     case kRWrist: return kLWrist;
     case kRElbow: return kLElbow;
     case kRShoulder: return kLShoulder;
+    case kLAnkle: return kRAnkle;
+    case kLKnee: return kRKnee;
+    case kLHip: return kRHip;
+    case kLWrist: return kRWrist;
+    case kLElbow: return kRElbow;
+    case kLShoulder: return kRShoulder;
     default: return j;
   }
 }

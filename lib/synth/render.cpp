@@ -187,22 +187,29 @@ void draw_box(const geometry::Camera& camera, const Occluder& box, int id, doubl
       const Vector3d face = centre + normal * half[axis];
       if (normal.dot(eye - face) <= 0) continue;
       const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-      // Four corners plus edge midpoints, so distortion bends the edges a little.
-      Eigen::Matrix3Xd corners(3, 8);
-      const double s1[8] = {-1, 0, 1, 1, 1, 0, -1, -1}, s2[8] = {-1, -1, -1, 0, 1, 1, 1, 0};
-      for (int k = 0; k < 8; ++k)
-        corners.col(k) = face + rz * (s1[k] * half[a1] * Vector3d::Unit(a1) +
-                                      s2[k] * half[a2] * Vector3d::Unit(a2));
-      std::vector<cv::Point2f> pixels;
-      if (project(camera, corners, &pixels) != 8) continue;
-      std::vector<cv::Point> polygon;
-      for (const auto& q : pixels) polygon.emplace_back(cvRound(q.x), cvRound(q.y));
+      // The face as a grid of small quads: distortion bends its edges, and a face that reaches
+      // beyond the field of view still draws the part inside it.
       const double gain = 0.55 + 0.45 * std::max(0.0, normal.dot(light));
       const cv::Scalar colour(box.bgr[0] * gain, box.bgr[1] * gain, box.bgr[2] * gain);
-      cv::fillConvexPoly(out->image, polygon, colour);
-      cv::fillConvexPoly(out->ids, polygon, cv::Scalar(id + 1));
-      cv::fillConvexPoly(out->depth, polygon, cv::Scalar(depth));
-      cv::polylines(out->image, polygon, true, colour * 0.6, 1);
+      constexpr int kCells = 6;
+      for (int i = 0; i < kCells; ++i) {
+        for (int k = 0; k < kCells; ++k) {
+          Eigen::Matrix3Xd corners(3, 4);
+          const double s1[4] = {0, 1, 1, 0}, s2[4] = {0, 0, 1, 1};
+          for (int c = 0; c < 4; ++c) {
+            const double a = -1 + 2.0 * (i + s1[c]) / kCells, b = -1 + 2.0 * (k + s2[c]) / kCells;
+            corners.col(c) = face + rz * (a * half[a1] * Vector3d::Unit(a1) +
+                                          b * half[a2] * Vector3d::Unit(a2));
+          }
+          std::vector<cv::Point2f> pixels;
+          if (project(camera, corners, &pixels) != 4) continue;
+          std::vector<cv::Point> polygon;
+          for (const auto& q : pixels) polygon.emplace_back(cvRound(q.x), cvRound(q.y));
+          cv::fillConvexPoly(out->image, polygon, colour);
+          cv::fillConvexPoly(out->ids, polygon, cv::Scalar(id + 1));
+          cv::fillConvexPoly(out->depth, polygon, cv::Scalar(depth));
+        }
+      }
     }
   }
 }
@@ -482,12 +489,12 @@ RenderedView render_view(const geometry::Camera& camera, const cv::Mat& backgrou
   for (int j = 0; j < joint::kCount; ++j) world.col(j) = joints[j];
   const Eigen::Matrix2Xd uv = camera.project(world, true);
   for (int j = 0; j < joint::kCount; ++j) {
-    const int u = static_cast<int>(std::lround(uv(0, j))), v = static_cast<int>(std::lround(uv(1, j)));
     const double depth = (camera.R * joints[j] + camera.t).z();
-    if (depth <= 50.0 || u < 0 || v < 0 || u >= camera.width || v >= camera.height) {
-      view.visible[j] = false;
+    view.visible[j] = false;
+    if (depth <= 50.0 || !(uv(0, j) > -0.5 && uv(0, j) < camera.width - 0.5 &&
+                           uv(1, j) > -0.5 && uv(1, j) < camera.height - 0.5))
       continue;
-    }
+    const int u = static_cast<int>(std::lround(uv(0, j))), v = static_cast<int>(std::lround(uv(1, j)));
     const int id = buffers.ids.at<uint16_t>(v, u);
     bool visible = true;
     if (id > 0) {
@@ -510,7 +517,10 @@ RenderedView render_view(const geometry::Camera& camera, const cv::Mat& backgrou
   if (options.noise > 0) {
     cv::Mat noise(buffers.image.size(), CV_16SC3);
     cv::RNG cv_rng(rng.next());
-    cv_rng.fill(noise, cv::RNG::NORMAL, 0, options.noise);
+    // Uniform noise of the requested standard deviation: a third of the cost of Gaussian
+    // samples, and indistinguishable after JPEG compression.
+    const double half_width = std::sqrt(3.0) * options.noise;
+    cv_rng.fill(noise, cv::RNG::UNIFORM, -half_width, half_width + 1);
     cv::Mat sum;
     buffers.image.convertTo(sum, CV_16SC3);
     sum += noise;

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "data/joints.h"
+#include "synth/random.h"
 
 namespace mvpose::synth {
 namespace {
@@ -69,7 +70,8 @@ TEST(Body, BoneLengthsHoldForAnyPoseAndGroundingPutsFeetOnTheFloor) {
     const auto x = forward_kinematics(shape, clamp_to_limits(pose), Vector3d(5, 6, 0), true);
     for (int j = 0; j < joint::kCount; ++j) {
       const int p = joint_parents()[j];
-      if (p >= 0) EXPECT_NEAR((x[j] - x[p]).norm(), shape.bone_length[j], 1e-6);
+      if (p < 0) continue;
+      EXPECT_NEAR((x[j] - x[p]).norm(), shape.bone_length[j], 1e-6);
     }
     EXPECT_NEAR(std::min(x[joint::kRAnkle].z(), x[joint::kLAnkle].z()), shape.ankle_height, 1e-9);
   }

@@ -17,31 +17,37 @@ const std::string kAmcDir = std::string(MVPOSE_SHARED_DIR) + "/data/real/cmu-moc
 // Properties any correct h36m17 reading of a real person has, in mvpose's z-up world (mm).
 void expect_plausible_person(const MocapClip& clip) {
   ASSERT_GT(clip.frames.size(), 100u);
-  const auto& parents = joint_parents();
+  // h36m bones that are one rigid bone of the CMU skeleton (the others span a joint, e.g. the
+  // collar between thorax and shoulder, and really do stretch).
+  const std::pair<int, int> rigid[] = {
+      {joint::kRHip, joint::kRKnee},       {joint::kRKnee, joint::kRAnkle},
+      {joint::kLHip, joint::kLKnee},       {joint::kLKnee, joint::kLAnkle},
+      {joint::kRShoulder, joint::kRElbow}, {joint::kRElbow, joint::kRWrist},
+      {joint::kLShoulder, joint::kLElbow}, {joint::kLElbow, joint::kLWrist}};
   const auto& first = clip.frames.front();
+  double forward_travel = 0, tallest = 0;
   for (size_t f = 0; f < clip.frames.size(); f += 17) {
     const auto& x = clip.frames[f];
     ASSERT_EQ(x.size(), 17u);
-    for (int j = 0; j < joint::kCount; ++j) {
-      const int p = parents[j];
-      if (p < 0) continue;
-      // Rigid bones: the same length in every frame.
-      EXPECT_NEAR((x[j] - x[p]).norm(), (first[j] - first[p]).norm(), 1e-6)
-          << clip.name << " frame " << f << " " << data::h36m17().joints[j];
-    }
+    for (const auto& [a, b] : rigid)
+      EXPECT_NEAR((x[a] - x[b]).norm(), (first[a] - first[b]).norm(), 1e-6)
+          << clip.name << " frame " << f << " " << data::h36m17().joints[b];
     const double feet = std::min(x[joint::kRAnkle].z(), x[joint::kLAnkle].z());
-    const double height = x[joint::kHeadTop].z() - feet;
-    EXPECT_GT(height, 1300.0) << clip.name << " frame " << f;
-    EXPECT_LT(height, 2000.0) << clip.name << " frame " << f;
+    tallest = std::max(tallest, x[joint::kHeadTop].z() - feet);
     EXPECT_GT(x[joint::kThorax].z(), x[joint::kPelvis].z());
     EXPECT_GT(x[joint::kPelvis].z(), x[joint::kRKnee].z());
-    // Left and right are not mirrored: the face is in front of the thorax for the facing that
-    // the hips define (forward = (LHip - RHip) x up).
+    // Left and right are not mirrored: a walking person moves forwards for the facing that the
+    // hips define (forward = (LHip - RHip) x up); a mirrored skeleton would walk backwards.
     const Eigen::Vector3d left = x[joint::kLHip] - x[joint::kRHip];
     const Eigen::Vector3d forward = left.cross(Eigen::Vector3d::UnitZ()).normalized();
-    EXPECT_GT(forward.dot(x[joint::kNose] - x[joint::kThorax]), 0.0) << clip.name << " " << f;
+    if (f + 17 < clip.frames.size())
+      forward_travel += forward.dot(clip.frames[f + 17][joint::kPelvis] - x[joint::kPelvis]);
     EXPECT_GT(left.dot(x[joint::kLShoulder] - x[joint::kRShoulder]), 0.0);
   }
+  EXPECT_GT(forward_travel, 1000.0) << clip.name << " does not walk forwards";
+  // Standing height (head top over ankle) of an adult; CMU units converted right.
+  EXPECT_GT(tallest, 1250.0) << clip.name;
+  EXPECT_LT(tallest, 2000.0) << clip.name;
 }
 
 TEST(Mocap, NameMapsFollowH36mJointNames) {

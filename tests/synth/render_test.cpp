@@ -65,7 +65,7 @@ TEST(Render, JointsProjectedWithDistortionLandOnBodyPixels) {
 
 TEST(Render, SideViewHidesTheFarLeg) {
   // The body faces +x; a camera on its left (+y) sees the left leg in front of the right one.
-  const auto camera = look_at_camera("side", Vector3d(0, 4000, 900), Vector3d(0, 0, 900), 0.0, 800,
+  const auto camera = look_at_camera("side", Vector3d(0, 4000, 900), Vector3d(0, 0, 900), 0.0, 500,
                                      320, 320);
   const Joints joints = standing(0.0);
   const cv::Mat background(320, 320, CV_8UC3, cv::Scalar(0, 0, 0));
