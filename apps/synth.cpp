@@ -27,12 +27,11 @@ void setup_synth(CLI::App& app) {
     if (out->empty()) throw Error("synth: --out DIR is required (the dataset folder to create)");
     const auto options = synth::synth_options_from(config);
     const auto summary = synth::generate_dataset(options, *out, config.to_yaml(false));
-    spdlog::info("synth: {} frames, {} images in {:.1f} s -> {} ({:.1f}% of in-image joint views "
-                 "hidden by a nearer surface)",
-                 summary.frames, summary.images, summary.seconds, *out,
-                 summary.joint_views > 0
-                     ? 100.0 * summary.hidden_joint_views / summary.joint_views
-                     : 0.0);
+    spdlog::info(
+        "synth: {} frames, {} images in {:.1f} s -> {} ({:.1f}% of in-image joint views "
+        "hidden by a nearer surface)",
+        summary.frames, summary.images, summary.seconds, *out,
+        summary.joint_views > 0 ? 100.0 * summary.hidden_joint_views / summary.joint_views : 0.0);
   });
 }
 

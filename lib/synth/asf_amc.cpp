@@ -1,7 +1,6 @@
 #include "synth/asf_amc.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <fstream>
 #include <sstream>
@@ -119,7 +118,8 @@ AsfSkeleton parse_asf(const std::string& text, const std::string& origin) {
   if (!skeleton.degrees) throw Error(origin + ": ASF angles in radians are not supported");
   // Directions are unit vectors written with 6 digits: normalise them so bones keep `length`.
   for (auto& b : unordered) {
-    if (b.direction.norm() < 1e-9) throw Error(origin + ": ASF bone '" + b.name + "' has no direction");
+    if (b.direction.norm() < 1e-9)
+      throw Error(origin + ": ASF bone '" + b.name + "' has no direction");
     b.direction.normalize();
   }
   // Order bones so parents come first.

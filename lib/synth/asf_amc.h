@@ -6,7 +6,6 @@
 // end is its start plus length · rotation · direction (direction given in the rest pose's world).
 
 #include <Eigen/Core>
-
 #include <map>
 #include <string>
 #include <vector>
@@ -23,7 +22,7 @@ struct AsfBone {
 };
 
 struct AsfSkeleton {
-  std::vector<AsfBone> bones;  ///< parents precede children
+  std::vector<AsfBone> bones;    ///< parents precede children
   double length_unit_mm = 25.4;  ///< millimetres per file length unit (25.4 / `length`)
   bool degrees = true;
   std::vector<std::string> root_order;  ///< e.g. TX TY TZ RX RY RZ

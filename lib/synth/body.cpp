@@ -1,7 +1,6 @@
 #include "synth/body.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 
@@ -24,19 +23,32 @@ double clamp(double v, double lo, double hi) { return std::min(hi, std::max(lo, 
 int symmetric_partner(int j) {
   using namespace joint;
   switch (j) {
-    case kRAnkle: return kLAnkle;
-    case kRKnee: return kLKnee;
-    case kRHip: return kLHip;
-    case kRWrist: return kLWrist;
-    case kRElbow: return kLElbow;
-    case kRShoulder: return kLShoulder;
-    case kLAnkle: return kRAnkle;
-    case kLKnee: return kRKnee;
-    case kLHip: return kRHip;
-    case kLWrist: return kRWrist;
-    case kLElbow: return kRElbow;
-    case kLShoulder: return kRShoulder;
-    default: return j;
+    case kRAnkle:
+      return kLAnkle;
+    case kRKnee:
+      return kLKnee;
+    case kRHip:
+      return kLHip;
+    case kRWrist:
+      return kLWrist;
+    case kRElbow:
+      return kLElbow;
+    case kRShoulder:
+      return kLShoulder;
+    case kLAnkle:
+      return kRAnkle;
+    case kLKnee:
+      return kRKnee;
+    case kLHip:
+      return kRHip;
+    case kLWrist:
+      return kRWrist;
+    case kLElbow:
+      return kRElbow;
+    case kLShoulder:
+      return kRShoulder;
+    default:
+      return j;
   }
 }
 
@@ -45,12 +57,18 @@ std::array<double, 3> hsv_to_bgr(double h, double s, double v) {
   const double hp = std::fmod(h, 360.0) / 60.0;
   const double x = c * (1.0 - std::fabs(std::fmod(hp, 2.0) - 1.0));
   double r = 0, g = 0, b = 0;
-  if (hp < 1) r = c, g = x;
-  else if (hp < 2) r = x, g = c;
-  else if (hp < 3) g = c, b = x;
-  else if (hp < 4) g = x, b = c;
-  else if (hp < 5) r = x, b = c;
-  else r = c, b = x;
+  if (hp < 1)
+    r = c, g = x;
+  else if (hp < 2)
+    r = x, g = c;
+  else if (hp < 3)
+    g = c, b = x;
+  else if (hp < 4)
+    g = x, b = c;
+  else if (hp < 5)
+    r = x, b = c;
+  else
+    r = c, b = x;
   const double m = v - c;
   return {255.0 * (b + m), 255.0 * (g + m), 255.0 * (r + m)};
 }

@@ -5,7 +5,6 @@
 // renderer draws. World frame: z up, millimetres, the floor at z = 0.
 
 #include <Eigen/Core>
-
 #include <array>
 #include <cstdint>
 #include <string>
@@ -34,21 +33,22 @@ struct BodyShape {
 
 /// An adult of average proportions (Human3.6M's mean bone lengths, rounded).
 BodyShape mean_body_shape();
-/// A subject: overall scale ~ N(1, scale_sd) and each bone (left and right together) ~ N(1, bone_sd).
+/// A subject: overall scale ~ N(1, scale_sd) and each bone (left and right together) ~ N(1,
+/// bone_sd).
 BodyShape random_body_shape(uint64_t seed, double scale_sd = 0.06, double bone_sd = 0.04);
 
 /// Joint angles in radians. Flexion is forward for hips/shoulders/spine, bending for knees/elbows.
 struct PoseAngles {
-  double yaw = 0.0;               ///< facing: rotation of the body about world z (0 faces +x)
-  double spine_flex = 0.0;        ///< torso bent forward
-  double spine_side = 0.0;        ///< torso bent to the left
-  double spine_twist = 0.0;       ///< upper torso turned to the left
-  double neck_flex = 0.0;         ///< head bent forward
-  double neck_turn = 0.0;         ///< head turned to the left
-  std::array<double, 2> hip_flex{};       ///< [right, left] thigh raised forward
-  std::array<double, 2> hip_abduct{};     ///< [right, left] thigh moved outward
-  std::array<double, 2> knee_flex{};      ///< [right, left] knee bent
-  std::array<double, 2> shoulder_flex{};  ///< [right, left] arm raised forward
+  double yaw = 0.0;                    ///< facing: rotation of the body about world z (0 faces +x)
+  double spine_flex = 0.0;             ///< torso bent forward
+  double spine_side = 0.0;             ///< torso bent to the left
+  double spine_twist = 0.0;            ///< upper torso turned to the left
+  double neck_flex = 0.0;              ///< head bent forward
+  double neck_turn = 0.0;              ///< head turned to the left
+  std::array<double, 2> hip_flex{};    ///< [right, left] thigh raised forward
+  std::array<double, 2> hip_abduct{};  ///< [right, left] thigh moved outward
+  std::array<double, 2> knee_flex{};   ///< [right, left] knee bent
+  std::array<double, 2> shoulder_flex{};    ///< [right, left] arm raised forward
   std::array<double, 2> shoulder_abduct{};  ///< [right, left] arm raised sideways
   std::array<double, 2> shoulder_twist{};   ///< [right, left] humeral rotation (inward positive)
   std::array<double, 2> elbow_flex{};       ///< [right, left] elbow bent
@@ -75,13 +75,13 @@ struct Appearance {
   std::array<double, 3> skin_bgr{};    ///< head, forearms and hands
   /// Left/right brightness difference (fraction); small by default: the hazard of PAPER.md.
   double left_right_contrast = 0.04;
-  int top_pattern = 0;     ///< 0 plain, 1 stripes, 2 checks, 3 speckle
-  int bottom_pattern = 0;  ///< same choices
-  double pattern_period = 14.0;  ///< pattern period in pixels at 1000 px image width
-  double thickness = 1.0;        ///< limb radius multiplier (per subject build)
-  bool long_sleeves = true;      ///< forearms in the shirt's colour rather than skin
+  int top_pattern = 0;               ///< 0 plain, 1 stripes, 2 checks, 3 speckle
+  int bottom_pattern = 0;            ///< same choices
+  double pattern_period = 14.0;      ///< pattern period in pixels at 1000 px image width
+  double thickness = 1.0;            ///< limb radius multiplier (per subject build)
+  bool long_sleeves = true;          ///< forearms in the shirt's colour rather than skin
   std::array<double, 3> shoe_bgr{};  ///< shoes
-  uint64_t texture_seed = 0;     ///< seeds the speckle texture
+  uint64_t texture_seed = 0;         ///< seeds the speckle texture
 };
 
 /// How limb colours are chosen.

@@ -1,7 +1,6 @@
 #include "synth/bvh.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <fstream>
 #include <sstream>
@@ -160,8 +159,9 @@ std::vector<Eigen::Vector3d> bvh_positions(const BvhMotion& motion, int frame) {
       if (channel.compare(1, 8, "position") == 0) {
         translation[axis] += value;
       } else {
-        rotation = rotation * Eigen::AngleAxisd(value * M_PI / 180.0,
-                                                Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+        rotation =
+            rotation *
+            Eigen::AngleAxisd(value * M_PI / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
       }
     }
     Eigen::Isometry3d local = Eigen::Isometry3d::Identity();

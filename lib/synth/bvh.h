@@ -4,7 +4,6 @@
 // channels, then one line of channel values per frame. Positions come from forward kinematics.
 
 #include <Eigen/Core>
-
 #include <string>
 #include <vector>
 

@@ -30,7 +30,7 @@ std::string key(const std::string& prefix, const std::string& name) {
 
 // One entry of action_names before the trial suffix: a procedural action or a mocap clip.
 struct ActionSpec {
-  std::string name;        // "Walking", "Mocap_131_01"
+  std::string name;  // "Walking", "Mocap_131_01"
   bool procedural = true;
   Action action = Action::kWalking;
   int clip = -1;
@@ -127,7 +127,8 @@ void write_meta(const std::string& path, const SynthOptions& options,
   out << YAML::Key << "test_frame_step" << YAML::Value << options.test_frame_step;
   out << YAML::Key << "extra_labels" << YAML::Value
       << "joints_visible.npy: uint8 [F, C, J], 1 where no nearer surface hides the joint";
-  if (!settings_yaml.empty()) out << YAML::Key << "generator" << YAML::Value << YAML::Load(settings_yaml);
+  if (!settings_yaml.empty())
+    out << YAML::Key << "generator" << YAML::Value << YAML::Load(settings_yaml);
   out << YAML::EndMap;
   core::write_file_atomic(path, [&](std::ostream& stream) { stream << out.c_str() << "\n"; });
 }
@@ -260,8 +261,8 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
                                   options.motion.scale_sd, options.motion.bone_sd);
       s.appearance = random_appearance(Random::keyed(options.seed, {2, index}).next(),
                                        options.render.left_right_contrast);
-      s.rig = subject_rig(options.rig, name, static_cast<int>(index), options.seed,
-                          &s.active_cameras);
+      s.rig =
+          subject_rig(options.rig, name, static_cast<int>(index), options.seed, &s.active_cameras);
       subjects.push_back(s);
     }
   std::vector<std::string> camera_names;
@@ -299,9 +300,9 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
     const ActionSpec& spec = specs[job.spec];
     const std::string action = action_names[job.spec * options.trials + job.trial];
     const auto keys = [&](uint64_t kind) {
-      return Random::keyed(options.seed, {kind, static_cast<uint64_t>(job.subject),
-                                          static_cast<uint64_t>(job.spec),
-                                          static_cast<uint64_t>(job.trial)});
+      return Random::keyed(
+          options.seed, {kind, static_cast<uint64_t>(job.subject), static_cast<uint64_t>(job.spec),
+                         static_cast<uint64_t>(job.trial)});
     };
     Random rng = keys(4);
     const StageOptions& stage = options.motion.stage;
@@ -321,10 +322,9 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
     std::vector<cv::Mat> backgrounds(cameras);
     if (options.images)
       for (int c = 0; c < subject.active_cameras; ++c) {
-        Random bg_rng = Random::keyed(options.seed, {6, static_cast<uint64_t>(job.subject),
-                                                     static_cast<uint64_t>(job.spec),
-                                                     static_cast<uint64_t>(job.trial),
-                                                     static_cast<uint64_t>(c)});
+        Random bg_rng = Random::keyed(
+            options.seed, {6, static_cast<uint64_t>(job.subject), static_cast<uint64_t>(job.spec),
+                           static_cast<uint64_t>(job.trial), static_cast<uint64_t>(c)});
         backgrounds[c] = render_background(subject.rig.cameras[c], options.render, bg_rng);
         core::make_directories(fs::path(image_path(temp, subject.name, action, camera_names[c], 0))
                                    .parent_path()
@@ -344,20 +344,19 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
         std::array<bool, joint::kCount> visible{};
         if (c < subject.active_cameras && options.images) {
           Random view_rng = Random::keyed(
-              options.seed, {7, static_cast<uint64_t>(job.subject),
-                             static_cast<uint64_t>(job.spec), static_cast<uint64_t>(job.trial),
-                             static_cast<uint64_t>(f), static_cast<uint64_t>(c)});
+              options.seed, {7, static_cast<uint64_t>(job.subject), static_cast<uint64_t>(job.spec),
+                             static_cast<uint64_t>(job.trial), static_cast<uint64_t>(f),
+                             static_cast<uint64_t>(c)});
           const RenderedView view =
               render_view(camera, backgrounds[c], motion[f], subject.appearance, colour_mode,
                           occluders, options.render, view_rng);
           visible = view.visible;
           const auto bytes = encode_jpeg(view.image, options.render.jpeg_quality);
-          core::write_file_atomic(
-              image_path(temp, subject.name, action, camera_names[c], f),
-              [&](std::ostream& out) {
-                out.write(reinterpret_cast<const char*>(bytes.data()),
-                          static_cast<std::streamsize>(bytes.size()));
-              });
+          core::write_file_atomic(image_path(temp, subject.name, action, camera_names[c], f),
+                                  [&](std::ostream& out) {
+                                    out.write(reinterpret_cast<const char*>(bytes.data()),
+                                              static_cast<std::streamsize>(bytes.size()));
+                                  });
           ++labels.images;
           Eigen::Matrix3Xd world(3, joint::kCount);
           for (int k = 0; k < joint::kCount; ++k) world.col(k) = motion[f][k];
@@ -428,7 +427,8 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
     core::write_npy(labels + "bboxes.npy", core::make_npy(bboxes, {rows, cameras, 4}));
     core::write_npy(labels + "joints_visible.npy",
                     make_u8(visible, {rows, cameras, joint::kCount}));
-    for (const auto& s : subjects) geometry::write_rig_yaml(s.rig, labels + "cameras/" + s.name + ".yaml");
+    for (const auto& s : subjects)
+      geometry::write_rig_yaml(s.rig, labels + "cameras/" + s.name + ".yaml");
     write_meta(labels + "meta.yaml", options, subjects, camera_names, action_names, settings_yaml);
     fs::rename(temp, out_dir);
     summary.frames = rows;

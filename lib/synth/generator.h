@@ -52,8 +52,8 @@ void declare_synth_options(core::Schema& schema, const std::string& prefix = "")
 SynthOptions synth_options_from(const core::Config& config, const std::string& prefix = "");
 
 struct SynthSummary {
-  int64_t frames = 0;  ///< rows of the label arrays
-  int64_t images = 0;  ///< JPEG files written
+  int64_t frames = 0;              ///< rows of the label arrays
+  int64_t images = 0;              ///< JPEG files written
   int64_t hidden_joint_views = 0;  ///< (frame, camera, joint) triples hidden by a nearer surface
   int64_t joint_views = 0;         ///< (frame, camera, joint) triples inside the image
   double seconds = 0.0;

@@ -32,24 +32,46 @@ std::string stem(const std::filesystem::path& path) { return path.stem().string(
 
 const std::vector<std::string>& cmu_bvh_joint_names() {
   static const std::vector<std::string> names = in_h36m_order({
-      {"Pelvis", "Hips"},           {"RHip", "RightHip"},         {"RKnee", "RightKnee"},
-      {"RAnkle", "RightAnkle"},     {"LHip", "LeftHip"},          {"LKnee", "LeftKnee"},
-      {"LAnkle", "LeftAnkle"},      {"Spine", "Chest"},           {"Thorax", "lowerneck"},
-      {"Nose", "Head"},             {"HeadTop", "Head_End"},      {"RShoulder", "RightShoulder"},
-      {"RElbow", "RightElbow"},     {"RWrist", "RightWrist"},     {"LShoulder", "LeftShoulder"},
-      {"LElbow", "LeftElbow"},      {"LWrist", "LeftWrist"},
+      {"Pelvis", "Hips"},
+      {"RHip", "RightHip"},
+      {"RKnee", "RightKnee"},
+      {"RAnkle", "RightAnkle"},
+      {"LHip", "LeftHip"},
+      {"LKnee", "LeftKnee"},
+      {"LAnkle", "LeftAnkle"},
+      {"Spine", "Chest"},
+      {"Thorax", "lowerneck"},
+      {"Nose", "Head"},
+      {"HeadTop", "Head_End"},
+      {"RShoulder", "RightShoulder"},
+      {"RElbow", "RightElbow"},
+      {"RWrist", "RightWrist"},
+      {"LShoulder", "LeftShoulder"},
+      {"LElbow", "LeftElbow"},
+      {"LWrist", "LeftWrist"},
   });
   return names;
 }
 
 const std::vector<std::string>& cmu_asf_joint_names() {
   static const std::vector<std::string> names = in_h36m_order({
-      {"Pelvis", "root"},          {"RHip", "rhipjoint"},       {"RKnee", "rfemur"},
-      {"RAnkle", "rtibia"},        {"LHip", "lhipjoint"},       {"LKnee", "lfemur"},
-      {"LAnkle", "ltibia"},        {"Spine", "lowerback"},      {"Thorax", "thorax"},
-      {"Nose", "upperneck"},       {"HeadTop", "head"},         {"RShoulder", "rclavicle"},
-      {"RElbow", "rhumerus"},      {"RWrist", "rradius"},       {"LShoulder", "lclavicle"},
-      {"LElbow", "lhumerus"},      {"LWrist", "lradius"},
+      {"Pelvis", "root"},
+      {"RHip", "rhipjoint"},
+      {"RKnee", "rfemur"},
+      {"RAnkle", "rtibia"},
+      {"LHip", "lhipjoint"},
+      {"LKnee", "lfemur"},
+      {"LAnkle", "ltibia"},
+      {"Spine", "lowerback"},
+      {"Thorax", "thorax"},
+      {"Nose", "upperneck"},
+      {"HeadTop", "head"},
+      {"RShoulder", "rclavicle"},
+      {"RElbow", "rhumerus"},
+      {"RWrist", "rradius"},
+      {"LShoulder", "lclavicle"},
+      {"LElbow", "lhumerus"},
+      {"LWrist", "lradius"},
   });
   return names;
 }
@@ -100,7 +122,8 @@ MocapClip read_amc_clip(const std::string& asf_path, const std::string& amc_path
 std::vector<MocapClip> load_mocap_dir(const std::string& dir, double bvh_unit_mm, double amc_fps) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(dir))
-    throw Error("motion.mocap_dir '" + dir + "' is not a folder (set it to a folder of .bvh or "
+    throw Error("motion.mocap_dir '" + dir +
+                "' is not a folder (set it to a folder of .bvh or "
                 ".asf/.amc files)");
   std::vector<fs::path> files, asfs;
   for (const auto& entry : fs::directory_iterator(dir)) {
@@ -127,7 +150,8 @@ std::vector<MocapClip> load_mocap_dir(const std::string& dir, double bvh_unit_mm
   }
   if (clips.empty()) throw Error("motion.mocap_dir '" + dir + "' holds no .bvh or .amc file");
   for (const auto& clip : clips)
-    if (clip.frames.size() < 2) throw Error("mocap clip '" + clip.name + "' has fewer than 2 frames");
+    if (clip.frames.size() < 2)
+      throw Error("mocap clip '" + clip.name + "' has fewer than 2 frames");
   return clips;
 }
 

@@ -1,7 +1,6 @@
 #include "synth/motion.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -103,11 +102,16 @@ Action parse_action(const std::string& name) {
 
 std::string to_string(Action action) {
   switch (action) {
-    case Action::kWalking: return "walking";
-    case Action::kReaching: return "reaching";
-    case Action::kCrouching: return "crouching";
-    case Action::kSitting: return "sitting";
-    case Action::kWaving: return "waving";
+    case Action::kWalking:
+      return "walking";
+    case Action::kReaching:
+      return "reaching";
+    case Action::kCrouching:
+      return "crouching";
+    case Action::kSitting:
+      return "sitting";
+    case Action::kWaving:
+      return "waving";
   }
   return "walking";
 }

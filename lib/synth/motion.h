@@ -5,7 +5,6 @@
 // Frames of a sequence are correlated like video: every angle is a smooth function of time.
 
 #include <Eigen/Core>
-
 #include <string>
 #include <vector>
 

@@ -1,12 +1,10 @@
 #include "synth/render.h"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 
@@ -131,8 +129,8 @@ void draw_capsule(const geometry::Camera& camera, const Primitive& p, int id, do
     std::vector<cv::Point2f> layer_hull;
     cv::convexHull(points, layer_hull);
     std::vector<cv::Point> polygon;
-    for (const auto& q : layer_hull) polygon.emplace_back(cv::Point(cvRound(q.x + shift.x),
-                                                                    cvRound(q.y + shift.y)));
+    for (const auto& q : layer_hull)
+      polygon.emplace_back(cv::Point(cvRound(q.x + shift.x), cvRound(q.y + shift.y)));
     cv::fillConvexPoly(layers, polygon, cv::Scalar(k + 1));
   }
   // Pattern coordinates: along and across the projected axis, in pattern periods.
@@ -160,14 +158,13 @@ void draw_capsule(const geometry::Camera& camera, const Primitive& p, int id, do
       const double q = (-dx * along.y + dy * along.x) / period_px;
       double pattern = 1.0;
       if (p.pattern == 1) pattern = w - std::floor(w) < 0.5 ? 1.0 : 0.7;
-      if (p.pattern == 2) pattern = (static_cast<int64_t>(std::floor(w) + std::floor(q)) & 1)
-                                        ? 0.72 : 1.0;
+      if (p.pattern == 2)
+        pattern = (static_cast<int64_t>(std::floor(w) + std::floor(q)) & 1) ? 0.72 : 1.0;
       if (p.pattern == 3)
         pattern = 0.8 + 0.35 * hash01(static_cast<int64_t>(std::floor(3 * w)),
                                       static_cast<int64_t>(std::floor(3 * q)), p.seed);
       const double gain = shades[layer[x]] * pattern;
-      for (int c = 0; c < 3; ++c)
-        pixel[x][c] = cv::saturate_cast<uint8_t>(p.bgr[c] * gain + 12.0);
+      for (int c = 0; c < 3; ++c) pixel[x][c] = cv::saturate_cast<uint8_t>(p.bgr[c] * gain + 12.0);
       ids[x] = static_cast<uint16_t>(id + 1);
       depths[x] = static_cast<float>(depth);
     }
@@ -198,8 +195,8 @@ void draw_box(const geometry::Camera& camera, const Occluder& box, int id, doubl
           const double s1[4] = {0, 1, 1, 0}, s2[4] = {0, 0, 1, 1};
           for (int c = 0; c < 4; ++c) {
             const double a = -1 + 2.0 * (i + s1[c]) / kCells, b = -1 + 2.0 * (k + s2[c]) / kCells;
-            corners.col(c) = face + rz * (a * half[a1] * Vector3d::Unit(a1) +
-                                          b * half[a2] * Vector3d::Unit(a2));
+            corners.col(c) =
+                face + rz * (a * half[a1] * Vector3d::Unit(a1) + b * half[a2] * Vector3d::Unit(a2));
           }
           std::vector<cv::Point2f> pixels;
           if (project(camera, corners, &pixels) != 4) continue;
@@ -239,8 +236,7 @@ std::vector<Primitive> body_primitives(const Joints& x, const Appearance& look, 
   };
   const auto top = look.top_bgr, bottom = look.bottom_bgr, skin = look.skin_bgr;
   const int tp = look.top_pattern, bp = look.bottom_pattern;
-  add(x[kPelvis] + 0.1 * up, x[kThorax] - 0.05 * up, 118, 110, top, tp,
-      {kPelvis, kSpine, kThorax});
+  add(x[kPelvis] + 0.1 * up, x[kThorax] - 0.05 * up, 118, 110, top, tp, {kPelvis, kSpine, kThorax});
   add(x[kRHip] + 0.25 * up, x[kRShoulder] - 0.25 * up, 72, 70, scaled(top, 1 - lr / 2), tp,
       {kRHip, kSpine, kThorax, kRShoulder, kPelvis});
   add(x[kLHip] + 0.25 * up, x[kLShoulder] - 0.25 * up, 72, 70, scaled(top, 1 + lr / 2), tp,
@@ -292,7 +288,8 @@ void RenderOptions::validate() const {
   if (!(clutter >= 0 && clutter <= 10)) throw Error("render.clutter must be in [0, 10]");
   if (!(blur >= 0 && blur <= 20)) throw Error("render.blur must be in [0, 20] pixels");
   if (!(noise >= 0 && noise <= 100)) throw Error("render.noise must be in [0, 100] grey levels");
-  if (jpeg_quality < 10 || jpeg_quality > 100) throw Error("render.jpeg_quality must be in [10, 100]");
+  if (jpeg_quality < 10 || jpeg_quality > 100)
+    throw Error("render.jpeg_quality must be in [10, 100]");
 }
 
 void declare_render_options(core::Schema& schema, const std::string& prefix) {
@@ -491,10 +488,11 @@ RenderedView render_view(const geometry::Camera& camera, const cv::Mat& backgrou
   for (int j = 0; j < joint::kCount; ++j) {
     const double depth = (camera.R * joints[j] + camera.t).z();
     view.visible[j] = false;
-    if (depth <= 50.0 || !(uv(0, j) > -0.5 && uv(0, j) < camera.width - 0.5 &&
-                           uv(1, j) > -0.5 && uv(1, j) < camera.height - 0.5))
+    if (depth <= 50.0 || !(uv(0, j) > -0.5 && uv(0, j) < camera.width - 0.5 && uv(1, j) > -0.5 &&
+                           uv(1, j) < camera.height - 0.5))
       continue;
-    const int u = static_cast<int>(std::lround(uv(0, j))), v = static_cast<int>(std::lround(uv(1, j)));
+    const int u = static_cast<int>(std::lround(uv(0, j))),
+              v = static_cast<int>(std::lround(uv(1, j)));
     const int id = buffers.ids.at<uint16_t>(v, u);
     bool visible = true;
     if (id > 0) {

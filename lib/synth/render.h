@@ -6,9 +6,8 @@
 // that is too easy hides every difference between fusion methods, so every knob that makes the
 // task hard is here, and the defaults are hard.
 
-#include <opencv2/core.hpp>
-
 #include <array>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
@@ -46,7 +45,7 @@ RenderOptions render_options_from(const core::Config& config, const std::string&
 /// A static object of the scene: a vertical pole (capsule) or an upright box.
 struct Occluder {
   bool is_box = true;
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< world mm (box: centre of its base)
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();        ///< world mm (box: centre of its base)
   Eigen::Vector3d size = Eigen::Vector3d(400, 400, 1000);  ///< box extents; pole: radius, -, height
   double yaw = 0.0;                                        ///< box rotation about z (rad)
   std::array<double, 3> bgr{};

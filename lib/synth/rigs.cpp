@@ -3,7 +3,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Geometry>
-
 #include <cmath>
 #include <filesystem>
 
@@ -28,8 +27,9 @@ void RigOptions::validate() const {
     throw Error("rig.min_cameras/max_cameras must satisfy 1 <= min <= max");
   if (!(min_height < max_height) || !(0 < min_distance && min_distance < max_distance) ||
       !(0 < min_focal && min_focal <= max_focal))
-    throw Error("rig: min_height/max_height, min_distance/max_distance and min_focal/max_focal "
-                "must be increasing ranges");
+    throw Error(
+        "rig: min_height/max_height, min_distance/max_distance and min_focal/max_focal "
+        "must be increasing ranges");
   if (width < 16 || height < 16) throw Error("rig.width/height must be at least 16 pixels");
   if (distortion < 0 || distortion > 5) throw Error("rig.distortion must be in [0, 5]");
 }
@@ -73,8 +73,8 @@ RigOptions rig_options_from(const core::Config& config, const std::string& prefi
 }
 
 geometry::Camera look_at_camera(const std::string& name, const Eigen::Vector3d& centre,
-                                const Eigen::Vector3d& target, double roll, double focal,
-                                int width, int height) {
+                                const Eigen::Vector3d& target, double roll, double focal, int width,
+                                int height) {
   // Camera axes in the world: z forward (to the target), x right, y down (image rows).
   const Eigen::Vector3d forward = (target - centre).normalized();
   Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ());
@@ -153,8 +153,8 @@ geometry::Rig h36m_builtin_rig() {
   };
   geometry::Rig rig;
   for (const auto& s : specs) {
-    auto camera = look_at_camera(s.name, s.centre, Eigen::Vector3d(0, 0, 500), 0.0, s.focal,
-                                 1000, 1000);
+    auto camera =
+        look_at_camera(s.name, s.centre, Eigen::Vector3d(0, 0, 500), 0.0, s.focal, 1000, 1000);
     camera.distortion.model = geometry::DistortionModel::kOpenCV;
     camera.distortion.coefficients = {s.k1, s.k2, 0.0, 0.0, 0.0};
     rig.cameras.push_back(camera);
@@ -169,8 +169,8 @@ geometry::Rig totalcapture_rig() {
     double azimuth_deg, distance, height, aim_height, roll, focal, k1;
   };
   const Spec specs[8] = {
-      {8, 5200, 2400, 900, 0.01, 1550, -0.12},   {47, 4300, 1250, 1000, -0.02, 1300, -0.09},
-      {93, 5900, 2900, 800, 0.0, 1750, -0.15},   {128, 3900, 1700, 1100, 0.02, 1200, -0.08},
+      {8, 5200, 2400, 900, 0.01, 1550, -0.12},    {47, 4300, 1250, 1000, -0.02, 1300, -0.09},
+      {93, 5900, 2900, 800, 0.0, 1750, -0.15},    {128, 3900, 1700, 1100, 0.02, 1200, -0.08},
       {181, 4800, 2150, 950, -0.01, 1450, -0.11}, {226, 6200, 900, 1200, 0.03, 1850, -0.07},
       {268, 4500, 2650, 850, -0.02, 1400, -0.13}, {322, 5500, 1450, 1000, 0.01, 1650, -0.10},
   };

@@ -18,8 +18,9 @@ struct RigOptions {
   /// "h36m" | "totalcapture" | "random".
   std::string preset = "h36m";
   /// Human3.6M calibration (karfly's camera-parameters.json); built-in values when absent.
-  std::string h36m_calibration = MVPOSE_SOURCE_DIR "/../shared/data/real/h36m-cameras/"
-                                                   "camera-parameters.json";
+  std::string h36m_calibration = MVPOSE_SOURCE_DIR
+      "/../shared/data/real/h36m-cameras/"
+      "camera-parameters.json";
   /// Random rig: number of cameras drawn in [min_cameras, max_cameras] (views beyond are
   /// marked missing).
   int min_cameras = 3;
@@ -53,7 +54,7 @@ geometry::Rig random_rig(const RigOptions& options, Random& rng, int* active);
 
 /// A camera at `centre` looking at `target` (world mm, z up) with `roll` about its axis (rad).
 geometry::Camera look_at_camera(const std::string& name, const Eigen::Vector3d& centre,
-                                const Eigen::Vector3d& target, double roll, double focal,
-                                int width, int height);
+                                const Eigen::Vector3d& target, double roll, double focal, int width,
+                                int height);
 
 }  // namespace mvpose::synth

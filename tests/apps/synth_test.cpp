@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -16,7 +17,8 @@ int run(const std::string& arguments) {
 }
 
 TEST(SynthCommand, GeneratesATinyDatasetFromAPresetWithOverrides) {
-  const std::string out = (fs::temp_directory_path() / "mvpose_synth_cli").string();
+  const std::string out =
+      (fs::temp_directory_path() / ("mvpose_synth_cli_" + std::to_string(::getpid()))).string();
   fs::remove_all(out);
   const std::string config = std::string(MVPOSE_SOURCE_DIR) + "/configs/data/small.yaml";
   ASSERT_EQ(run("synth --config " + config + " --out " + out +
@@ -34,7 +36,8 @@ TEST(SynthCommand, GeneratesATinyDatasetFromAPresetWithOverrides) {
 }
 
 TEST(SynthCommand, BadConfigsExitNonZero) {
-  const std::string out = (fs::temp_directory_path() / "mvpose_synth_cli_bad").string();
+  const std::string out =
+      (fs::temp_directory_path() / ("mvpose_synth_cli_bad_" + std::to_string(::getpid()))).string();
   fs::remove_all(out);
   EXPECT_NE(run("synth --out " + out + " data.frames=0"), 0);
   EXPECT_NE(run("synth --out " + out + " data.framez=3"), 0);

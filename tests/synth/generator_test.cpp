@@ -1,12 +1,12 @@
 #include "synth/generator.h"
 
 #include <gtest/gtest.h>
-
-#include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
 #include "core/error.h"
@@ -33,7 +33,9 @@ core::Config tiny_config(std::vector<std::string> extra = {}) {
 }
 
 std::string fresh_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / ("mvpose_synth_test_" + name);
+  // Per process: ctest runs the tests of this file in parallel processes.
+  const auto dir =
+      fs::temp_directory_path() / ("mvpose_synth_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   return dir.string();
 }
@@ -61,6 +63,7 @@ class Generated : public ::testing::Test {
     auto options = synth_options_from(tiny_config({"threads=1"}));
     summary_ = generate_dataset(options, root_, "seed: 0\n");
   }
+  static void TearDownTestSuite() { fs::remove_all(root_); }
   static std::string root_;
   static SynthSummary summary_;
 };
@@ -113,7 +116,8 @@ TEST_F(Generated, SavedJointsProjectWithSavedCamerasInsideSavedBoxes) {
   const int64_t rows = static_cast<int64_t>(subject.size());
   int checked = 0;
   for (int64_t f = 0; f < rows; ++f) {
-    const auto rig = geometry::read_rig_yaml(root_ + "/labels/cameras/" + names[subject[f]] + ".yaml");
+    const auto rig =
+        geometry::read_rig_yaml(root_ + "/labels/cameras/" + names[subject[f]] + ".yaml");
     ASSERT_EQ(rig.cameras.size(), 3u);
     Eigen::Matrix3Xd world(3, 17);
     for (int j = 0; j < 17; ++j)
@@ -123,8 +127,8 @@ TEST_F(Generated, SavedJointsProjectWithSavedCamerasInsideSavedBoxes) {
       if (box[0] == 0 && box[1] == 0 && box[2] == 0 && box[3] == 0) continue;
       const Eigen::Matrix2Xd uv = rig.cameras[c].project(world, true);
       for (int j = 0; j < 17; ++j) {
-        const bool inside_image = uv(0, j) >= 0 && uv(1, j) >= 0 && uv(0, j) <= 159 &&
-                                  uv(1, j) <= 119;
+        const bool inside_image =
+            uv(0, j) >= 0 && uv(1, j) >= 0 && uv(0, j) <= 159 && uv(1, j) <= 119;
         if (!inside_image) continue;
         EXPECT_GE(uv(1, j), box[0]);
         EXPECT_GE(uv(0, j), box[1]);
@@ -171,8 +175,8 @@ TEST(Generator, ExistingOutputAndBadMocapFolderFailWithoutLeavingFiles) {
   auto options = synth_options_from(tiny_config({"data.images=false"}));
   EXPECT_THROW(generate_dataset(options, dir), Error);
   fs::remove_all(dir);
-  auto mocap = synth_options_from(tiny_config({"motion.source=mocap",
-                                               "motion.mocap_dir=/nonexistent/clips"}));
+  auto mocap = synth_options_from(
+      tiny_config({"motion.source=mocap", "motion.mocap_dir=/nonexistent/clips"}));
   EXPECT_THROW(generate_dataset(mocap, dir), Error);
   EXPECT_FALSE(fs::exists(dir));
 }

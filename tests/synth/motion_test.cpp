@@ -16,8 +16,8 @@ std::vector<Joints> sequence(Action action, uint64_t seed, int frames = 150) {
 }
 
 TEST(Motion, FramesAreCorrelatedLikeVideo) {
-  for (Action action : {Action::kWalking, Action::kReaching, Action::kCrouching,
-                        Action::kSitting, Action::kWaving}) {
+  for (Action action : {Action::kWalking, Action::kReaching, Action::kCrouching, Action::kSitting,
+                        Action::kWaving}) {
     const auto frames = sequence(action, 1);
     double largest = 0;
     for (size_t f = 1; f < frames.size(); ++f)
@@ -44,7 +44,8 @@ TEST(Motion, BonesKeepTheirLengthAndFeetStayOnTheFloor) {
 TEST(Motion, ActionsHaveDifferentCharacter) {
   const auto range = [](const std::vector<Joints>& frames, int joint, int axis) {
     double lo = 1e18, hi = -1e18;
-    for (const auto& f : frames) lo = std::min(lo, f[joint][axis]), hi = std::max(hi, f[joint][axis]);
+    for (const auto& f : frames)
+      lo = std::min(lo, f[joint][axis]), hi = std::max(hi, f[joint][axis]);
     return hi - lo;
   };
   const auto walk = sequence(Action::kWalking, 3, 150);

@@ -43,19 +43,19 @@ Eigen::Matrix2Xd project_joints(const geometry::Camera& camera, const Joints& jo
 TEST(Render, JointsProjectedWithDistortionLandOnBodyPixels) {
   // A strongly distorted camera with the body near the image edge: the distorted and the ideal
   // projections differ by many pixels, and only the distorted one may land on the body.
-  auto camera = look_at_camera("c", Vector3d(4000, 1500, 1400), Vector3d(0, 0, 900), 0.0, 700,
-                               400, 300);
+  auto camera =
+      look_at_camera("c", Vector3d(4000, 1500, 1400), Vector3d(0, 0, 900), 0.0, 700, 400, 300);
   camera.distortion.coefficients = {-0.3, 0.08, 0, 0, 0};
   const Joints joints = standing(0.4);
   const cv::Mat background(300, 400, CV_8UC3, cv::Scalar(0, 0, 0));
   Random rng(1);
-  const auto view =
-      render_view(camera, background, joints, plain_look(), LimbColourMode::kClothing, {},
-                  clean(), rng);
+  const auto view = render_view(camera, background, joints, plain_look(), LimbColourMode::kClothing,
+                                {}, clean(), rng);
   const Eigen::Matrix2Xd uv = project_joints(camera, joints);
   int on_body = 0;
   for (int j = 0; j < joint::kCount; ++j) {
-    const int u = static_cast<int>(std::lround(uv(0, j))), v = static_cast<int>(std::lround(uv(1, j)));
+    const int u = static_cast<int>(std::lround(uv(0, j))),
+              v = static_cast<int>(std::lround(uv(1, j)));
     ASSERT_TRUE(u >= 0 && v >= 0 && u < 400 && v < 300) << j;
     on_body += view.body_mask.at<uint8_t>(v, u) > 0;
   }
@@ -65,14 +65,13 @@ TEST(Render, JointsProjectedWithDistortionLandOnBodyPixels) {
 
 TEST(Render, SideViewHidesTheFarLeg) {
   // The body faces +x; a camera on its left (+y) sees the left leg in front of the right one.
-  const auto camera = look_at_camera("side", Vector3d(0, 4000, 900), Vector3d(0, 0, 900), 0.0, 500,
-                                     320, 320);
+  const auto camera =
+      look_at_camera("side", Vector3d(0, 4000, 900), Vector3d(0, 0, 900), 0.0, 500, 320, 320);
   const Joints joints = standing(0.0);
   const cv::Mat background(320, 320, CV_8UC3, cv::Scalar(0, 0, 0));
   Random rng(2);
-  const auto view =
-      render_view(camera, background, joints, plain_look(), LimbColourMode::kClothing, {},
-                  clean(), rng);
+  const auto view = render_view(camera, background, joints, plain_look(), LimbColourMode::kClothing,
+                                {}, clean(), rng);
   EXPECT_TRUE(view.visible[joint::kLKnee]);
   EXPECT_TRUE(view.visible[joint::kLAnkle]);
   EXPECT_FALSE(view.visible[joint::kRKnee]);
@@ -80,8 +79,8 @@ TEST(Render, SideViewHidesTheFarLeg) {
 }
 
 TEST(Render, BoxBetweenCameraAndBodyHidesJoints) {
-  const auto camera = look_at_camera("front", Vector3d(4000, 0, 900), Vector3d(0, 0, 900), 0.0,
-                                     800, 320, 320);
+  const auto camera =
+      look_at_camera("front", Vector3d(4000, 0, 900), Vector3d(0, 0, 900), 0.0, 800, 320, 320);
   const Joints joints = standing(0.0);
   Occluder box;
   box.centre = Vector3d(2000, 0, 0);
@@ -89,16 +88,16 @@ TEST(Render, BoxBetweenCameraAndBodyHidesJoints) {
   box.bgr = {90, 90, 200};
   const cv::Mat background(320, 320, CV_8UC3, cv::Scalar(0, 0, 0));
   Random rng(3);
-  const auto view = render_view(camera, background, joints, plain_look(),
-                                LimbColourMode::kClothing, {box}, clean(), rng);
+  const auto view = render_view(camera, background, joints, plain_look(), LimbColourMode::kClothing,
+                                {box}, clean(), rng);
   EXPECT_FALSE(view.visible[joint::kRKnee]);
   EXPECT_FALSE(view.visible[joint::kPelvis]);
   EXPECT_TRUE(view.visible[joint::kHeadTop]);
 }
 
 TEST(Render, ClothingModeMakesLeftAndRightAlikeAndPerLimbModeDoesNot) {
-  const auto camera = look_at_camera("front", Vector3d(4000, 0, 900), Vector3d(0, 0, 900), 0.0,
-                                     900, 320, 320);
+  const auto camera =
+      look_at_camera("front", Vector3d(4000, 0, 900), Vector3d(0, 0, 900), 0.0, 900, 320, 320);
   const Joints joints = standing(0.0);
   const cv::Mat background(320, 320, CV_8UC3, cv::Scalar(0, 0, 0));
   const auto difference = [&](LimbColourMode mode) {
@@ -117,11 +116,12 @@ TEST(Render, ClothingModeMakesLeftAndRightAlikeAndPerLimbModeDoesNot) {
 }
 
 TEST(Render, BackgroundHasClutterAndTheRightSize) {
-  const auto camera = look_at_camera("c", Vector3d(4000, 1000, 1500), Vector3d(0, 0, 900), 0.0,
-                                     500, 200, 150);
+  const auto camera =
+      look_at_camera("c", Vector3d(4000, 1000, 1500), Vector3d(0, 0, 900), 0.0, 500, 200, 150);
   RenderOptions options;
   Random a(5), b(5);
-  const cv::Mat one = render_background(camera, options, a), two = render_background(camera, options, b);
+  const cv::Mat one = render_background(camera, options, a),
+                two = render_background(camera, options, b);
   EXPECT_EQ(one.size(), cv::Size(200, 150));
   EXPECT_EQ(cv::norm(one, two, cv::NORM_INF), 0.0);  // seeded
   cv::Scalar mean, sd;
@@ -136,8 +136,8 @@ TEST(Render, BadOptionsAndInputsAreErrors) {
   options = RenderOptions();
   options.noise = -1;
   EXPECT_THROW(options.validate(), Error);
-  const auto camera = look_at_camera("c", Vector3d(4000, 0, 900), Vector3d(0, 0, 900), 0.0, 500,
-                                     64, 64);
+  const auto camera =
+      look_at_camera("c", Vector3d(4000, 0, 900), Vector3d(0, 0, 900), 0.0, 500, 64, 64);
   Random rng(0);
   const cv::Mat wrong(10, 10, CV_8UC3);
   EXPECT_THROW(render_view(camera, wrong, standing(0), plain_look(), LimbColourMode::kClothing, {},

@@ -90,7 +90,8 @@ TEST(Rigs, TotalCaptureCamerasDifferInHeightDistanceAndTiltAndAreNoRing) {
   // Every camera sees the volume centre at mid height.
   for (const auto& c : rig.cameras) {
     const Vector3d p = c.R * Vector3d(0, 0, 900) + c.t;
-    const double u = c.K(0, 0) * p.x() / p.z() + c.K(0, 2), v = c.K(1, 1) * p.y() / p.z() + c.K(1, 2);
+    const double u = c.K(0, 0) * p.x() / p.z() + c.K(0, 2),
+                 v = c.K(1, 1) * p.y() / p.z() + c.K(1, 2);
     EXPECT_TRUE(p.z() > 0 && u > 0 && u < 1920 && v > 0 && v < 1080) << c.name;
   }
 }
@@ -118,8 +119,8 @@ TEST(Rigs, RandomRigsAreDeterministicPerSeedAndVary) {
 }
 
 TEST(Rigs, LookAtCameraPutsTheTargetAtThePrincipalPoint) {
-  const auto c = look_at_camera("x", Vector3d(3000, 1000, 2000), Vector3d(0, 0, 1000), 0.0, 1000,
-                                640, 480);
+  const auto c =
+      look_at_camera("x", Vector3d(3000, 1000, 2000), Vector3d(0, 0, 1000), 0.0, 1000, 640, 480);
   c.validate();
   const Vector3d p = c.R * Vector3d(0, 0, 1000) + c.t;
   EXPECT_NEAR(p.x() / p.z(), 0.0, 1e-12);
