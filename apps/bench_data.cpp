@@ -6,29 +6,19 @@
 #include <iostream>
 #include <thread>
 
+#include "bench.h"
 #include "command.h"
 #include "data/benchmark.h"
 
 namespace mvpose::apps {
 namespace {
 
-// `bench` is shared by every benchmark: get it or create it.
-CLI::App* bench_parent(CLI::App& app) {
-  try {
-    return app.get_subcommand("bench");
-  } catch (const CLI::OptionNotFound&) {
-    auto* parent = app.add_subcommand("bench", "Benchmarks");
-    parent->require_subcommand(1);
-    return parent;
-  }
-}
-
 void setup_bench_data(CLI::App& app) {
   auto options = std::make_shared<data::DataBenchOptions>();
   options->dir = (std::filesystem::temp_directory_path() / "mvpose_bench_data").string();
   auto workers =
       std::make_shared<int>(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-  auto* command = bench_parent(app)->add_subcommand(
+  auto* command = bench_command(app)->add_subcommand(
       "data", "Samples/s of decode + undistort + warp + resize + augment + batch, 1 and N workers");
   command->add_option("--dir", options->dir, "folder for the generated dataset")
       ->capture_default_str();

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "bench.h"
 #include "command.h"
 #include "core/device.h"
 #include "core/error.h"
-#include "bench.h"
 #include "models/benchmark.h"
 #include "models/multiview_pose.h"
 

@@ -25,6 +25,15 @@ void setup_commands(CLI::App& app) {
   for (auto& command : commands) command.second(app);
 }
 
+CLI::App* parent_command(CLI::App& app, const std::string& name, const std::string& description) {
+  const auto existing =
+      app.get_subcommands([&](CLI::App* command) { return command->get_name() == name; });
+  if (!existing.empty()) return existing.front();
+  auto* parent = app.add_subcommand(name, description);
+  parent->require_subcommand(1);
+  return parent;
+}
+
 void add_config_options(CLI::App* command, ConfigArgs& args) {
   command->add_option("--config,-c", args.file, "YAML config file (defaults in code otherwise)");
   command->add_flag("--print-config", args.print_config, "Print the resolved config and exit");

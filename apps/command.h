@@ -5,7 +5,6 @@
 // one library function each.
 
 #include <CLI/CLI.hpp>
-
 #include <functional>
 #include <string>
 #include <vector>
@@ -20,6 +19,10 @@ using CommandSetup = std::function<void(CLI::App& app)>;
 ///   static const bool registered = register_command(10, setup_triangulate);
 bool register_command(int order, CommandSetup setup);
 void setup_commands(CLI::App& app);
+
+/// The parent of a command group (`bench`, `viz`, `prepare`): created by the first command of the
+/// group that registers, returned to the others. The first caller's description is kept.
+CLI::App* parent_command(CLI::App& app, const std::string& name, const std::string& description);
 
 /// The options every config-driven command takes: --config FILE, --print-config, key=value...
 struct ConfigArgs {

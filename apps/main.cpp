@@ -1,10 +1,10 @@
 // mvpose: multi-view 3D human pose (Remelli et al., CVPR 2020). A thin main: subcommands live in
 // apps/<name>.cpp and register themselves (apps/command.h).
 
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <iostream>
 
 #include "command.h"
@@ -15,8 +15,9 @@ int main(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("mvpose"));
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
 
-  CLI::App app{"mvpose: lightweight multi-view 3D human pose estimation (Remelli et al., CVPR 2020)",
-               "mvpose"};
+  CLI::App app{
+      "mvpose: lightweight multi-view 3D human pose estimation (Remelli et al., CVPR 2020)",
+      "mvpose"};
   app.set_version_flag("--version", std::string("mvpose ") + MVPOSE_VERSION);
   app.require_subcommand(1);
   std::string log_level = "info";

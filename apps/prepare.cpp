@@ -9,17 +9,6 @@
 namespace mvpose::apps {
 namespace {
 
-// `prepare` is a parent shared by every dataset's preparation step: get it or create it.
-CLI::App* prepare_parent(CLI::App& app) {
-  try {
-    return app.get_subcommand("prepare");
-  } catch (const CLI::OptionNotFound&) {
-    auto* parent = app.add_subcommand("prepare", "Prepare a dataset for mvpose's loaders");
-    parent->require_subcommand(1);
-    return parent;
-  }
-}
-
 struct PrepareTotalCaptureArgs {
   std::string videos;
   std::string out;
@@ -28,8 +17,11 @@ struct PrepareTotalCaptureArgs {
 
 void setup_prepare_totalcapture(CLI::App& app) {
   auto args = std::make_shared<PrepareTotalCaptureArgs>();
-  auto* command = prepare_parent(app)->add_subcommand(
-      "totalcapture", "Extract TotalCapture video frames to <out>/frames/<subject>/<seq>/cam<k>/");
+  auto* command =
+      parent_command(app, "prepare", "Prepare a dataset for mvpose's loaders")
+          ->add_subcommand(
+              "totalcapture",
+              "Extract TotalCapture video frames to <out>/frames/<subject>/<seq>/cam<k>/");
   command->add_option("--videos", args->videos, "folder with TC_<S>_<seq>_cam<k>.mp4 videos")
       ->required();
   command->add_option("--out", args->out, "dataset root to write frames/ into")->required();

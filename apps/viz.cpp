@@ -15,17 +15,6 @@
 namespace mvpose::apps {
 namespace {
 
-// `viz` is a parent for every picture-making command: get it or create it.
-CLI::App* viz_parent(CLI::App& app) {
-  try {
-    return app.get_subcommand("viz");
-  } catch (const CLI::OptionNotFound&) {
-    auto* parent = app.add_subcommand("viz", "Draw samples, predictions and rigs to PNG");
-    parent->require_subcommand(1);
-    return parent;
-  }
-}
-
 struct VizSampleArgs {
   ConfigArgs config;
   int64_t index = 0;
@@ -77,8 +66,11 @@ void run_viz_sample(const VizSampleArgs& args) {
 
 void setup_viz_sample(CLI::App& app) {
   auto args = std::make_shared<VizSampleArgs>();
-  auto* command = viz_parent(app)->add_subcommand(
-      "sample", "Draw one sample's crops with projected joints (dataset from data.*, or --rig)");
+  auto* command =
+      parent_command(app, "viz", "Draw samples, predictions and rigs to PNG")
+          ->add_subcommand(
+              "sample",
+              "Draw one sample's crops with projected joints (dataset from data.*, or --rig)");
   add_config_options(command, args->config);
   command->add_option("--index", args->index, "sample index in the dataset")->capture_default_str();
   command->add_flag("--augment", args->augment, "apply the training augmentation");
