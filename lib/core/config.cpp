@@ -143,14 +143,33 @@ Config Config::resolve(const Schema& schema, const std::string& file,
   Config config(schema);
   for (const auto& option : schema.options()) config.values_[option.path] = YAML::Clone(option.default_value);
   if (!file.empty()) config.merge_file(file, 0);
+  config.apply_overrides(overrides);
+  return config;
+}
+
+Config Config::from_yaml_text(const Schema& schema, const std::string& text,
+                              const std::string& origin, const std::vector<std::string>& overrides) {
+  YAML::Node tree;
+  try {
+    tree = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw Error(origin + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
+  }
+  if (!tree.IsNull() && !tree.IsMap()) throw Error(origin + ": the saved config is not a mapping");
+  Config config = resolve(schema);
+  if (!tree.IsNull()) config.merge_tree(tree, "", origin);
+  config.apply_overrides(overrides);
+  return config;
+}
+
+void Config::apply_overrides(const std::vector<std::string>& overrides) {
   for (const auto& override_text : overrides) {
     const auto eq = override_text.find('=');
     if (eq == std::string::npos || eq == 0)
       throw Error("command-line override '" + override_text + "': expected key.sub=value");
-    config.set(override_text.substr(0, eq), override_text.substr(eq + 1),
-               "command-line override '" + override_text + "'");
+    set(override_text.substr(0, eq), override_text.substr(eq + 1),
+        "command-line override '" + override_text + "'");
   }
-  return config;
 }
 
 void Config::merge_file(const std::string& file, int depth) {

@@ -65,6 +65,12 @@ class Config {
   static Config resolve(const Schema& schema, const std::string& file = "",
                         const std::vector<std::string>& overrides = {});
 
+  /// As resolve(), from YAML text that was saved by to_yaml() (a checkpoint's or an export's
+  /// copy of a run's config; no `_base_`). `origin` names the text in errors.
+  static Config from_yaml_text(const Schema& schema, const std::string& text,
+                               const std::string& origin,
+                               const std::vector<std::string>& overrides = {});
+
   bool get_bool(const std::string& path) const;
   int64_t get_int(const std::string& path) const;
   double get_float(const std::string& path) const;
@@ -87,6 +93,7 @@ class Config {
   explicit Config(Schema schema) : schema_(std::move(schema)) {}
   const YAML::Node& value(const std::string& path, ValueType expected) const;
   void assign(const std::string& path, const YAML::Node& node, const std::string& origin);
+  void apply_overrides(const std::vector<std::string>& overrides);
   void merge_file(const std::string& file, int depth);
   void merge_tree(const YAML::Node& tree, const std::string& prefix, const std::string& file);
 

@@ -1,6 +1,7 @@
 #include "data/loader.h"
 
 #include <spdlog/spdlog.h>
+#include <torch/cuda.h>
 
 #include <numeric>
 
@@ -28,6 +29,12 @@ std::vector<size_t> epoch_order(size_t n, uint64_t seed, int epoch, bool shuffle
     std::swap(order[i - 1], order[state % i]);
   }
   return order;
+}
+
+void pin(Batch* batch) {
+  for (torch::Tensor* tensor : {&batch->images, &batch->K, &batch->R, &batch->t, &batch->proj,
+                                &batch->joints_2d, &batch->joints_3d, &batch->valid})
+    *tensor = tensor->pin_memory();
 }
 
 }  // namespace
@@ -84,7 +91,7 @@ void Loader::stop_workers() {
   threads_.clear();
 }
 
-void Loader::start_epoch(int epoch) {
+void Loader::start_epoch(int epoch, size_t first_batch) {
   stop_workers();
   epoch_ = epoch;
   order_ = epoch_order(dataset_->size(), options_.seed, epoch, options_.shuffle);
@@ -92,8 +99,8 @@ void Loader::start_epoch(int epoch) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stop_ = false;
-    next_to_build_ = 0;
-    next_to_return_ = 0;
+    next_to_build_ = std::min(first_batch, batches_);
+    next_to_return_ = next_to_build_;
     ready_.clear();
     skipped_at_epoch_start_ = skipped_;
   }
@@ -119,6 +126,7 @@ Loader::Result Loader::build(size_t batch_index) {
       }
     }
     if (!samples.empty()) result.batch = collate(samples);
+    if (options_.pin_memory && !samples.empty() && torch::cuda::is_available()) pin(&result.batch);
   } catch (...) {
     result.error = std::current_exception();
   }

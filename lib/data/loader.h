@@ -38,13 +38,16 @@ struct LoaderOptions {
   /// Skip samples whose images or labels are bad (counted and reported at the end of the epoch)
   /// instead of failing.
   bool skip_bad_samples = false;
+  /// Copy finished batches into page-locked memory (in the worker threads), so that copies to a
+  /// CUDA device can be asynchronous. Ignored when CUDA is not available.
+  bool pin_memory = false;
 
   void check(const std::string& prefix = "data") const;
 };
 
 /// Declares batch_size, workers, prefetch and skip_bad_samples under `prefix`.
 void declare_loader_options(core::Schema& schema, const std::string& prefix = "data");
-/// shuffle, drop_last and seed are left at their defaults: the command sets them.
+/// shuffle, drop_last, seed and pin_memory are left at their defaults: the command sets them.
 LoaderOptions loader_options_from(const core::Config& config, const std::string& prefix = "data");
 
 /// The seed of one sample's augmentation.
@@ -59,8 +62,9 @@ class Loader {
 
   /// Batches in one epoch.
   size_t batches_per_epoch() const;
-  /// Starts (or restarts) an epoch; the workers begin building its first batches.
-  void start_epoch(int epoch);
+  /// Starts (or restarts) an epoch at batch `first_batch` (a resumed run continues mid-epoch);
+  /// the workers begin building the batches from there.
+  void start_epoch(int epoch, size_t first_batch = 0);
   /// The next batch of the epoch in order; false when the epoch is done. Rethrows a worker's
   /// mvpose::Error (a bad sample when skip_bad_samples is off).
   bool next(Batch* batch);

@@ -10,26 +10,32 @@
 
 namespace mvpose::data {
 
+void draw_skeleton(cv::Mat& image, const torch::Tensor& joints_2d, const JointSet* joints,
+                   const cv::Scalar& bone_colour, const cv::Scalar& joint_colour) {
+  const auto p = joints_2d.to(torch::kCPU, torch::kFloat).contiguous();
+  const auto a = p.accessor<float, 2>();
+  const int64_t count = p.size(0);
+  // Drawing at 4x sub-pixel precision (shift 2) keeps dots where the labels are; non-finite
+  // points (a failed prediction) are not drawn.
+  constexpr int kShift = 2;
+  auto finite = [&](int64_t j) { return std::isfinite(a[j][0]) && std::isfinite(a[j][1]); };
+  auto fixed = [&](int64_t j) { return cv::Point(cvRound(a[j][0] * 4), cvRound(a[j][1] * 4)); };
+  if (joints && joints->size() == count)
+    for (const auto& [i, j] : joints->bones)
+      if (finite(i) && finite(j))
+        cv::line(image, fixed(i), fixed(j), bone_colour, 1, cv::LINE_AA, kShift);
+  for (int64_t j = 0; j < count; ++j)
+    if (finite(j)) cv::circle(image, fixed(j), 3 * 4, joint_colour, 1, cv::LINE_AA, kShift);
+}
+
 cv::Mat draw_sample(const Sample& sample, const JointSet* joints, const PipelineOptions& options) {
   const int64_t views = sample.images.size(0);
-  const int64_t count = sample.joints_2d.size(1);
-  const bool bones = joints && joints->size() == count;
+  const bool bones = joints && joints->size() == sample.joints_2d.size(1);
   std::vector<cv::Mat> crops;
   for (int64_t v = 0; v < views; ++v) {
     cv::Mat crop = to_bgr_image(sample.images[v], options.mean, options.std);
-    const auto p = sample.joints_2d[v].to(torch::kCPU).contiguous();
-    const auto a = p.accessor<float, 2>();
-    auto at = [&](int64_t j) { return cv::Point2d(a[j][0], a[j][1]); };
-    // Drawing at 4x sub-pixel precision (shift 2) keeps dots where the labels are.
-    constexpr int kShift = 2;
-    auto fixed = [&](const cv::Point2d& q) {
-      return cv::Point(cvRound(q.x * 4), cvRound(q.y * 4));
-    };
-    if (bones)
-      for (const auto& [i, j] : joints->bones)
-        cv::line(crop, fixed(at(i)), fixed(at(j)), cv::Scalar(0, 200, 255), 1, cv::LINE_AA, kShift);
-    for (int64_t j = 0; j < count; ++j)
-      cv::circle(crop, fixed(at(j)), 3 * 4, cv::Scalar(0, 255, 0), 1, cv::LINE_AA, kShift);
+    draw_skeleton(crop, sample.joints_2d[v], bones ? joints : nullptr, cv::Scalar(0, 200, 255),
+                  cv::Scalar(0, 255, 0));
     if (!sample.valid[v].item<bool>()) {
       cv::line(crop, {0, 0}, {crop.cols - 1, crop.rows - 1}, cv::Scalar(0, 0, 255), 2);
       cv::line(crop, {crop.cols - 1, 0}, {0, crop.rows - 1}, cv::Scalar(0, 0, 255), 2);
@@ -47,8 +53,12 @@ cv::Mat draw_sample(const Sample& sample, const JointSet* joints, const Pipeline
 
 void write_sample_png(const Sample& sample, const JointSet* joints, const PipelineOptions& options,
                       const std::string& path) {
+  write_png(draw_sample(sample, joints, options), path);
+}
+
+void write_png(const cv::Mat& image, const std::string& path) {
   std::vector<unsigned char> png;
-  if (!cv::imencode(".png", draw_sample(sample, joints, options), png))
+  if (!cv::imencode(".png", image, png))
     throw Error(path + ": PNG encoding failed");
   core::write_file_atomic(path, [&](std::ostream& out) {
     out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));

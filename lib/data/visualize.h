@@ -14,9 +14,17 @@
 
 namespace mvpose::data {
 
+/// Draws joints [J, 2] (pixels of `image`) as circles of `joint_colour` and, when `joints` has J
+/// joints, its bones as lines of `bone_colour` (BGR), at sub-pixel precision.
+void draw_skeleton(cv::Mat& image, const torch::Tensor& joints_2d, const JointSet* joints,
+                   const cv::Scalar& bone_colour, const cv::Scalar& joint_colour);
+
 /// The sample's crops side by side (8-bit BGR), joints_2d as dots and `joints`' bones as lines
 /// (no bones when `joints` is null or its size differs from J); invalid views are crossed out.
 cv::Mat draw_sample(const Sample& sample, const JointSet* joints, const PipelineOptions& options);
+
+/// Writes an 8-bit image as PNG, atomically.
+void write_png(const cv::Mat& image, const std::string& path);
 
 /// Writes draw_sample() as PNG, atomically.
 void write_sample_png(const Sample& sample, const JointSet* joints, const PipelineOptions& options,

@@ -62,7 +62,10 @@ void declare_model_options(core::Schema& schema, const std::string& prefix) {
                   {"softmax", "relu"})
       .add_float(prefix + ".soft_argmax.beta", d.soft_argmax.beta, "softmax multiplier beta")
       .add_bool(prefix + ".heatmap_confidence", d.heatmap_confidence,
-                "weight DLT views by heatmap confidence too (not only the validity mask)");
+                "weight DLT views by heatmap confidence too (not only the validity mask)")
+      .add_string(prefix + ".triangulation", d.triangulation,
+                  "DLT solver: sii (paper, shifted inverse iterations) | svd", {"sii", "svd"});
+  geometry::declare_dlt_options(schema, prefix + ".dlt");
 }
 
 ModelOptions model_options_from(const core::Config& config, const std::string& prefix) {
@@ -84,6 +87,8 @@ ModelOptions model_options_from(const core::Config& config, const std::string& p
       parse_heatmap_normalisation(config.get_string(prefix + ".soft_argmax.normalisation"));
   options.soft_argmax.beta = config.get_float(prefix + ".soft_argmax.beta");
   options.heatmap_confidence = config.get_bool(prefix + ".heatmap_confidence");
+  options.triangulation = config.get_string(prefix + ".triangulation");
+  options.dlt = geometry::dlt_options_from(config, prefix + ".dlt");
   options.validate();
   return options;
 }
@@ -138,7 +143,9 @@ ModelOutput MultiViewPoseImpl::forward(const torch::Tensor& images, const torch:
   if (options_.heatmap_confidence) weight = weight * heatmap_confidence.permute({0, 2, 1});
   const auto points = out.joints_2d.permute({0, 2, 1, 3});
   const auto cameras = proj.to(points.scalar_type()).unsqueeze(1).expand({b, k, v, 3, 4});
-  out.joints_3d = geometry::dlt_sii(points, cameras, weight, options_.dlt);
+  out.joints_3d = options_.triangulation == "svd"
+                      ? geometry::dlt_svd(points, cameras, weight, options_.dlt)
+                      : geometry::dlt_sii(points, cameras, weight, options_.dlt);
   return out;
 }
 

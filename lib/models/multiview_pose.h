@@ -33,7 +33,9 @@ struct ModelOptions {
   int64_t input_size = 256;
   /// Weight each view's two DLT rows by the heatmap confidence as well as the validity mask.
   bool heatmap_confidence = false;
-  /// The triangulation layer.
+  /// The triangulation layer: "sii" (the paper's shifted inverse iterations) or "svd" (the
+  /// smallest right singular vector; its backward is NaN when singular values repeat).
+  std::string triangulation = "sii";
   geometry::DltOptions dlt;
 
   /// Throws mvpose::Error naming the model.* key that is wrong.

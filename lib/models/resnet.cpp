@@ -62,10 +62,16 @@ DepthSpec depth_spec(int64_t depth) {
 
 }  // namespace
 
-void ResNetOptions::validate() const { depth_spec(depth); }
+void ResNetOptions::validate() const {
+  depth_spec(depth);
+  if (width < 8 || width % 8 != 0)
+    throw Error("model.backbone.width must be a positive multiple of 8 (torchvision: 64), got " +
+                std::to_string(width));
+}
 
 void declare_resnet_options(core::Schema& schema, const std::string& prefix) {
   schema.add_int(prefix + ".depth", 152, "ResNet depth: 18|34|50|101|152 (paper: 152)")
+      .add_int(prefix + ".width", 64, "stem and first-stage channels (torchvision: 64)")
       .add_string(prefix + ".weights", "",
                   "state dict from scripts/export_torchvision_weights.py; empty: random init")
       .add_bool(prefix + ".frozen_bn", false, "keep the encoder's BatchNorm in eval mode");
@@ -74,6 +80,7 @@ void declare_resnet_options(core::Schema& schema, const std::string& prefix) {
 ResNetOptions resnet_options_from(const core::Config& config, const std::string& prefix) {
   ResNetOptions options;
   options.depth = config.get_int(prefix + ".depth");
+  options.width = config.get_int(prefix + ".width");
   options.weights = config.get_string(prefix + ".weights");
   options.frozen_bn = config.get_bool(prefix + ".frozen_bn");
   options.validate();
@@ -130,14 +137,15 @@ int64_t BottleneckImpl::macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_
 
 ResNetImpl::ResNetImpl(const ResNetOptions& options) : options_(options) {
   const DepthSpec spec = depth_spec(options.depth);
-  conv1 = register_module("conv1", conv(3, 64, 7, 2));
-  bn1 = register_module("bn1", torch::nn::BatchNorm2d(64));
+  options.validate();
+  conv1 = register_module("conv1", conv(3, options.width, 7, 2));
+  bn1 = register_module("bn1", torch::nn::BatchNorm2d(options.width));
   const int64_t expansion =
       spec.bottleneck ? BottleneckImpl::kExpansion : BasicBlockImpl::kExpansion;
-  int64_t in_channels = 64;
+  int64_t in_channels = options.width;
   torch::nn::Sequential* layers[] = {&layer1, &layer2, &layer3, &layer4};
   for (int64_t stage = 0; stage < 4; ++stage) {
-    const int64_t planes = int64_t{64} << stage;
+    const int64_t planes = options.width << stage;
     torch::nn::Sequential layer;
     for (int64_t block = 0; block < spec.blocks[stage]; ++block) {
       const int64_t stride = (stage > 0 && block == 0) ? 2 : 1;

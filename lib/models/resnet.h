@@ -25,17 +25,21 @@ namespace mvpose::models {
 struct ResNetOptions {
   /// 18, 34 (BasicBlock) or 50, 101, 152 (Bottleneck).
   int64_t depth = 152;
+  /// Channels of the stem and of the first stage (torchvision: 64; stage k has width << k).
+  /// Narrower encoders keep torchvision's names and layout, for fast CPU runs and tests; only
+  /// width 64 can load torchvision weights.
+  int64_t width = 64;
   /// State dict written by scripts/export_torchvision_weights.py; empty: random initialisation.
   std::string weights;
   /// Keep every BatchNorm in eval mode (running statistics frozen, batch statistics unused) even
   /// when the model trains: small multi-view batches give noisy batch statistics.
   bool frozen_bn = false;
 
-  /// Throws mvpose::Error for an unknown depth.
+  /// Throws mvpose::Error for an unknown depth or a width that is not a positive multiple of 8.
   void validate() const;
 };
 
-/// Declares `<prefix>.depth`, `<prefix>.weights`, `<prefix>.frozen_bn`.
+/// Declares `<prefix>.depth`, `<prefix>.width`, `<prefix>.weights`, `<prefix>.frozen_bn`.
 void declare_resnet_options(core::Schema& schema, const std::string& prefix);
 ResNetOptions resnet_options_from(const core::Config& config, const std::string& prefix);
 

@@ -129,10 +129,15 @@ std::string encode_meta(const Checkpoint& checkpoint) {
   out << YAML::Key << "stage" << YAML::Value << checkpoint.stage;
   out << YAML::Key << "stage_index" << YAML::Value << checkpoint.stage_index;
   out << YAML::Key << "epoch" << YAML::Value << checkpoint.epoch;
+  out << YAML::Key << "batch" << YAML::Value << checkpoint.batch;
   out << YAML::Key << "step" << YAML::Value << checkpoint.step;
   out << YAML::Key << "scheduler_epoch" << YAML::Value << checkpoint.scheduler.epoch;
   out << YAML::Key << "scheduler_lr" << YAML::Value << YAML::Precision(17)
       << checkpoint.scheduler.lr;
+  out << YAML::Key << "counters" << YAML::Value << YAML::BeginMap;
+  for (const auto& [name, value] : checkpoint.counters)
+    out << YAML::Key << name << YAML::Value << YAML::Precision(17) << value;
+  out << YAML::EndMap;
   out << YAML::Key << "has_metric" << YAML::Value << std::isfinite(checkpoint.metric);
   out << YAML::Key << "metric" << YAML::Value << YAML::Precision(17)
       << (std::isfinite(checkpoint.metric) ? checkpoint.metric : 0.0);
@@ -146,9 +151,12 @@ void decode_meta(const std::string& text, const std::string& origin, Checkpoint*
     checkpoint->stage = meta["stage"].as<std::string>();
     checkpoint->stage_index = meta["stage_index"].as<int64_t>();
     checkpoint->epoch = meta["epoch"].as<int64_t>();
+    checkpoint->batch = meta["batch"].as<int64_t>();
     checkpoint->step = meta["step"].as<int64_t>();
     checkpoint->scheduler.epoch = meta["scheduler_epoch"].as<int64_t>();
     checkpoint->scheduler.lr = meta["scheduler_lr"].as<double>();
+    for (const auto& counter : meta["counters"])
+      checkpoint->counters[counter.first.as<std::string>()] = counter.second.as<double>();
     checkpoint->metric = meta["has_metric"].as<bool>() ? meta["metric"].as<double>()
                                                        : std::numeric_limits<double>::quiet_NaN();
   } catch (const YAML::Exception& e) {

@@ -30,10 +30,12 @@ struct Checkpoint {
   /// when no optimiser was captured.
   std::string optimizer;
   SchedulerState scheduler;
-  /// Name and index of the stage, epochs completed in it, optimiser steps since the run began.
+  /// Name and index of the stage, epochs completed in it, batches completed in the epoch after
+  /// those (0 at an epoch's end), optimiser steps since the run began.
   std::string stage;
   int64_t stage_index = 0;
   int64_t epoch = 0;
+  int64_t batch = 0;
   int64_t step = 0;
   /// State of the default torch CPU generator (uint8 tensor).
   torch::Tensor torch_rng;
@@ -41,6 +43,9 @@ struct Checkpoint {
   std::string rng;
   /// The resolved config the run was started with.
   std::string config_yaml;
+  /// Running totals of the training loop (loss sums of the unfinished epoch, skipped steps), so
+  /// that a resumed run reports what an uninterrupted one would.
+  std::map<std::string, double> counters;
   /// Validation metric of this checkpoint for choosing the best one; NaN when not measured.
   double metric = std::numeric_limits<double>::quiet_NaN();
 };

@@ -80,6 +80,8 @@ TEST(Checkpoint, RoundTripRestoresModelOptimiserCountersAndRandomState) {
   saved.stage = "stage2";
   saved.stage_index = 1;
   saved.epoch = 4;
+  saved.batch = 7;
+  saved.counters = {{"loss_sum", 12.25}, {"skipped", 2.0}};
   saved.step = 123;
   saved.scheduler = {4, 0.0125};
   saved.rng = rng_state(rng);
@@ -106,6 +108,8 @@ TEST(Checkpoint, RoundTripRestoresModelOptimiserCountersAndRandomState) {
   EXPECT_EQ(loaded.stage, "stage2");
   EXPECT_EQ(loaded.stage_index, 1);
   EXPECT_EQ(loaded.epoch, 4);
+  EXPECT_EQ(loaded.batch, 7);
+  EXPECT_EQ(loaded.counters, saved.counters);
   EXPECT_EQ(loaded.step, 123);
   EXPECT_EQ(loaded.scheduler.epoch, 4);
   EXPECT_DOUBLE_EQ(loaded.scheduler.lr, 0.0125);

@@ -1,0 +1,140 @@
+#include "deploy/evaluation.h"
+
+#include <spdlog/spdlog.h>
+
+#include <set>
+#include <sstream>
+
+#include "core/device.h"
+#include "core/error.h"
+#include "core/io.h"
+#include "data/dataset.h"
+#include "data/loader.h"
+#include "deploy/model_file.h"
+#include "train/evaluator.h"
+#include "train/trainer.h"
+
+namespace mvpose::deploy {
+namespace {
+
+std::string kind_name(models::FusionKind kind) {
+  switch (kind) {
+    case models::FusionKind::kBaseline: return "baseline";
+    case models::FusionKind::kFusion: return "fusion";
+    case models::FusionKind::kCanonical: return "canonical fusion";
+  }
+  return "model";
+}
+
+// The cameras a model can be evaluated on. Fusion (and canonical fusion that concatenates views)
+// is built for its number of views: another count is refused. Fusion on the same count of other
+// cameras runs, with a warning: its weights are tied to the training cameras' positions.
+void check_cameras(const LoadedModel& model, const std::vector<std::string>& cameras,
+                   int views) {
+  const models::FusionOptions& fusion = model.model->options().fusion;
+  const bool tied = fusion.kind == models::FusionKind::kFusion ||
+                    (fusion.kind == models::FusionKind::kCanonical &&
+                     fusion.combine == models::ViewCombine::kConcat);
+  if (tied && views != fusion.views)
+    throw Error(model.path + ": " + kind_name(fusion.kind) + " is built for " +
+                std::to_string(fusion.views) + " views (its training rig); the evaluation split " +
+                "has " + std::to_string(views) + ". Evaluate it on " + std::to_string(fusion.views) +
+                " cameras" +
+                (fusion.kind == models::FusionKind::kCanonical ? ", or train with "
+                                                                 "model.ftl.combine=mean"
+                                                               : ""));
+  if (fusion.kind == models::FusionKind::kFusion && !cameras.empty() &&
+      cameras != model.training_cameras)
+    spdlog::warn("fusion was trained on cameras [{}]; on other cameras its view-specific "
+                 "weights see a rig they were not built for",
+                 fmt::join(model.training_cameras, ","));
+}
+
+}  // namespace
+
+std::string results_tables(const std::vector<train::Results>& results) {
+  using train::MarkdownOptions;
+  using train::TableLayout;
+  using train::TableMetric;
+  std::ostringstream out;
+  auto table = [&](const std::string& title, TableLayout layout, TableMetric metric) {
+    MarkdownOptions options;
+    options.layout = layout;
+    options.metric = metric;
+    out << "**" << title << "**\n\n" << train::results_markdown(results, options) << "\n";
+  };
+  table("3D-MPJPE (mm, world frame, no alignment) per action", TableLayout::kActions,
+        TableMetric::kMpjpe);
+  bool split = false;
+  for (const auto& r : results) split = split || r.mpjpe.per_split.size() > 1;
+  if (split)
+    table("3D-MPJPE (mm) per action of seen and unseen subjects", TableLayout::kSplitActions,
+          TableMetric::kMpjpe);
+  table("Root-relative 3D-MPJPE (mm, pelvis-aligned) per action", TableLayout::kActions,
+        TableMetric::kMpjpeRootRelative);
+  table("2D-MPJPE (crop pixels) per camera", TableLayout::kCameras, TableMetric::kMpjpe2d);
+  return out.str();
+}
+
+core::Config evaluation_config(const LoadedModel& model, const std::string& config_file,
+                               const std::vector<std::string>& overrides) {
+  return config_file.empty()
+             ? core::Config::from_yaml_text(train::run_schema(), model.config.to_yaml(false),
+                                            model.path + " (saved config)", overrides)
+             : core::Config::resolve(train::run_schema(), config_file, overrides);
+}
+
+EvalReport evaluate_model(const EvalRequest& request) {
+  core::set_threads(request.threads);
+  const torch::Device device = core::resolve_device(request.device);
+  LoadedModel model = load_model(request.model);
+  std::vector<std::string> overrides = request.overrides;
+  if (!request.cameras.empty()) {
+    std::string list = "[";
+    for (size_t i = 0; i < request.cameras.size(); ++i)
+      list += (i ? "," : "") + request.cameras[i];
+    overrides.push_back("val.cameras=" + list + "]");
+  }
+  const core::Config config = evaluation_config(model, request.config, overrides);
+  if (train::validation_options_from(config).subjects.empty())
+    throw Error("eval: no evaluation split; set val.subjects (in --config or as "
+                "val.subjects=[S9,S11])");
+  const auto dataset = std::shared_ptr<const data::Dataset>(
+      data::make_dataset(train::validation_dataset_options(config)));
+  check_cameras(model, request.cameras, dataset->views());
+
+  data::LoaderOptions loader_options = data::loader_options_from(config);
+  loader_options.shuffle = false;
+  loader_options.pin_memory = device.is_cuda();
+  data::PipelineOptions pipeline = model.pipeline;
+  pipeline.augment = false;
+  data::Loader loader(dataset, data::Pipeline(pipeline), loader_options);
+  model.model->to(device);
+  train::EvaluatorOptions evaluator;
+  evaluator.device = device;
+  evaluator.root = dataset->joints().root;
+  evaluator.max_batches = train::validation_options_from(config).max_batches;
+  evaluator.progress = request.progress;
+  const train::ResultsAccumulator accumulated = train::Evaluator(evaluator).run(model.model, loader);
+  if (loader.skipped() > 0)
+    spdlog::warn("eval: skipped {} bad sample(s); first: {}", loader.skipped(),
+                 loader.first_skip_message());
+
+  const auto trained_subjects = model.config.get_string_list("data.subjects");
+  const std::set<std::string> seen(trained_subjects.begin(), trained_subjects.end());
+  EvalReport report;
+  report.results = accumulated.summarize(
+      request.name.empty() ? kind_name(model.model->options().fusion.kind) : request.name, seen);
+  report.markdown = results_tables({report.results});
+  if (!request.json_out.empty()) train::write_results_json(request.json_out, {report.results});
+  if (!request.markdown_out.empty())
+    core::write_file_atomic(request.markdown_out,
+                            [&](std::ostream& out) { out << report.markdown; });
+  spdlog::info("{} samples: 3D-MPJPE {:.2f} mm, root-relative {:.2f} mm, 2D-MPJPE {:.2f} px",
+               report.results.samples, report.results.mpjpe.overall.mean,
+               report.results.mpjpe_root_relative.overall.mean,
+               report.results.mpjpe_2d.overall.mean);
+  return report;
+}
+
+}  // namespace mvpose::deploy

@@ -1,0 +1,163 @@
+#include "deploy/model_file.h"
+
+#include <torch/serialize.h>
+#include <yaml-cpp/yaml.h>
+
+#include <fstream>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "data/joints.h"
+#include "models/resnet.h"
+#include "train/checkpoint.h"
+#include "train/trainer.h"
+
+namespace mvpose::deploy {
+namespace {
+
+constexpr int kFormatVersion = 1;
+
+std::string first_bytes(const std::string& path, size_t n) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("model file not found or unreadable: " + path);
+  std::string bytes(n, '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(n));
+  bytes.resize(static_cast<size_t>(in.gcount()));
+  return bytes;
+}
+
+const data::JointSet& joints_of_format(const std::string& format) {
+  return format == "totalcapture" ? data::totalcapture16() : data::h36m17();
+}
+
+LoadedModel describe(models::MultiViewPose model, core::Config config, const std::string& path) {
+  LoadedModel loaded;
+  loaded.model = std::move(model);
+  loaded.model->eval();
+  loaded.joints = joints_of_format(config.get_string("data.format")).joints;
+  loaded.pipeline = data::pipeline_options_from(config);
+  loaded.training_cameras = config.get_string_list("data.cameras");
+  loaded.training_views = loaded.model->options().fusion.views;
+  loaded.config = std::move(config);
+  loaded.path = path;
+  return loaded;
+}
+
+std::string meta_yaml(const LoadedModel& model, int64_t step) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "format_version" << YAML::Value << kFormatVersion;
+  out << YAML::Key << "mvpose_version" << YAML::Value << MVPOSE_VERSION;
+  out << YAML::Key << "step" << YAML::Value << step;
+  out << YAML::Key << "joints" << YAML::Value << YAML::Flow << model.joints;
+  out << YAML::Key << "input_size" << YAML::Value << model.pipeline.input_size;
+  out << YAML::Key << "crop_scale" << YAML::Value << model.pipeline.crop_scale;
+  out << YAML::Key << "mean" << YAML::Value << YAML::Flow
+      << std::vector<double>(model.pipeline.mean.begin(), model.pipeline.mean.end());
+  out << YAML::Key << "std" << YAML::Value << YAML::Flow
+      << std::vector<double>(model.pipeline.std.begin(), model.pipeline.std.end());
+  out << YAML::Key << "world_unit" << YAML::Value << "mm";
+  out << YAML::Key << "config" << YAML::Value << YAML::Literal << model.config.to_yaml(false);
+  out << YAML::EndMap;
+  return out.c_str();
+}
+
+LoadedModel load_export(const std::string& path) {
+  std::map<std::string, torch::Tensor> entries = models::read_tensor_dict(path);
+  const auto meta = entries.find(kMetaKey);
+  if (meta == entries.end())
+    throw Error(path + ": not an mvpose export (no '" + std::string(kMetaKey) +
+                "' entry; write one with mvpose export)");
+  const torch::Tensor bytes = meta->second.contiguous().to(torch::kUInt8);
+  const std::string text(reinterpret_cast<const char*>(bytes.data_ptr<uint8_t>()),
+                         static_cast<size_t>(bytes.numel()));
+  entries.erase(meta);
+  YAML::Node node;
+  try {
+    node = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw Error(path + ": corrupt metadata (" + e.msg + ")");
+  }
+  if (!node.IsMap() || !node["format_version"] || !node["config"])
+    throw Error(path + ": corrupt metadata (format_version or config missing)");
+  const int version = node["format_version"].as<int>();
+  if (version != kFormatVersion)
+    throw Error(path + ": export format " + std::to_string(version) + ", this mvpose reads " +
+                std::to_string(kFormatVersion) + " (re-export it with this version)");
+  core::Config config = core::Config::from_yaml_text(
+      train::run_schema(), node["config"].as<std::string>(), path + " (saved config)");
+  models::MultiViewPose model = model_with_weights(config, entries, path);
+  LoadedModel loaded = describe(std::move(model), std::move(config), path);
+  const auto joints = node["joints"].as<std::vector<std::string>>();
+  if (joints.size() != static_cast<size_t>(loaded.model->options().joints))
+    throw Error(path + ": " + std::to_string(joints.size()) + " joint names for a model of " +
+                std::to_string(loaded.model->options().joints) + " joints");
+  loaded.joints = joints;
+  return loaded;
+}
+
+}  // namespace
+
+models::MultiViewPose model_with_weights(const core::Config& config,
+                                         const std::map<std::string, torch::Tensor>& weights,
+                                         const std::string& origin) {
+  models::ModelOptions options = models::model_options_from(config, "model");
+  options.backbone.weights.clear();
+  models::MultiViewPose model(options);
+  std::vector<std::pair<std::string, torch::Tensor>> targets;
+  for (const auto& item : model->named_parameters()) targets.emplace_back(item.key(), item.value());
+  for (const auto& item : model->named_buffers()) targets.emplace_back(item.key(), item.value());
+  torch::NoGradGuard no_grad;
+  for (auto& [name, target] : targets) {
+    const auto it = weights.find(name);
+    if (it == weights.end())
+      throw Error(origin + ": missing '" + name + "' " + c10::str(target.sizes()) +
+                  " (the file does not fit its own model config)");
+    if (it->second.sizes() != target.sizes() || it->second.scalar_type() != target.scalar_type())
+      throw Error(origin + ": '" + name + "' is " + c10::str(it->second.sizes()) + " " +
+                  c10::toString(it->second.scalar_type()) + ", the model expects " +
+                  c10::str(target.sizes()) + " " + c10::toString(target.scalar_type()));
+    target.copy_(it->second);
+  }
+  if (weights.size() != targets.size())
+    for (const auto& [name, value] : weights)
+      if (std::none_of(targets.begin(), targets.end(),
+                       [&](const auto& target) { return target.first == name; }))
+        throw Error(origin + ": unexpected '" + name + "' (the model has no such parameter)");
+  model->eval();
+  return model;
+}
+
+LoadedModel load_model(const std::string& path) {
+  if (first_bytes(path, 8) == "MVPOSECK") {
+    const train::Checkpoint checkpoint = train::load_checkpoint(path);
+    core::Config config = core::Config::from_yaml_text(train::run_schema(), checkpoint.config_yaml,
+                                                       path + " (saved config)");
+    models::MultiViewPose model = model_with_weights(config, checkpoint.model, path);
+    return describe(std::move(model), std::move(config), path);
+  }
+  return load_export(path);
+}
+
+void export_model(const std::string& checkpoint_path, const std::string& out_path) {
+  if (first_bytes(checkpoint_path, 8) != "MVPOSECK")
+    throw Error(checkpoint_path + ": not a training checkpoint (checkpoints/step_*.ckpt or "
+                "best.ckpt of a run folder)");
+  const train::Checkpoint checkpoint = train::load_checkpoint(checkpoint_path);
+  const LoadedModel model = load_model(checkpoint_path);
+  c10::Dict<std::string, torch::Tensor> dict;
+  for (const auto& item : model.model->named_parameters())
+    dict.insert(item.key(), item.value().detach().cpu().contiguous());
+  for (const auto& item : model.model->named_buffers())
+    dict.insert(item.key(), item.value().detach().cpu().contiguous());
+  const std::string meta = meta_yaml(model, checkpoint.step);
+  dict.insert(kMetaKey, torch::from_blob(const_cast<char*>(meta.data()),
+                                         {static_cast<int64_t>(meta.size())}, torch::kUInt8)
+                            .clone());
+  const std::vector<char> bytes = torch::pickle_save(c10::IValue(dict));
+  core::write_file_atomic(out_path, [&](std::ostream& out) {
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  });
+}
+
+}  // namespace mvpose::deploy

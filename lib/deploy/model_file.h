@@ -1,0 +1,56 @@
+#pragma once
+
+// Deployable model files. `mvpose export` turns a training checkpoint into one file that holds
+// everything needed to predict: the weights, the resolved config (model, input size, crop scale,
+// normalisation), the joint names and the format version. The file is what Python's torch.save
+// writes for a dict of tensors (torch::pickle_save of a c10::Dict, zip format), so
+//   sd = torch.load("model.pt")
+// gives the weights by name: "encoder.<torchvision ResNet name>" for the backbone, "fusion.*",
+// "decoder.*" for the rest, and "mvpose.meta", a uint8 tensor holding the metadata as YAML text.
+
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "data/pipeline.h"
+#include "models/multiview_pose.h"
+
+namespace mvpose::deploy {
+
+/// The key of the metadata entry in an export.
+inline constexpr const char* kMetaKey = "mvpose.meta";
+
+/// A model ready to run, from a checkpoint or an export.
+struct LoadedModel {
+  /// In eval mode, on the CPU.
+  models::MultiViewPose model{nullptr};
+  /// The run's resolved config (schema: train::run_schema()).
+  core::Config config = core::Config::resolve(core::Schema());
+  /// Joint names in output order.
+  std::vector<std::string> joints;
+  /// Crop size, crop scale and normalisation the model was trained with (augment off).
+  data::PipelineOptions pipeline;
+  /// Cameras the model was trained on (data.cameras; empty: the dataset's default set).
+  std::vector<std::string> training_cameras;
+  /// Number of views its fusion module is built for (model.views).
+  int64_t training_views = 0;
+  /// The file it came from.
+  std::string path;
+};
+
+/// Writes the export of the checkpoint at `checkpoint_path` to `out_path` (atomically).
+void export_model(const std::string& checkpoint_path, const std::string& out_path);
+
+/// Loads an export or a training checkpoint (told apart by their first bytes). Throws
+/// mvpose::Error naming the file when it is neither, is truncated or corrupt, or its weights do
+/// not fit its config.
+LoadedModel load_model(const std::string& path);
+
+/// The model of a run_schema() config with every parameter and buffer set from `weights` (names
+/// as in a state dict); `origin` names the source in errors. A backbone weights file named by
+/// the config is not read: `weights` replaces it.
+models::MultiViewPose model_with_weights(const core::Config& config,
+                                         const std::map<std::string, torch::Tensor>& weights,
+                                         const std::string& origin);
+
+}  // namespace mvpose::deploy

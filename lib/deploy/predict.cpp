@@ -1,0 +1,188 @@
+#include "deploy/predict.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "core/device.h"
+#include "core/error.h"
+#include "core/io.h"
+#include "data/joints.h"
+#include "data/pipeline.h"
+#include "data/visualize.h"
+#include "train/evaluator.h"
+
+namespace mvpose::deploy {
+namespace {
+
+// crop: [J, 2] pixels of `crop_camera`'s image -> [J, 2] pixels of `original` (same centre),
+// with its lens distortion.
+torch::Tensor crop_to_image(const torch::Tensor& crop, const geometry::Camera& crop_camera,
+                            const geometry::Camera& original) {
+  const auto joints = crop.size(0);
+  Eigen::Matrix2Xd pixels(2, joints);
+  const auto values = crop.to(torch::kDouble).contiguous();
+  for (int64_t j = 0; j < joints; ++j)
+    pixels.col(j) << values[j][0].item<double>(), values[j][1].item<double>();
+  // A point one metre along each ray, seen from the original camera (the centres coincide).
+  const Eigen::Matrix3Xd rays = crop_camera.rays_world(pixels);
+  Eigen::Matrix3Xd points(3, joints);
+  for (int64_t j = 0; j < joints; ++j)
+    points.col(j) = crop_camera.centre() + 1000.0 * rays.col(j).normalized();
+  const Eigen::Matrix2Xd projected = original.project(points);
+  torch::Tensor out = torch::empty({joints, 2}, torch::kDouble);
+  for (int64_t j = 0; j < joints; ++j) {
+    out[j][0] = projected(0, j);
+    out[j][1] = projected(1, j);
+  }
+  return out.to(torch::kFloat);
+}
+
+std::string number(double value) {
+  if (!std::isfinite(value)) return "null";
+  std::ostringstream out;
+  out << std::setprecision(7) << value;
+  return out.str();
+}
+
+std::string quoted(const std::string& text) { return "\"" + text + "\""; }
+
+}  // namespace
+
+data::Box parse_box(const std::string& text) {
+  std::vector<double> values;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    try {
+      size_t used = 0;
+      values.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw Error("--bbox '" + text + "': expected top,left,bottom,right in pixels");
+    }
+  }
+  if (values.size() != 4) throw Error("--bbox '" + text + "': expected top,left,bottom,right");
+  data::Box box{values[0], values[1], values[2], values[3]};
+  if (box.empty()) throw Error("--bbox '" + text + "': bottom must exceed top, right left");
+  return box;
+}
+
+data::RawSample raw_sample_of(const PredictRequest& request, int64_t joints) {
+  const geometry::Rig rig = geometry::read_rig_yaml(request.rig);
+  std::vector<size_t> indices;
+  if (request.cameras.empty()) {
+    for (size_t i = 0; i < rig.cameras.size(); ++i) indices.push_back(i);
+  } else {
+    for (const auto& name : request.cameras) indices.push_back(rig.index_of(name));
+  }
+  if (request.images.size() != indices.size())
+    throw Error(std::to_string(request.images.size()) + " image(s) for " +
+                std::to_string(indices.size()) + " camera(s) of " + request.rig +
+                " (give one image per camera, in order, or choose cameras with --cameras)");
+  if (!request.boxes.empty() && request.boxes.size() != indices.size())
+    throw Error(std::to_string(request.boxes.size()) + " --bbox for " +
+                std::to_string(indices.size()) + " images (one per image, or none)");
+  data::RawSample raw;
+  raw.id.dataset = "predict";
+  raw.joints_3d = Eigen::Matrix3Xd::Zero(3, joints);
+  for (size_t v = 0; v < indices.size(); ++v) {
+    data::RawView view;
+    view.camera = rig.cameras[indices[v]];
+    view.image_path = request.images[v];
+    view.image = cv::imread(view.image_path, cv::IMREAD_COLOR);
+    if (view.image.empty())
+      throw Error(view.image_path + ": missing or not a readable image");
+    if (view.image.cols != view.camera.width || view.image.rows != view.camera.height)
+      throw Error(view.image_path + ": " + std::to_string(view.image.cols) + "x" +
+                  std::to_string(view.image.rows) + " pixels, but camera " + view.camera.name +
+                  " of " + request.rig + " is " + std::to_string(view.camera.width) + "x" +
+                  std::to_string(view.camera.height));
+    view.box = request.boxes.empty()
+                   ? data::Box{0.0, 0.0, static_cast<double>(view.camera.height - 1),
+                               static_cast<double>(view.camera.width - 1)}
+                   : request.boxes[v];
+    raw.id.cameras.push_back(view.camera.name);
+    raw.views.push_back(std::move(view));
+  }
+  return raw;
+}
+
+Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device) {
+  data::PipelineOptions pipeline = model.pipeline;
+  pipeline.augment = false;
+  Prediction prediction;
+  prediction.sample = data::Pipeline(pipeline).process(raw, 0);
+  const data::Batch batch = train::batch_to(data::collate({prediction.sample}), device);
+  model.model->to(device);
+  model.model->eval();
+  torch::NoGradGuard no_grad;
+  const models::ModelOutput out = model.model->forward(batch.images, batch.proj, batch.valid);
+  prediction.joints = model.joints;
+  prediction.cameras = raw.id.cameras;
+  prediction.joints_3d = out.joints_3d[0].cpu();
+  prediction.joints_2d_crop = out.joints_2d[0].cpu();
+  const auto views = prediction.joints_2d_crop.size(0);
+  prediction.joints_2d_image = torch::empty_like(prediction.joints_2d_crop);
+  for (int64_t v = 0; v < views; ++v)
+    prediction.joints_2d_image[v] = crop_to_image(
+        prediction.joints_2d_crop[v], prediction.sample.cameras[v], raw.views[v].camera);
+  if (!torch::isfinite(prediction.joints_3d).all().item<bool>())
+    spdlog::warn("the triangulation failed for some joints (fewer than two usable views): "
+                 "they are null in the output");
+  return prediction;
+}
+
+std::string prediction_json(const Prediction& prediction) {
+  std::ostringstream out;
+  out << "{\n  \"unit\": \"mm\",\n  \"joints\": [";
+  for (size_t j = 0; j < prediction.joints.size(); ++j)
+    out << (j ? ", " : "") << quoted(prediction.joints[j]);
+  out << "],\n  \"joints_3d\": {";
+  const auto p3 = prediction.joints_3d.to(torch::kDouble);
+  for (size_t j = 0; j < prediction.joints.size(); ++j)
+    out << (j ? ",\n" : "\n") << "    " << quoted(prediction.joints[j]) << ": ["
+        << number(p3[j][0].item<double>()) << ", " << number(p3[j][1].item<double>()) << ", "
+        << number(p3[j][2].item<double>()) << "]";
+  out << "\n  },\n  \"views\": [";
+  const auto p2 = prediction.joints_2d_image.to(torch::kDouble);
+  for (size_t v = 0; v < prediction.cameras.size(); ++v) {
+    out << (v ? ",\n" : "\n") << "    {\"camera\": " << quoted(prediction.cameras[v])
+        << ", \"joints_2d\": {";
+    for (size_t j = 0; j < prediction.joints.size(); ++j)
+      out << (j ? ", " : "") << quoted(prediction.joints[j]) << ": ["
+          << number(p2[v][j][0].item<double>()) << ", " << number(p2[v][j][1].item<double>())
+          << "]";
+    out << "}}";
+  }
+  out << "\n  ]\n}\n";
+  return out.str();
+}
+
+Prediction run_predict(const PredictRequest& request) {
+  core::set_threads(request.threads);
+  const torch::Device device = core::resolve_device(request.device);
+  LoadedModel model = load_model(request.model);
+  const data::RawSample raw = raw_sample_of(request, model.model->options().joints);
+  Prediction prediction = predict(model, raw, device);
+  const std::string json = prediction_json(prediction);
+  if (!request.json_out.empty())
+    core::write_file_atomic(request.json_out, [&](std::ostream& out) { out << json; });
+  else
+    std::cout << json;
+  if (!request.png_out.empty()) {
+    data::Sample drawn = prediction.sample;
+    drawn.joints_2d = prediction.joints_2d_crop;
+    const data::JointSet* joints = nullptr;
+    for (const auto* set : {&data::h36m17(), &data::totalcapture16()})
+      if (set->joints == prediction.joints) joints = set;
+    data::write_sample_png(drawn, joints, model.pipeline, request.png_out);
+  }
+  return prediction;
+}
+
+}  // namespace mvpose::deploy

@@ -1,0 +1,492 @@
+#include "train/trainer.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <memory>
+
+#include "core/device.h"
+#include "core/error.h"
+#include "core/io.h"
+#include "core/logging.h"
+#include "data/loader.h"
+#include "data/pipeline.h"
+#include "models/multiview_pose.h"
+#include "train/checkpoint.h"
+#include "train/evaluator.h"
+#include "train/json.h"
+#include "train/losses.h"
+#include "train/optim.h"
+#include "train/run_folder.h"
+
+namespace mvpose::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+double now_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+const RunColumns& run_columns() {
+  static const RunColumns columns{
+      {"stage", "epoch", "loss", "lr", "grad_norm", "samples_per_s"},
+      {"stage", "epoch", "train_loss", "val_mpjpe", "val_mpjpe_root_relative", "val_mpjpe_2d",
+       "lr", "skipped_steps", "seconds"}};
+  return columns;
+}
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Counter names kept in checkpoints.
+constexpr const char* kEpochLossSum = "epoch_loss_sum";
+constexpr const char* kEpochLossCount = "epoch_loss_count";
+constexpr const char* kSkippedSteps = "skipped_steps";
+constexpr const char* kSeconds = "seconds";
+constexpr const char* kLastValMpjpe = "last_val_mpjpe";
+
+// Where a run starts or continues.
+struct Position {
+  size_t stage = 0;
+  int64_t epoch = 0;
+  int64_t batch = 0;
+  int64_t step = 0;
+};
+
+class TrainingRun {
+ public:
+  TrainingRun(const core::Config& config, const std::string& run_dir,
+              const LoadedCheckpoint* resume_from)
+      : config_(config), options_(trainer_options_from(config)), stages_(stages_from(config)) {
+    core::set_threads(options_.threads);
+    device_ = core::resolve_device(options_.device);
+    torch::manual_seed(options_.seed);
+    model_ = models::MultiViewPose(models::model_options_from(config, "model"));
+    model_->to(device_);
+
+    const auto train_set =
+        std::shared_ptr<const data::Dataset>(data::make_dataset(data::dataset_options_from(config)));
+    joints_ = &train_set->joints();
+    root_ = train_set->joints().root;
+    data::PipelineOptions pipeline = data::pipeline_options_from(config);
+    pipeline.augment = config.get_bool("train.augment");
+    data::LoaderOptions loader = data::loader_options_from(config);
+    loader.seed = options_.seed;
+    loader.shuffle = true;
+    loader.drop_last = true;
+    loader.pin_memory = device_.is_cuda();
+    train_loader_ = std::make_unique<data::Loader>(train_set, data::Pipeline(pipeline), loader);
+    if (train_loader_->batches_per_epoch() == 0)
+      throw Error(fmt::format("train: the training split has {} samples, fewer than one batch of "
+                              "data.batch_size = {}",
+                              train_set->size(), loader.batch_size));
+    spdlog::info("training split: {} samples, {} views, {} batches per epoch", train_set->size(),
+                 train_set->views(), batches_per_epoch());
+
+    const ValidationOptions validation = validation_options_from(config);
+    if (!validation.subjects.empty()) {
+      const auto val_set = std::shared_ptr<const data::Dataset>(
+          data::make_dataset(validation_dataset_options(config)));
+      pipeline.augment = false;
+      loader.shuffle = false;
+      loader.drop_last = false;
+      val_loader_ = std::make_unique<data::Loader>(val_set, data::Pipeline(pipeline), loader);
+      spdlog::info("validation split: {} samples", val_set->size());
+    }
+
+    if (resume_from) {
+      const Checkpoint& checkpoint = resume_from->checkpoint;
+      if (checkpoint.stage_index < 0 || checkpoint.stage_index >= static_cast<int64_t>(stages_.size()))
+        throw Error(resume_from->path + ": stage " + std::to_string(checkpoint.stage_index) +
+                    " is not a stage of its config");
+      position_ = {static_cast<size_t>(checkpoint.stage_index), checkpoint.epoch,
+                   checkpoint.batch, checkpoint.step};
+      counters_ = checkpoint.counters;
+      resumed_ = &checkpoint;
+      resumed_path_ = resume_from->path;
+      run_ = std::make_unique<RunFolder>(RunFolder::resume(run_dir, checkpoint.step, run_columns()));
+      spdlog::info("resuming {} from {}: stage {} epoch {} batch {} step {}", run_dir,
+                   resume_from->path, checkpoint.stage, checkpoint.epoch, checkpoint.batch,
+                   checkpoint.step);
+    } else {
+      run_ = std::make_unique<RunFolder>(RunFolder::create(run_dir, config, run_columns()));
+      spdlog::info("new run in {} on {}, {} thread(s)", run_dir, device_.str(),
+                   at::get_num_threads());
+    }
+    CheckpointStoreOptions store;
+    store.keep_last = options_.keep_last;
+    store_ = std::make_unique<CheckpointStore>(run_->checkpoints_dir(), store);
+  }
+
+  TrainSummary run() {
+    const double start = now_seconds() - counter(kSeconds);
+    seconds_at_start_ = start;
+    if (position_.step == 0 && position_.stage == 0 && position_.epoch == 0 &&
+        options_.val_at_start && val_loader_)
+      validate_untrained();
+    for (size_t s = position_.stage; s < stages_.size(); ++s) {
+      run_stage(s);
+      position_ = {s + 1, 0, 0, position_.step};
+    }
+    TrainSummary summary;
+    summary.steps = position_.step;
+    summary.skipped_steps = static_cast<int64_t>(counter(kSkippedSteps));
+    summary.last_val_mpjpe = counters_.count(kLastValMpjpe) ? counter(kLastValMpjpe) : kNaN;
+    summary.best_val_mpjpe = store_->best_metric();
+    summary.last_checkpoint = last_checkpoint_;
+    if (std::isfinite(store_->best_metric())) summary.best_checkpoint = store_->best_path();
+    summary.seconds = now_seconds() - start;
+    spdlog::info("run finished: {} steps ({} skipped) in {:.1f} s; last checkpoint {}",
+                 summary.steps, summary.skipped_steps, summary.seconds, summary.last_checkpoint);
+    if (std::isfinite(summary.best_val_mpjpe))
+      spdlog::info("best validation 3D-MPJPE {:.2f} mm: {}", summary.best_val_mpjpe,
+                   summary.best_checkpoint);
+    write_summary(summary);
+    return summary;
+  }
+
+ private:
+  // summary.json: the end of the run, for scripts (a run folder without it is unfinished).
+  void write_summary(const TrainSummary& summary) const {
+    JsonWriter json;
+    json.begin_object()
+        .key("steps").value(summary.steps)
+        .key("skipped_steps").value(summary.skipped_steps)
+        .key("last_val_mpjpe").value(summary.last_val_mpjpe)
+        .key("best_val_mpjpe").value(summary.best_val_mpjpe)
+        .key("last_checkpoint").value(summary.last_checkpoint)
+        .key("best_checkpoint").value(summary.best_checkpoint)
+        .key("seconds").value(summary.seconds)
+        .key("device").value(device_.str())
+        .key("threads").value(static_cast<int64_t>(at::get_num_threads()))
+        .end_object();
+    core::write_file_atomic((fs::path(run_->dir()) / "summary.json").string(),
+                            [&](std::ostream& out) { out << json.str() << "\n"; });
+  }
+
+  double counter(const char* name) const {
+    const auto found = counters_.find(name);
+    return found == counters_.end() ? 0.0 : found->second;
+  }
+
+  size_t batches_per_epoch() const {
+    size_t n = train_loader_->batches_per_epoch();
+    if (options_.max_batches > 0) n = std::min(n, static_cast<size_t>(options_.max_batches));
+    return n;
+  }
+
+  // The loader's epoch number: epochs of the earlier stages plus this one, so every epoch of the
+  // run has its own order and augmentation.
+  int run_epoch(size_t stage, int64_t epoch) const {
+    int64_t total = epoch;
+    for (size_t s = 0; s < stage; ++s) total += stages_[s].epochs;
+    return static_cast<int>(total);
+  }
+
+  void run_stage(size_t s) {
+    const Stage& stage = stages_[s];
+    std::vector<torch::Tensor> parameters = model_->parameters();
+    auto optimizer = make_optimizer(parameters, stage.optim);
+    LrScheduler scheduler(*optimizer, stage.schedule, stage.optim.lr, stage.epochs);
+    if (resumed_ && static_cast<size_t>(resumed_->stage_index) == s) {
+      restore_checkpoint(*resumed_, *model_, optimizer.get(), resumed_path_);
+      model_->to(device_);
+      resumed_ = nullptr;
+    } else if (resumed_) {
+      // The checkpoint ended the previous stage: its weights, with this stage's new optimiser.
+      restore_checkpoint(*resumed_, *model_, nullptr, resumed_path_);
+      model_->to(device_);
+      resumed_ = nullptr;
+    }
+    NonFiniteGuard guard(options_.nonfinite);
+    spdlog::info("{}: {} for {} epoch(s), {} lr {:g}", stage.name, to_string(stage.loss),
+                 stage.epochs, stage.optim.algorithm, stage.optim.lr);
+    for (int64_t epoch = position_.epoch; epoch < stage.epochs; ++epoch) {
+      scheduler.set_epoch(epoch);
+      run_epoch_of_stage(s, epoch, *optimizer, scheduler, guard);
+      position_.epoch = epoch + 1;
+      position_.batch = 0;
+    }
+  }
+
+  void run_epoch_of_stage(size_t s, int64_t epoch, torch::optim::Optimizer& optimizer,
+                          LrScheduler& scheduler, NonFiniteGuard& guard) {
+    const Stage& stage = stages_[s];
+    const size_t batches = batches_per_epoch();
+    model_->train();
+    train_loader_->start_epoch(run_epoch(s, epoch), static_cast<size_t>(position_.batch));
+    core::Progress progress(fmt::format("{} epoch {}/{}", stage.name, epoch + 1, stage.epochs),
+                            batches);
+    progress.advance(static_cast<size_t>(position_.batch));
+    const auto parameters = model_->named_parameters();
+    std::vector<torch::Tensor> parameter_list = model_->parameters();
+    data::Batch batch;
+    double window_start = now_seconds();
+    int64_t window_samples = 0;
+    for (size_t b = static_cast<size_t>(position_.batch); b < batches; ++b) {
+      if (!train_loader_->next(&batch)) break;
+      const data::Batch on_device = batch_to(batch, device_);
+      const models::ModelOutput out =
+          model_->forward(on_device.images, on_device.proj, on_device.valid);
+      const torch::Tensor loss =
+          stage.loss == StageLoss::kMpjpe2d
+              ? mpjpe_2d_loss(out.joints_2d, on_device.joints_2d, on_device.valid)
+              : mpjpe_3d_loss(out.joints_3d, on_device.joints_3d);
+      optimizer.zero_grad();
+      loss.backward();
+      const int64_t step = position_.step + 1;
+      const StepVerdict verdict = guard.check(loss, parameters, step);
+      double grad_norm = kNaN;
+      const double loss_value = loss.item<double>();
+      if (verdict == StepVerdict::kProceed) {
+        grad_norm = clip_gradients(parameter_list, stage.optim.clip_grad_norm);
+        optimizer.step();
+        counters_[kEpochLossSum] = counter(kEpochLossSum) + loss_value;
+        counters_[kEpochLossCount] = counter(kEpochLossCount) + 1;
+      } else {
+        optimizer.zero_grad();
+        counters_[kSkippedSteps] = counter(kSkippedSteps) + 1;
+        if (verdict == StepVerdict::kStop) {
+          // The weights are those of the last good step: keep them, then stop.
+          const std::string path = save(s, epoch, static_cast<int64_t>(b), kNaN, &optimizer,
+                                        scheduler);
+          throw Error(guard.message() + "; the last good state is in " + path);
+        }
+        spdlog::warn("{}", guard.message());
+      }
+      position_.step = step;
+      position_.batch = static_cast<int64_t>(b) + 1;
+      window_samples += batch.size();
+      const double mean_loss = counter(kEpochLossSum) / std::max(1.0, counter(kEpochLossCount));
+      progress.advance(1, fmt::format("loss {:.2f}{}", mean_loss,
+                                      stage.loss == StageLoss::kMpjpe2d ? " px" : " mm"));
+      if (options_.log_every > 0 && step % options_.log_every == 0) {
+        const double now = now_seconds();
+        const double samples_per_s = window_samples / std::max(1e-9, now - window_start);
+        run_->log_step({step, stage.name, epoch, loss_value, scheduler.lr(), grad_norm,
+                        samples_per_s});
+        window_start = now;
+        window_samples = 0;
+      }
+      const bool epoch_ends = b + 1 == batches;
+      if (!epoch_ends && options_.checkpoint_every > 0 && step % options_.checkpoint_every == 0)
+        save(s, epoch, position_.batch, kNaN, &optimizer, scheduler);
+    }
+    progress.finish();
+    end_epoch(s, epoch, optimizer, scheduler);
+  }
+
+  // The untrained model's errors, logged as epoch 0 of the first stage: where the curves start.
+  void validate_untrained() {
+    const Results results = validate();
+    spdlog::info("untrained: validation 3D-MPJPE {:.2f} mm, 2D-MPJPE {:.2f} px",
+                 results.mpjpe.overall.mean, results.mpjpe_2d.overall.mean);
+    run_->log_epoch({int64_t{0}, stages_[0].name, int64_t{0}, kNaN, results.mpjpe.overall.mean,
+                     results.mpjpe_root_relative.overall.mean, results.mpjpe_2d.overall.mean,
+                     stages_[0].optim.lr, int64_t{0}, 0.0});
+  }
+
+  Results validate() {
+    EvaluatorOptions evaluator;
+    evaluator.device = device_;
+    evaluator.root = root_;
+    evaluator.max_batches = validation_options_from(config_).max_batches;
+    return Evaluator(evaluator).run(model_, *val_loader_).summarize("validation");
+  }
+
+  void end_epoch(size_t s, int64_t epoch, torch::optim::Optimizer& optimizer,
+                 LrScheduler& scheduler) {
+    const Stage& stage = stages_[s];
+    const double train_loss = counter(kEpochLossCount) > 0
+                                  ? counter(kEpochLossSum) / counter(kEpochLossCount)
+                                  : kNaN;
+    counters_[kEpochLossSum] = 0.0;
+    counters_[kEpochLossCount] = 0.0;
+    const bool last_epoch = epoch + 1 == stage.epochs;
+    const bool validating =
+        val_loader_ && (last_epoch || (options_.val_every > 0 && (epoch + 1) % options_.val_every == 0));
+    Results results;
+    if (validating) {
+      results = validate();
+      counters_[kLastValMpjpe] = results.mpjpe.overall.mean;
+      spdlog::info("{} epoch {}: train loss {:.3f}, validation 3D-MPJPE {:.2f} mm (root-relative "
+                   "{:.2f}), 2D-MPJPE {:.2f} px over {} samples",
+                   stage.name, epoch + 1, train_loss, results.mpjpe.overall.mean,
+                   results.mpjpe_root_relative.overall.mean, results.mpjpe_2d.overall.mean,
+                   results.samples);
+    } else {
+      spdlog::info("{} epoch {}: train loss {:.3f}", stage.name, epoch + 1, train_loss);
+    }
+    counters_[kSeconds] = now_seconds() - seconds_at_start_;
+    // A validation pass without a finite 3D error (every prediction failed) is no candidate for
+    // the best checkpoint.
+    const double metric = validating && results.mpjpe.overall.count > 0
+                              ? results.mpjpe.overall.mean
+                              : kNaN;
+    run_->log_epoch({position_.step, stage.name, epoch + 1, train_loss,
+                     validating ? results.mpjpe.overall.mean : kNaN,
+                     validating ? results.mpjpe_root_relative.overall.mean : kNaN,
+                     validating ? results.mpjpe_2d.overall.mean : kNaN, scheduler.lr(),
+                     static_cast<int64_t>(counter(kSkippedSteps)), counter(kSeconds)});
+    // An epoch's end is recorded as "epoch + 1 epochs done, batch 0".
+    save(s, epoch + 1, 0, metric, &optimizer, scheduler);
+  }
+
+  std::string save(size_t s, int64_t epochs_done, int64_t batch, double metric,
+                   torch::optim::Optimizer* optimizer, const LrScheduler& scheduler) {
+    counters_[kSeconds] = now_seconds() - seconds_at_start_;
+    Checkpoint checkpoint = capture_checkpoint(*model_, optimizer);
+    checkpoint.scheduler = scheduler.state();
+    checkpoint.stage = stages_[s].name;
+    checkpoint.stage_index = static_cast<int64_t>(s);
+    checkpoint.epoch = epochs_done;
+    checkpoint.batch = batch;
+    checkpoint.step = position_.step;
+    checkpoint.config_yaml = config_.to_yaml(false);
+    checkpoint.counters = counters_;
+    checkpoint.metric = metric;
+    last_checkpoint_ = store_->save(checkpoint);
+    spdlog::debug("checkpoint {}", last_checkpoint_);
+    return last_checkpoint_;
+  }
+
+  core::Config config_;
+  TrainerOptions options_;
+  std::vector<Stage> stages_;
+  torch::Device device_ = torch::kCPU;
+  models::MultiViewPose model_{nullptr};
+  const data::JointSet* joints_ = nullptr;
+  int64_t root_ = 0;
+  std::unique_ptr<data::Loader> train_loader_;
+  std::unique_ptr<data::Loader> val_loader_;
+  std::unique_ptr<RunFolder> run_;
+  std::unique_ptr<CheckpointStore> store_;
+  Position position_;
+  std::map<std::string, double> counters_;
+  const Checkpoint* resumed_ = nullptr;
+  std::string resumed_path_;
+  std::string last_checkpoint_;
+  double seconds_at_start_ = 0.0;
+};
+
+}  // namespace
+
+void TrainerOptions::check() const {
+  if (threads < 0) throw Error("train.threads must be >= 0 (0: all cores)");
+  if (val_every < 0) throw Error("train.val_every must be >= 0");
+  if (checkpoint_every < 0) throw Error("train.checkpoint_every must be >= 0");
+  if (keep_last < 1) throw Error("train.keep_last must be >= 1");
+  if (log_every < 0) throw Error("train.log_every must be >= 0");
+  if (max_batches < 0) throw Error("train.max_batches must be >= 0");
+  if (nonfinite.max_consecutive < 1) throw Error("train.max_nonfinite_steps must be >= 1");
+}
+
+core::Schema run_schema() {
+  core::Schema schema;
+  data::declare_dataset_options(schema, "data");
+  data::declare_pipeline_options(schema, "data");
+  data::declare_loader_options(schema, "data");
+  const ValidationOptions v;
+  schema
+      .add_string_list("val.subjects", v.subjects,
+                       "subjects of the validation split (empty: no validation pass)")
+      .add_string_list("val.actions", v.actions, "actions or action-trials (empty: all)")
+      .add_string_list("val.cameras", v.cameras, "cameras (empty: the training cameras)")
+      .add_int("val.stride", v.stride, "every n-th frame")
+      .add_int("val.max_batches", v.max_batches, "batches per validation pass (0: all)");
+  models::declare_model_options(schema, "model");
+  declare_stages_options(schema, "train");
+  const TrainerOptions t;
+  schema.add_bool("train.augment", true,
+                  "augment training samples (data.augment.*: rotation with the camera, colour)")
+      .add_int("train.seed", static_cast<int64_t>(t.seed),
+                 "seed of the initialisation, sample order and augmentation")
+      .add_string("train.device", t.device, "auto|cpu|cuda|cuda:N")
+      .add_int("train.threads", t.threads, "LibTorch threads (0: all cores)")
+      .add_bool("train.val_at_start", t.val_at_start,
+                "validate the untrained model first (epoch 0 of metrics_epochs.csv)")
+      .add_int("train.val_every", t.val_every,
+               "validation every n epochs of a stage (0: only after its last epoch)")
+      .add_int("train.checkpoint_every", t.checkpoint_every,
+               "a checkpoint every n steps (0: only at epoch ends)")
+      .add_int("train.keep_last", t.keep_last, "step checkpoints kept (besides best.ckpt)")
+      .add_int("train.log_every", t.log_every, "a metrics_steps.csv row every n steps")
+      .add_int("train.max_batches", t.max_batches, "batches per epoch (0: the whole split)")
+      .add_int("train.max_nonfinite_steps", t.nonfinite.max_consecutive,
+               "non-finite steps in a row after which the run stops");
+  return schema;
+}
+
+TrainerOptions trainer_options_from(const core::Config& config) {
+  TrainerOptions o;
+  const int64_t seed = config.get_int("train.seed");
+  if (seed < 0) throw Error("train.seed must be >= 0");
+  o.seed = static_cast<uint64_t>(seed);
+  o.device = config.get_string("train.device");
+  o.threads = config.get_int("train.threads");
+  o.val_at_start = config.get_bool("train.val_at_start");
+  o.val_every = config.get_int("train.val_every");
+  o.checkpoint_every = config.get_int("train.checkpoint_every");
+  o.keep_last = config.get_int("train.keep_last");
+  o.log_every = config.get_int("train.log_every");
+  o.max_batches = config.get_int("train.max_batches");
+  o.nonfinite.max_consecutive = config.get_int("train.max_nonfinite_steps");
+  o.check();
+  return o;
+}
+
+ValidationOptions validation_options_from(const core::Config& config) {
+  ValidationOptions o;
+  o.subjects = config.get_string_list("val.subjects");
+  o.actions = config.get_string_list("val.actions");
+  o.cameras = config.get_string_list("val.cameras");
+  o.stride = config.get_int("val.stride");
+  o.max_batches = config.get_int("val.max_batches");
+  if (o.stride < 1) throw Error("val.stride must be >= 1");
+  if (o.max_batches < 0) throw Error("val.max_batches must be >= 0");
+  return o;
+}
+
+data::DatasetOptions validation_dataset_options(const core::Config& config) {
+  const ValidationOptions validation = validation_options_from(config);
+  data::DatasetOptions options = data::dataset_options_from(config);
+  options.subjects = validation.subjects;
+  options.actions = validation.actions;
+  if (!validation.cameras.empty()) options.cameras = validation.cameras;
+  options.stride = static_cast<int>(validation.stride);
+  return options;
+}
+
+TrainSummary train(const core::Config& config, const std::string& run_dir) {
+  TrainingRun run(config, run_dir, nullptr);
+  return run.run();
+}
+
+TrainSummary resume_training(const std::string& path, bool fall_back,
+                             const std::vector<std::string>& overrides) {
+  LoadedCheckpoint loaded;
+  std::string run_dir;
+  if (fs::is_directory(path)) {
+    run_dir = path;
+    loaded = load_latest_good((fs::path(path) / "checkpoints").string(), fall_back);
+  } else if (fs::is_regular_file(path)) {
+    loaded.path = path;
+    loaded.checkpoint = load_checkpoint(path);
+    run_dir = fs::path(path).parent_path().parent_path().string();
+  } else {
+    throw Error("--resume " + path + ": no such run folder or checkpoint file");
+  }
+  for (const auto& rejected : loaded.rejected) spdlog::warn("skipped {}", rejected);
+  // The config the run was started with, as the checkpoint recorded it.
+  const core::Config config = core::Config::from_yaml_text(
+      run_schema(), loaded.checkpoint.config_yaml, loaded.path + " (saved config)", overrides);
+  TrainingRun run(config, run_dir, &loaded);
+  return run.run();
+}
+
+}  // namespace mvpose::train

@@ -1,0 +1,97 @@
+#pragma once
+
+// train::Trainer: the training loop of Remelli et al. 2020 (§4) from one resolved config. The
+// stages run in order (by default 2D-MPJPE, then 3D-MPJPE through DLT-SII), each with a fresh
+// optimiser and its schedule; a validation pass every `train.val_every` epochs keeps the best
+// checkpoint by 3D-MPJPE. Everything goes into one run folder (run_folder.h).
+//
+// Resuming: a checkpoint holds the model, the optimiser, the scheduler, the stage, epoch and
+// batch within the epoch, the step, the RNG states and running totals; the loader rebuilds any
+// batch from (seed, epoch, position), so a run resumed from a checkpoint takes exactly the steps
+// the uninterrupted run would have taken (on CPU, with the same thread count).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "data/dataset.h"
+#include "train/nonfinite_guard.h"
+
+namespace mvpose::train {
+
+struct TrainerOptions {
+  /// Seed of the weights' initialisation, the sample order and the augmentation.
+  uint64_t seed = 0;
+  /// auto|cpu|cuda|cuda:N.
+  std::string device = "auto";
+  /// LibTorch threads (0: all cores).
+  int64_t threads = 0;
+  /// Validate the untrained model before the first step (logged as epoch 0).
+  bool val_at_start = true;
+  /// A validation pass every this many epochs of a stage (and always after a stage's last epoch);
+  /// 0: only after each stage's last epoch.
+  int64_t val_every = 1;
+  /// A checkpoint every this many steps (0: only at epoch ends, which always get one).
+  int64_t checkpoint_every = 0;
+  /// Step checkpoints kept (best.ckpt is kept apart).
+  int64_t keep_last = 3;
+  /// A row of metrics_steps.csv every this many steps.
+  int64_t log_every = 10;
+  /// Batches per epoch (0: the whole training split), for short runs.
+  int64_t max_batches = 0;
+  NonFiniteGuardOptions nonfinite;
+
+  void check() const;
+};
+
+/// Where validation samples come from: the training dataset's settings with these replaced.
+struct ValidationOptions {
+  /// Subjects of the validation split; empty: no validation pass.
+  std::vector<std::string> subjects;
+  /// Actions (or action-trials); empty: all.
+  std::vector<std::string> actions;
+  /// Cameras; empty: the training cameras.
+  std::vector<std::string> cameras;
+  /// Every stride-th frame.
+  int64_t stride = 1;
+  /// Batches per validation pass (0: all).
+  int64_t max_batches = 0;
+};
+
+/// The whole schema of a training run: data.*, val.*, model.*, train.* (stages and trainer).
+core::Schema run_schema();
+
+TrainerOptions trainer_options_from(const core::Config& config);
+ValidationOptions validation_options_from(const core::Config& config);
+/// The dataset options of the validation split (data.* with val.* applied).
+data::DatasetOptions validation_dataset_options(const core::Config& config);
+
+/// What a finished run reports; also written to summary.json in the run folder (a folder without
+/// it holds an unfinished run).
+struct TrainSummary {
+  /// Steps taken since the run began (skipped ones included).
+  int64_t steps = 0;
+  /// Steps skipped for non-finite loss or gradients.
+  int64_t skipped_steps = 0;
+  /// 3D-MPJPE (mm) of the last validation pass and the best one; NaN without validation.
+  double last_val_mpjpe = 0.0;
+  double best_val_mpjpe = 0.0;
+  /// The last checkpoint written and best.ckpt (empty when no validation ran).
+  std::string last_checkpoint;
+  std::string best_checkpoint;
+  double seconds = 0.0;
+};
+
+/// Starts a new run in `run_dir` (which must not hold one) from a resolved run_schema() config.
+TrainSummary train(const core::Config& config, const std::string& run_dir);
+
+/// Continues a run from `path`: a run folder (its newest loadable checkpoint) or a checkpoint
+/// file in a run folder's checkpoints/. With `fall_back`, a corrupt or truncated newest
+/// checkpoint is reported and the previous one used; otherwise it is an error. `overrides`
+/// ("train.threads=2") are applied to the run's saved config: anything but device, threads and
+/// workers changes what the run computes.
+TrainSummary resume_training(const std::string& path, bool fall_back,
+                             const std::vector<std::string>& overrides = {});
+
+}  // namespace mvpose::train

@@ -1,0 +1,30 @@
+#pragma once
+
+// Checkpoints of untrained tiny models on the tiny synthetic dataset (../train/training_fixture.h):
+// what export, predict and eval need is a model file, not a good model.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "../train/test_helpers.h"
+#include "../train/training_fixture.h"
+#include "models/multiview_pose.h"
+#include "train/checkpoint.h"
+
+namespace mvpose::deploy::testing {
+
+using train::testing::fresh_dir;
+using train::testing::tiny_training_config;
+
+/// Writes a checkpoint of a freshly initialised model of `config` (seeded) to `path`.
+inline void write_untrained_checkpoint(const core::Config& config, const std::string& path) {
+  torch::manual_seed(3);
+  models::MultiViewPose model(models::model_options_from(config, "model"));
+  train::Checkpoint checkpoint = train::capture_checkpoint(*model, nullptr);
+  checkpoint.config_yaml = config.to_yaml(false);
+  checkpoint.step = 7;
+  train::save_checkpoint(path, checkpoint);
+}
+
+}  // namespace mvpose::deploy::testing

@@ -1,0 +1,132 @@
+#include "deploy/evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <filesystem>
+
+#include "core/error.h"
+#include "data/dataset.h"
+#include "data/pipeline.h"
+#include "deploy/model_file.h"
+#include "deploy_fixture.h"
+
+namespace mvpose::deploy {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::fresh_dir;
+using testing::tiny_training_config;
+
+// Mean joint distance by plain loops, for comparison with the library's tensor code.
+double mean_distance(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b) {
+  double sum = 0.0;
+  for (int j = 0; j < a.cols(); ++j) sum += (a.col(j) - b.col(j)).norm();
+  return sum / a.cols();
+}
+
+Eigen::Matrix3Xd to_eigen(const torch::Tensor& joints) {  // [J, 3]
+  const auto values = joints.to(torch::kDouble).contiguous();
+  Eigen::Matrix3Xd out(3, values.size(0));
+  for (int64_t j = 0; j < values.size(0); ++j)
+    for (int d = 0; d < 3; ++d) out(d, j) = values[j][d].item<double>();
+  return out;
+}
+
+TEST(Evaluation, TablesHoldTheErrorsOfEachSampleByAction) {
+  const std::string dir = fresh_dir("eval_known");
+  const core::Config config = tiny_training_config();
+  write_untrained_checkpoint(config, dir + "/model.ckpt");
+
+  EvalRequest request;
+  request.model = dir + "/model.ckpt";
+  request.threads = 1;
+  request.device = "cpu";
+  request.progress = false;
+  request.json_out = dir + "/results.json";
+  request.markdown_out = dir + "/results.md";
+  const EvalReport report = evaluate_model(request);
+
+  // Independently: every validation sample through the pipeline and the model, errors by loops.
+  LoadedModel model = load_model(request.model);
+  const auto dataset = data::make_dataset(train::validation_dataset_options(config));
+  const data::Pipeline pipeline(model.pipeline);
+  std::map<std::string, std::vector<double>> absolute, relative;
+  torch::NoGradGuard no_grad;
+  const int root = dataset->joints().root;
+  for (size_t i = 0; i < dataset->size(); ++i) {
+    const data::RawSample raw = dataset->get(i);
+    const data::Batch batch = data::collate({pipeline.process(raw, 0)});
+    const auto out = model.model->forward(batch.images, batch.proj, batch.valid);
+    const Eigen::Matrix3Xd predicted = to_eigen(out.joints_3d[0]);
+    absolute[raw.id.action].push_back(mean_distance(predicted, raw.joints_3d));
+    Eigen::Matrix3Xd p = predicted, t = raw.joints_3d;
+    p.colwise() -= predicted.col(root).eval();
+    t.colwise() -= raw.joints_3d.col(root).eval();
+    relative[raw.id.action].push_back(mean_distance(p, t));
+  }
+  ASSERT_EQ(report.results.samples, static_cast<int64_t>(dataset->size()));
+  ASSERT_EQ(report.results.mpjpe.per_action.size(), absolute.size());
+  for (const auto& [action, errors] : absolute) {
+    double mean = 0.0, mean_relative = 0.0;
+    for (size_t k = 0; k < errors.size(); ++k) {
+      mean += errors[k] / errors.size();
+      mean_relative += relative[action][k] / errors.size();
+    }
+    EXPECT_NEAR(report.results.mpjpe.per_action.at(action).mean, mean, 1e-2 + 1e-5 * mean);
+    EXPECT_NEAR(report.results.mpjpe_root_relative.per_action.at(action).mean, mean_relative,
+                1e-2 + 1e-5 * mean_relative);
+    EXPECT_NE(report.markdown.find(action), std::string::npos);
+  }
+  // The validation subject was not trained on: it is the unseen split, alone.
+  EXPECT_EQ(report.results.mpjpe.per_split.count("unseen"), 1u);
+  EXPECT_TRUE(fs::exists(dir + "/results.json"));
+  EXPECT_TRUE(fs::exists(dir + "/results.md"));
+  fs::remove_all(dir);
+}
+
+std::string error_of(const EvalRequest& request) {
+  try {
+    evaluate_model(request);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(Evaluation, FusionRefusesACameraCountOtherThanItsTrainingRig) {
+  const std::string dir = fresh_dir("eval_cameras");
+  const auto dataset = data::make_dataset(train::validation_dataset_options(tiny_training_config()));
+  const auto cameras = dataset->get(0).id.cameras;
+  ASSERT_EQ(cameras.size(), 3u);
+  const std::vector<std::string> two = {cameras[0], cameras[2]};
+  EvalRequest request;
+  request.threads = 1;
+  request.device = "cpu";
+  request.progress = false;
+
+  write_untrained_checkpoint(tiny_training_config({"model.fusion=fusion"}),
+                             dir + "/fusion.ckpt");
+  request.model = dir + "/fusion.ckpt";
+  request.cameras = two;
+  EXPECT_NE(error_of(request).find("fusion is built for 3 views"), std::string::npos)
+      << error_of(request);
+  // The same count of cameras (here: the training ones in another order) runs.
+  request.cameras = {cameras[2], cameras[0], cameras[1]};
+  EXPECT_EQ(error_of(request), "(no error)");
+
+  // Baseline and canonical fusion that averages views run on two cameras.
+  for (const std::string kind : {"model.fusion=baseline", "model.ftl.combine=mean"}) {
+    write_untrained_checkpoint(tiny_training_config({kind}), dir + "/other.ckpt");
+    request.model = dir + "/other.ckpt";
+    request.cameras = two;
+    EXPECT_EQ(error_of(request), "(no error)") << kind;
+  }
+  request.config.clear();
+  request.cameras = {"no_such_camera", cameras[0], cameras[1]};
+  EXPECT_NE(error_of(request).find("no_such_camera"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace mvpose::deploy

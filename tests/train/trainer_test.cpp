@@ -1,0 +1,203 @@
+#include "train/trainer.h"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "core/config.h"
+#include "core/io.h"
+#include "data/dataset.h"
+#include "data/loader.h"
+#include "deploy/model_file.h"
+#include "train/checkpoint.h"
+#include "train/evaluator.h"
+#include "train/run_folder.h"
+#include "test_helpers.h"
+#include "training_fixture.h"
+
+namespace mvpose::train {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::fresh_dir;
+using testing::run_command;
+using testing::tiny_training_config;
+
+// 3D-MPJPE of a model on the training split, without augmentation.
+double training_split_mpjpe(const core::Config& config, models::MultiViewPose& model) {
+  const auto dataset =
+      std::shared_ptr<const data::Dataset>(data::make_dataset(data::dataset_options_from(config)));
+  data::LoaderOptions loader_options = data::loader_options_from(config);
+  loader_options.shuffle = false;
+  data::Loader loader(dataset, data::Pipeline(data::pipeline_options_from(config)), loader_options);
+  EvaluatorOptions options;
+  options.root = dataset->joints().root;
+  return Evaluator(options).run(model, loader).summarize("m").mpjpe.overall.mean;
+}
+
+std::map<std::string, torch::Tensor> final_weights(const std::string& run) {
+  const auto checkpoints = list_checkpoints(run + "/checkpoints");
+  EXPECT_FALSE(checkpoints.empty()) << run;
+  return load_checkpoint(checkpoints.back()).model;
+}
+
+void expect_same_weights(const std::map<std::string, torch::Tensor>& a,
+                         const std::map<std::string, torch::Tensor>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [name, tensor] : a) {
+    ASSERT_TRUE(b.count(name)) << name;
+    EXPECT_TRUE(torch::equal(tensor, b.at(name))) << name;
+  }
+}
+
+// The epoch rows without the wall-clock column (the last one).
+std::vector<std::string> epoch_rows(const std::string& run) {
+  std::vector<std::string> rows;
+  std::istringstream in(testing::read_text(run + "/metrics_epochs.csv"));
+  for (std::string line; std::getline(in, line);) rows.push_back(line.substr(0, line.rfind(',')));
+  return rows;
+}
+
+TEST(Trainer, LossFallsAndATinyModelOverfitsItsTrainingSet) {
+  const std::string run = fresh_dir("overfit");
+  fs::remove_all(run);
+  const core::Config config = tiny_training_config(
+      {"train.stage1.epochs=12", "train.stage2.epochs=8", "train.val_every=0"});
+  torch::manual_seed(0);
+  models::MultiViewPose untrained(models::model_options_from(config, "model"));
+  const double before = training_split_mpjpe(config, untrained);
+
+  const TrainSummary summary = train(config, run);
+  EXPECT_EQ(summary.steps, 20 * 4);
+  EXPECT_EQ(summary.skipped_steps, 0);
+  const auto trained = deploy::load_model(summary.last_checkpoint);
+  auto model = trained.model;
+  const double after = training_split_mpjpe(config, model);
+  EXPECT_LT(after, before / 3.0) << "untrained " << before << " mm, trained " << after << " mm";
+
+  // Each stage's training loss falls from its first epoch to its last.
+  const auto rows = epoch_rows(run);
+  ASSERT_EQ(rows.size(), 22u);  // header, the untrained validation (epoch 0), 20 epochs
+  auto train_loss = [&](size_t row) {
+    std::vector<std::string> fields;
+    std::stringstream in(rows[row]);
+    for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
+    return std::stod(fields[3]);
+  };
+  EXPECT_LT(train_loss(13), 0.5 * train_loss(2));
+  EXPECT_LT(train_loss(21), train_loss(14));
+  // The validation pass ran after each stage and best.ckpt holds one of them.
+  EXPECT_TRUE(std::isfinite(summary.best_val_mpjpe));
+  EXPECT_TRUE(fs::exists(run + "/checkpoints/best.ckpt"));
+  fs::remove_all(run);
+}
+
+class TrainCommand : public ::testing::Test {
+ protected:
+  static std::string cli() { return MVPOSE_CLI_PATH; }
+  // The tiny run's config as a file, with checkpoints every 2 steps.
+  static std::string config_file(const std::string& dir) {
+    const std::string path = dir + "/tiny.yaml";
+    tiny_training_config({"train.checkpoint_every=2", "train.keep_last=2"}).save(path);
+    return path;
+  }
+};
+
+TEST_F(TrainCommand, AKilledRunResumesToTheSameWeightsAsAnUninterruptedOne) {
+  const std::string dir = fresh_dir("resume");
+  const std::string config = config_file(dir);
+  const auto whole = run_command(cli() + " train --config " + config + " --out " + dir + "/whole");
+  ASSERT_EQ(whole.status, 0) << whole.output;
+
+  // The same run, killed with SIGKILL once a mid-epoch checkpoint exists.
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const std::string out = dir + "/killed";
+    ::freopen("/dev/null", "w", stderr);
+    ::execl(MVPOSE_CLI_PATH, MVPOSE_CLI_PATH, "train", "--config", config.c_str(), "--out",
+            out.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  const std::string killed = dir + "/killed";
+  bool checkpoint_seen = false;
+  for (int i = 0; i < 60000 && !checkpoint_seen; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    checkpoint_seen = fs::exists(killed + "/checkpoints") &&
+                      !list_checkpoints(killed + "/checkpoints").empty();
+  }
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  ASSERT_TRUE(checkpoint_seen);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
+  const auto steps_before = list_checkpoints(killed + "/checkpoints");
+  ASSERT_FALSE(steps_before.empty());
+  EXPECT_NE(steps_before.back(), list_checkpoints(dir + "/whole/checkpoints").back());
+
+  const auto resumed = run_command(cli() + " train --resume " + killed);
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  expect_same_weights(final_weights(dir + "/whole"), final_weights(killed));
+  EXPECT_EQ(epoch_rows(dir + "/whole"), epoch_rows(killed));
+  fs::remove_all(dir);
+}
+
+TEST_F(TrainCommand, ACorruptCheckpointIsReportedAndThePreviousOneUsedWhenAsked) {
+  const std::string dir = fresh_dir("corrupt");
+  const std::string config = config_file(dir);
+  const std::string run = dir + "/run";
+  const auto first = run_command(cli() + " train --config " + config + " --out " + run +
+                                 " train.stage2.epochs=0");
+  ASSERT_EQ(first.status, 0) << first.output;
+  const auto checkpoints = list_checkpoints(run + "/checkpoints");
+  ASSERT_GE(checkpoints.size(), 2u);
+  // Truncate the newest checkpoint.
+  fs::resize_file(checkpoints.back(), fs::file_size(checkpoints.back()) / 2);
+
+  const auto refused = run_command(cli() + " train --resume " + run);
+  EXPECT_NE(refused.status, 0);
+  EXPECT_NE(refused.output.find(fs::path(checkpoints.back()).filename().string()),
+            std::string::npos)
+      << refused.output;
+  EXPECT_NE(refused.output.find("truncated"), std::string::npos) << refused.output;
+
+  const auto fell_back = run_command(cli() + " train --resume " + run + " --fall-back");
+  EXPECT_EQ(fell_back.status, 0) << fell_back.output;
+  EXPECT_NE(fell_back.output.find(checkpoints[checkpoints.size() - 2]), std::string::npos)
+      << fell_back.output;
+  fs::remove_all(dir);
+}
+
+TEST_F(TrainCommand, BadArgumentsAndConfigsExitNonZeroWithAMessage) {
+  const std::string dir = fresh_dir("bad");
+  const std::string config = config_file(dir);
+  struct Case {
+    std::string arguments;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {"train --config " + config, "--out"},
+      {"train --config " + dir + "/missing.yaml --out " + dir + "/r", "missing.yaml"},
+      {"train --config " + config + " --out " + dir + "/r train.stage1.epoch=3", "epochs"},
+      {"train --config " + config + " --out " + dir + "/r train.seed=-1", "train.seed"},
+      {"train --config " + config + " --out " + dir + "/r data.root=" + dir + "/nowhere",
+       "nowhere"},
+      {"train --resume " + dir + "/no_run", "no_run"},
+      {"train --resume " + dir + " --config " + config, "--resume"},
+  };
+  for (const auto& c : cases) {
+    const auto result = run_command(cli() + " " + c.arguments);
+    EXPECT_NE(result.status, 0) << c.arguments;
+    EXPECT_NE(result.output.find(c.message), std::string::npos)
+        << c.arguments << "\n" << result.output;
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace mvpose::train

@@ -1,0 +1,71 @@
+#pragma once
+
+// A tiny synthetic dataset, generated once per test process, and a tiny training run on it:
+// ResNet-18 at 64 px, three cameras of 160x120, 16 training and 4 validation samples, so a whole
+// two-stage run takes seconds on one core.
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "synth/generator.h"
+#include "train/trainer.h"
+
+namespace mvpose::train::testing {
+
+inline const std::string& tiny_dataset_root() {
+  static const std::string root = [] {
+    const auto dir = std::filesystem::temp_directory_path() /
+                     ("mvpose_tiny_training_data_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir);
+    core::Schema schema;
+    synth::declare_synth_options(schema);
+    const core::Config config = core::Config::resolve(
+        schema, "",
+        {"threads=1", "data.train_subjects=[A]", "data.test_subjects=[B]",
+         "data.actions=[walking, crouching]", "data.trials=1", "data.frames=8",
+         "data.test_frame_step=2", "rig.preset=random", "rig.width=160", "rig.height=120",
+         "rig.min_focal=150", "rig.max_focal=200", "rig.min_cameras=3", "rig.max_cameras=3"});
+    synth::generate_dataset(synth::synth_options_from(config), dir.string());
+    static const std::string removed_at_exit = dir.string();
+    std::atexit([] { std::filesystem::remove_all(removed_at_exit); });
+    return dir.string();
+  }();
+  return root;
+}
+
+/// The tiny run's config; `extra` overrides come last.
+inline core::Config tiny_training_config(const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> overrides = {
+      "data.root=" + tiny_dataset_root(),
+      "data.subjects=[A]",
+      "val.subjects=[B]",
+      "data.input_size=64",
+      "data.batch_size=4",
+      "data.workers=1",
+      "data.prefetch=2",
+      "model.input_size=64",
+      "model.backbone.depth=18",
+      "model.backbone.width=16",
+      "model.views=3",
+      "model.channels=48",
+      "model.decoder.channels=32",
+      "train.device=cpu",
+      "train.threads=1",
+      "train.log_every=1",
+      "train.stage1.epochs=3",
+      "train.stage1.optim.algorithm=adam",
+      "train.stage1.optim.lr=1e-3",
+      "train.stage2.epochs=2",
+      "train.stage2.optim.algorithm=adam",
+      "train.stage2.optim.lr=5e-4",
+  };
+  overrides.insert(overrides.end(), extra.begin(), extra.end());
+  return core::Config::resolve(run_schema(), "", overrides);
+}
+
+}  // namespace mvpose::train::testing
