@@ -128,19 +128,35 @@ H36mDataset::H36mDataset(const DatasetOptions& options)
     if (frame_idx_[f] % options.stride != 0) continue;
     if (options.drop_damaged && is_damaged(subject_names_[s], action_names_[a])) continue;
     rows_.push_back(f);
-    if (!rigs_.count(s)) {
-      const std::string rig_path = labels_dir_ + "/cameras/" + subject_names_[s] + ".yaml";
-      if (!fs::exists(rig_path))
-        throw Error(rig_path + ": missing camera file of subject " + subject_names_[s]);
-      geometry::Rig rig = geometry::read_rig_yaml(rig_path);
-      try {
-        for (const auto& name : selected_cameras) rig.index_of(name);
-      } catch (const Error& e) {
-        throw Error(rig_path + ": " + e.what());
-      }
-      rigs_.emplace(s, std::move(rig));
-    }
+    if (!sequence_rig_.count({s, a}))
+      sequence_rig_.emplace(std::pair{s, a}, load_rig(s, a, selected_cameras));
   }
+}
+
+size_t H36mDataset::load_rig(int subject, int action,
+                             const std::vector<std::string>& selected_cameras) {
+  // A sequence's own rig file overrides its subject's; both are read once.
+  const std::string& name = subject_names_[subject];
+  const std::string sequence_path = sequence_rig_path(options_.root, name, action_names_[action]);
+  const bool own = fs::exists(sequence_path);
+  if (!own && subject_rig_.count(subject)) return subject_rig_.at(subject);
+  const std::string path = own ? sequence_path : subject_rig_path(options_.root, name);
+  if (!fs::exists(path))
+    throw Error(path + ": missing camera file of subject " + name + " (and no " + sequence_path +
+                ")");
+  geometry::Rig rig = geometry::read_rig_yaml(path);
+  try {
+    for (const auto& camera : selected_cameras) rig.index_of(camera);
+  } catch (const Error& e) {
+    // Every sample needs the same views: a rig lists every selected camera, and a camera that
+    // is not in use in a sequence keeps its entry with all-zero bboxes.
+    throw Error(path + ": " + e.what() +
+                " (every rig file must list every camera of meta.yaml's camera_names; mark a "
+                "view missing with an all-zero bbox)");
+  }
+  rigs_.push_back(std::move(rig));
+  if (!own) subject_rig_[subject] = rigs_.size() - 1;
+  return rigs_.size() - 1;
 }
 
 RawSample H36mDataset::get(size_t index) const {
@@ -159,7 +175,7 @@ RawSample H36mDataset::get(size_t index) const {
     throw Error(labels_dir_ + "/joints_3d.npy: row " + std::to_string(f) + " (" +
                 sample.id.to_string() + ") has non-finite joints");
 
-  const geometry::Rig& rig = rigs_.at(subject_idx_[f]);
+  const geometry::Rig& rig = rigs_[sequence_rig_.at({subject_idx_[f], action_idx_[f]})];
   for (const int c : camera_columns_) {
     const std::string& camera_name = camera_names_[c];
     RawView view;

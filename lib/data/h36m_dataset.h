@@ -1,10 +1,13 @@
 #pragma once
 
 // Human3.6M in mvpose's plain label format (data/README.md; scripts/h36m/convert_labels.py makes
-// it from learnable-triangulation's labels) with the processed/ image tree of that tool.
+// it from learnable-triangulation's labels) with the processed/ image tree of that tool. The
+// format's optional per-sequence rig files (labels/cameras/<subject>/<action>-<trial>.yaml, as
+// `mvpose synth` writes with rig.per_sequence) override the subject's rig for that sequence.
 
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "data/dataset.h"
@@ -27,12 +30,18 @@ class H36mDataset : public Dataset {
   size_t row(size_t index) const { return rows_.at(index); }
 
  private:
+  // Reads the rig of sequence (subject, action): its own rig file when present, else its
+  // subject's; returns its index in rigs_.
+  size_t load_rig(int subject, int action, const std::vector<std::string>& selected_cameras);
+
   DatasetOptions options_;
   std::string labels_dir_;
   const JointSet* joint_set_ = nullptr;
   std::vector<std::string> subject_names_, camera_names_, action_names_;
-  std::map<int, geometry::Rig> rigs_;  // by subject index
-  std::vector<int> camera_columns_;    // selected cameras, as columns of bboxes.npy
+  std::vector<geometry::Rig> rigs_;
+  std::map<int, size_t> subject_rig_;                   // subject index -> rigs_ index
+  std::map<std::pair<int, int>, size_t> sequence_rig_;  // (subject, action) -> rigs_ index
+  std::vector<int> camera_columns_;  // selected cameras, as columns of bboxes.npy
   std::vector<int32_t> subject_idx_, action_idx_, frame_idx_;
   std::vector<float> joints_3d_;  // [F, J, 3]
   std::vector<int32_t> bboxes_;   // [F, C, 4]

@@ -38,16 +38,35 @@ void write_plain_labels(const std::string& root, const PlainLabels& labels) {
   core::write_file_atomic(dir + "/meta.yaml",
                           [&](std::ostream& out) { out << meta.c_str() << "\n"; });
 
-  for (const auto& subject : labels.subject_names) {
-    const auto it = labels.rigs.find(subject);
-    if (it == labels.rigs.end()) throw Error("write_plain_labels: no cameras for " + subject);
-    geometry::write_rig_yaml(it->second, dir + "/cameras/" + subject + ".yaml");
+  for (int64_t f = 0; f < frames; ++f) {
+    const int32_t s = labels.subject_idx[f], a = labels.action_idx[f];
+    if (s < 0 || s >= static_cast<int32_t>(labels.subject_names.size()) || a < 0 ||
+        a >= static_cast<int32_t>(labels.action_names.size()))
+      throw Error("write_plain_labels: row " + std::to_string(f) +
+                  " has a subject or action index outside the name lists");
+    const std::string& subject = labels.subject_names[s];
+    if (!labels.rigs.count(subject) &&
+        !labels.sequence_rigs.count({subject, labels.action_names[a]}))
+      throw Error("write_plain_labels: no cameras for " + subject + "/" + labels.action_names[a]);
   }
+  for (const auto& [subject, rig] : labels.rigs)
+    geometry::write_rig_yaml(rig, subject_rig_path(root, subject));
+  for (const auto& [sequence, rig] : labels.sequence_rigs)
+    geometry::write_rig_yaml(rig, sequence_rig_path(root, sequence.first, sequence.second));
   core::write_npy(dir + "/subject_idx.npy", core::make_npy(labels.subject_idx, {frames}));
   core::write_npy(dir + "/action_idx.npy", core::make_npy(labels.action_idx, {frames}));
   core::write_npy(dir + "/frame_idx.npy", core::make_npy(labels.frame_idx, {frames}));
   core::write_npy(dir + "/joints_3d.npy", core::make_npy(labels.joints_3d, {frames, joints, 3}));
   core::write_npy(dir + "/bboxes.npy", core::make_npy(labels.bboxes, {frames, cameras, 4}));
+}
+
+std::string subject_rig_path(const std::string& root, const std::string& subject) {
+  return root + "/labels/cameras/" + subject + ".yaml";
+}
+
+std::string sequence_rig_path(const std::string& root, const std::string& subject,
+                              const std::string& action) {
+  return root + "/labels/cameras/" + subject + "/" + action + ".yaml";
 }
 
 std::string plain_image_path(const std::string& root, const std::string& subject,

@@ -6,7 +6,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <mutex>
@@ -17,6 +16,7 @@
 #include "core/io.h"
 #include "core/logging.h"
 #include "core/npy.h"
+#include "data/plain_format.h"
 #include "synth/mocap.h"
 
 namespace mvpose::synth {
@@ -36,13 +36,18 @@ struct ActionSpec {
   int clip = -1;
 };
 
+// A rig and how many of its cameras are in use (the views of the others are marked missing).
+struct Studio {
+  geometry::Rig rig;
+  int active_cameras = 0;
+};
+
 struct Subject {
   std::string name;
   bool test = false;
   BodyShape shape;
   Appearance appearance;
-  geometry::Rig rig;
-  int active_cameras = 0;
+  Studio studio;
 };
 
 // Labels of one sequence, in frame order.
@@ -59,23 +64,30 @@ const std::vector<std::string>& h36m_subjects() {
   return names;
 }
 
-geometry::Rig subject_rig(const RigOptions& options, const std::string& name, int index,
-                          uint64_t seed, int* active) {
+Studio subject_studio(const RigOptions& options, const std::string& name, int index,
+                      uint64_t seed) {
+  Studio studio;
   if (options.preset == "h36m") {
-    *active = 4;
-    if (!fs::exists(options.h36m_calibration)) return h36m_builtin_rig();
+    studio.active_cameras = 4;
+    if (!fs::exists(options.h36m_calibration)) {
+      studio.rig = h36m_builtin_rig();
+      return studio;
+    }
     const auto& real = h36m_subjects();
     static const std::set<std::string> known = {"S1", "S2", "S3", "S4",  "S5", "S6",
                                                 "S7", "S8", "S9", "S10", "S11"};
     const std::string subject = known.count(name) ? name : real[index % real.size()];
-    return h36m_rig_from_file(options.h36m_calibration, subject);
+    studio.rig = h36m_rig_from_file(options.h36m_calibration, subject);
+    return studio;
   }
   if (options.preset == "totalcapture") {
-    *active = 8;
-    return totalcapture_rig();
+    studio.active_cameras = 8;
+    studio.rig = totalcapture_rig();
+    return studio;
   }
   Random rng = Random::keyed(seed, {3, static_cast<uint64_t>(index)});
-  return random_rig(options, rng, active);
+  studio.rig = random_rig(options, rng, &studio.active_cameras);
+  return studio;
 }
 
 // tlbr box of the projected joints plus a margin, clipped to the image; all zero when the body
@@ -96,13 +108,6 @@ std::array<int32_t, 4> joint_bbox(const geometry::Camera& camera, const Joints& 
   if (right - left < 2.0 || bottom - top < 2.0) return {0, 0, 0, 0};
   return {static_cast<int32_t>(std::floor(top)), static_cast<int32_t>(std::floor(left)),
           static_cast<int32_t>(std::ceil(bottom)), static_cast<int32_t>(std::ceil(right))};
-}
-
-std::string image_path(const std::string& root, const std::string& subject,
-                       const std::string& action, const std::string& camera, int frame) {
-  char file[32];
-  std::snprintf(file, sizeof(file), "img_%06d.jpg", frame + 1);
-  return root + "/processed/" + subject + "/" + action + "/imageSequence/" + camera + "/" + file;
 }
 
 void write_meta(const std::string& path, const SynthOptions& options,
@@ -261,12 +266,11 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
                                   options.motion.scale_sd, options.motion.bone_sd);
       s.appearance = random_appearance(Random::keyed(options.seed, {2, index}).next(),
                                        options.render.left_right_contrast);
-      s.rig =
-          subject_rig(options.rig, name, static_cast<int>(index), options.seed, &s.active_cameras);
+      s.studio = subject_studio(options.rig, name, static_cast<int>(index), options.seed);
       subjects.push_back(s);
     }
   std::vector<std::string> camera_names;
-  for (const auto& camera : subjects[0].rig.cameras) camera_names.push_back(camera.name);
+  for (const auto& camera : subjects[0].studio.rig.cameras) camera_names.push_back(camera.name);
   const int cameras = static_cast<int>(camera_names.size());
   const LimbColourMode colour_mode = parse_limb_colour_mode(options.render.limb_colour);
 
@@ -274,15 +278,26 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
   fs::remove_all(temp);
   core::make_directories(temp + "/labels/cameras");
 
+  // One job per sequence, with the studio it is filmed in: its subject's, or with
+  // rig.per_sequence a random rig of its own (same camera names and count, so every sample of
+  // the dataset has the same views).
   struct Job {
     int subject, spec, trial;
+    Studio studio;
   };
   std::vector<Job> jobs;
   int64_t total_views = 0;
   for (int s = 0; s < static_cast<int>(subjects.size()); ++s)
     for (int a = 0; a < static_cast<int>(specs.size()); ++a)
       for (int k = 0; k < options.trials; ++k) {
-        jobs.push_back({s, a, k});
+        Studio studio = subjects[s].studio;
+        if (options.rig.per_sequence) {
+          Random rng = Random::keyed(
+              options.seed,
+              {8, static_cast<uint64_t>(s), static_cast<uint64_t>(a), static_cast<uint64_t>(k)});
+          studio.rig = random_rig(options.rig, rng, &studio.active_cameras);
+        }
+        jobs.push_back({s, a, k, std::move(studio)});
         const int step = subjects[s].test ? options.test_frame_step : options.train_frame_step;
         total_views += static_cast<int64_t>((options.frames + step - 1) / step);
       }
@@ -297,6 +312,7 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
   const auto run_job = [&](size_t j) {
     const Job& job = jobs[j];
     const Subject& subject = subjects[job.subject];
+    const Studio& studio = job.studio;
     const ActionSpec& spec = specs[job.spec];
     const std::string action = action_names[job.spec * options.trials + job.trial];
     const auto keys = [&](uint64_t kind) {
@@ -317,18 +333,19 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
     }
     motion = place_in_volume(std::move(motion), facing, subject.shape.ankle_height, stage, rng);
     Random scene_rng = keys(5);
-    const auto occluders = random_occluders(subject.rig, subject.active_cameras,
+    const auto occluders = random_occluders(studio.rig, studio.active_cameras,
                                             options.render.occluders, stage, scene_rng);
     std::vector<cv::Mat> backgrounds(cameras);
     if (options.images)
-      for (int c = 0; c < subject.active_cameras; ++c) {
+      for (int c = 0; c < studio.active_cameras; ++c) {
         Random bg_rng = Random::keyed(
             options.seed, {6, static_cast<uint64_t>(job.subject), static_cast<uint64_t>(job.spec),
                            static_cast<uint64_t>(job.trial), static_cast<uint64_t>(c)});
-        backgrounds[c] = render_background(subject.rig.cameras[c], options.render, bg_rng);
-        core::make_directories(fs::path(image_path(temp, subject.name, action, camera_names[c], 0))
-                                   .parent_path()
-                                   .string());
+        backgrounds[c] = render_background(studio.rig.cameras[c], options.render, bg_rng);
+        core::make_directories(
+            fs::path(data::plain_image_path(temp, subject.name, action, camera_names[c], 0))
+                .parent_path()
+                .string());
       }
     SequenceLabels& labels = results[j];
     const int step = subject.test ? options.test_frame_step : options.train_frame_step;
@@ -337,12 +354,12 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
       for (const auto& p : motion[f])
         for (int a = 0; a < 3; ++a) labels.joints.push_back(static_cast<float>(p[a]));
       for (int c = 0; c < cameras; ++c) {
-        const auto& camera = subject.rig.cameras[c];
+        const auto& camera = studio.rig.cameras[c];
         std::array<int32_t, 4> box{0, 0, 0, 0};
-        if (c < subject.active_cameras) box = joint_bbox(camera, motion[f], options.bbox_margin);
+        if (c < studio.active_cameras) box = joint_bbox(camera, motion[f], options.bbox_margin);
         labels.bboxes.insert(labels.bboxes.end(), box.begin(), box.end());
         std::array<bool, joint::kCount> visible{};
-        if (c < subject.active_cameras && options.images) {
+        if (c < studio.active_cameras && options.images) {
           Random view_rng = Random::keyed(
               options.seed, {7, static_cast<uint64_t>(job.subject), static_cast<uint64_t>(job.spec),
                              static_cast<uint64_t>(job.trial), static_cast<uint64_t>(f),
@@ -352,11 +369,12 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
                           occluders, options.render, view_rng);
           visible = view.visible;
           const auto bytes = encode_jpeg(view.image, options.render.jpeg_quality);
-          core::write_file_atomic(image_path(temp, subject.name, action, camera_names[c], f),
-                                  [&](std::ostream& out) {
-                                    out.write(reinterpret_cast<const char*>(bytes.data()),
-                                              static_cast<std::streamsize>(bytes.size()));
-                                  });
+          core::write_file_atomic(
+              data::plain_image_path(temp, subject.name, action, camera_names[c], f),
+              [&](std::ostream& out) {
+                out.write(reinterpret_cast<const char*>(bytes.data()),
+                          static_cast<std::streamsize>(bytes.size()));
+              });
           ++labels.images;
           Eigen::Matrix3Xd world(3, joint::kCount);
           for (int k = 0; k < joint::kCount; ++k) world.col(k) = motion[f][k];
@@ -427,8 +445,16 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
     core::write_npy(labels + "bboxes.npy", core::make_npy(bboxes, {rows, cameras, 4}));
     core::write_npy(labels + "joints_visible.npy",
                     make_u8(visible, {rows, cameras, joint::kCount}));
-    for (const auto& s : subjects)
-      geometry::write_rig_yaml(s.rig, labels + "cameras/" + s.name + ".yaml");
+    if (options.rig.per_sequence) {
+      for (const auto& job : jobs)
+        geometry::write_rig_yaml(
+            job.studio.rig,
+            data::sequence_rig_path(temp, subjects[job.subject].name,
+                                    action_names[job.spec * options.trials + job.trial]));
+    } else {
+      for (const auto& s : subjects)
+        geometry::write_rig_yaml(s.studio.rig, data::subject_rig_path(temp, s.name));
+    }
     write_meta(labels + "meta.yaml", options, subjects, camera_names, action_names, settings_yaml);
     fs::rename(temp, out_dir);
     summary.frames = rows;

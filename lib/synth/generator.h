@@ -1,7 +1,8 @@
 #pragma once
 
-// `mvpose synth`: writes a multi-view human dataset in mvpose's plain format (DATASET_FORMAT.md:
-// labels/meta.yaml, labels/cameras/<subject>.yaml, .npy arrays, JPEG image sequences), so that
+// `mvpose synth`: writes a multi-view human dataset in mvpose's plain format (data/README.md:
+// labels/meta.yaml, labels/cameras/<subject>.yaml or, with rig.per_sequence, one rig file per
+// sequence labels/cameras/<subject>/<action>-<trial>.yaml, .npy arrays, JPEG images), so that
 // training and evaluation run end to end with no download. Sequences are generated in parallel;
 // every random draw is keyed by (seed, subject, action, trial, frame, camera), so the output is
 // identical for any thread count.

@@ -23,6 +23,9 @@ Eigen::Vector3d polar(double azimuth_deg, double distance, double height) {
 void RigOptions::validate() const {
   if (preset != "h36m" && preset != "totalcapture" && preset != "random")
     throw Error("rig.preset '" + preset + "' is unknown (h36m|totalcapture|random)");
+  if (per_sequence && preset != "random")
+    throw Error("rig.per_sequence needs rig.preset=random (the " + preset +
+                " preset is one fixed studio)");
   if (min_cameras < 1 || max_cameras < min_cameras)
     throw Error("rig.min_cameras/max_cameras must satisfy 1 <= min <= max");
   if (!(min_height < max_height) || !(0 < min_distance && min_distance < max_distance) ||
@@ -39,8 +42,13 @@ void declare_rig_options(core::Schema& schema, const std::string& prefix) {
   schema.add_string(prefix + ".preset", d.preset, "camera rig", {"h36m", "totalcapture", "random"})
       .add_string(prefix + ".h36m_calibration", d.h36m_calibration,
                   "Human3.6M camera-parameters.json (built-in values when absent)")
-      .add_int(prefix + ".min_cameras", d.min_cameras, "random rig: fewest cameras in use")
-      .add_int(prefix + ".max_cameras", d.max_cameras, "random rig: cameras in the rig file")
+      .add_bool(prefix + ".per_sequence", d.per_sequence,
+                "random rig: a new rig per sequence (labels/cameras/<subject>/<action>.yaml) "
+                "instead of per subject")
+      .add_int(prefix + ".min_cameras", d.min_cameras,
+               "random rig: fewest cameras in use (the others' views are marked missing)")
+      .add_int(prefix + ".max_cameras", d.max_cameras,
+               "random rig: cameras in every rig file (= views of every sample)")
       .add_float(prefix + ".min_height", d.min_height, "random rig: lowest camera (mm)")
       .add_float(prefix + ".max_height", d.max_height, "random rig: highest camera (mm)")
       .add_float(prefix + ".min_distance", d.min_distance, "random rig: nearest camera (mm)")
@@ -57,6 +65,7 @@ RigOptions rig_options_from(const core::Config& config, const std::string& prefi
   RigOptions o;
   o.preset = config.get_string(prefix + ".preset");
   o.h36m_calibration = config.get_string(prefix + ".h36m_calibration");
+  o.per_sequence = config.get_bool(prefix + ".per_sequence");
   o.min_cameras = static_cast<int>(config.get_int(prefix + ".min_cameras"));
   o.max_cameras = static_cast<int>(config.get_int(prefix + ".max_cameras"));
   o.min_height = config.get_float(prefix + ".min_height");

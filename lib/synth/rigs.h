@@ -21,8 +21,12 @@ struct RigOptions {
   std::string h36m_calibration = MVPOSE_SOURCE_DIR
       "/../shared/data/real/h36m-cameras/"
       "camera-parameters.json";
-  /// Random rig: number of cameras drawn in [min_cameras, max_cameras] (views beyond are
-  /// marked missing).
+  /// Random rig: draw a new rig for every sequence (subject, action, trial), written to
+  /// labels/cameras/<subject>/<action>-<trial>.yaml, instead of one rig per subject.
+  bool per_sequence = false;
+  /// Random rig: number of cameras in use drawn in [min_cameras, max_cameras]. Every rig file
+  /// lists max_cameras cameras, so all samples have max_cameras views; views beyond those in use
+  /// are marked missing (all-zero bbox).
   int min_cameras = 3;
   int max_cameras = 6;
   /// Random rig: camera height range (mm).

@@ -210,6 +210,100 @@ TEST_F(H36mLabels, BadInputsAreErrorsNamingTheFile) {
   EXPECT_NE(error_of([&] { H36mDataset{o}; }).find("frame_idx.npy"), std::string::npos);
 }
 
+// A fixture dataset with a second sequence (Walking-1, the same frames) whose own rig file
+// overrides the subject's: cameras 400 mm farther along x and 50 px longer focal lengths.
+class SequenceRigs : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = (fs::temp_directory_path() / ("mvpose_sequence_rigs_" + std::to_string(::getpid())))
+                .string();
+    fs::remove_all(root_);
+    FixtureOptions fixture;
+    fixture.views = 2;
+    fixture.frames = 2;
+    PlainLabels labels = write_fixture_dataset(root_, fixture);
+    labels.action_names.push_back("Walking-1");
+    for (int f = 0; f < 2; ++f) {
+      labels.subject_idx.push_back(0);
+      labels.action_idx.push_back(1);
+      labels.frame_idx.push_back(f);
+    }
+    labels.joints_3d.insert(labels.joints_3d.end(), labels.joints_3d.begin(),
+                            labels.joints_3d.end());
+    labels.bboxes.insert(labels.bboxes.end(), labels.bboxes.begin(), labels.bboxes.end());
+    subject_rig_ = labels.rigs.at("S1");
+    walking_rig_ = subject_rig_;
+    for (auto& camera : walking_rig_.cameras) {
+      camera.t += camera.R * Eigen::Vector3d(-400.0, 0.0, 0.0);  // centre moves by +400 mm in x
+      camera.K(0, 0) += 50.0;
+      camera.K(1, 1) += 50.0;
+    }
+    labels.sequence_rigs[{"S1", "Walking-1"}] = walking_rig_;
+    write_plain_labels(root_, labels);
+  }
+  void TearDown() override { fs::remove_all(root_); }
+  DatasetOptions options() const {
+    DatasetOptions o;
+    o.root = root_;
+    return o;
+  }
+  std::string root_;
+  geometry::Rig subject_rig_, walking_rig_;
+};
+
+TEST_F(SequenceRigs, SequenceRigFileOverridesTheSubjectRig) {
+  EXPECT_TRUE(fs::exists(root_ + "/labels/cameras/S1/Walking-1.yaml"));
+  const H36mDataset dataset(options());
+  ASSERT_EQ(dataset.size(), 4u);
+  for (size_t i = 0; i < dataset.size(); ++i) {
+    const RawSample s = dataset.get(i);
+    const geometry::Rig& expected = s.id.action == "Walking" ? walking_rig_ : subject_rig_;
+    for (int v = 0; v < 2; ++v) {
+      const auto& camera = s.views[v].camera;
+      const auto& want = expected.cameras[v];
+      EXPECT_EQ(camera.name, want.name);
+      EXPECT_NEAR((camera.K - want.K).norm(), 0.0, 1e-9) << s.id.to_string();
+      EXPECT_NEAR((camera.R - want.R).norm(), 0.0, 1e-9) << s.id.to_string();
+      EXPECT_NEAR((camera.t - want.t).norm(), 0.0, 1e-6) << s.id.to_string();
+    }
+  }
+  // The two sequences' centres are the 400 mm apart the rigs were made with.
+  const auto centre = [](const geometry::Camera& c) -> Eigen::Vector3d {
+    return -c.R.transpose() * c.t;
+  };
+  EXPECT_NEAR((centre(dataset.get(2).views[0].camera) - centre(dataset.get(0).views[0].camera)).x(),
+              400.0, 1e-6);
+}
+
+TEST_F(SequenceRigs, MalformedOrIncompleteSequenceRigFileIsAnErrorNamingIt) {
+  const std::string path = root_ + "/labels/cameras/S1/Walking-1.yaml";
+  std::ofstream(path) << "cameras:\n  - name: cam1\n    K: [[1, 2], oops\n";
+  std::string message = error_of([&] { H36mDataset{options()}; });
+  EXPECT_NE(message.find(path), std::string::npos) << message;
+  // Selecting only Directions never reads the broken file.
+  auto o = options();
+  o.actions = {"Directions"};
+  EXPECT_EQ(H36mDataset(o).size(), 2u);
+
+  geometry::Rig one_camera = walking_rig_;
+  one_camera.cameras.pop_back();
+  geometry::write_rig_yaml(one_camera, path);
+  message = error_of([&] { H36mDataset{options()}; });
+  EXPECT_NE(message.find(path + ": unknown camera 'cam2'"), std::string::npos) << message;
+  EXPECT_NE(message.find("every rig file must list every camera"), std::string::npos) << message;
+}
+
+TEST_F(SequenceRigs, SubjectRigIsOptionalWhenEverySequenceHasItsOwn) {
+  const std::string subject = root_ + "/labels/cameras/S1.yaml";
+  fs::remove(subject);
+  auto o = options();
+  o.actions = {"Walking-1"};
+  EXPECT_EQ(H36mDataset(o).size(), 2u);
+  const std::string message = error_of([&] { H36mDataset{options()}; });
+  EXPECT_NE(message.find(subject + ": missing camera file of subject S1"), std::string::npos)
+      << message;
+}
+
 // The content check for the plain format: a generated dataset with dots at the distorted
 // projections of its joints, read by the dataset class and run through the pipeline.
 TEST(H36mDataset, FixtureImagesShowTheirJointsWhereTheSampleSays) {

@@ -11,6 +11,9 @@
 
 #include "core/error.h"
 #include "core/npy.h"
+#include "data/h36m_dataset.h"
+#include "data/pipeline.h"
+#include "data/plain_format.h"
 #include "geometry/camera.h"
 
 namespace mvpose::synth {
@@ -197,6 +200,86 @@ TEST(Generator, BadConfigsAreErrorsNamingTheKey) {
   EXPECT_NE(message({"rig.min_cameras=5"}).find("rig.min_cameras"), std::string::npos);
   EXPECT_NE(message({"motion.source=video"}).find("motion.source"), std::string::npos);
   EXPECT_NE(message({"seed=-1"}).find("seed"), std::string::npos);
+}
+
+// rig.per_sequence: every sequence has its own random rig file, and the dataset loader and the
+// sample pipeline use it (the loader's side of the format is tested in h36m_dataset_test.cpp).
+TEST(Generator, PerSequenceRigsDifferAndKeepLabelsOnTheirImages) {
+  const std::string dir = fresh_dir("per_sequence");
+  generate_dataset(synth_options_from(tiny_config({"rig.per_sequence=true", "data.frames=3",
+                                                   "rig.min_cameras=2", "threads=2"})),
+                   dir);
+  // No subject rig: every sequence has its own.
+  EXPECT_FALSE(fs::exists(data::subject_rig_path(dir, "A")));
+  const auto walking = geometry::read_rig_yaml(data::sequence_rig_path(dir, "A", "Walking-1"));
+  const auto crouching = geometry::read_rig_yaml(data::sequence_rig_path(dir, "A", "Crouching-1"));
+  ASSERT_EQ(walking.cameras.size(), 3u);
+  ASSERT_EQ(crouching.cameras.size(), 3u);
+  for (size_t c = 0; c < 3; ++c) {
+    const auto& a = walking.cameras[c];
+    const auto& b = crouching.cameras[c];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_GT((a.R.transpose() * a.t - b.R.transpose() * b.t).norm(), 100.0) << "camera " << c;
+    EXPECT_NE(a.K(0, 0), b.K(0, 0)) << "camera " << c;
+  }
+
+  data::DatasetOptions dataset_options;
+  dataset_options.root = dir;
+  const data::H36mDataset dataset(dataset_options);
+  ASSERT_EQ(dataset.size(), 2u * 3u + 2u * 1u);
+  data::PipelineOptions pipeline_options;
+  pipeline_options.input_size = 64;
+  const data::Pipeline pipeline(pipeline_options);
+  int views = 0;
+  for (size_t i = 0; i < dataset.size(); ++i) {
+    const data::RawSample raw = dataset.get(i);
+    const auto rig = geometry::read_rig_yaml(data::sequence_rig_path(
+        dir, raw.id.subject, raw.id.action + "-" + std::to_string(raw.id.trial)));
+    const data::Sample sample = pipeline.process(raw, i);
+    const torch::Tensor X = sample.joints_3d.to(torch::kFloat64);
+    for (int v = 0; v < 3; ++v) {
+      // The sample's P (crop pixels) puts the joints on its 2D labels.
+      const torch::Tensor x =
+          torch::matmul(sample.proj[v].to(torch::kFloat64),
+                        torch::cat({X, torch::ones({X.size(0), 1}, torch::kFloat64)}, 1).t());
+      const torch::Tensor uv = (x.slice(0, 0, 2) / x.slice(0, 2, 3)).t();
+      EXPECT_LT((uv - sample.joints_2d[v].to(torch::kFloat64)).norm(2, {1}).max().item<double>(),
+                0.5)
+          << raw.id.to_string() << " view " << v;
+      // The crop camera is a rotated view from the sequence's own camera: a crop pixel's ray,
+      // seen by the camera of the sequence's rig file (with its distortion), lands where that
+      // camera projects the joint.
+      const geometry::Camera& file_camera = rig.cameras[v];
+      const geometry::Camera& crop = sample.cameras[v];
+      const Eigen::Vector3d centre = -crop.R.transpose() * crop.t;
+      EXPECT_LT((centre - (-file_camera.R.transpose() * file_camera.t)).norm(), 1e-6);
+      const Eigen::Matrix2Xd expected = file_camera.project(raw.joints_3d, true);
+      for (int j = 0; j < 17; ++j) {
+        const Eigen::Vector3d ray =
+            crop.R.transpose() * crop.K.inverse() *
+            Eigen::Vector3d(uv[j][0].item<double>(), uv[j][1].item<double>(), 1.0);
+        const Eigen::Vector3d point =
+            centre + ray.normalized() * (raw.joints_3d.col(j) - centre).norm();
+        const Eigen::Matrix2Xd seen = file_camera.project(point, true);
+        EXPECT_LT((seen.col(0) - expected.col(j)).norm(), 0.5)
+            << raw.id.to_string() << " view " << v << " joint " << j;
+      }
+      ++views;
+    }
+  }
+  EXPECT_EQ(views, 8 * 3);
+  fs::remove_all(dir);
+}
+
+TEST(Generator, PerSequenceRigsNeedTheRandomPreset) {
+  try {
+    synth_options_from(tiny_config({"rig.per_sequence=true", "rig.preset=h36m"}));
+    FAIL() << "rig.per_sequence with rig.preset=h36m was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("rig.per_sequence needs rig.preset=random"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Generator, MocapSourceNamesActionsAfterClips) {
