@@ -3,6 +3,10 @@
 
 #include <spdlog/spdlog.h>
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 #include <memory>
 
 #include "command.h"
@@ -26,6 +30,14 @@ void setup_synth(CLI::App& app) {
     if (!resolve_config(schema, *args, &config)) return;
     if (out->empty()) throw Error("synth: --out DIR is required (the dataset folder to create)");
     const auto options = synth::synth_options_from(config);
+#ifdef __GLIBC__
+    // Every rendered view allocates and frees some 20 MB of image buffers. By default glibc maps
+    // buffers that large afresh and returns freed heap tops to the system, so each view pays for
+    // thousands of page faults on zeroed pages (measured: 4x the time of the whole run). Keep
+    // them in the heap and keep the heap.
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
+#endif
     const auto summary = synth::generate_dataset(options, *out, config.to_yaml(false));
     spdlog::info(
         "synth: {} frames, {} images in {:.1f} s -> {} ({:.1f}% of in-image joint views "

@@ -48,7 +48,33 @@ void make_directories(const std::string& dir) {
   if (error) throw Error("cannot create directory " + dir + ": " + error.message());
 }
 
-void write_path_atomic(const std::string& path, const std::function<void(const std::string&)>& write) {
+void write_file_plain(const std::string& path, const void* data, size_t size) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw Error("cannot write " + path + ": " + std::strerror(errno));
+  out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
+  out.close();
+  if (!out) throw Error("error while writing " + path + ": " + std::strerror(errno));
+}
+
+void sync_filesystem(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) throw Error("cannot open " + path + " to flush it to disk: " + std::strerror(errno));
+  const int result = ::syncfs(fd);
+  const int error = errno;
+  ::close(fd);
+  if (result != 0) throw Error("cannot flush " + path + " to disk: " + std::strerror(error));
+}
+
+void rename_durably(const std::string& from, const std::string& to) {
+  std::error_code error;
+  std::filesystem::rename(from, to, error);
+  if (error) throw Error("cannot rename " + from + " to " + to + ": " + error.message());
+  const auto parent = std::filesystem::absolute(to).parent_path();
+  fsync_path(parent.string());
+}
+
+void write_path_atomic(const std::string& path,
+                       const std::function<void(const std::string&)>& write) {
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) make_directories(parent.string());
   const std::string temporary = temporary_path_for(path);
@@ -98,14 +124,17 @@ CsvTable CsvTable::read(const std::string& path, const std::vector<std::string>&
     auto fields = split_csv_line(line);
     if (fields.size() != header.size())
       throw Error(path + ":" + std::to_string(line_number) + ": expected " +
-                  std::to_string(header.size()) + " fields, found " + std::to_string(fields.size()));
+                  std::to_string(header.size()) + " fields, found " +
+                  std::to_string(fields.size()));
     table.rows_.push_back(std::move(fields));
     table.lines_.push_back(line_number);
   }
   return table;
 }
 
-std::string CsvTable::where(size_t row) const { return path_ + ":" + std::to_string(lines_.at(row)); }
+std::string CsvTable::where(size_t row) const {
+  return path_ + ":" + std::to_string(lines_.at(row));
+}
 
 const std::string& CsvTable::text(size_t row, const std::string& column) const {
   auto it = columns_.find(column);

@@ -16,7 +16,20 @@ namespace mvpose::core {
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write);
 
 /// Same, for writers that need a file name (OpenCV, torch::save): `write` gets the temporary path.
-void write_path_atomic(const std::string& path, const std::function<void(const std::string&)>& write);
+void write_path_atomic(const std::string& path,
+                       const std::function<void(const std::string&)>& write);
+
+/// Writes `size` bytes to `path` directly: no temporary file and no fsync. Only for files inside
+/// a folder that is itself built under a temporary name, made durable once with sync_filesystem
+/// and then renamed into place. Throws mvpose::Error naming the file on failure.
+void write_file_plain(const std::string& path, const void* data, size_t size);
+
+/// Flushes everything written to the filesystem that holds `path` to disk (one syncfs instead of
+/// an fsync per file); throws mvpose::Error on failure.
+void sync_filesystem(const std::string& path);
+
+/// Renames `from` to `to` and fsyncs `to`'s parent folder so the rename itself is durable.
+void rename_durably(const std::string& from, const std::string& to);
 
 /// Creates `dir` and its parents; throws mvpose::Error on failure.
 void make_directories(const std::string& dir);

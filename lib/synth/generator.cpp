@@ -369,12 +369,10 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
                           occluders, options.render, view_rng);
           visible = view.visible;
           const auto bytes = encode_jpeg(view.image, options.render.jpeg_quality);
-          core::write_file_atomic(
-              data::plain_image_path(temp, subject.name, action, camera_names[c], f),
-              [&](std::ostream& out) {
-                out.write(reinterpret_cast<const char*>(bytes.data()),
-                          static_cast<std::streamsize>(bytes.size()));
-              });
+          // Plain writes: the whole folder is flushed once and renamed at the end.
+          core::write_file_plain(
+              data::plain_image_path(temp, subject.name, action, camera_names[c], f), bytes.data(),
+              bytes.size());
           ++labels.images;
           Eigen::Matrix3Xd world(3, joint::kCount);
           for (int k = 0; k < joint::kCount; ++k) world.col(k) = motion[f][k];
@@ -456,7 +454,9 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
         geometry::write_rig_yaml(s.studio.rig, data::subject_rig_path(temp, s.name));
     }
     write_meta(labels + "meta.yaml", options, subjects, camera_names, action_names, settings_yaml);
-    fs::rename(temp, out_dir);
+    // Durable before it is visible: one flush of everything written, then the rename.
+    core::sync_filesystem(temp);
+    core::rename_durably(temp, out_dir);
     summary.frames = rows;
     summary.seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -60,9 +60,10 @@ struct SynthSummary {
   double seconds = 0.0;
 };
 
-/// Generates the dataset into a temporary folder beside `out_dir` and renames it to `out_dir`
-/// at the end, so nothing half-written is ever at `out_dir`. Throws mvpose::Error if `out_dir`
-/// exists. `settings_yaml` (the resolved config) is stored in meta.yaml under `generator`.
+/// Generates the dataset into a temporary folder beside `out_dir`, flushes it to disk once and
+/// renames it to `out_dir` at the end, so nothing half-written is ever at `out_dir`. Throws
+/// mvpose::Error if `out_dir` exists. `settings_yaml` (the resolved config) is stored in meta.yaml
+/// under `generator`.
 SynthSummary generate_dataset(const SynthOptions& options, const std::string& out_dir,
                               const std::string& settings_yaml = "");
 
