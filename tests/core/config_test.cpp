@@ -5,10 +5,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include "../test_support.h"
 #include "core/error.h"
 
 namespace mvpose::core {
 namespace {
+
+using mvpose::testing::error_of;
 
 Schema example_schema() {
   Schema schema;
@@ -30,15 +33,6 @@ std::string write_temp(const std::string& name, const std::string& text) {
   return path;
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
 TEST(Config, DefaultsFromSchema) {
   const auto config = Config::resolve(example_schema());
   EXPECT_EQ(config.get_int("train.epochs"), 20);
@@ -48,8 +42,10 @@ TEST(Config, DefaultsFromSchema) {
 }
 
 TEST(Config, FileThenOverridesInThatOrder) {
-  const auto file = write_temp("a.yaml", "train:\n  epochs: 5\n  lr: 0.1\nmodel:\n  fusion: baseline\n");
-  const auto config = Config::resolve(example_schema(), file, {"train.lr=0.5", "data.cameras=[2,4]"});
+  const auto file =
+      write_temp("a.yaml", "train:\n  epochs: 5\n  lr: 0.1\nmodel:\n  fusion: baseline\n");
+  const auto config =
+      Config::resolve(example_schema(), file, {"train.lr=0.5", "data.cameras=[2,4]"});
   EXPECT_EQ(config.get_int("train.epochs"), 5);
   EXPECT_DOUBLE_EQ(config.get_float("train.lr"), 0.5);
   EXPECT_EQ(config.get_string("model.fusion"), "baseline");
@@ -73,26 +69,35 @@ TEST(Config, UnknownKeyNamesFileLineAndNearestKey) {
 }
 
 TEST(Config, WrongTypeIsAnErrorWithTheKeyPath) {
-  const auto message = error_of([&] { Config::resolve(example_schema(), "", {"train.epochs=1.5"}); });
+  const auto message =
+      error_of([&] { Config::resolve(example_schema(), "", {"train.epochs=1.5"}); });
   EXPECT_NE(message.find("train.epochs"), std::string::npos) << message;
   EXPECT_NE(message.find("expects int"), std::string::npos) << message;
-  EXPECT_NE(error_of([&] { Config::resolve(example_schema(), "", {"data.cameras=abc"}); }), "");
-  EXPECT_NE(error_of([&] { Config::resolve(example_schema(), "", {"train.augment=maybe"}); }), "");
+  const auto list = error_of([&] { Config::resolve(example_schema(), "", {"data.cameras=abc"}); });
+  EXPECT_NE(list.find("key 'data.cameras' expects list of int"), std::string::npos) << list;
+  const auto flag =
+      error_of([&] { Config::resolve(example_schema(), "", {"train.augment=maybe"}); });
+  EXPECT_NE(flag.find("key 'train.augment' expects bool"), std::string::npos) << flag;
 }
 
 TEST(Config, ChoicesAreEnforced) {
-  const auto message = error_of([&] { Config::resolve(example_schema(), "", {"model.fusion=late"}); });
+  const auto message =
+      error_of([&] { Config::resolve(example_schema(), "", {"model.fusion=late"}); });
   EXPECT_NE(message.find("baseline|fusion|canonical"), std::string::npos) << message;
 }
 
 TEST(Config, MalformedOverrideAndMissingFile) {
-  EXPECT_NE(error_of([&] { Config::resolve(example_schema(), "", {"train.epochs"}); }), "");
-  EXPECT_NE(error_of([&] { Config::resolve(example_schema(), "/nonexistent/x.yaml"); }).find("not found"),
-            std::string::npos);
+  const auto malformed = error_of([&] { Config::resolve(example_schema(), "", {"train.epochs"}); });
+  EXPECT_NE(malformed.find("override 'train.epochs': expected key.sub=value"), std::string::npos)
+      << malformed;
+  EXPECT_NE(
+      error_of([&] { Config::resolve(example_schema(), "/nonexistent/x.yaml"); }).find("not found"),
+      std::string::npos);
 }
 
 TEST(Config, PrintedConfigResolvesToTheSameValues) {
-  const auto config = Config::resolve(example_schema(), "", {"train.epochs=3", "data.mean=[0.1,0.2,0.3]"});
+  const auto config =
+      Config::resolve(example_schema(), "", {"train.epochs=3", "data.mean=[0.1,0.2,0.3]"});
   const auto path = write_temp("printed.yaml", config.to_yaml());
   const auto again = Config::resolve(example_schema(), path);
   EXPECT_EQ(again.get_int("train.epochs"), 3);

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "../test_support.h"
 #include "core/error.h"
 #include "core/npy.h"
 #include "data/fixture.h"
@@ -18,6 +19,8 @@
 
 namespace mvpose::data {
 namespace {
+
+using mvpose::testing::error_of;
 
 namespace fs = std::filesystem;
 
@@ -84,15 +87,6 @@ class H36mLabels : public ::testing::Test {
   static std::string root_;
 };
 std::string H36mLabels::root_;
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 TEST_F(H36mLabels, ConverterOutputReadsBackTheSameValues) {
   auto o = options();

@@ -13,6 +13,7 @@
 #include <opencv2/videoio.hpp>
 #include <sstream>
 
+#include "../test_support.h"
 #include "core/error.h"
 #include "data/fixture.h"
 #include "data/pipeline.h"
@@ -20,6 +21,8 @@
 
 namespace mvpose::data {
 namespace {
+
+using mvpose::testing::error_of;
 
 namespace fs = std::filesystem;
 
@@ -32,15 +35,6 @@ const std::vector<std::string> kVicon21 = {
 // Joint j of frame f in inches: spread over a person-sized volume, distinct per frame.
 Eigen::Vector3d inches(int f, int j) {
   return {-12.0 + 1.1 * j + 0.5 * f, 9.0 * std::sin(0.7 * j + f), 4.0 + 3.0 * j};
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 class TotalCaptureFiles : public ::testing::Test {

@@ -6,23 +6,17 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "../test_support.h"
 #include "core/error.h"
 
 namespace mvpose::data {
 namespace {
 
+using mvpose::testing::error_of;
+
 namespace fs = std::filesystem;
 
 const std::array<double, 3> kMean{0.485, 0.456, 0.406}, kStd{0.229, 0.224, 0.225};
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 TEST(Normalisation, IsImageNetsInRgbOrder) {
   const cv::Mat blue(4, 5, CV_8UC3, cv::Scalar(255, 0, 0));  // BGR

@@ -6,12 +6,14 @@
 #include <functional>
 #include <limits>
 
+#include "../test_support.h"
 #include "core/error.h"
 #include "test_cameras.h"
 
 namespace mvpose::models {
 namespace {
 
+using mvpose::testing::error_of;
 using testing::rig_proj;
 
 FusionOptions tiny(FusionKind kind, ViewCombine combine = ViewCombine::kConcat,
@@ -24,15 +26,6 @@ FusionOptions tiny(FusionKind kind, ViewCombine combine = ViewCombine::kConcat,
   options.combine = combine;
   options.ftl.transform = transform;
   return options;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 struct Inputs {

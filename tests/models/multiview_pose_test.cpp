@@ -5,12 +5,14 @@
 
 #include <filesystem>
 
+#include "../test_support.h"
 #include "core/error.h"
 #include "test_cameras.h"
 
 namespace mvpose::models {
 namespace {
 
+using mvpose::testing::error_of;
 using testing::rig_proj;
 
 constexpr int64_t kSize = 64, kJoints = 5;
@@ -25,15 +27,6 @@ ModelOptions tiny(FusionKind kind, int64_t views = 3) {
   options.joints = kJoints;
   options.input_size = kSize;
   return options;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 struct Batch {

@@ -9,19 +9,13 @@
 #include <functional>
 #include <set>
 
+#include "../test_support.h"
 #include "core/error.h"
 
 namespace mvpose::models {
 namespace {
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using mvpose::testing::error_of;
 
 std::filesystem::path temp_dir() {
   const auto dir = std::filesystem::temp_directory_path() / "mvpose_resnet_test";

@@ -6,11 +6,14 @@
 #include <filesystem>
 #include <random>
 
+#include "../test_support.h"
 #include "core/error.h"
 #include "test_helpers.h"
 
 namespace mvpose::train {
 namespace {
+
+using mvpose::testing::error_of;
 
 // A small model with nested submodules, parameters and buffers (batch-norm statistics).
 struct TinyNetImpl : torch::nn::Module {
@@ -50,15 +53,6 @@ Checkpoint trained_checkpoint(TinyNet& net, torch::optim::Optimizer& optimizer, 
   checkpoint.step = step;
   checkpoint.metric = metric;
   return checkpoint;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 TEST(Crc32, MatchesTheStandardCheckValue) {
