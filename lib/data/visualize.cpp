@@ -9,6 +9,22 @@
 #include "data/transforms.h"
 
 namespace mvpose::data {
+namespace {
+
+// A square box centred on the distorted projection of `point` (so the crop is centred on it),
+// as wide as `extent` seen at the point's depth; empty when the point is behind the camera. The
+// box of a cube's projected corners would not do: corners near the camera or far outside the
+// image blow it up, and a polynomial distortion model beyond its range sends it off the point.
+Box box_around_point(const geometry::Camera& camera, const Eigen::Vector3d& point, double extent) {
+  const double depth = camera.cam_from_world(point).z();
+  if (!(depth > 0.0)) return {};
+  const Eigen::Vector2d centre = camera.project(point, true).col(0);
+  const double half = 0.25 * (camera.K(0, 0) + camera.K(1, 1)) * extent / depth;
+  if (!centre.allFinite() || !(half > 0.0)) return {};
+  return {centre.y() - half, centre.x() - half, centre.y() + half, centre.x() + half};
+}
+
+}  // namespace
 
 cv::Mat draw_sample(const Sample& sample, const JointSet* joints, const PipelineOptions& options) {
   const int64_t views = sample.images.size(0);
@@ -87,7 +103,7 @@ RawSample raw_sample_around_point(const geometry::Rig& rig, const std::vector<st
     RawView view;
     view.camera = rig.cameras[v];
     view.image_path = images[v];
-    view.box = projected_box(view.camera, sample.joints_3d);
+    view.box = box_around_point(view.camera, point, extent);
     view.valid = !view.box.empty();
     sample.id.cameras.push_back(view.camera.name);
     sample.views.push_back(std::move(view));

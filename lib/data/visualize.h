@@ -25,8 +25,10 @@ void write_sample_png(const Sample& sample, const JointSet* joints, const Pipeli
 /// The point nearest (least squares) to every camera's optical axis: where a rig looks.
 Eigen::Vector3d rig_look_at_point(const geometry::Rig& rig);
 
-/// A RawSample of one rig and one image per camera (same order), boxed around a cube of side
-/// `extent` (world units) centred on `point`; joints_3d is the point and the cube's 8 corners.
+/// A RawSample of one rig and one image per camera (same order); each view's box is a square
+/// centred on `point`'s projection, as wide as `extent` (world units) at the point's depth, so
+/// the crops are centred on it. joints_3d is the point and the 8 corners of the cube of side
+/// `extent` centred on it.
 RawSample raw_sample_around_point(const geometry::Rig& rig, const std::vector<std::string>& images,
                                   const Eigen::Vector3d& point, double extent);
 
