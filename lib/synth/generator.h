@@ -1,7 +1,8 @@
 #pragma once
 
-// `mvpose synth`: writes a multi-view human dataset in mvpose's plain format (DATASET_FORMAT.md:
-// labels/meta.yaml, labels/cameras/<subject>.yaml, .npy arrays, JPEG image sequences), so that
+// `mvpose synth`: writes a multi-view human dataset in mvpose's plain format (data/README.md:
+// labels/meta.yaml, labels/cameras/<subject>.yaml or, with rig.per_sequence, one rig file per
+// sequence labels/cameras/<subject>/<action>-<trial>.yaml, .npy arrays, JPEG images), so that
 // training and evaluation run end to end with no download. Sequences are generated in parallel;
 // every random draw is keyed by (seed, subject, action, trial, frame, camera), so the output is
 // identical for any thread count.
@@ -59,9 +60,10 @@ struct SynthSummary {
   double seconds = 0.0;
 };
 
-/// Generates the dataset into a temporary folder beside `out_dir` and renames it to `out_dir`
-/// at the end, so nothing half-written is ever at `out_dir`. Throws mvpose::Error if `out_dir`
-/// exists. `settings_yaml` (the resolved config) is stored in meta.yaml under `generator`.
+/// Generates the dataset into a temporary folder beside `out_dir`, flushes it to disk once and
+/// renames it to `out_dir` at the end, so nothing half-written is ever at `out_dir`. Throws
+/// mvpose::Error if `out_dir` exists. `settings_yaml` (the resolved config) is stored in meta.yaml
+/// under `generator`.
 SynthSummary generate_dataset(const SynthOptions& options, const std::string& out_dir,
                               const std::string& settings_yaml = "");
 
