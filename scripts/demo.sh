@@ -22,7 +22,7 @@ last=$(ls "$out"/run/checkpoints/step_*.ckpt | tail -1)
 "$mvpose" viz novel-views --checkpoint "$out/model.pt" --out "$out/novel_views.png"
 
 # One test frame of S9 from its own files, as a user would call predict on a rig.
-sequence=data/small/processed/S9/walking-1/imageSequence
+sequence=data/small/processed/S9/Walking-1/imageSequence
 cameras=($(ls "$sequence"))
 frame=$(ls "$sequence/${cameras[0]}" | head -1)
 images=()

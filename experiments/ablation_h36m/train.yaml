@@ -1,8 +1,8 @@
 # Experiment 1 (paper Table 3 shape): baseline, fusion, canonical fusion without and with DLT
-# fine-tuning, ResNet-18 from random weights at 128 px. run_experiments.sh sets model.fusion and
-# train.stage2.enabled per method.
+# fine-tuning; ResNet-18 at half torchvision's width, random weights, 128 px crops.
+# run_experiments.sh sets model.fusion and train.stage2.enabled per method.
 data:
-  root: experiments/work/data/ablation_h36m
+  root: experiments/work/small/data/h36m
   subjects: [S1, S5, S6]
   input_size: 128
   batch_size: 8
@@ -17,6 +17,7 @@ model:
   channels: 150
   backbone:
     depth: 18
+    width: 32
   decoder:
     channels: 128
 train:

@@ -2,7 +2,7 @@
 # of seen (S1-S3) and unseen (S4, S5) subjects, then on cameras 2,4,6,8.
 _base_: ../ablation_h36m/train.yaml
 data:
-  root: experiments/work/data/ablation_totalcapture
+  root: experiments/work/small/data/totalcapture
   subjects: [S1, S2, S3]
   actions: [walking-1, reaching-1, waving-1]
   cameras: ["1", "3", "5", "7"]

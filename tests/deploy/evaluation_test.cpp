@@ -17,6 +17,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::fresh_dir;
 using testing::tiny_training_config;
+using testing::write_untrained_checkpoint;
 
 // Mean joint distance by plain loops, for comparison with the library's tensor code.
 double mean_distance(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b) {

@@ -15,6 +15,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::fresh_dir;
 using testing::tiny_training_config;
+using testing::write_untrained_checkpoint;
 using train::testing::kPython;
 using train::testing::python_available;
 using train::testing::run_command;
@@ -40,7 +41,9 @@ TEST(ModelFile, AnExportLoadsBackToTheCheckpointsModel) {
 TEST(ModelFile, PythonTorchLoadReadsTheExportWithTorchvisionNames) {
   if (!python_available()) GTEST_SKIP() << kPython << " not found";
   const std::string dir = fresh_dir("export_python");
-  write_untrained_checkpoint(tiny_training_config(), dir + "/model.ckpt");
+  // torchvision's own width, so that its resnet18 takes the backbone.
+  write_untrained_checkpoint(tiny_training_config({"model.backbone.width=64"}),
+                             dir + "/model.ckpt");
   export_model(dir + "/model.ckpt", dir + "/model.pt");
   // The lines README shows, then the backbone into torchvision's resnet18 (strict apart from the
   // classifier head, which the encoder does not have), and two tensors back as .npy.

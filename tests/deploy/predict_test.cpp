@@ -15,6 +15,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::fresh_dir;
 using testing::tiny_training_config;
+using testing::write_untrained_checkpoint;
 using train::testing::run_command;
 
 // The request that predicts dataset sample `raw` from its own files: its cameras as a rig file,
@@ -41,7 +42,7 @@ TEST(Predict, AnExportPredictsWhatEvalMeasuresOnTheSameSample) {
   const std::string dir = fresh_dir("predict_eval");
   // One validation sample: subject B, walking, the first kept frame.
   const core::Config config =
-      tiny_training_config({"val.actions=[walking-1]", "val.stride=100"});
+      tiny_training_config({"val.actions=[Walking-1]", "val.stride=100"});
   config.save(dir + "/eval.yaml");
   write_untrained_checkpoint(config, dir + "/model.ckpt");
   export_model(dir + "/model.ckpt", dir + "/model.pt");

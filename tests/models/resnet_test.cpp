@@ -37,7 +37,7 @@ int export_weights(const std::string& arch, const std::string& out, const std::s
 
 TEST(ResNet, ParameterNamesAreTorchvisionsForBothBlockTypes) {
   // Names written out from torchvision's resnet18/resnet50 definitions (fc excluded).
-  ResNet r18(ResNetOptions{18, "", false});
+  ResNet r18(ResNetOptions{18, 64, "", false});
   std::set<std::string> names;
   for (const auto& p : r18->named_parameters()) names.insert(p.key());
   for (const auto& b : r18->named_buffers()) names.insert(b.key());
@@ -54,7 +54,7 @@ TEST(ResNet, ParameterNamesAreTorchvisionsForBothBlockTypes) {
   for (const auto& p : r18->parameters()) count += p.numel();
   EXPECT_EQ(count, 11689512 - (512 * 1000 + 1000));
 
-  ResNet r50(ResNetOptions{50, "", false});
+  ResNet r50(ResNetOptions{50, 64, "", false});
   names.clear();
   for (const auto& p : r50->named_parameters()) names.insert(p.key());
   for (const char* expected : {"layer1.0.conv3.weight", "layer1.0.bn3.weight",
@@ -69,7 +69,7 @@ TEST(ResNet, EveryDepthHasOutputStride32AndItsChannels) {
   torch::NoGradGuard no_grad;
   const auto x = torch::randn({1, 3, 64, 64});
   for (int64_t depth : {18, 34, 50, 101, 152}) {
-    ResNet net(ResNetOptions{depth, "", false});
+    ResNet net(ResNetOptions{depth, 64, "", false});
     net->eval();
     const int64_t channels = depth < 50 ? 512 : 2048;
     EXPECT_EQ(net->out_channels(), channels) << depth;
@@ -77,22 +77,42 @@ TEST(ResNet, EveryDepthHasOutputStride32AndItsChannels) {
   }
 }
 
+TEST(ResNet, ANarrowEncoderKeepsTorchvisionsNamesWithScaledChannels) {
+  torch::NoGradGuard no_grad;
+  ResNet full(ResNetOptions{18, 64, "", false});
+  ResNet narrow(ResNetOptions{18, 16, "", false});
+  EXPECT_EQ(narrow->out_channels(), 128);  // 16 << 3
+  ASSERT_EQ(narrow->named_parameters().size(), full->named_parameters().size());
+  for (const auto& item : full->named_parameters()) {
+    const auto* p = narrow->named_parameters().find(item.key());
+    ASSERT_NE(p, nullptr) << item.key();
+    // Every tensor shrinks by the width ratio (4) in each channel dimension: once for BN vectors
+    // and the stem (its 3 input channels stay), twice for the other convolutions.
+    const bool one_channel_dim = item.value().dim() == 1 || item.key() == "conv1.weight";
+    EXPECT_EQ(p->numel() * (one_channel_dim ? 4 : 16), item.value().numel()) << item.key();
+  }
+  narrow->eval();
+  EXPECT_EQ(narrow->forward(torch::randn({1, 3, 64, 64})).sizes(),
+            torch::IntArrayRef({1, 128, 2, 2}));
+  EXPECT_THROW(ResNet(ResNetOptions{18, 12, "", false}), Error);
+}
+
 TEST(ResNet, ConvolutionMacsMatchACountOverTorchvisionsModules) {
   // Reference: Debian's torchvision with forward hooks summing out_h x out_w x weight.numel()
   // over every Conv2d (resnet18 at 224 px is the well-known 1.82 GMACs).
-  EXPECT_EQ(ResNet(ResNetOptions{18, "", false})->macs(224, 224), 1813561344);
-  EXPECT_EQ(ResNet(ResNetOptions{50, "", false})->macs(96, 96), 750698496);
+  EXPECT_EQ(ResNet(ResNetOptions{18, 64, "", false})->macs(224, 224), 1813561344);
+  EXPECT_EQ(ResNet(ResNetOptions{50, 64, "", false})->macs(96, 96), 750698496);
 }
 
 TEST(ResNet, UnknownDepthIsAnError) {
   EXPECT_NE(error_of([] {
-              ResNet{ResNetOptions{42, "", false}};
+              ResNet{ResNetOptions{42, 64, "", false}};
             }).find("18, 34, 50, 101 or 152"),
             std::string::npos);
 }
 
 TEST(ResNet, TrainModeUpdatesBatchNormStatisticsEvalDoesNot) {
-  ResNet net(ResNetOptions{18, "", false});
+  ResNet net(ResNetOptions{18, 64, "", false});
   const auto x = torch::randn({2, 3, 64, 64});
   const auto before = net->bn1->running_mean.clone();
   net->train();
@@ -108,7 +128,7 @@ TEST(ResNet, TrainModeUpdatesBatchNormStatisticsEvalDoesNot) {
 }
 
 TEST(ResNet, FrozenBatchNormStaysInEvalModeWhenTraining) {
-  ResNet net(ResNetOptions{18, "", true});
+  ResNet net(ResNetOptions{18, 64, "", true});
   net->train();
   EXPECT_TRUE(net->is_training());
   EXPECT_FALSE(net->bn1->is_training());
@@ -128,7 +148,7 @@ TEST(ResNet, MatchesTorchvisionForwardAfterLoadingItsWeights) {
                              "--seed 3 --perturb-bn --parity-out " + parity +
                                  " --parity-size 64 --parity-batch 2"),
               0);
-    ResNet net(ResNetOptions{depth, weights, false});
+    ResNet net(ResNetOptions{depth, 64, weights, false});
     net->eval();
     const auto expected = read_tensor_dict(parity);
     torch::NoGradGuard no_grad;
@@ -142,7 +162,7 @@ TEST(ResNet, MatchesTorchvisionForwardAfterLoadingItsWeights) {
 
 TEST(ResNet, LoadingNamesTheFirstMissingUnexpectedOrMismatchedEntry) {
   const auto dir = temp_dir();
-  ResNet net(ResNetOptions{18, "", false});
+  ResNet net(ResNetOptions{18, 64, "", false});
   // Files written here by LibTorch's own pickle_save, in the format torch.save writes.
   auto save = [&](const std::string& name, const c10::Dict<std::string, torch::Tensor>& dict) {
     const auto bytes = torch::pickle_save(dict);

@@ -138,7 +138,8 @@ TEST_F(TrainCommand, AKilledRunResumesToTheSameWeightsAsAnUninterruptedOne) {
   ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
   const auto steps_before = list_checkpoints(killed + "/checkpoints");
   ASSERT_FALSE(steps_before.empty());
-  EXPECT_NE(steps_before.back(), list_checkpoints(dir + "/whole/checkpoints").back());
+  EXPECT_NE(fs::path(steps_before.back()).filename(),
+            fs::path(list_checkpoints(dir + "/whole/checkpoints").back()).filename());
 
   const auto resumed = run_command(cli() + " train --resume " + killed);
   ASSERT_EQ(resumed.status, 0) << resumed.output;
@@ -152,7 +153,7 @@ TEST_F(TrainCommand, ACorruptCheckpointIsReportedAndThePreviousOneUsedWhenAsked)
   const std::string config = config_file(dir);
   const std::string run = dir + "/run";
   const auto first = run_command(cli() + " train --config " + config + " --out " + run +
-                                 " train.stage2.epochs=0");
+                                 " train.stage2.enabled=false");
   ASSERT_EQ(first.status, 0) << first.output;
   const auto checkpoints = list_checkpoints(run + "/checkpoints");
   ASSERT_GE(checkpoints.size(), 2u);
