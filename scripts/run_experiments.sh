@@ -2,7 +2,7 @@
 # Runs the experiments of experiments/README.md and writes experiments/RESULTS.md from their
 # results (nothing in RESULTS.md is typed by hand).
 #
-#   scripts/run_experiments.sh [small|full]
+#   scripts/run_experiments.sh [small|full] [experiment numbers, default: 1 2 3 4 5]
 #
 # small: ResNet-18 at 128 px on small synthetic sets, sized for a 2-core CPU.
 # full:  the paper's settings (ResNet-152 at 256 px, 20 + 30 epochs, SGD 2.5e-2) on the default
@@ -13,6 +13,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 variant="${1:-small}"
+shift || true
+selected=("${@:-1 2 3 4 5}")
+selected=(${selected[*]})
+want() { [[ " ${selected[*]} " == *" $1 "* ]]; }
 mvpose=build/mvpose
 python=/usr/bin/python3
 work="experiments/work/$variant"
@@ -72,13 +76,14 @@ tables() {  # LAYOUT METRIC JSON...
 }
 
 started=$(date +%s)
-synth "$data_h36m" "$work/data/h36m"
-synth "$data_tc" "$work/data/totalcapture"
+if want 1 || want 4; then synth "$data_h36m" "$work/data/h36m"; fi
+if want 2 || want 3 || want 5; then synth "$data_tc" "$work/data/totalcapture"; fi
 h36m=(data.root="$work/data/h36m")
 tc=(data.root="$work/data/totalcapture")
 
 # 1. Ablation on the h36m preset.
 e1=experiments/ablation_h36m/train.yaml
+if want 1 || want 4; then
 train "$work/1/baseline" $e1 "${h36m[@]}" model.fusion=baseline
 train "$work/1/fusion" $e1 "${h36m[@]}" model.fusion=fusion
 train "$work/1/canonical_no_dlt" $e1 "${h36m[@]}" model.fusion=canonical train.stage2.enabled=false
@@ -87,20 +92,25 @@ for m in baseline fusion canonical_no_dlt canonical; do
   evaluate "$work/1/$m" "$(echo $m | sed 's/_no_dlt/ (no DLT)/; s/canonical/canonical fusion/')" \
     "$work/1/$m.json"
 done
+fi
 
 # 2 and 3. Ablation on the totalcapture preset, cameras 1,3,5,7; then cameras 2,4,6,8.
 e2=experiments/ablation_totalcapture/train.yaml
+if want 2 || want 3; then
 for m in baseline fusion canonical; do
   train "$work/2/$m" $e2 "${tc[@]}" model.fusion=$m
   evaluate "$work/2/$m" "$m" "$work/2/$m.json"
   evaluate "$work/2/$m" "$m" "$work/3/$m.json" --cameras 2,4,6,8
 done
+fi
 
 # 4. DLT-SII against SVD in training: the SII run is experiment 1's canonical fusion (the same
 # config and seed), so only the SVD run is trained here.
+if want 4; then
 ln -sfn ../1/canonical "$work/4/sii"
 train "$work/4/svd" experiments/dlt_training/train.yaml "${h36m[@]}" model.triangulation=svd
 for m in sii svd; do evaluate "$work/4/$m" "DLT-${m^^}" "$work/4/$m.json"; done
+fi
 
 # 5. What makes canonical fusion generalise: FTL switches and camera variation in training,
 # each evaluated on its training rig (2,4,6,8 unseen) of the totalcapture preset.
@@ -112,12 +122,14 @@ declare -A e5=(
   [no_rotation]="data.augment.rotation_deg=0"
   [rotation30]="data.augment.rotation_deg=30"
 )
+if want 5; then
 for m in paper flattened pinv_intrinsics mean_views no_rotation rotation30; do
   # shellcheck disable=SC2086
   train "$work/5/$m" experiments/generalisation/train.yaml "${tc[@]}" ${e5[$m]}
   evaluate "$work/5/$m" "$m" "$work/5/$m.seen.json"
   evaluate "$work/5/$m" "$m" "$work/5/$m.unseen.json" --cameras 2,4,6,8
 done
+fi
 finished=$(date +%s)
 
 machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(free -g | awk '/Mem:/ {print $2}') GiB"
@@ -129,6 +141,8 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "\`$data_h36m\` and \`$data_tc\`; training settings in each experiment's train.yaml"
   echo "(variant overrides: ${size[*]:-none}). Errors are means over the test frames; 3D in mm"
   echo "(world frame, no alignment), 2D in crop pixels. Each model is evaluated at its last epoch."
+  echo "Experiments run: ${selected[*]} (of 1-5)."
+  if want 1; then
   echo
   echo "## 1. Ablation, synthetic Human3.6M studio (paper Table 3)"
   echo
@@ -141,14 +155,20 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "Root-relative:"
   echo
   tables actions mpjpe_root_relative "$work"/1/{baseline,fusion,canonical_no_dlt,canonical}.json
+  fi
+  if want 2; then
   echo
   echo "## 2. Ablation, synthetic TotalCapture studio, cameras 1,3,5,7 (paper Table 1)"
   echo
   tables split_actions mpjpe "$work"/2/{baseline,fusion,canonical}.json
+  fi
+  if want 3; then
   echo
   echo "## 3. The models of 2 on the unseen cameras 2,4,6,8 (paper Table 2)"
   echo
   tables split_actions mpjpe "$work"/3/{baseline,fusion,canonical}.json
+  fi
+  if want 4; then
   echo
   echo "## 4. DLT-SII against SVD in training"
   echo
@@ -157,6 +177,8 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   done
   echo
   tables actions mpjpe "$work"/4/{sii,svd}.json
+  fi
+  if want 5; then
   echo
   echo "## 5. What makes canonical fusion generalise (training rig 1,3,5,7 and unseen 2,4,6,8)"
   echo
@@ -167,6 +189,7 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "Unseen cameras:"
   echo
   tables splits mpjpe "$work"/5/{paper,flattened,pinv_intrinsics,mean_views,no_rotation,rotation30}.unseen.json
+  fi
 } > "$work/RESULTS.md"
 cp "$work/RESULTS.md" experiments/RESULTS.md
 echo "wrote experiments/RESULTS.md"

@@ -25,8 +25,8 @@ train:
   val_every: 0
   log_every: 10
   stage1:
-    epochs: 5
+    epochs: 3
     optim: {algorithm: adam, lr: 1.0e-3, weight_decay: 0.0}
   stage2:
-    epochs: 2
+    epochs: 1
     optim: {algorithm: adam, lr: 2.0e-4, weight_decay: 0.0}
