@@ -4,8 +4,8 @@ _base_: ../ablation_h36m/train.yaml
 data:
   root: experiments/work/small/data/totalcapture
   subjects: [S1, S2, S3]
-  actions: [walking-1, reaching-1, waving-1]
+  actions: [Walking-1, Reaching-1, Waving-1]
   cameras: ["1", "3", "5", "7"]
 val:
   subjects: [S1, S2, S3, S4, S5]
-  actions: [walking-2, reaching-2, waving-2]
+  actions: [Walking-2, Reaching-2, Waving-2]
