@@ -128,13 +128,20 @@ models::MultiViewPose model_with_weights(const core::Config& config,
   return model;
 }
 
+namespace {
+
+LoadedModel from_checkpoint(const train::Checkpoint& checkpoint, const std::string& path) {
+  core::Config config = core::Config::from_yaml_text(train::run_schema(), checkpoint.config_yaml,
+                                                     path + " (saved config)");
+  models::MultiViewPose model = model_with_weights(config, checkpoint.model, path);
+  return describe(std::move(model), std::move(config), path);
+}
+
+}  // namespace
+
 LoadedModel load_model(const std::string& path) {
   if (first_bytes(path, 8) == "MVPOSECK") {
-    const train::Checkpoint checkpoint = train::load_checkpoint(path);
-    core::Config config = core::Config::from_yaml_text(train::run_schema(), checkpoint.config_yaml,
-                                                       path + " (saved config)");
-    models::MultiViewPose model = model_with_weights(config, checkpoint.model, path);
-    return describe(std::move(model), std::move(config), path);
+    return from_checkpoint(train::load_checkpoint(path), path);
   }
   return load_export(path);
 }
@@ -144,7 +151,7 @@ void export_model(const std::string& checkpoint_path, const std::string& out_pat
     throw Error(checkpoint_path + ": not a training checkpoint (checkpoints/step_*.ckpt or "
                 "best.ckpt of a run folder)");
   const train::Checkpoint checkpoint = train::load_checkpoint(checkpoint_path);
-  const LoadedModel model = load_model(checkpoint_path);
+  const LoadedModel model = from_checkpoint(checkpoint, checkpoint_path);
   c10::Dict<std::string, torch::Tensor> dict;
   for (const auto& item : model.model->named_parameters())
     dict.insert(item.key(), item.value().detach().cpu().contiguous());

@@ -71,7 +71,6 @@ class TrainingRun {
 
     const auto train_set =
         std::shared_ptr<const data::Dataset>(data::make_dataset(data::dataset_options_from(config)));
-    joints_ = &train_set->joints();
     root_ = train_set->joints().root;
     data::PipelineOptions pipeline = data::pipeline_options_from(config);
     pipeline.augment = config.get_bool("train.augment");
@@ -193,13 +192,9 @@ class TrainingRun {
     std::vector<torch::Tensor> parameters = model_->parameters();
     auto optimizer = make_optimizer(parameters, stage.optim);
     LrScheduler scheduler(*optimizer, stage.schedule, stage.optim.lr, stage.epochs);
-    if (resumed_ && static_cast<size_t>(resumed_->stage_index) == s) {
+    // A resumed run starts in the checkpoint's stage: its weights and optimiser state.
+    if (resumed_) {
       restore_checkpoint(*resumed_, *model_, optimizer.get(), resumed_path_);
-      model_->to(device_);
-      resumed_ = nullptr;
-    } else if (resumed_) {
-      // The checkpoint ended the previous stage: its weights, with this stage's new optimiser.
-      restore_checkpoint(*resumed_, *model_, nullptr, resumed_path_);
       model_->to(device_);
       resumed_ = nullptr;
     }
@@ -360,7 +355,6 @@ class TrainingRun {
   std::vector<Stage> stages_;
   torch::Device device_ = torch::kCPU;
   models::MultiViewPose model_{nullptr};
-  const data::JointSet* joints_ = nullptr;
   int64_t root_ = 0;
   std::unique_ptr<data::Loader> train_loader_;
   std::unique_ptr<data::Loader> val_loader_;
