@@ -55,6 +55,7 @@ template std::vector<float> NpyArray::as<float>() const;
 template std::vector<double> NpyArray::as<double>() const;
 template std::vector<int32_t> NpyArray::as<int32_t>() const;
 template std::vector<int64_t> NpyArray::as<int64_t>() const;
+template std::vector<uint8_t> NpyArray::as<uint8_t>() const;
 
 NpyArray read_npy(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -137,6 +138,9 @@ NpyArray make_npy(const std::vector<float>& values, std::vector<int64_t> shape) 
 }
 NpyArray make_npy(const std::vector<int32_t>& values, std::vector<int64_t> shape) {
   return make(values, std::move(shape), "<i4");
+}
+NpyArray make_npy(const std::vector<uint8_t>& values, std::vector<int64_t> shape) {
+  return make(values, std::move(shape), "|u1");
 }
 
 }  // namespace mvpose::core

@@ -29,5 +29,6 @@ NpyArray read_npy(const std::string& path);
 void write_npy(const std::string& path, const NpyArray& array);
 NpyArray make_npy(const std::vector<float>& values, std::vector<int64_t> shape);
 NpyArray make_npy(const std::vector<int32_t>& values, std::vector<int64_t> shape);
+NpyArray make_npy(const std::vector<uint8_t>& values, std::vector<int64_t> shape);
 
 }  // namespace mvpose::core

@@ -101,6 +101,16 @@ H36mDataset::H36mDataset(const DatasetOptions& options)
   frame_idx_ = read_labels(labels_dir_, "frame_idx.npy", {frames}).as<int32_t>();
   joints_3d_ = read_labels(labels_dir_, "joints_3d.npy", {frames, joints, 3}).as<float>();
   bboxes_ = read_labels(labels_dir_, "bboxes.npy", {frames, cameras, 4}).as<int32_t>();
+  if (fs::exists(labels_dir_ + "/joints_visible.npy")) {
+    joints_visible_ =
+        read_labels(labels_dir_, "joints_visible.npy", {frames, cameras, joints}).as<uint8_t>();
+    const auto bad = std::find_if(joints_visible_.begin(), joints_visible_.end(),
+                                  [](uint8_t v) { return v > 1; });
+    if (bad != joints_visible_.end())
+      throw Error(labels_dir_ + "/joints_visible.npy: row " +
+                  std::to_string((bad - joints_visible_.begin()) / (cameras * joints)) + " holds " +
+                  std::to_string(*bad) + "; values must be 0 (hidden) or 1 (visible)");
+  }
   check_index(subject_idx_, subject_names_.size(), labels_dir_ + "/subject_idx.npy");
   check_index(action_idx_, action_names_.size(), labels_dir_ + "/action_idx.npy");
 
@@ -184,6 +194,10 @@ RawSample H36mDataset::get(size_t index) const {
     const int32_t* b = &bboxes_[(f * camera_names_.size() + c) * 4];
     view.box = {double(b[0]), double(b[1]), double(b[2]), double(b[3])};
     view.valid = !view.box.empty();
+    if (!joints_visible_.empty()) {
+      const uint8_t* visible = &joints_visible_[(f * camera_names_.size() + c) * joints];
+      view.joints_visible.assign(visible, visible + joints);
+    }
     view.image_path = plain_image_path(options_.root, subject, action, camera_name, frame_idx_[f],
                                        options_.undistorted_images);
     sample.id.cameras.push_back(camera_name);

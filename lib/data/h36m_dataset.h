@@ -45,6 +45,7 @@ class H36mDataset : public Dataset {
   std::vector<int32_t> subject_idx_, action_idx_, frame_idx_;
   std::vector<float> joints_3d_;  // [F, J, 3]
   std::vector<int32_t> bboxes_;   // [F, C, 4]
+  std::vector<uint8_t> joints_visible_;  // [F, C, J]; empty without labels/joints_visible.npy
   std::vector<size_t> rows_;      // selected rows
 };
 

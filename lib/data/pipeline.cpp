@@ -83,6 +83,8 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
   sample.joints_2d = torch::empty({views, joints, 2}, torch::kFloat32);
   sample.joints_3d = to_tensor(raw.joints_3d).t().contiguous();
   sample.valid = torch::zeros({views}, torch::kBool);
+  sample.joints_visible = torch::full({views, joints}, kJointVisibilityUnknown, torch::kInt8);
+  auto visibility = sample.joints_visible.accessor<int8_t, 2>();
 
   for (int v = 0; v < views; ++v) {
     const RawView& view = raw.views[v];
@@ -106,6 +108,14 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
       sample.images[v] = to_normalised_tensor(rgb, options_.mean, options_.std);
     }
     sample.valid[v] = valid;
+    if (!view.joints_visible.empty()) {
+      if (static_cast<int>(view.joints_visible.size()) != joints)
+        throw Error(raw.id.to_string() + ": view " + std::to_string(v) + " has visibility for " +
+                    std::to_string(view.joints_visible.size()) + " joints, the sample has " +
+                    std::to_string(joints));
+      for (int j = 0; j < joints; ++j)
+        visibility[v][j] = view.joints_visible[j] ? kJointVisible : kJointHidden;
+    }
     sample.K[v] = to_tensor(crop.K);
     sample.R[v] = to_tensor(crop.R);
     sample.t[v] = to_tensor(crop.t).view({3});

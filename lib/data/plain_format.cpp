@@ -18,7 +18,9 @@ void write_plain_labels(const std::string& root, const PlainLabels& labels) {
   if (static_cast<int64_t>(labels.action_idx.size()) != frames ||
       static_cast<int64_t>(labels.frame_idx.size()) != frames ||
       static_cast<int64_t>(labels.joints_3d.size()) != frames * joints * 3 ||
-      static_cast<int64_t>(labels.bboxes.size()) != frames * cameras * 4)
+      static_cast<int64_t>(labels.bboxes.size()) != frames * cameras * 4 ||
+      !(labels.joints_visible.empty() ||
+        static_cast<int64_t>(labels.joints_visible.size()) == frames * cameras * joints))
     throw Error("write_plain_labels: arrays disagree with " + std::to_string(frames) + " frames");
   const std::string dir = root + "/labels";
   core::make_directories(dir + "/cameras");
@@ -58,6 +60,9 @@ void write_plain_labels(const std::string& root, const PlainLabels& labels) {
   core::write_npy(dir + "/frame_idx.npy", core::make_npy(labels.frame_idx, {frames}));
   core::write_npy(dir + "/joints_3d.npy", core::make_npy(labels.joints_3d, {frames, joints, 3}));
   core::write_npy(dir + "/bboxes.npy", core::make_npy(labels.bboxes, {frames, cameras, 4}));
+  if (!labels.joints_visible.empty())
+    core::write_npy(dir + "/joints_visible.npy",
+                    core::make_npy(labels.joints_visible, {frames, cameras, joints}));
 }
 
 std::string subject_rig_path(const std::string& root, const std::string& subject) {

@@ -26,6 +26,9 @@ struct PlainLabels {
   std::vector<int32_t> subject_idx, action_idx, frame_idx;  ///< [F]
   std::vector<float> joints_3d;                             ///< [F, J, 3] world mm
   std::vector<int32_t> bboxes;  ///< [F, C, 4] top, left, bottom, right; all zero = missing view
+  /// Optional [F, C, J]: 1 where the joint is seen in the view, 0 where it is hidden; empty: no
+  /// labels/joints_visible.npy is written.
+  std::vector<uint8_t> joints_visible;
 };
 
 /// Writes <root>/labels/ (every file atomically); throws mvpose::Error on inconsistent sizes and

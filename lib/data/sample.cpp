@@ -42,6 +42,7 @@ Batch collate(const std::vector<Sample>& samples) {
   batch.joints_2d = stack(&Sample::joints_2d);
   batch.joints_3d = stack(&Sample::joints_3d);
   batch.valid = stack(&Sample::valid);
+  batch.joints_visible = stack(&Sample::joints_visible);
   for (const Sample& s : samples) batch.ids.push_back(s.id);
   return batch;
 }

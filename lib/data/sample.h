@@ -8,6 +8,7 @@
 #include <torch/torch.h>
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -15,6 +16,11 @@
 #include "geometry/camera.h"
 
 namespace mvpose::data {
+
+/// Values of Sample::joints_visible.
+constexpr int8_t kJointHidden = 0;   ///< hidden by a nearer surface, or outside the image
+constexpr int8_t kJointVisible = 1;  ///< seen in the view
+constexpr int8_t kJointVisibilityUnknown = -1;  ///< the dataset does not say
 
 /// Where a sample came from; enough to find its images again.
 struct SampleId {
@@ -48,6 +54,11 @@ struct RawView {
   Box box;
   /// False for a view that is missing in the dataset: no image is read and the crop is black.
   bool valid = true;
+  /// Per joint: 1 where the joint is seen in this view, 0 where it is hidden (by a nearer
+  /// surface, or outside the image); empty when the dataset does not say (labels/
+  /// joints_visible.npy of the plain format). Only evaluation reads it: hidden joints are still
+  /// labelled and trained on.
+  std::vector<uint8_t> joints_visible;
 };
 
 struct RawSample {
@@ -67,6 +78,8 @@ struct Sample {
   torch::Tensor joints_2d;  ///< [V, J, 2] float, crop pixels (undistorted projection)
   torch::Tensor joints_3d;  ///< [J, 3] float, world mm
   torch::Tensor valid;      ///< [V] bool
+  /// [V, J] int8: kJointVisible, kJointHidden or kJointVisibilityUnknown.
+  torch::Tensor joints_visible;
   SampleId id;
   /// The final (crop) cameras, in view order; `proj` etc. are these in tensor form.
   std::vector<geometry::Camera> cameras;
@@ -82,6 +95,7 @@ struct Batch {
   torch::Tensor joints_2d;  ///< [B, V, J, 2]
   torch::Tensor joints_3d;  ///< [B, J, 3]
   torch::Tensor valid;      ///< [B, V]
+  torch::Tensor joints_visible;  ///< [B, V, J] int8
   std::vector<SampleId> ids;
 
   int64_t size() const { return static_cast<int64_t>(ids.size()); }

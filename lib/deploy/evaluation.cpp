@@ -73,6 +73,16 @@ std::string results_tables(const std::vector<train::Results>& results) {
   table("Root-relative 3D-MPJPE (mm, pelvis-aligned) per action", TableLayout::kActions,
         TableMetric::kMpjpeRootRelative);
   table("2D-MPJPE (crop pixels) per camera", TableLayout::kCameras, TableMetric::kMpjpe2d);
+  bool visibility = false;
+  for (const auto& r : results) visibility = visibility || r.mpjpe_2d_hidden.overall.count > 0;
+  if (visibility) {
+    table("2D-MPJPE (crop pixels) per camera, joints seen in the view", TableLayout::kCameras,
+          TableMetric::kMpjpe2dVisible);
+    table(
+        "2D-MPJPE (crop pixels) per camera, joints hidden in the view (by a nearer surface or "
+        "outside the image)",
+        TableLayout::kCameras, TableMetric::kMpjpe2dHidden);
+  }
   return out.str();
 }
 
@@ -113,6 +123,7 @@ EvalReport evaluate_model(const EvalRequest& request) {
   train::EvaluatorOptions evaluator;
   evaluator.device = device;
   evaluator.root = dataset->joints().root;
+  evaluator.joint_names = dataset->joints().joints;
   evaluator.max_batches = train::validation_options_from(config).max_batches;
   evaluator.progress = request.progress;
   const train::ResultsAccumulator accumulated = train::Evaluator(evaluator).run(model.model, loader);
@@ -134,6 +145,10 @@ EvalReport evaluate_model(const EvalRequest& request) {
                report.results.samples, report.results.mpjpe.overall.mean,
                report.results.mpjpe_root_relative.overall.mean,
                report.results.mpjpe_2d.overall.mean);
+  if (report.results.mpjpe_2d_hidden.overall.count > 0)
+    spdlog::info("2D-MPJPE over the joints seen in a view {:.2f} px, over those hidden {:.2f} px",
+                 report.results.mpjpe_2d_visible.overall.mean,
+                 report.results.mpjpe_2d_hidden.overall.mean);
   return report;
 }
 

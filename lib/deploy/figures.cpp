@@ -31,21 +31,11 @@ void label(cv::Mat& image, const std::string& text) {
 
 // world: [3, J] -> [J, 2] pixels of `camera` (no distortion: crop cameras have none).
 torch::Tensor projected(const geometry::Camera& camera, const Eigen::Matrix3Xd& world) {
-  const Eigen::Matrix2Xd pixels = camera.project(world, false);
-  torch::Tensor out = torch::empty({pixels.cols(), 2}, torch::kFloat);
-  for (int64_t j = 0; j < pixels.cols(); ++j) {
-    out[j][0] = pixels(0, j);
-    out[j][1] = pixels(1, j);
-  }
-  return out;
+  return geometry::to_tensor(camera.project(world, false)).t().to(torch::kFloat).contiguous();
 }
 
 Eigen::Matrix3Xd joints_of(const torch::Tensor& joints_3d) {  // [J, 3]
-  const auto values = joints_3d.to(torch::kDouble).contiguous();
-  Eigen::Matrix3Xd out(3, values.size(0));
-  for (int64_t j = 0; j < values.size(0); ++j)
-    for (int d = 0; d < 3; ++d) out(d, j) = values[j][d].item<double>();
-  return out;
+  return geometry::to_eigen(joints_3d).transpose();
 }
 
 std::vector<size_t> random_indices(size_t size, size_t count, uint64_t seed) {

@@ -104,26 +104,7 @@ models::MultiViewPose model_with_weights(const core::Config& config,
   models::ModelOptions options = models::model_options_from(config, "model");
   options.backbone.weights.clear();
   models::MultiViewPose model(options);
-  std::vector<std::pair<std::string, torch::Tensor>> targets;
-  for (const auto& item : model->named_parameters()) targets.emplace_back(item.key(), item.value());
-  for (const auto& item : model->named_buffers()) targets.emplace_back(item.key(), item.value());
-  torch::NoGradGuard no_grad;
-  for (auto& [name, target] : targets) {
-    const auto it = weights.find(name);
-    if (it == weights.end())
-      throw Error(origin + ": missing '" + name + "' " + c10::str(target.sizes()) +
-                  " (the file does not fit its own model config)");
-    if (it->second.sizes() != target.sizes() || it->second.scalar_type() != target.scalar_type())
-      throw Error(origin + ": '" + name + "' is " + c10::str(it->second.sizes()) + " " +
-                  c10::toString(it->second.scalar_type()) + ", the model expects " +
-                  c10::str(target.sizes()) + " " + c10::toString(target.scalar_type()));
-    target.copy_(it->second);
-  }
-  if (weights.size() != targets.size())
-    for (const auto& [name, value] : weights)
-      if (std::none_of(targets.begin(), targets.end(),
-                       [&](const auto& target) { return target.first == name; }))
-        throw Error(origin + ": unexpected '" + name + "' (the model has no such parameter)");
+  models::load_state_dict(*model, weights, origin);
   model->eval();
   return model;
 }

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <set>
 
 #include "core/error.h"
 #include "models/macs.h"
@@ -238,37 +239,47 @@ std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path) {
 
 void load_state_dict(torch::nn::Module& module, const std::string& path,
                      const std::vector<std::string>& ignored_prefixes) {
-  const auto entries = read_tensor_dict(path);
+  load_state_dict(module, read_tensor_dict(path), path, ignored_prefixes);
+}
+
+void load_state_dict(torch::nn::Module& module, const std::map<std::string, torch::Tensor>& entries,
+                     const std::string& origin, const std::vector<std::string>& ignored_prefixes) {
   auto ignored = [&](const std::string& name) {
     for (const auto& prefix : ignored_prefixes)
       if (name.compare(0, prefix.size(), prefix) == 0) return true;
     return false;
   };
-  // Parameters then buffers, each in module order, so the first problem named is the first one
-  // a reader meets in the network.
+  // Parameters then buffers, each in module order, so the problems are listed in the order a
+  // reader meets them in the network.
   std::vector<std::pair<std::string, torch::Tensor>> targets;
   for (const auto& item : module.named_parameters()) targets.emplace_back(item.key(), item.value());
-  for (const auto& item : module.named_buffers()) targets.emplace_back(item.key(), item.value());
+  for (const auto& item : module.named_buffers())
+    if (item.value().defined()) targets.emplace_back(item.key(), item.value());
+  auto described = [](const torch::Tensor& t) {
+    return c10::str(t.sizes()) + " " + c10::toString(t.scalar_type());
+  };
+  std::vector<std::string> problems;
+  std::set<std::string> known;
   for (const auto& [name, target] : targets) {
+    known.insert(name);
     const auto it = entries.find(name);
     if (it == entries.end())
-      throw Error(path + ": missing '" + name + "' " + c10::str(target.sizes()) +
-                  " (was it exported from a network of the same depth?)");
-    if (it->second.sizes() != target.sizes())
-      throw Error(path + ": '" + name + "' has shape " + c10::str(it->second.sizes()) +
-                  ", the model expects " + c10::str(target.sizes()));
-    if (it->second.scalar_type() != target.scalar_type())
-      throw Error(path + ": '" + name + "' has dtype " +
-                  std::string(c10::toString(it->second.scalar_type())) + ", the model expects " +
-                  c10::toString(target.scalar_type()));
+      problems.push_back("missing '" + name + "' " + c10::str(target.sizes()));
+    else if (it->second.sizes() != target.sizes() ||
+             it->second.scalar_type() != target.scalar_type())
+      problems.push_back("'" + name + "' is " + described(it->second) + ", the model expects " +
+                         described(target));
   }
-  std::map<std::string, bool> known;
-  for (const auto& [name, target] : targets) known[name] = true;
   for (const auto& [name, value] : entries)
     if (!known.count(name) && !ignored(name))
-      throw Error(path + ": unexpected '" + name + "' " + c10::str(value.sizes()) +
-                  " (the model has no such parameter or buffer)");
-
+      problems.push_back("unexpected '" + name + "' " + c10::str(value.sizes()));
+  if (!problems.empty()) {
+    std::string list;
+    for (size_t i = 0; i < problems.size() && i < 8; ++i) list += (i ? "; " : "") + problems[i];
+    if (problems.size() > 8) list += "; and " + std::to_string(problems.size() - 8) + " more";
+    throw Error(origin + ": the weights do not fit the model (" + list +
+                "); were they saved from a network of another configuration?");
+  }
   torch::NoGradGuard no_grad;
   for (auto& [name, target] : targets) target.copy_(entries.at(name));
 }

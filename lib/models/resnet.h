@@ -110,4 +110,9 @@ std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path);
 void load_state_dict(torch::nn::Module& module, const std::string& path,
                      const std::vector<std::string>& ignored_prefixes = {});
 
+/// The same for a dict already in memory; errors name `origin` (the file it came from).
+void load_state_dict(torch::nn::Module& module, const std::map<std::string, torch::Tensor>& entries,
+                     const std::string& origin,
+                     const std::vector<std::string>& ignored_prefixes = {});
+
 }  // namespace mvpose::models

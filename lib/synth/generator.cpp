@@ -138,14 +138,6 @@ void write_meta(const std::string& path, const SynthOptions& options,
   core::write_file_atomic(path, [&](std::ostream& stream) { stream << out.c_str() << "\n"; });
 }
 
-core::NpyArray make_u8(const std::vector<uint8_t>& values, std::vector<int64_t> shape) {
-  core::NpyArray array;
-  array.dtype = "|u1";
-  array.shape = std::move(shape);
-  array.bytes.assign(values.begin(), values.end());
-  return array;
-}
-
 }  // namespace
 
 void SynthOptions::validate() const {
@@ -442,7 +434,7 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
     core::write_npy(labels + "joints_3d.npy", core::make_npy(joints, {rows, joint::kCount, 3}));
     core::write_npy(labels + "bboxes.npy", core::make_npy(bboxes, {rows, cameras, 4}));
     core::write_npy(labels + "joints_visible.npy",
-                    make_u8(visible, {rows, cameras, joint::kCount}));
+                    core::make_npy(visible, {rows, cameras, joint::kCount}));
     if (options.rig.per_sequence) {
       for (const auto& job : jobs)
         geometry::write_rig_yaml(

@@ -16,6 +16,7 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "models/resnet.h"
 
 namespace mvpose::train {
 namespace {
@@ -227,36 +228,7 @@ Checkpoint capture_checkpoint(const torch::nn::Module& model,
 
 void restore_checkpoint(const Checkpoint& checkpoint, torch::nn::Module& model,
                         torch::optim::Optimizer* optimizer, const std::string& origin) {
-  std::map<std::string, torch::Tensor> targets;
-  for (const auto& item : model.named_parameters()) targets[item.key()] = item.value();
-  for (const auto& item : model.named_buffers())
-    if (item.value().defined()) targets[item.key()] = item.value();
-  std::vector<std::string> problems;
-  for (const auto& [name, target] : targets) {
-    const auto it = checkpoint.model.find(name);
-    if (it == checkpoint.model.end()) {
-      problems.push_back("missing '" + name + "'");
-    } else if (it->second.sizes() != target.sizes() ||
-               it->second.scalar_type() != target.scalar_type()) {
-      problems.push_back("'" + name + "' is " + c10::str(it->second.sizes()) + " " +
-                         c10::toString(it->second.scalar_type()) + " in the checkpoint, " +
-                         c10::str(target.sizes()) + " " + c10::toString(target.scalar_type()) +
-                         " in the model");
-    }
-  }
-  for (const auto& [name, tensor] : checkpoint.model)
-    if (!targets.count(name)) problems.push_back("unexpected '" + name + "'");
-  if (!problems.empty()) {
-    std::string list;
-    for (size_t i = 0; i < problems.size() && i < 8; ++i) list += (i ? "; " : "") + problems[i];
-    if (problems.size() > 8) list += "; and " + std::to_string(problems.size() - 8) + " more";
-    throw Error(origin + ": the checkpoint does not fit this model (" + list +
-                "); was it written with another model configuration? Its config is stored in it.");
-  }
-  {
-    torch::NoGradGuard no_grad;
-    for (auto& [name, target] : targets) target.copy_(checkpoint.model.at(name));
-  }
+  models::load_state_dict(model, checkpoint.model, origin);
   if (optimizer) {
     if (checkpoint.optimizer.empty())
       throw Error(origin + ": the checkpoint holds no optimiser state to restore");

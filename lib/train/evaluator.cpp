@@ -27,6 +27,14 @@ BatchErrors batch_errors(const torch::Tensor& joints_3d, const torch::Tensor& jo
   errors.mpjpe_root_relative =
       mpjpe_3d_root_relative_per_sample(predicted_3d, batch.joints_3d, root);
   errors.mpjpe_2d = mpjpe_2d_per_view(predicted_2d, batch.joints_2d, batch.valid);
+  errors.joint_errors_2d = (predicted_2d - batch.joints_2d).norm(2, -1);
+  const torch::Tensor& visibility = batch.joints_visible;
+  if (visibility.defined() && visibility.ne(data::kJointVisibilityUnknown).any().item<bool>()) {
+    errors.mpjpe_2d_visible = mpjpe_2d_per_view(predicted_2d, batch.joints_2d, batch.valid,
+                                                visibility.eq(data::kJointVisible));
+    errors.mpjpe_2d_hidden = mpjpe_2d_per_view(predicted_2d, batch.joints_2d, batch.valid,
+                                               visibility.eq(data::kJointHidden));
+  }
   return errors;
 }
 
@@ -42,6 +50,7 @@ data::Batch batch_to(const data::Batch& batch, torch::Device device) {
   moved.joints_2d = batch.joints_2d.to(device, non_blocking);
   moved.joints_3d = batch.joints_3d.to(device, non_blocking);
   moved.valid = batch.valid.to(device, non_blocking);
+  moved.joints_visible = batch.joints_visible.to(device, non_blocking);
   moved.ids = batch.ids;
   return moved;
 }
@@ -65,7 +74,11 @@ ResultsAccumulator Evaluator::run(models::MultiViewPose& model, data::Loader& lo
                                             options_.root);
     std::vector<SampleInfo> infos;
     for (const auto& id : batch.ids) infos.push_back(sample_info(id));
-    results.add_batch(infos, errors.mpjpe, errors.mpjpe_root_relative, errors.mpjpe_2d);
+    results.add_batch(infos, errors.mpjpe, errors.mpjpe_root_relative, errors.mpjpe_2d,
+                      errors.mpjpe_2d_visible, errors.mpjpe_2d_hidden);
+    results.add_joint_errors(errors.joint_errors_2d,
+                             batch.valid.unsqueeze(-1).expand_as(errors.joint_errors_2d),
+                             batch.joints_visible, options_.joint_names);
     if (progress)
       progress->advance(1, fmt::format("3D {:.1f} mm", mean_of_counted(errors.mpjpe).item<double>()));
   }

@@ -25,6 +25,11 @@ struct BatchErrors {
   PoseErrors mpjpe;                ///< [B] world mm
   PoseErrors mpjpe_root_relative;  ///< [B] mm
   PoseErrors mpjpe_2d;             ///< [B, V] crop pixels
+  /// [B, V] over the joints seen in each view / hidden in it; undefined when the batch has no
+  /// visibility labels.
+  PoseErrors mpjpe_2d_visible, mpjpe_2d_hidden;
+  /// [B, V, J] crop pixels: each joint's 2D error in each view (invalid views included).
+  torch::Tensor joint_errors_2d;
 };
 
 // joints_3d: [B, J, 3] predicted; joints_2d: [B, V, J, 2] predicted (any device); the labels and
@@ -37,6 +42,8 @@ struct EvaluatorOptions {
   torch::Device device = torch::kCPU;
   /// Root joint for root-relative errors.
   int64_t root = 0;
+  /// Names of the joints, for the per-joint 2D errors ("joint <j>" when empty).
+  std::vector<std::string> joint_names;
   /// Batches evaluated (0: the whole loader epoch).
   int64_t max_batches = 0;
   /// Show a progress bar / log lines.

@@ -110,6 +110,7 @@ void write_breakdown(JsonWriter& json, const MetricBreakdown& breakdown, const c
   for (const auto& [split, actions] : breakdown.per_split_action) write_group(json, split, actions);
   json.end_object();
   write_group(json, "per_camera", breakdown.per_camera);
+  write_group(json, "per_joint", breakdown.per_joint);
   json.end_object();
 }
 
@@ -119,6 +120,8 @@ void write_results(JsonWriter& json, const Results& results) {
   write_breakdown(json.key("mpjpe"), results.mpjpe, "mm");
   write_breakdown(json.key("mpjpe_root_relative"), results.mpjpe_root_relative, "mm");
   write_breakdown(json.key("mpjpe_2d"), results.mpjpe_2d, "px");
+  write_breakdown(json.key("mpjpe_2d_visible"), results.mpjpe_2d_visible, "px");
+  write_breakdown(json.key("mpjpe_2d_hidden"), results.mpjpe_2d_hidden, "px");
   json.end_object().end_object();
 }
 
@@ -128,6 +131,10 @@ const MetricBreakdown& metric_of(const Results& results, TableMetric metric) {
       return results.mpjpe_root_relative;
     case TableMetric::kMpjpe2d:
       return results.mpjpe_2d;
+    case TableMetric::kMpjpe2dVisible:
+      return results.mpjpe_2d_visible;
+    case TableMetric::kMpjpe2dHidden:
+      return results.mpjpe_2d_hidden;
     case TableMetric::kMpjpe:
       break;
   }
@@ -162,13 +169,18 @@ std::vector<Column> columns_for(const std::vector<Results>& results,
   auto keys_of = [](const std::map<std::string, ErrorStat>& group, std::set<std::string>& keys) {
     for (const auto& item : group) keys.insert(item.first);
   };
+  using Group = std::map<std::string, ErrorStat> MetricBreakdown::*;
+  // One column per key of a group (per action, camera or joint), in the given or sorted order.
+  auto group_columns = [&](Group group) {
+    for (const auto& key :
+         keys_or(options.columns, results, options.metric,
+                 [&](const MetricBreakdown&b, std::set<std::string>&k) { keys_of(b.*group, k); }))
+      columns.push_back(
+          {key, [group, key](const MetricBreakdown& b) { return lookup(b.*group, key); }});
+  };
   switch (options.layout) {
     case TableLayout::kActions:
-      for (const auto& action : keys_or(
-               options.columns, results, options.metric,
-               [&](const MetricBreakdown&b, std::set<std::string>&k) { keys_of(b.per_action, k); }))
-        columns.push_back(
-            {action, [action](const MetricBreakdown& b) { return lookup(b.per_action, action); }});
+      group_columns(&MetricBreakdown::per_action);
       break;
     case TableLayout::kSplitActions: {
       const auto actions = keys_or(options.columns, results, options.metric,
@@ -192,11 +204,10 @@ std::vector<Column> columns_for(const std::vector<Results>& results,
             {split, [split](const MetricBreakdown& b) { return lookup(b.per_split, split); }});
       break;
     case TableLayout::kCameras:
-      for (const auto& camera : keys_or(
-               options.columns, results, options.metric,
-               [&](const MetricBreakdown&b, std::set<std::string>&k) { keys_of(b.per_camera, k); }))
-        columns.push_back(
-            {camera, [camera](const MetricBreakdown& b) { return lookup(b.per_camera, camera); }});
+      group_columns(&MetricBreakdown::per_camera);
+      break;
+    case TableLayout::kJoints:
+      group_columns(&MetricBreakdown::per_joint);
       break;
   }
   columns.push_back({"Mean", [](const MetricBreakdown& b) {
@@ -227,46 +238,98 @@ void ResultsAccumulator::add(const SampleInfo& info, const SampleErrors& errors)
 }
 
 void ResultsAccumulator::add_batch(const std::vector<SampleInfo>& infos, const PoseErrors& mpjpe,
-                                   const PoseErrors& root_relative, const PoseErrors& mpjpe_2d) {
+                                   const PoseErrors& root_relative, const PoseErrors& mpjpe_2d,
+                                   const PoseErrors& mpjpe_2d_visible,
+                                   const PoseErrors& mpjpe_2d_hidden) {
   const auto batch = static_cast<int64_t>(infos.size());
   const auto errors_3d = values_of(mpjpe, batch, "mpjpe");
   const auto errors_relative = values_of(root_relative, batch, "mpjpe_root_relative");
-  std::vector<std::vector<std::optional<double>>> errors_2d(batch);
-  if (mpjpe_2d.mean.defined()) {
-    if (mpjpe_2d.mean.dim() != 2 || mpjpe_2d.mean.size(0) != batch)
-      throw Error("results: mpjpe_2d must be [B, V] with B = " + std::to_string(batch) + ", got " +
-                  c10::str(mpjpe_2d.mean.sizes()));
-    const int64_t views = mpjpe_2d.mean.size(1);
-    const auto flat = values_of({mpjpe_2d.mean.reshape({-1}), mpjpe_2d.counted.reshape({-1})},
-                                batch * views, "mpjpe_2d");
+  // [B, V] errors as B lists of V values (empty lists for an undefined metric).
+  auto per_view = [&](const PoseErrors& errors, const char* what) {
+    std::vector<std::vector<std::optional<double>>> values(batch);
+    if (!errors.mean.defined()) return values;
+    if (errors.mean.dim() != 2 || errors.mean.size(0) != batch)
+      throw Error(std::string("results: ") + what + " must be [B, V] with B = " +
+                  std::to_string(batch) + ", got " + c10::str(errors.mean.sizes()));
+    const int64_t views = errors.mean.size(1);
+    const auto flat =
+        values_of({errors.mean.reshape({-1}), errors.counted.reshape({-1})}, batch * views, what);
     for (int64_t b = 0; b < batch; ++b)
-      errors_2d[b].assign(flat.begin() + b * views, flat.begin() + (b + 1) * views);
-  }
+      values[b].assign(flat.begin() + b * views, flat.begin() + (b + 1) * views);
+    return values;
+  };
+  const auto errors_2d = per_view(mpjpe_2d, "mpjpe_2d");
+  const auto errors_visible = per_view(mpjpe_2d_visible, "mpjpe_2d_visible");
+  const auto errors_hidden = per_view(mpjpe_2d_hidden, "mpjpe_2d_hidden");
   for (int64_t b = 0; b < batch; ++b) {
     SampleErrors errors;
     if (!errors_3d.empty()) errors.mpjpe = errors_3d[b];
     if (!errors_relative.empty()) errors.mpjpe_root_relative = errors_relative[b];
     errors.mpjpe_2d = errors_2d[b];
+    errors.mpjpe_2d_visible = errors_visible[b];
+    errors.mpjpe_2d_hidden = errors_hidden[b];
     add(infos[b], errors);
+  }
+}
+
+void ResultsAccumulator::add_joint_errors(const torch::Tensor& errors,
+                                          const torch::Tensor& measured,
+                                          const torch::Tensor& visibility,
+                                          const std::vector<std::string>& joint_names) {
+  if (errors.dim() != 3 || measured.sizes() != errors.sizes() ||
+      (visibility.defined() && visibility.sizes() != errors.sizes()))
+    throw Error("results: per-joint errors, their mask and visibility must all be [B, V, J], got " +
+                c10::str(errors.sizes()) + ", " + c10::str(measured.sizes()) +
+                (visibility.defined() ? ", " + c10::str(visibility.sizes()) : ""));
+  const auto values = errors.detach().to(torch::kCPU, torch::kDouble).contiguous();
+  const auto mask = measured.to(torch::kCPU, torch::kBool).contiguous();
+  const auto seen = visibility.defined() ? visibility.to(torch::kCPU, torch::kChar).contiguous()
+                                         : torch::full(errors.sizes(), int8_t{-1}, torch::kChar);
+  const int64_t joints = errors.size(2), entries = errors.numel();
+  std::vector<std::string> names(joints);
+  for (int64_t j = 0; j < joints; ++j)
+    names[j] = j < static_cast<int64_t>(joint_names.size()) ? joint_names[j]
+                                                            : "joint " + std::to_string(j);
+  auto add = [](JointTotals& totals, double value) {
+    if (std::isfinite(value)) {
+      totals.sum += value;
+      ++totals.count;
+    } else {
+      ++totals.non_finite;
+    }
+  };
+  for (int64_t i = 0; i < entries; ++i) {
+    if (!mask.data_ptr<bool>()[i]) continue;
+    const std::string& name = names[i % joints];
+    const double value = values.data_ptr<double>()[i];
+    add(joint_all_[name], value);
+    const int8_t visible = seen.data_ptr<int8_t>()[i];
+    if (visible == 1) add(joint_visible_[name], value);
+    if (visible == 0) add(joint_hidden_[name], value);
   }
 }
 
 Results ResultsAccumulator::summarize(const std::string& name,
                                       const std::set<std::string>& seen_subjects) const {
-  BreakdownSums absolute, relative, image;
+  BreakdownSums absolute, relative, image, image_visible, image_hidden;
   for (const auto& [info, errors] : samples_) {
     const std::string split =
         seen_subjects.empty() ? "" : (seen_subjects.count(info.subject) ? kSeen : kUnseen);
     if (errors.mpjpe) absolute.add(*errors.mpjpe, info, split);
     if (errors.mpjpe_root_relative) relative.add(*errors.mpjpe_root_relative, info, split);
-    for (size_t v = 0; v < errors.mpjpe_2d.size(); ++v) {
-      if (!errors.mpjpe_2d[v]) continue;
-      const double value = *errors.mpjpe_2d[v];
-      image.add(value, info, split);
-      const std::string camera =
-          v < info.cameras.size() ? info.cameras[v] : "view" + std::to_string(v);
-      image.per_camera[camera].add(value);
-    }
+    auto add_views = [&, &info = info](const std::vector<std::optional<double>>& values,
+                                       BreakdownSums& sums) {
+      for (size_t v = 0; v < values.size(); ++v) {
+        if (!values[v]) continue;
+        sums.add(*values[v], info, split);
+        const std::string camera =
+            v < info.cameras.size() ? info.cameras[v] : "view" + std::to_string(v);
+        sums.per_camera[camera].add(*values[v]);
+      }
+    };
+    add_views(errors.mpjpe_2d, image);
+    add_views(errors.mpjpe_2d_visible, image_visible);
+    add_views(errors.mpjpe_2d_hidden, image_hidden);
   }
   Results results;
   results.name = name;
@@ -274,6 +337,17 @@ Results ResultsAccumulator::summarize(const std::string& name,
   results.mpjpe = absolute.breakdown();
   results.mpjpe_root_relative = relative.breakdown();
   results.mpjpe_2d = image.breakdown();
+  results.mpjpe_2d_visible = image_visible.breakdown();
+  results.mpjpe_2d_hidden = image_hidden.breakdown();
+  auto per_joint = [](const std::map<std::string, JointTotals>& totals) {
+    std::map<std::string, ErrorStat> stats;
+    for (const auto& [name, t] : totals)
+      stats[name] = {t.count ? t.sum / t.count : 0.0, t.count, t.non_finite};
+    return stats;
+  };
+  results.mpjpe_2d.per_joint = per_joint(joint_all_);
+  results.mpjpe_2d_visible.per_joint = per_joint(joint_visible_);
+  results.mpjpe_2d_hidden.per_joint = per_joint(joint_hidden_);
   return results;
 }
 

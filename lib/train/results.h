@@ -39,6 +39,10 @@ struct SampleErrors {
   std::optional<double> mpjpe_root_relative;
   /// 2D-MPJPE of each view, crop pixels (empty when not measured).
   std::vector<std::optional<double>> mpjpe_2d;
+  /// The same over the joints seen in each view, and over those hidden in it (by a nearer surface
+  /// or outside the image); std::nullopt for a view without such joints, empty when the dataset
+  /// has no visibility labels.
+  std::vector<std::optional<double>> mpjpe_2d_visible, mpjpe_2d_hidden;
 };
 
 struct ErrorStat {
@@ -61,6 +65,10 @@ struct MetricBreakdown {
   std::map<std::string, std::map<std::string, ErrorStat>> per_split_action;
   /// Camera name -> stat (2D errors only, one entry per view).
   std::map<std::string, ErrorStat> per_camera;
+  /// Joint name -> stat (2D errors only): that joint's error over every view it was measured in
+  /// (for the visible / hidden metrics: every view that sees / hides it). Comparing one joint
+  /// seen and hidden keeps apart what the overall means mix: which joints tend to be hidden.
+  std::map<std::string, ErrorStat> per_joint;
 };
 
 /// A summary of one method's evaluation.
@@ -71,6 +79,9 @@ struct Results {
   MetricBreakdown mpjpe;
   MetricBreakdown mpjpe_root_relative;
   MetricBreakdown mpjpe_2d;
+  /// 2D-MPJPE over the joints seen in a view and over those hidden in it (their counts are 0
+  /// when the dataset has no visibility labels).
+  MetricBreakdown mpjpe_2d_visible, mpjpe_2d_hidden;
 };
 
 class ResultsAccumulator {
@@ -78,9 +89,18 @@ class ResultsAccumulator {
   void add(const SampleInfo& info, const SampleErrors& errors);
 
   // A batch of B samples, from losses.h (an undefined `mean` skips that metric):
-  // mpjpe, root_relative: [B]; mpjpe_2d: [B, V]; infos.size() == B, cameras.size() == V.
+  // mpjpe, root_relative: [B]; mpjpe_2d and its visible / hidden parts: [B, V];
+  // infos.size() == B, cameras.size() == V.
   void add_batch(const std::vector<SampleInfo>& infos, const PoseErrors& mpjpe,
-                 const PoseErrors& root_relative, const PoseErrors& mpjpe_2d);
+                 const PoseErrors& root_relative, const PoseErrors& mpjpe_2d,
+                 const PoseErrors& mpjpe_2d_visible = {}, const PoseErrors& mpjpe_2d_hidden = {});
+
+  // Per-joint 2D errors of a batch: errors [B, V, J] px, measured [B, V, J] bool (valid views),
+  // visibility [B, V, J] int8 (data::kJointVisible, ...; undefined: not known). `joint_names`
+  // names the J joints ("joint <j>" where it is shorter).
+  void add_joint_errors(const torch::Tensor& errors, const torch::Tensor& measured,
+                        const torch::Tensor& visibility,
+                        const std::vector<std::string>& joint_names);
 
   size_t size() const { return samples_.size(); }
 
@@ -90,6 +110,13 @@ class ResultsAccumulator {
 
  private:
   std::vector<std::pair<SampleInfo, SampleErrors>> samples_;
+  /// Running sums of add_joint_errors, per joint name: every measured view, and those that see /
+  /// hide the joint.
+  struct JointTotals {
+    double sum = 0.0;
+    int64_t count = 0, non_finite = 0;
+  };
+  std::map<std::string, JointTotals> joint_all_, joint_visible_, joint_hidden_;
 };
 
 /// Results as a JSON object; several as {"results": [...]}. Read by any JSON parser.
@@ -107,9 +134,11 @@ enum class TableLayout {
   kSplits,
   /// 2D error per camera, then Mean.
   kCameras,
+  /// 2D error per joint (sorted by name), then Mean.
+  kJoints,
 };
 
-enum class TableMetric { kMpjpe, kMpjpeRootRelative, kMpjpe2d };
+enum class TableMetric { kMpjpe, kMpjpeRootRelative, kMpjpe2d, kMpjpe2dVisible, kMpjpe2dHidden };
 
 struct MarkdownOptions {
   TableLayout layout = TableLayout::kActions;

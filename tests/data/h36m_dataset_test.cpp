@@ -328,5 +328,58 @@ TEST(H36mDataset, FixtureImagesShowTheirJointsWhereTheSampleSays) {
   EXPECT_GE(checked, 20);
 }
 
+// labels/joints_visible.npy is optional: with it each view carries its joints' visibility into
+// the sample; without it the sample says "unknown"; a value other than 0 or 1 is an error.
+TEST(H36mDataset, JointVisibilityIsReadWhenTheLabelsHaveIt) {
+  const std::string root =
+      (fs::temp_directory_path() / ("mvpose_visibility_" + std::to_string(::getpid()))).string();
+  fs::remove_all(root);
+  FixtureOptions fixture;
+  fixture.views = 2;
+  fixture.frames = 2;
+  PlainLabels labels = write_fixture_dataset(root, fixture);
+  DatasetOptions o;
+  o.root = root;
+  PipelineOptions p;
+  p.input_size = 64;
+  const Pipeline pipeline(p);
+  {
+    const RawSample raw = H36mDataset(o).get(0);
+    EXPECT_TRUE(raw.views[0].joints_visible.empty());
+    EXPECT_TRUE(
+        pipeline.process(raw, 0).joints_visible.eq(kJointVisibilityUnknown).all().item<bool>());
+  }
+
+  const int joints = 17;
+  // Joint j of view c in frame f is hidden when (f + c + j) is a multiple of 3.
+  auto hidden = [](int f, int c, int j) { return (f + c + j) % 3 == 0; };
+  labels.joints_visible.clear();
+  for (int f = 0; f < 2; ++f)
+    for (int c = 0; c < 2; ++c)
+      for (int j = 0; j < joints; ++j) labels.joints_visible.push_back(hidden(f, c, j) ? 0 : 1);
+  write_plain_labels(root, labels);
+  const H36mDataset dataset(o);
+  for (size_t i = 0; i < dataset.size(); ++i) {
+    const RawSample raw = dataset.get(i);
+    const Sample sample = pipeline.process(raw, 0);
+    ASSERT_EQ(sample.joints_visible.sizes(), (torch::IntArrayRef{2, joints}));
+    for (int c = 0; c < 2; ++c)
+      for (int j = 0; j < joints; ++j) {
+        const int want = hidden(raw.id.frame, c, j) ? 0 : 1;
+        EXPECT_EQ(raw.views[c].joints_visible.at(j), want);
+        EXPECT_EQ(sample.joints_visible[c][j].item<int>(), want);
+      }
+  }
+  const Batch batch =
+      collate({pipeline.process(dataset.get(0), 0), pipeline.process(dataset.get(1), 0)});
+  EXPECT_EQ(batch.joints_visible.sizes(), (torch::IntArrayRef{2, 2, joints}));
+
+  labels.joints_visible[2 * joints + 5] = 2;  // frame 1, camera 0
+  write_plain_labels(root, labels);
+  const std::string message = error_of([&] { H36mDataset{o}; });
+  EXPECT_NE(message.find("joints_visible.npy: row 1 holds 2"), std::string::npos) << message;
+  fs::remove_all(root);
+}
+
 }  // namespace
 }  // namespace mvpose::data

@@ -17,6 +17,7 @@ Sample sample_of(int views, int size, int joints, int frame) {
   s.joints_2d = torch::zeros({views, joints, 2});
   s.joints_3d = torch::zeros({joints, 3});
   s.valid = torch::ones({views}, torch::kBool);
+  s.joints_visible = torch::full({views, joints}, kJointVisible, torch::kInt8);
   s.id = {"test", "S1", "Walk", 1, frame, {}};
   return s;
 }

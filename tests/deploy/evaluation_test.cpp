@@ -10,6 +10,7 @@
 #include "data/pipeline.h"
 #include "deploy/model_file.h"
 #include "deploy_fixture.h"
+#include "geometry/camera_tensors.h"
 
 namespace mvpose::deploy {
 namespace {
@@ -26,12 +27,15 @@ double mean_distance(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b) {
   return sum / a.cols();
 }
 
-Eigen::Matrix3Xd to_eigen(const torch::Tensor& joints) {  // [J, 3]
-  const auto values = joints.to(torch::kDouble).contiguous();
-  Eigen::Matrix3Xd out(3, values.size(0));
-  for (int64_t j = 0; j < values.size(0); ++j)
-    for (int d = 0; d < 3; ++d) out(d, j) = values[j][d].item<double>();
-  return out;
+Eigen::Matrix3Xd joints_of(const torch::Tensor& joints) {  // [J, 3]
+  return geometry::to_eigen(joints).transpose();
+}
+
+// Mean of `values` (0 for none).
+double mean_of(const std::vector<double>& values) {
+  double sum = 0.0;
+  for (const double v : values) sum += v;
+  return values.empty() ? 0.0 : sum / values.size();
 }
 
 TEST(Evaluation, TablesHoldTheErrorsOfEachSampleByAction) {
@@ -53,18 +57,37 @@ TEST(Evaluation, TablesHoldTheErrorsOfEachSampleByAction) {
   const auto dataset = data::make_dataset(train::validation_dataset_options(config));
   const data::Pipeline pipeline(model.pipeline);
   std::map<std::string, std::vector<double>> absolute, relative;
+  // Per view: the mean 2D error over its joints seen in the view, and over those hidden in it.
+  std::vector<double> per_view_visible, per_view_hidden;
+  // Per joint name: its errors in the views that see it and in those that hide it.
+  std::map<std::string, std::vector<double>> joint_seen, joint_hidden;
+  const std::vector<std::string>& names = dataset->joints().joints;
   torch::NoGradGuard no_grad;
   const int root = dataset->joints().root;
   for (size_t i = 0; i < dataset->size(); ++i) {
     const data::RawSample raw = dataset->get(i);
     const data::Batch batch = data::collate({pipeline.process(raw, 0)});
     const auto out = model.model->forward(batch.images, batch.proj, batch.valid);
-    const Eigen::Matrix3Xd predicted = to_eigen(out.joints_3d[0]);
+    const Eigen::Matrix3Xd predicted = joints_of(out.joints_3d[0]);
     absolute[raw.id.action].push_back(mean_distance(predicted, raw.joints_3d));
     Eigen::Matrix3Xd p = predicted, t = raw.joints_3d;
     p.colwise() -= predicted.col(root).eval();
     t.colwise() -= raw.joints_3d.col(root).eval();
     relative[raw.id.action].push_back(mean_distance(p, t));
+    for (size_t v = 0; v < raw.views.size(); ++v) {
+      ASSERT_EQ(raw.views[v].joints_visible.size(), static_cast<size_t>(raw.joints_3d.cols()));
+      if (!batch.valid[0][v].item<bool>()) continue;
+      const Eigen::MatrixXd predicted_2d = geometry::to_eigen(out.joints_2d[0][v]);
+      const Eigen::MatrixXd truth_2d = geometry::to_eigen(batch.joints_2d[0][v]);
+      std::vector<double> seen, hidden;
+      for (int j = 0; j < raw.joints_3d.cols(); ++j) {
+        const double error = (predicted_2d.row(j) - truth_2d.row(j)).norm();
+        (raw.views[v].joints_visible[j] ? seen : hidden).push_back(error);
+        (raw.views[v].joints_visible[j] ? joint_seen : joint_hidden)[names[j]].push_back(error);
+      }
+      if (!seen.empty()) per_view_visible.push_back(mean_of(seen));
+      if (!hidden.empty()) per_view_hidden.push_back(mean_of(hidden));
+    }
   }
   ASSERT_EQ(report.results.samples, static_cast<int64_t>(dataset->size()));
   ASSERT_EQ(report.results.mpjpe.per_action.size(), absolute.size());
@@ -79,6 +102,22 @@ TEST(Evaluation, TablesHoldTheErrorsOfEachSampleByAction) {
                 1e-2 + 1e-5 * mean_relative);
     EXPECT_NE(report.markdown.find(action), std::string::npos);
   }
+  // The tiny synthetic set hides some joints (occluders, self-occlusion).
+  ASSERT_FALSE(per_view_hidden.empty());
+  EXPECT_EQ(report.results.mpjpe_2d_visible.overall.count,
+            static_cast<int64_t>(per_view_visible.size()));
+  EXPECT_EQ(report.results.mpjpe_2d_hidden.overall.count,
+            static_cast<int64_t>(per_view_hidden.size()));
+  EXPECT_NEAR(report.results.mpjpe_2d_visible.overall.mean, mean_of(per_view_visible), 1e-3);
+  EXPECT_NEAR(report.results.mpjpe_2d_hidden.overall.mean, mean_of(per_view_hidden), 1e-3);
+  EXPECT_NE(report.markdown.find("joints hidden in the view"), std::string::npos);
+  for (const auto& [name, errors] : joint_hidden) {
+    EXPECT_EQ(report.results.mpjpe_2d_hidden.per_joint.at(name).count,
+              static_cast<int64_t>(errors.size()));
+    EXPECT_NEAR(report.results.mpjpe_2d_hidden.per_joint.at(name).mean, mean_of(errors), 1e-3);
+  }
+  for (const auto& [name, errors] : joint_seen)
+    EXPECT_NEAR(report.results.mpjpe_2d_visible.per_joint.at(name).mean, mean_of(errors), 1e-3);
   // The validation subject was not trained on: it is the unseen split, alone.
   EXPECT_EQ(report.results.mpjpe.per_split.count("unseen"), 1u);
   EXPECT_TRUE(fs::exists(dir + "/results.json"));

@@ -191,7 +191,7 @@ TEST(ResNet, LoadingNamesTheFirstMissingUnexpectedOrMismatchedEntry) {
   mismatched.insert_or_assign("conv1.weight", torch::zeros({64, 3, 3, 3}));
   EXPECT_NE(error_of([&] {
               load_state_dict(*net, save("mismatched.pt", mismatched));
-            }).find("'conv1.weight' has shape [64, 3, 3, 3], the model expects [64, 3, 7, 7]"),
+            }).find("'conv1.weight' is [64, 3, 3, 3] Float, the model expects [64, 3, 7, 7] Float"),
             std::string::npos);
   // A classifier is tolerated when asked for (the encoder drops torchvision's fc on purpose).
   auto with_fc = full.copy();

@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "test_helpers.h"
+#include "train/results_reader.h"
 
 namespace mvpose::train {
 namespace {
@@ -139,6 +140,89 @@ TEST(Results, MarkdownCameraTableOf2dErrors) {
             "| Baseline | 5.3* | 8.7 | 7.0* |\n"
             "\n\\* some predictions in this group were non-finite; they are left out of the mean "
             "and counted in `non_finite` in the JSON results.\n");
+}
+
+TEST(Results, TwoDimensionalErrorsOverSeenAndHiddenJoints) {
+  // Per view: the mean over its seen joints and over its hidden ones (nullopt: none of them).
+  ResultsAccumulator accumulator;
+  SampleErrors a{10.0, 1.0, {3.0, 5.0}};
+  a.mpjpe_2d_visible = {2.0, 4.0};
+  a.mpjpe_2d_hidden = {6.0, std::nullopt};
+  SampleErrors b{20.0, 2.0, {7.0, 9.0}};
+  b.mpjpe_2d_visible = {std::nullopt, 8.0};
+  b.mpjpe_2d_hidden = {7.0, 12.0};
+  accumulator.add(info("S1", "Walking", 0), a);
+  accumulator.add(info("S4", "Walking", 1), b);
+  const auto r = accumulator.summarize("m", {"S1"});
+  EXPECT_DOUBLE_EQ(r.mpjpe_2d_visible.overall.mean, 14.0 / 3.0);
+  EXPECT_EQ(r.mpjpe_2d_visible.overall.count, 3);
+  EXPECT_DOUBLE_EQ(r.mpjpe_2d_hidden.overall.mean, 25.0 / 3.0);
+  EXPECT_DOUBLE_EQ(r.mpjpe_2d_hidden.per_camera.at("cam1").mean, 6.5);
+  EXPECT_DOUBLE_EQ(r.mpjpe_2d_hidden.per_split.at("unseen").mean, 9.5);
+  // A dataset without visibility labels leaves both empty.
+  EXPECT_EQ(example().summarize("m").mpjpe_2d_hidden.overall.count, 0);
+
+  // The same from [B, V] tensors.
+  ResultsAccumulator batch;
+  const PoseErrors mpjpe{torch::tensor({10.0, 20.0}), torch::tensor({true, true})};
+  const PoseErrors image{torch::tensor({3.0, 5.0, 7.0, 9.0}).reshape({2, 2}),
+                         torch::ones({2, 2}, torch::kBool)};
+  const PoseErrors seen{torch::tensor({2.0, 4.0, 0.0, 8.0}).reshape({2, 2}),
+                        torch::tensor({true, true, false, true}).reshape({2, 2})};
+  const PoseErrors hidden{torch::tensor({6.0, 0.0, 7.0, 12.0}).reshape({2, 2}),
+                          torch::tensor({true, false, true, true}).reshape({2, 2})};
+  batch.add_batch({info("S1", "Walking", 0), info("S4", "Walking", 1)}, mpjpe, mpjpe, image, seen,
+                  hidden);
+  // Per joint, over the measured views: view 1 of the sample is invalid.
+  batch.add_joint_errors(torch::tensor({1.0, 2.0, 3.0, 4.0}).reshape({1, 2, 2}),
+                         torch::tensor({true, true, false, true}).reshape({1, 2, 2}),
+                         torch::tensor({1, 0, 1, 1}, torch::kChar).reshape({1, 2, 2}), {"Head"});
+  const auto from_batch = batch.summarize("m", {"S1"});
+  EXPECT_DOUBLE_EQ(from_batch.mpjpe_2d.per_joint.at("Head").mean, 1.0);
+  EXPECT_EQ(from_batch.mpjpe_2d.per_joint.at("Head").count, 1);
+  EXPECT_DOUBLE_EQ(from_batch.mpjpe_2d.per_joint.at("joint 1").mean, 3.0);
+  EXPECT_DOUBLE_EQ(from_batch.mpjpe_2d_visible.per_joint.at("joint 1").mean, 4.0);
+  EXPECT_DOUBLE_EQ(from_batch.mpjpe_2d_hidden.per_joint.at("joint 1").mean, 2.0);
+  EXPECT_EQ(from_batch.mpjpe_2d_hidden.per_joint.count("Head"), 0u);
+  EXPECT_DOUBLE_EQ(from_batch.mpjpe_2d_visible.overall.mean, 14.0 / 3.0);
+  EXPECT_DOUBLE_EQ(from_batch.mpjpe_2d_hidden.overall.mean, 25.0 / 3.0);
+}
+
+TEST(Results, JsonReadBackDrawsTheSameTables) {
+  const std::string path = testing::fresh_dir("results_roundtrip") + "/results.json";
+  const auto seen_split = example().summarize("canonical fusion", {"S1"});
+  ResultsAccumulator other = example();
+  other.add(info("S4", "Walking", 5), {55.0, 5.0, {1.0, 2.0}});
+  const auto second = other.summarize("baseline", {"S1"});
+  write_results_json(path, {seen_split, second});
+  const std::vector<Results> read = read_results_json(path);
+  ASSERT_EQ(read.size(), 2u);
+  EXPECT_EQ(read[0].name, "canonical fusion");
+  EXPECT_EQ(read[1].samples, 6);
+  for (const auto layout : {TableLayout::kActions, TableLayout::kSplitActions, TableLayout::kSplits,
+                            TableLayout::kCameras})
+    for (const auto metric :
+         {TableMetric::kMpjpe, TableMetric::kMpjpeRootRelative, TableMetric::kMpjpe2d}) {
+      MarkdownOptions options;
+      options.layout = layout;
+      options.metric = metric;
+      options.decimals = 3;
+      EXPECT_EQ(results_markdown(read, options), results_markdown({seen_split, second}, options));
+    }
+  EXPECT_EQ(table_layout_from("split_actions"), TableLayout::kSplitActions);
+  EXPECT_EQ(table_metric_from("mpjpe_2d_hidden"), TableMetric::kMpjpe2dHidden);
+  EXPECT_THROW(table_metric_from("pck"), Error);
+
+  testing::write_text(path, "{\"results\": [{\"name\": \"x\", \"samples\": 1}]}");
+  try {
+    read_results_json(path);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": not an `mvpose eval --json` file: "
+                                                "results[0]: missing 'metrics'"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -81,16 +81,11 @@ TEST(Trainer, LossFallsAndATinyModelOverfitsItsTrainingSet) {
   EXPECT_LT(after, before / 3.0) << "untrained " << before << " mm, trained " << after << " mm";
 
   // Each stage's training loss falls from its first epoch to its last.
-  const auto rows = epoch_rows(run);
-  ASSERT_EQ(rows.size(), 22u);  // header, the untrained validation (epoch 0), 20 epochs
-  auto train_loss = [&](size_t row) {
-    std::vector<std::string> fields;
-    std::stringstream in(rows[row]);
-    for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
-    return std::stod(fields[3]);
-  };
-  EXPECT_LT(train_loss(13), 0.5 * train_loss(2));
-  EXPECT_LT(train_loss(21), train_loss(14));
+  const auto epochs = core::CsvTable::read(run + "/metrics_epochs.csv", {"stage", "train_loss"});
+  ASSERT_EQ(epochs.rows(), 21u);  // the untrained validation (epoch 0), 20 epochs
+  auto train_loss = [&](size_t row) { return epochs.number(row, "train_loss"); };
+  EXPECT_LT(train_loss(12), 0.5 * train_loss(1));
+  EXPECT_LT(train_loss(20), train_loss(13));
   // The validation pass ran after each stage and best.ckpt holds one of them.
   EXPECT_TRUE(std::isfinite(summary.best_val_mpjpe));
   EXPECT_TRUE(fs::exists(run + "/checkpoints/best.ckpt"));

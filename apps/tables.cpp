@@ -1,0 +1,52 @@
+// `mvpose tables`: one markdown table of several `mvpose eval --json` files, a row per method
+// (how scripts/run_experiments.sh draws the paper's tables from models evaluated apart).
+
+#include <iostream>
+
+#include "command.h"
+#include "train/results_reader.h"
+
+namespace mvpose::apps {
+namespace {
+
+struct TablesArgs {
+  std::vector<std::string> files;
+  std::string layout = "actions";
+  std::string metric = "mpjpe";
+  int decimals = 1;
+  bool transpose = false;
+};
+
+void setup_tables(CLI::App& app) {
+  auto args = std::make_shared<TablesArgs>();
+  auto* command = app.add_subcommand(
+      "tables", "One markdown table of several `mvpose eval --json` files, a row per method");
+  command->add_option("files", args->files, "eval JSON files, in row order")->required();
+  command
+      ->add_option("--layout", args->layout,
+                   "actions | split_actions (seen then unseen subjects) | splits | cameras | joints")
+      ->capture_default_str();
+  command
+      ->add_option("--metric", args->metric,
+                   "mpjpe | mpjpe_root_relative | mpjpe_2d | mpjpe_2d_visible | mpjpe_2d_hidden")
+      ->capture_default_str();
+  command->add_option("--decimals", args->decimals, "digits after the decimal point")
+      ->capture_default_str();
+  command->add_flag("--transpose", args->transpose, "methods as columns, groups as rows");
+  command->callback([args] {
+    train::MarkdownOptions options;
+    options.layout = train::table_layout_from(args->layout);
+    options.metric = train::table_metric_from(args->metric);
+    options.decimals = args->decimals;
+    options.transpose = args->transpose;
+    std::vector<train::Results> results;
+    for (const auto& file : args->files)
+      for (auto& r : train::read_results_json(file)) results.push_back(std::move(r));
+    std::cout << train::results_markdown(results, options);
+  });
+}
+
+const bool registered = register_command(43, setup_tables);
+
+}  // namespace
+}  // namespace mvpose::apps
