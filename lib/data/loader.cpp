@@ -32,8 +32,9 @@ std::vector<size_t> epoch_order(size_t n, uint64_t seed, int epoch, bool shuffle
 }
 
 void pin(Batch* batch) {
-  for (torch::Tensor* tensor : {&batch->images, &batch->K, &batch->R, &batch->t, &batch->proj,
-                                &batch->joints_2d, &batch->joints_3d, &batch->valid})
+  for (torch::Tensor* tensor :
+       {&batch->images, &batch->K, &batch->R, &batch->t, &batch->proj, &batch->joints_2d,
+        &batch->joints_3d, &batch->valid, &batch->joints_visible})
     *tensor = tensor->pin_memory();
 }
 
