@@ -51,10 +51,38 @@ MetricBreakdown breakdown_from(const YAML::Node& node, const std::string& where)
   return b;
 }
 
-// A metric that older files lack (the visibility breakdowns) reads as empty.
-MetricBreakdown optional_breakdown(const YAML::Node& metrics, const std::string& key,
-                                   const std::string& where) {
-  return metrics[key] ? breakdown_from(metrics[key], where + "." + key) : MetricBreakdown{};
+// The metrics of a result file by their JSON key (results.cpp writes the same keys), with the
+// table metric each key names; the visibility breakdowns are absent from older files.
+struct MetricKey {
+  const char* key;
+  TableMetric metric;
+  MetricBreakdown Results::*member;
+  bool optional;
+};
+const MetricKey kMetricKeys[] = {
+    {"mpjpe", TableMetric::kMpjpe, &Results::mpjpe, false},
+    {"mpjpe_root_relative", TableMetric::kMpjpeRootRelative, &Results::mpjpe_root_relative, false},
+    {"mpjpe_2d", TableMetric::kMpjpe2d, &Results::mpjpe_2d, false},
+    {"mpjpe_2d_visible", TableMetric::kMpjpe2dVisible, &Results::mpjpe_2d_visible, true},
+    {"mpjpe_2d_hidden", TableMetric::kMpjpe2dHidden, &Results::mpjpe_2d_hidden, true},
+};
+
+const std::pair<const char*, TableLayout> kLayoutNames[] = {
+    {"actions", TableLayout::kActions}, {"split_actions", TableLayout::kSplitActions},
+    {"splits", TableLayout::kSplits},   {"cameras", TableLayout::kCameras},
+    {"joints", TableLayout::kJoints},
+};
+
+// The value named `name` in a table of (name, value) entries; throws listing the names.
+template <typename Table, typename Name, typename Value>
+auto lookup_name(const Table& table, const std::string& name, const std::string& what, Name name_of,
+                 Value value_of) {
+  std::string known;
+  for (const auto& entry : table) {
+    if (name == name_of(entry)) return value_of(entry);
+    known += (known.empty() ? "" : ", ") + std::string(name_of(entry));
+  }
+  throw Error("unknown " + what + " '" + name + "' (" + known + ")");
 }
 
 }  // namespace
@@ -77,12 +105,10 @@ std::vector<Results> read_results_json(const std::string& path) {
       r.name = child(item, "name", where).as<std::string>();
       r.samples = child(item, "samples", where).as<int64_t>();
       const YAML::Node metrics = child(item, "metrics", where);
-      r.mpjpe = breakdown_from(child(metrics, "mpjpe", where), where + ".mpjpe");
-      r.mpjpe_root_relative = breakdown_from(child(metrics, "mpjpe_root_relative", where),
-                                             where + ".mpjpe_root_relative");
-      r.mpjpe_2d = breakdown_from(child(metrics, "mpjpe_2d", where), where + ".mpjpe_2d");
-      r.mpjpe_2d_visible = optional_breakdown(metrics, "mpjpe_2d_visible", where);
-      r.mpjpe_2d_hidden = optional_breakdown(metrics, "mpjpe_2d_hidden", where);
+      for (const MetricKey& m : kMetricKeys) {
+        if (m.optional && !metrics[m.key]) continue;
+        r.*m.member = breakdown_from(child(metrics, m.key, where), where + "." + m.key);
+      }
       all.push_back(std::move(r));
     }
   } catch (const YAML::Exception& e) {
@@ -94,23 +120,15 @@ std::vector<Results> read_results_json(const std::string& path) {
 }
 
 TableLayout table_layout_from(const std::string& name) {
-  if (name == "actions") return TableLayout::kActions;
-  if (name == "split_actions") return TableLayout::kSplitActions;
-  if (name == "splits") return TableLayout::kSplits;
-  if (name == "cameras") return TableLayout::kCameras;
-  if (name == "joints") return TableLayout::kJoints;
-  throw Error("unknown table layout '" + name +
-              "' (actions, split_actions, splits, cameras, joints)");
+  return lookup_name(
+      kLayoutNames, name, "table layout", [](const auto& e) { return e.first; },
+      [](const auto& e) { return e.second; });
 }
 
 TableMetric table_metric_from(const std::string& name) {
-  if (name == "mpjpe") return TableMetric::kMpjpe;
-  if (name == "mpjpe_root_relative") return TableMetric::kMpjpeRootRelative;
-  if (name == "mpjpe_2d") return TableMetric::kMpjpe2d;
-  if (name == "mpjpe_2d_visible") return TableMetric::kMpjpe2dVisible;
-  if (name == "mpjpe_2d_hidden") return TableMetric::kMpjpe2dHidden;
-  throw Error("unknown metric '" + name +
-              "' (mpjpe, mpjpe_root_relative, mpjpe_2d, mpjpe_2d_visible, mpjpe_2d_hidden)");
+  return lookup_name(
+      kMetricKeys, name, "metric", [](const MetricKey& m) { return m.key; },
+      [](const MetricKey& m) { return m.metric; });
 }
 
 }  // namespace mvpose::train
