@@ -1,47 +1,64 @@
 # The README demo: canonical fusion with DLT fine-tuning on the small synthetic preset
 #   mvpose synth --config configs/data/small.yaml --out data/small
-# ResNet-18 from random initialisation (no downloads) at 128 px, 2 training subjects (240 frames,
-# 4 views), validated on the unseen subject S9 (30 frames). Adam instead of the paper's SGD:
-# from random weights and a few hundred steps it converges far more reliably.
+# A narrow ResNet-18 from random initialisation (no downloads) at 64 px, 40 training subjects
+# (8000 frames, 4 views), validated on the unseen subjects S9 and S11 (200 frames). The settings
+# come from the learning-curve study (experiments/learning_curves/): soft-argmax with beta = 1
+# (beta = 100 makes heatmaps one-hot within the first steps and joints stop following the image),
+# an aligned kernel-4 decoder with LibTorch's initialisation, Adam with a short warm-up and cosine
+# decay.
 data:
   root: data/small
   format: h36m
-  subjects: [S1, S5]
-  input_size: 128
+  subjects: [S1, S5, S6, S7, S8, T01, T02, T03, T04, T05, T06, T07, T08, T09, T10, T11, T12,
+             T13, T14, T15, T16, T17, T18, T19, T20, T21, T22, T23, T24, T25, T26, T27, T28,
+             T29, T30, T31, T32, T33, T34, T35]
+  input_size: 64
   crop_scale: 1.0
-  batch_size: 8
+  batch_size: 16
   workers: 1
   prefetch: 4
   augment:
     rotation_deg: 15
 val:
-  subjects: [S9]
+  subjects: [S9, S11]
 model:
-  input_size: 128
+  input_size: 64
   fusion: canonical
   views: 4
   channels: 150
   backbone:
     depth: 18
+    width: 32
   decoder:
-    channels: 128
+    channels: 64
+    kernel: 4
+    init: standard
+  soft_argmax:
+    beta: 1.0
 train:
   augment: true
   threads: 2
   device: auto
-  val_every: 2
-  log_every: 5
+  val_every: 1
+  log_every: 10
   stage1:
     loss: mpjpe2d
-    epochs: 10
+    epochs: 3
     optim:
       algorithm: adam
       lr: 1.0e-3
       weight_decay: 0.0
+    schedule:
+      kind: cosine
+      min_lr: 1.0e-5
+      warmup_steps: 100
   stage2:
     loss: mpjpe3d
-    epochs: 4
+    epochs: 1
     optim:
       algorithm: adam
       lr: 2.0e-4
       weight_decay: 0.0
+    schedule:
+      kind: cosine
+      min_lr: 1.0e-6

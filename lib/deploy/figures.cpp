@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <random>
 
 #include "core/device.h"
@@ -27,6 +28,29 @@ constexpr double kPi = 3.14159265358979323846;
 
 void label(cv::Mat& image, const std::string& text) {
   cv::putText(image, text, {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4, kText, 1, cv::LINE_AA);
+}
+
+// Crops of small models (64 px) are drawn enlarged by a whole factor to at least this many
+// pixels, so that skeletons and labels stay readable.
+constexpr int kSmallestTile = 160;
+
+int enlargement(const cv::Mat& crop) {
+  return std::max(1, (kSmallestTile + crop.cols - 1) / crop.cols);
+}
+
+cv::Mat enlarged(const cv::Mat& image, int factor) {
+  if (factor == 1) return image.clone();
+  cv::Mat out;
+  cv::resize(image, out, cv::Size(image.cols * factor, image.rows * factor), 0, 0,
+             cv::INTER_LINEAR);
+  return out;
+}
+
+// points: [J, 2] crop pixels, drawn on the crop enlarged by `factor` (pixel centres kept, as
+// cv::resize samples: u' = (u + 0.5) factor - 0.5).
+void draw(cv::Mat& tile, const torch::Tensor& points, const data::JointSet& joints,
+          const cv::Scalar& colour, int factor) {
+  data::draw_skeleton(tile, (points + 0.5) * factor - 0.5, &joints, colour, colour);
 }
 
 // world: [3, J] -> [J, 2] pixels of `camera` (no distortion: crop cameras have none).
@@ -71,10 +95,12 @@ cv::Mat prediction_grid(const std::vector<data::Sample>& samples,
     const data::Sample& sample = samples[s];
     std::vector<cv::Mat> tiles;
     for (int64_t v = 0; v < sample.images.size(0); ++v) {
-      const cv::Mat input = data::to_bgr_image(sample.images[v], pipeline.mean, pipeline.std);
+      const cv::Mat crop = data::to_bgr_image(sample.images[v], pipeline.mean, pipeline.std);
+      const int factor = enlargement(crop);
+      const cv::Mat input = enlarged(crop, factor);
       cv::Mat truth = input.clone(), prediction = input.clone(), plain = input.clone();
-      data::draw_skeleton(truth, sample.joints_2d[v], &joints, kTruth, kTruth);
-      data::draw_skeleton(prediction, predictions[s][v], &joints, kPrediction, kPrediction);
+      draw(truth, sample.joints_2d[v], joints, kTruth, factor);
+      draw(prediction, predictions[s][v], joints, kPrediction, factor);
       label(plain, sample.id.cameras.at(static_cast<size_t>(v)));
       label(truth, "truth");
       label(prediction, "prediction");
@@ -148,21 +174,21 @@ cv::Mat novel_views(LoadedModel& model, const data::Sample& sample, const data::
 
   const data::PipelineOptions& pipeline = model.pipeline;
   const cv::Mat crop = data::to_bgr_image(sample.images[view], pipeline.mean, pipeline.std);
+  const int factor = enlargement(crop);
+  const cv::Size tile_size(crop.cols * factor, crop.rows * factor);
   std::vector<cv::Mat> top, bottom;
   for (size_t k = 0; k < rolled.size(); ++k) {
-    cv::Mat tile = data::warp_image(crop, camera, rolled[k]);
-    data::draw_skeleton(tile, projected(rolled[k], truth), &joints, kTruth, kTruth);
-    data::draw_skeleton(tile, rolled_2d[static_cast<int64_t>(k)], &joints, kPrediction,
-                        kPrediction);
+    cv::Mat tile = enlarged(data::warp_image(crop, camera, rolled[k]), factor);
+    draw(tile, projected(rolled[k], truth), joints, kTruth, factor);
+    draw(tile, rolled_2d[static_cast<int64_t>(k)], joints, kPrediction, factor);
     label(tile, "roll " + std::to_string(static_cast<int>(rolls[k])) + " deg");
     top.push_back(tile);
   }
-  while (top.size() < orbiting.size()) top.push_back(cv::Mat::zeros(crop.size(), crop.type()));
+  while (top.size() < orbiting.size()) top.push_back(cv::Mat::zeros(tile_size, crop.type()));
   for (size_t k = 0; k < orbiting.size(); ++k) {
-    cv::Mat tile(crop.size(), crop.type(), cv::Scalar(70, 70, 70));
-    data::draw_skeleton(tile, projected(orbiting[k], truth), &joints, kTruth, kTruth);
-    data::draw_skeleton(tile, orbit_2d[static_cast<int64_t>(k)], &joints, kPrediction,
-                        kPrediction);
+    cv::Mat tile(tile_size, crop.type(), cv::Scalar(70, 70, 70));
+    draw(tile, projected(orbiting[k], truth), joints, kTruth, factor);
+    draw(tile, orbit_2d[static_cast<int64_t>(k)], joints, kPrediction, factor);
     label(tile, "orbit " + std::to_string(static_cast<int>(orbits[k])) + " deg");
     bottom.push_back(tile);
   }

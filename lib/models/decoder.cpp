@@ -22,6 +22,12 @@ torch::nn::ConvTranspose2d up2(int64_t in, int64_t out, int64_t kernel) {
 
 }  // namespace
 
+DecoderInit parse_decoder_init(const std::string& name) {
+  if (name == "small") return DecoderInit::kSmall;
+  if (name == "standard") return DecoderInit::kStandard;
+  throw Error("model.decoder.init: unknown '" + name + "' (use small or standard)");
+}
+
 void DecoderOptions::validate() const {
   if (kernel != 3 && kernel != 4)
     throw Error("model.decoder.kernel: must be 3 or 4, got " + std::to_string(kernel));
@@ -41,9 +47,12 @@ DecoderImpl::DecoderImpl(const DecoderOptions& options) : options_(options) {
   bn3 = register_module("bn3", torch::nn::BatchNorm2d(c));
   final_layer = register_module("final_layer",
                                 torch::nn::Conv2d(torch::nn::Conv2dOptions(c, options_.joints, 1)));
-  // Small initial weights (as the "simple baselines" decoder): heatmaps start nearly flat.
-  for (auto* weight : {&deconv1->weight, &deconv2->weight, &deconv3->weight, &final_layer->weight})
-    torch::nn::init::normal_(*weight, 0.0, 1e-3);
+  if (options_.init == DecoderInit::kSmall) {
+    // As the "simple baselines" decoder: heatmaps start nearly flat.
+    for (auto* weight :
+         {&deconv1->weight, &deconv2->weight, &deconv3->weight, &final_layer->weight})
+      torch::nn::init::normal_(*weight, 0.0, 1e-3);
+  }
   torch::nn::init::zeros_(final_layer->bias);
 }
 

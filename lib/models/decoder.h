@@ -11,8 +11,22 @@
 #include <torch/nn/pimpl.h>
 
 #include <cstdint>
+#include <string>
 
 namespace mvpose::models {
+
+/// How the decoder's weights start.
+enum class DecoderInit {
+  /// Normal(0, 1e-3) for the transposed and the final convolutions (the "simple baselines"
+  /// decoder's choice, made for SGD from an ImageNet encoder).
+  kSmall,
+  /// LibTorch's own initialisation (Kaiming-uniform), the final convolution included. Under Adam
+  /// a weight of 1e-3 changes by its own size at every step, so with kSmall the first updates
+  /// are the largest relative changes the decoder ever sees.
+  kStandard,
+};
+
+DecoderInit parse_decoder_init(const std::string& name);  ///< small | standard
 
 struct DecoderOptions {
   /// Input channels (the encoder's: 2048, or 512 for ResNet-18/34).
@@ -21,10 +35,13 @@ struct DecoderOptions {
   int64_t channels = 256;
   /// Number of heatmaps K (joints).
   int64_t joints = 17;
-  /// Kernel of the transposed convolutions, 3 or 4 (the paper does not say). 3 (padding 1,
-  /// output padding 1) by default: with it ResNet-152 + decoder has the paper's Table 4 size
-  /// (244 MB); 4 (padding 1) is the "simple baselines" decoder.
-  int64_t kernel = 3;
+  /// Kernel of the transposed convolutions, 3 or 4 (the paper does not say). 4 (padding 1, the
+  /// "simple baselines" decoder) by default: each output cell is centred on its input cell. 3
+  /// (padding 1, output padding 1) shifts the map by a quarter of an input cell per layer; with
+  /// it ResNet-152 + decoder has the paper's Table 4 size (244 MB).
+  int64_t kernel = 4;
+  /// Initial weights.
+  DecoderInit init = DecoderInit::kStandard;
 
   /// Throws mvpose::Error naming the model.decoder.* key that is wrong.
   void validate() const;

@@ -55,6 +55,9 @@ void declare_model_options(core::Schema& schema, const std::string& prefix) {
                   {"concat", "mean"})
       .add_int(prefix + ".decoder.channels", d.decoder.channels, "decoder width")
       .add_int(prefix + ".decoder.kernel", d.decoder.kernel, "transposed conv kernel: 3|4")
+      .add_string(prefix + ".decoder.init", d.decoder.init == DecoderInit::kSmall ? "small" : "standard",
+                  "decoder weights: small (normal, std 1e-3) | standard (LibTorch's)",
+                  {"small", "standard"})
       .add_int(prefix + ".joints", d.joints, "number of joints K")
       .add_int(prefix + ".input_size", d.input_size, "input crop side in pixels (multiple of 32)")
       .add_string(prefix + ".soft_argmax.normalisation", "softmax",
@@ -81,6 +84,7 @@ ModelOptions model_options_from(const core::Config& config, const std::string& p
       parse_ftl_normalisation(config.get_string(prefix + ".ftl.normalisation"));
   options.decoder.channels = config.get_int(prefix + ".decoder.channels");
   options.decoder.kernel = config.get_int(prefix + ".decoder.kernel");
+  options.decoder.init = parse_decoder_init(config.get_string(prefix + ".decoder.init"));
   options.joints = config.get_int(prefix + ".joints");
   options.input_size = config.get_int(prefix + ".input_size");
   options.soft_argmax.normalisation =
@@ -103,8 +107,7 @@ MultiViewPoseImpl::MultiViewPoseImpl(ModelOptions options) : options_(std::move(
   decoder = register_module("decoder", Decoder(options_.decoder));
 }
 
-void MultiViewPoseImpl::decode_features(const torch::Tensor& features, ModelOutput* out,
-                                        torch::Tensor* confidence) {
+void MultiViewPoseImpl::decode_features(const torch::Tensor& features, ModelOutput* out) {
   const int64_t b = features.size(0), v = features.size(1);
   const auto heatmaps =
       decoder(features.reshape({b * v, features.size(2), features.size(3), features.size(4)}));
@@ -113,7 +116,7 @@ void MultiViewPoseImpl::decode_features(const torch::Tensor& features, ModelOutp
       soft_argmax(heatmaps, size, features.size(4) * kEncoderStride, options_.soft_argmax);
   out->heatmaps = heatmaps.view({b, v, heatmaps.size(1), heatmaps.size(2), heatmaps.size(3)});
   out->joints_2d = result.joints.view({b, v, -1, 2});
-  if (confidence) *confidence = result.confidence.view({b, v, -1});
+  out->confidence = result.confidence.view({b, v, -1});
 }
 
 ModelOutput MultiViewPoseImpl::forward(const torch::Tensor& images, const torch::Tensor& proj,
@@ -134,13 +137,12 @@ ModelOutput MultiViewPoseImpl::forward(const torch::Tensor& images, const torch:
       features.view({b, v, features.size(1), features.size(2), features.size(3)}), proj, valid);
   ModelOutput out;
   out.p3d = fused.p3d;
-  torch::Tensor heatmap_confidence;
-  decode_features(fused.features, &out, &heatmap_confidence);
+  decode_features(fused.features, &out);
 
   // DLT per joint: points [B, K, V, 2], cameras [B, K, V, 3, 4], weights [B, K, V].
   const int64_t k = out.joints_2d.size(2);
   auto weight = valid.to(out.joints_2d.scalar_type()).unsqueeze(1).expand({b, k, v});
-  if (options_.heatmap_confidence) weight = weight * heatmap_confidence.permute({0, 2, 1});
+  if (options_.heatmap_confidence) weight = weight * out.confidence.permute({0, 2, 1});
   const auto points = out.joints_2d.permute({0, 2, 1, 3});
   const auto cameras = proj.to(points.scalar_type()).unsqueeze(1).expand({b, k, v, 3, 4});
   out.joints_3d = options_.triangulation == "svd"
@@ -151,7 +153,7 @@ ModelOutput MultiViewPoseImpl::forward(const torch::Tensor& images, const torch:
 
 torch::Tensor MultiViewPoseImpl::decode(const torch::Tensor& p3d, const torch::Tensor& proj) {
   ModelOutput out;
-  decode_features(fusion->lift(p3d, proj), &out, nullptr);
+  decode_features(fusion->lift(p3d, proj), &out);
   return out.joints_2d;
 }
 

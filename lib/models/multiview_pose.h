@@ -49,6 +49,7 @@ ModelOptions model_options_from(const core::Config& config, const std::string& p
 struct ModelOutput {
   torch::Tensor heatmaps;   ///< [B, V, K, h, w] raw heatmaps, h = H / 4
   torch::Tensor joints_2d;  ///< [B, V, K, 2] crop pixels of the input images
+  torch::Tensor confidence; ///< [B, V, K] largest heatmap cell probability
   torch::Tensor joints_3d;  ///< [B, K, 3] world units of proj; NaN with fewer than 2 valid views
   torch::Tensor p3d;        ///< [B, Cw, H / 32, W / 32] canonical only (undefined otherwise)
 };
@@ -72,8 +73,9 @@ class MultiViewPoseImpl : public torch::nn::Module {
   Decoder decoder{nullptr};
 
  private:
-  // features: [B, V, F, h, w] -> heatmaps [B, V, K, 8h, 8w], joints [B, V, K, 2], conf [B, V, K]
-  void decode_features(const torch::Tensor& features, ModelOutput* out, torch::Tensor* confidence);
+  // features: [B, V, F, h, w] -> out's heatmaps [B, V, K, 8h, 8w], joints_2d [B, V, K, 2] and
+  // confidence [B, V, K]
+  void decode_features(const torch::Tensor& features, ModelOutput* out);
   ModelOptions options_;
 };
 TORCH_MODULE(MultiViewPose);

@@ -24,8 +24,11 @@ HeatmapNormalisation parse_heatmap_normalisation(const std::string& name);  ///<
 struct SoftArgmaxOptions {
   /// How a heatmap becomes a distribution over its cells.
   HeatmapNormalisation normalisation = HeatmapNormalisation::kSoftmax;
-  /// Softmax multiplier β (the algebraic-triangulation peer uses 100).
-  double beta = 100.0;
+  /// Softmax multiplier β. 1 by default: with the algebraic-triangulation peer's 100, the
+  /// distributions become nearly one-hot within the first tens of Adam steps, before the features
+  /// tell images apart; soft-argmax's gradient then vanishes away from the peak and joints stay
+  /// where they collapsed (tests/train/overfit_test.cpp; experiments/learning_curves/).
+  double beta = 1.0;
 };
 
 struct SoftArgmaxResult {

@@ -259,6 +259,7 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
       s.appearance = random_appearance(Random::keyed(options.seed, {2, index}).next(),
                                        options.render.left_right_contrast);
       s.studio = subject_studio(options.rig, name, static_cast<int>(index), options.seed);
+      s.studio.rig = scaled_rig(s.studio.rig, options.rig.image_scale);
       subjects.push_back(s);
     }
   std::vector<std::string> camera_names;
@@ -287,7 +288,8 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
           Random rng = Random::keyed(
               options.seed,
               {8, static_cast<uint64_t>(s), static_cast<uint64_t>(a), static_cast<uint64_t>(k)});
-          studio.rig = random_rig(options.rig, rng, &studio.active_cameras);
+          studio.rig =
+              scaled_rig(random_rig(options.rig, rng, &studio.active_cameras), options.rig.image_scale);
         }
         jobs.push_back({s, a, k, std::move(studio)});
         const int step = subjects[s].test ? options.test_frame_step : options.train_frame_step;

@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -35,6 +36,8 @@ void RigOptions::validate() const {
         "must be increasing ranges");
   if (width < 16 || height < 16) throw Error("rig.width/height must be at least 16 pixels");
   if (distortion < 0 || distortion > 5) throw Error("rig.distortion must be in [0, 5]");
+  if (!(image_scale > 0.0 && image_scale <= 4.0))
+    throw Error("rig.image_scale must be in (0, 4], got " + std::to_string(image_scale));
 }
 
 void declare_rig_options(core::Schema& schema, const std::string& prefix) {
@@ -58,7 +61,9 @@ void declare_rig_options(core::Schema& schema, const std::string& prefix) {
       .add_int(prefix + ".width", d.width, "random rig: image width (px)")
       .add_int(prefix + ".height", d.height, "random rig: image height (px)")
       .add_float(prefix + ".distortion", d.distortion,
-                 "random rig: lens distortion scale (0 none, 1 realistic)");
+                 "random rig: lens distortion scale (0 none, 1 realistic)")
+      .add_float(prefix + ".image_scale", d.image_scale,
+                 "resize every camera (and its images) by this factor, intrinsics scaled");
 }
 
 RigOptions rig_options_from(const core::Config& config, const std::string& prefix) {
@@ -77,6 +82,7 @@ RigOptions rig_options_from(const core::Config& config, const std::string& prefi
   o.width = static_cast<int>(config.get_int(prefix + ".width"));
   o.height = static_cast<int>(config.get_int(prefix + ".height"));
   o.distortion = config.get_float(prefix + ".distortion");
+  o.image_scale = config.get_float(prefix + ".image_scale");
   o.validate();
   return o;
 }
@@ -102,6 +108,15 @@ geometry::Camera look_at_camera(const std::string& name, const Eigen::Vector3d& 
   camera.width = width;
   camera.height = height;
   return camera;
+}
+
+geometry::Rig scaled_rig(const geometry::Rig& rig, double scale) {
+  if (scale == 1.0) return rig;
+  geometry::Rig out = rig;
+  for (auto& camera : out.cameras)
+    camera = camera.resized(std::max(16, static_cast<int>(std::lround(camera.width * scale))),
+                            std::max(16, static_cast<int>(std::lround(camera.height * scale))));
+  return out;
 }
 
 geometry::Rig h36m_rig_from_file(const std::string& calibration_json, const std::string& subject) {

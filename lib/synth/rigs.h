@@ -39,6 +39,11 @@ struct RigOptions {
   int width = 1000, height = 1000;
   /// Scale of the random lens distortion (1: small realistic OpenCV coefficients, 0: none).
   double distortion = 1.0;
+  /// Every camera of the chosen rig (any preset) is resized by this factor before rendering, its
+  /// intrinsics scaled to match (geometry::Camera::resized). Network crops are 64-256 px, so a
+  /// 1000 px studio rendered at 0.25 loses little and is ~16x cheaper to render and to decode at
+  /// every training step.
+  double image_scale = 1.0;
   void validate() const;
 };
 
@@ -55,6 +60,9 @@ geometry::Rig h36m_builtin_rig();
 geometry::Rig totalcapture_rig();
 /// A new random rig of options.max_cameras cameras; `active` receives how many are in use.
 geometry::Rig random_rig(const RigOptions& options, Random& rng, int* active);
+
+/// `rig` with every camera resized by `scale` (width and height rounded, at least 16 px).
+geometry::Rig scaled_rig(const geometry::Rig& rig, double scale);
 
 /// A camera at `centre` looking at `target` (world mm, z up) with `roll` about its axis (rad).
 geometry::Camera look_at_camera(const std::string& name, const Eigen::Vector3d& centre,

@@ -55,7 +55,8 @@ data::Batch batch_to(const data::Batch& batch, torch::Device device) {
   return moved;
 }
 
-ResultsAccumulator Evaluator::run(models::MultiViewPose& model, data::Loader& loader) const {
+ResultsAccumulator Evaluator::run(models::MultiViewPose& model, data::Loader& loader,
+                                  JointStatistics* statistics) const {
   const bool was_training = model->is_training();
   model->eval();
   torch::NoGradGuard no_grad;
@@ -65,6 +66,7 @@ ResultsAccumulator Evaluator::run(models::MultiViewPose& model, data::Loader& lo
   if (options_.max_batches > 0) total = std::min(total, static_cast<size_t>(options_.max_batches));
   std::unique_ptr<core::Progress> progress;
   if (options_.progress) progress = std::make_unique<core::Progress>("eval", total);
+  std::vector<torch::Tensor> predicted, target, valid, confidence;
   data::Batch batch;
   for (size_t b = 0; b < total && loader.next(&batch); ++b) {
     const data::Batch on_device = batch_to(batch, options_.device);
@@ -79,10 +81,19 @@ ResultsAccumulator Evaluator::run(models::MultiViewPose& model, data::Loader& lo
     results.add_joint_errors(errors.joint_errors_2d,
                              batch.valid.unsqueeze(-1).expand_as(errors.joint_errors_2d),
                              batch.joints_visible, options_.joint_names);
+    if (statistics) {
+      predicted.push_back(out.joints_2d.cpu());
+      target.push_back(batch.joints_2d);
+      valid.push_back(batch.valid);
+      confidence.push_back(out.confidence.cpu());
+    }
     if (progress)
       progress->advance(1, fmt::format("3D {:.1f} mm", mean_of_counted(errors.mpjpe).item<double>()));
   }
   if (progress) progress->finish();
+  if (statistics && !predicted.empty())
+    *statistics = joint_statistics(torch::cat(predicted), torch::cat(target), torch::cat(valid),
+                                   torch::cat(confidence));
   model->train(was_training);
   return results;
 }

@@ -12,6 +12,7 @@
 #include "data/loader.h"
 #include "data/sample.h"
 #include "models/multiview_pose.h"
+#include "train/diagnostics.h"
 #include "train/losses.h"
 #include "train/results.h"
 
@@ -55,8 +56,10 @@ class Evaluator {
   explicit Evaluator(EvaluatorOptions options) : options_(options) {}
 
   /// Runs `model` in eval mode over one epoch of `loader` (epoch 0: its order is fixed) and
-  /// returns the accumulated errors; the model's train/eval mode is restored afterwards.
-  ResultsAccumulator run(models::MultiViewPose& model, data::Loader& loader) const;
+  /// returns the accumulated errors; the model's train/eval mode is restored afterwards. With
+  /// `statistics`, also the per-joint confidence and spread over all the samples evaluated.
+  ResultsAccumulator run(models::MultiViewPose& model, data::Loader& loader,
+                         JointStatistics* statistics = nullptr) const;
 
  private:
   EvaluatorOptions options_;

@@ -40,6 +40,7 @@ void ScheduleOptions::check() const {
             "schedule: milestones must be increasing epochs >= 0");
   require(gamma > 0, "schedule: gamma must be positive");
   require(min_lr >= 0, "schedule: min_lr must be >= 0");
+  require(warmup_steps >= 0, "schedule: warmup_steps must be >= 0");
 }
 
 void declare_optim_options(core::Schema& schema, const std::string& prefix,
@@ -83,7 +84,9 @@ void declare_schedule_options(core::Schema& schema, const std::string& prefix,
       .add_int_list(join(prefix, "milestones"), defaults.milestones,
                     "step: epochs of the stage at which the rate is multiplied by gamma")
       .add_float(join(prefix, "gamma"), defaults.gamma, "step: factor at each milestone")
-      .add_float(join(prefix, "min_lr"), defaults.min_lr, "cosine: rate after the last epoch");
+      .add_float(join(prefix, "min_lr"), defaults.min_lr, "cosine: rate after the last epoch")
+      .add_int(join(prefix, "warmup_steps"), defaults.warmup_steps,
+               "linear warm-up over the first steps of the stage (0: none)");
 }
 
 ScheduleOptions schedule_options_from(const core::Config& config, const std::string& prefix) {
@@ -92,6 +95,7 @@ ScheduleOptions schedule_options_from(const core::Config& config, const std::str
   options.milestones = config.get_int_list(join(prefix, "milestones"));
   options.gamma = config.get_float(join(prefix, "gamma"));
   options.min_lr = config.get_float(join(prefix, "min_lr"));
+  options.warmup_steps = config.get_int(join(prefix, "warmup_steps"));
   try {
     options.check();
   } catch (const Error& e) {
@@ -117,7 +121,7 @@ std::unique_ptr<torch::optim::Optimizer> make_optimizer(std::vector<torch::Tenso
                                                  .weight_decay(options.weight_decay));
 }
 
-double scheduled_lr(const ScheduleOptions& schedule, double base_lr, int64_t epoch,
+double scheduled_lr(const ScheduleOptions& schedule, double base_lr, double epoch,
                     int64_t epochs) {
   if (schedule.kind == "step") {
     double lr = base_lr;
@@ -126,7 +130,7 @@ double scheduled_lr(const ScheduleOptions& schedule, double base_lr, int64_t epo
     return lr;
   }
   if (schedule.kind == "cosine") {
-    const double progress = epochs > 0 ? std::min(1.0, static_cast<double>(epoch) / epochs) : 1.0;
+    const double progress = epochs > 0 ? std::min(1.0, epoch / epochs) : 1.0;
     return schedule.min_lr + (base_lr - schedule.min_lr) * 0.5 * (1.0 + std::cos(kPi * progress));
   }
   if (schedule.kind == "constant") return base_lr;
@@ -140,9 +144,14 @@ LrScheduler::LrScheduler(torch::optim::Optimizer& optimizer, ScheduleOptions sch
   set_epoch(0);
 }
 
-double LrScheduler::set_epoch(int64_t epoch) {
+double LrScheduler::set_step(int64_t epoch, int64_t batch, int64_t batches) {
   state_.epoch = epoch;
-  state_.lr = scheduled_lr(schedule_, base_lr_, epoch, epochs_);
+  batches = std::max<int64_t>(1, batches);
+  state_.lr = scheduled_lr(schedule_, base_lr_, epoch + static_cast<double>(batch) / batches,
+                           epochs_);
+  const int64_t stage_step = epoch * batches + batch;
+  if (schedule_.warmup_steps > 0 && stage_step < schedule_.warmup_steps)
+    state_.lr *= static_cast<double>(stage_step + 1) / schedule_.warmup_steps;
   for (auto& group : optimizer_.param_groups()) group.options().set_lr(state_.lr);
   return state_.lr;
 }

@@ -46,6 +46,10 @@ struct ScheduleOptions {
   double gamma = 0.1;
   /// cosine: the rate reached after the last epoch.
   double min_lr = 0.0;
+  /// Linear warm-up over the first steps of the stage (0: none): the rate is multiplied by
+  /// (step + 1) / warmup_steps until it reaches 1. From random weights, a few dozen small steps
+  /// keep Adam's first updates from driving BatchNorm and the heatmap logits to extremes.
+  int64_t warmup_steps = 0;
 
   void check() const;
 };
@@ -62,10 +66,11 @@ ScheduleOptions schedule_options_from(const core::Config& config, const std::str
 std::unique_ptr<torch::optim::Optimizer> make_optimizer(std::vector<torch::Tensor> parameters,
                                                         const OptimOptions& options);
 
-/// The learning rate of epoch `epoch` (0-based) of a stage of `epochs` epochs.
+/// The learning rate at `epoch` (0-based, fractional within an epoch) of a stage of `epochs`
+/// epochs, before warm-up.
 ///   constant: base; step: base * gamma^(milestones <= epoch);
 ///   cosine: min + (base - min) (1 + cos(pi epoch / epochs)) / 2 (base at epoch 0).
-double scheduled_lr(const ScheduleOptions& schedule, double base_lr, int64_t epoch, int64_t epochs);
+double scheduled_lr(const ScheduleOptions& schedule, double base_lr, double epoch, int64_t epochs);
 
 /// What a checkpoint keeps of a scheduler.
 struct SchedulerState {
@@ -78,8 +83,11 @@ class LrScheduler {
  public:
   LrScheduler(torch::optim::Optimizer& optimizer, ScheduleOptions schedule, double base_lr,
               int64_t epochs);
-  /// Applies the rate of `epoch` to the optimiser and returns it.
-  double set_epoch(int64_t epoch);
+  /// Applies the rate of the start of `epoch` to the optimiser and returns it.
+  double set_epoch(int64_t epoch) { return set_step(epoch, 0, 1); }
+  /// Applies the rate of batch `batch` of `batches` in `epoch` (warm-up included) and returns it:
+  /// the rate changes at every step.
+  double set_step(int64_t epoch, int64_t batch, int64_t batches);
   double lr() const { return state_.lr; }
   SchedulerState state() const { return state_; }
   /// Restores a saved state and applies its epoch's rate.

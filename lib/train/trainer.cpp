@@ -17,11 +17,19 @@
 #include "data/pipeline.h"
 #include "models/multiview_pose.h"
 #include "train/checkpoint.h"
+#include "train/diagnostics.h"
 #include "train/evaluator.h"
 #include "train/json.h"
 #include "train/losses.h"
 #include "train/optim.h"
 #include "train/run_folder.h"
+
+// GCC 12 at -O3 reports the moves of a std::variant holding a std::string inside
+// std::vector<LogValue>::push_back as "may be used uninitialized" (a known false positive of its
+// variant implementation); the rows below are built with push_back.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 
 namespace mvpose::train {
 namespace {
@@ -33,12 +41,40 @@ double now_seconds() {
       .count();
 }
 
-const RunColumns& run_columns() {
-  static const RunColumns columns{
-      {"stage", "epoch", "loss", "lr", "grad_norm", "samples_per_s"},
-      {"stage", "epoch", "train_loss", "val_mpjpe", "val_mpjpe_root_relative", "val_mpjpe_2d",
-       "lr", "skipped_steps", "seconds"}};
+// The logs' columns: fixed ones, then the instruments (diagnostics.h) per module group and per
+// joint, so a collapsed joint or an untrained module shows in its own column.
+RunColumns run_columns(const std::vector<std::string>& groups,
+                       const std::vector<std::string>& joints) {
+  RunColumns columns{{"stage", "epoch", "loss", "lr", "grad_norm", "samples_per_s"},
+                     {"stage", "epoch", "train_loss", "train_mpjpe", "train_mpjpe_2d",
+                      "val_mpjpe", "val_mpjpe_root_relative", "val_mpjpe_2d", "lr",
+                      "skipped_steps", "seconds"}};
+  for (const auto& group : groups) columns.steps.push_back("grad_norm_" + group);
+  const auto add_joint_columns = [&](std::vector<std::string>& names, const std::string& prefix) {
+    names.push_back(prefix + "confidence");
+    names.push_back(prefix + "spread_ratio_min");
+    for (const auto& joint : joints) names.push_back(prefix + "confidence_" + joint);
+    for (const auto& joint : joints) names.push_back(prefix + "spread_ratio_" + joint);
+  };
+  add_joint_columns(columns.steps, "");
+  add_joint_columns(columns.epochs, "val_");
   return columns;
+}
+
+// The values of run_columns()' joint columns: mean confidence, the smallest spread ratio (the
+// most collapsed joint), then per joint; NaN everywhere without statistics.
+void append_joint_values(const JointStatistics* stats, size_t joints, std::vector<LogValue>* row) {
+  if (!stats || !stats->confidence.defined()) {
+    row->insert(row->end(), 2 + 2 * joints, std::numeric_limits<double>::quiet_NaN());
+    return;
+  }
+  const auto ratio = stats->spread_ratio();
+  const auto finite = ratio.isfinite();
+  row->push_back(stats->confidence.nanmean().item<double>());
+  row->push_back(finite.any().item<bool>() ? ratio.index({finite}).min().item<double>()
+                                           : std::numeric_limits<double>::quiet_NaN());
+  for (size_t j = 0; j < joints; ++j) row->push_back(stats->confidence[j].item<double>());
+  for (size_t j = 0; j < joints; ++j) row->push_back(ratio[j].item<double>());
 }
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -72,6 +108,9 @@ class TrainingRun {
     const auto train_set =
         std::shared_ptr<const data::Dataset>(data::make_dataset(data::dataset_options_from(config)));
     root_ = train_set->joints().root;
+    joint_names_ = train_set->joints().joints;
+    for (const auto& [group, norm] : gradient_norms_by_group(model_->named_parameters().pairs()))
+      module_groups_.push_back(group);
     data::PipelineOptions pipeline = data::pipeline_options_from(config);
     pipeline.augment = config.get_bool("train.augment");
     data::LoaderOptions loader = data::loader_options_from(config);
@@ -97,6 +136,20 @@ class TrainingRun {
       val_loader_ = std::make_unique<data::Loader>(val_set, data::Pipeline(pipeline), loader);
       spdlog::info("validation split: {} samples", val_set->size());
     }
+    // The training error measured as the validation one (eval mode, no augmentation) on a fixed
+    // random subset of the training split (the first batches of the loader's epoch-0 order):
+    // with the validation error beside it, it tells underfitting from overfitting.
+    if (validation.train_samples > 0) {
+      pipeline.augment = false;
+      loader.shuffle = true;
+      loader.drop_last = false;
+      train_eval_loader_ =
+          std::make_unique<data::Loader>(train_set, data::Pipeline(pipeline), loader);
+      train_eval_batches_ = (validation.train_samples + loader.batch_size - 1) / loader.batch_size;
+      spdlog::info("training-error subset: {} samples",
+                   std::min<int64_t>(train_eval_batches_ * loader.batch_size,
+                                     static_cast<int64_t>(train_set->size())));
+    }
 
     if (resume_from) {
       const Checkpoint& checkpoint = resume_from->checkpoint;
@@ -108,12 +161,12 @@ class TrainingRun {
       counters_ = checkpoint.counters;
       resumed_ = &checkpoint;
       resumed_path_ = resume_from->path;
-      run_ = std::make_unique<RunFolder>(RunFolder::resume(run_dir, checkpoint.step, run_columns()));
+      run_ = std::make_unique<RunFolder>(RunFolder::resume(run_dir, checkpoint.step, columns()));
       spdlog::info("resuming {} from {}: stage {} epoch {} batch {} step {}", run_dir,
                    resume_from->path, checkpoint.stage, checkpoint.epoch, checkpoint.batch,
                    checkpoint.step);
     } else {
-      run_ = std::make_unique<RunFolder>(RunFolder::create(run_dir, config, run_columns()));
+      run_ = std::make_unique<RunFolder>(RunFolder::create(run_dir, config, columns()));
       spdlog::info("new run in {} on {}, {} thread(s)", run_dir, device_.str(),
                    at::get_num_threads());
     }
@@ -168,6 +221,8 @@ class TrainingRun {
                             [&](std::ostream& out) { out << json.str() << "\n"; });
   }
 
+  RunColumns columns() const { return run_columns(module_groups_, joint_names_); }
+
   double counter(const char* name) const {
     const auto found = counters_.find(name);
     return found == counters_.end() ? 0.0 : found->second;
@@ -202,7 +257,6 @@ class TrainingRun {
     spdlog::info("{}: {} for {} epoch(s), {} lr {:g}", stage.name, to_string(stage.loss),
                  stage.epochs, stage.optim.algorithm, stage.optim.lr);
     for (int64_t epoch = position_.epoch; epoch < stage.epochs; ++epoch) {
-      scheduler.set_epoch(epoch);
       run_epoch_of_stage(s, epoch, *optimizer, scheduler, guard);
       position_.epoch = epoch + 1;
       position_.batch = 0;
@@ -225,6 +279,7 @@ class TrainingRun {
     int64_t window_samples = 0;
     for (size_t b = static_cast<size_t>(position_.batch); b < batches; ++b) {
       if (!train_loader_->next(&batch)) break;
+      scheduler.set_step(epoch, static_cast<int64_t>(b), static_cast<int64_t>(batches));
       const data::Batch on_device = batch_to(batch, device_);
       const models::ModelOutput out =
           model_->forward(on_device.images, on_device.proj, on_device.valid);
@@ -236,6 +291,10 @@ class TrainingRun {
       loss.backward();
       const int64_t step = position_.step + 1;
       const StepVerdict verdict = guard.check(loss, parameters, step);
+      const bool logging = options_.log_every > 0 && step % options_.log_every == 0;
+      // Before clipping: what the loss asks of each module group.
+      std::vector<std::pair<std::string, double>> group_norms;
+      if (logging) group_norms = gradient_norms_by_group(parameters.pairs());
       double grad_norm = kNaN;
       const double loss_value = loss.item<double>();
       if (verdict == StepVerdict::kProceed) {
@@ -260,11 +319,16 @@ class TrainingRun {
       const double mean_loss = counter(kEpochLossSum) / std::max(1.0, counter(kEpochLossCount));
       progress.advance(1, fmt::format("loss {:.2f}{}", mean_loss,
                                       stage.loss == StageLoss::kMpjpe2d ? " px" : " mm"));
-      if (options_.log_every > 0 && step % options_.log_every == 0) {
+      if (logging) {
         const double now = now_seconds();
         const double samples_per_s = window_samples / std::max(1e-9, now - window_start);
-        run_->log_step({step, stage.name, epoch, loss_value, scheduler.lr(), grad_norm,
-                        samples_per_s});
+        std::vector<LogValue> row{step,         stage.name, epoch,        loss_value,
+                                  scheduler.lr(), grad_norm, samples_per_s};
+        for (const auto& [group, norm] : group_norms) row.push_back(norm);
+        const JointStatistics stats = joint_statistics(out.joints_2d, on_device.joints_2d,
+                                                       on_device.valid, out.confidence);
+        append_joint_values(&stats, joint_names_.size(), &row);
+        run_->log_step(row);
         window_start = now;
         window_samples = 0;
       }
@@ -278,20 +342,53 @@ class TrainingRun {
 
   // The untrained model's errors, logged as epoch 0 of the first stage: where the curves start.
   void validate_untrained() {
-    const Results results = validate();
+    const Measurement m = measure();
     spdlog::info("untrained: validation 3D-MPJPE {:.2f} mm, 2D-MPJPE {:.2f} px",
-                 results.mpjpe.overall.mean, results.mpjpe_2d.overall.mean);
-    run_->log_epoch({int64_t{0}, stages_[0].name, int64_t{0}, kNaN, results.mpjpe.overall.mean,
-                     results.mpjpe_root_relative.overall.mean, results.mpjpe_2d.overall.mean,
-                     stages_[0].optim.lr, int64_t{0}, 0.0});
+                 m.val.mpjpe.overall.mean, m.val.mpjpe_2d.overall.mean);
+    log_epoch_row(0, 0, kNaN, &m, stages_[0].optim.lr, 0.0);
   }
 
-  Results validate() {
+  // A validation pass, with the training-error subset when there is one.
+  struct Measurement {
+    Results val;
+    JointStatistics val_statistics;
+    double train_mpjpe = kNaN, train_mpjpe_2d = kNaN;
+  };
+
+  Measurement measure() {
     EvaluatorOptions evaluator;
     evaluator.device = device_;
     evaluator.root = root_;
     evaluator.max_batches = validation_options_from(config_).max_batches;
-    return Evaluator(evaluator).run(model_, *val_loader_).summarize("validation");
+    Measurement m;
+    m.val = Evaluator(evaluator)
+                .run(model_, *val_loader_, &m.val_statistics)
+                .summarize("validation");
+    if (train_eval_loader_) {
+      evaluator.max_batches = train_eval_batches_;
+      const Results train = Evaluator(evaluator).run(model_, *train_eval_loader_).summarize("train");
+      m.train_mpjpe = train.mpjpe.overall.mean;
+      m.train_mpjpe_2d = train.mpjpe_2d.overall.mean;
+    }
+    return m;
+  }
+
+  void log_epoch_row(size_t s, int64_t epoch, double train_loss, const Measurement* m, double lr,
+                     double seconds) {
+    std::vector<LogValue> row{position_.step,
+                              stages_[s].name,
+                              epoch,
+                              train_loss,
+                              m ? m->train_mpjpe : kNaN,
+                              m ? m->train_mpjpe_2d : kNaN,
+                              m ? m->val.mpjpe.overall.mean : kNaN,
+                              m ? m->val.mpjpe_root_relative.overall.mean : kNaN,
+                              m ? m->val.mpjpe_2d.overall.mean : kNaN,
+                              lr,
+                              static_cast<int64_t>(counter(kSkippedSteps)),
+                              seconds};
+    append_joint_values(m ? &m->val_statistics : nullptr, joint_names_.size(), &row);
+    run_->log_epoch(row);
   }
 
   void end_epoch(size_t s, int64_t epoch, torch::optim::Optimizer& optimizer,
@@ -305,15 +402,17 @@ class TrainingRun {
     const bool last_epoch = epoch + 1 == stage.epochs;
     const bool validating =
         val_loader_ && (last_epoch || (options_.val_every > 0 && (epoch + 1) % options_.val_every == 0));
-    Results results;
+    Measurement m;
+    const Results& results = m.val;
     if (validating) {
-      results = validate();
+      m = measure();
       counters_[kLastValMpjpe] = results.mpjpe.overall.mean;
       spdlog::info("{} epoch {}: train loss {:.3f}, validation 3D-MPJPE {:.2f} mm (root-relative "
-                   "{:.2f}), 2D-MPJPE {:.2f} px over {} samples",
+                   "{:.2f}), 2D-MPJPE {:.2f} px over {} samples; training subset {:.2f} mm, "
+                   "{:.2f} px",
                    stage.name, epoch + 1, train_loss, results.mpjpe.overall.mean,
                    results.mpjpe_root_relative.overall.mean, results.mpjpe_2d.overall.mean,
-                   results.samples);
+                   results.samples, m.train_mpjpe, m.train_mpjpe_2d);
     } else {
       spdlog::info("{} epoch {}: train loss {:.3f}", stage.name, epoch + 1, train_loss);
     }
@@ -323,11 +422,8 @@ class TrainingRun {
     const double metric = validating && results.mpjpe.overall.count > 0
                               ? results.mpjpe.overall.mean
                               : kNaN;
-    run_->log_epoch({position_.step, stage.name, epoch + 1, train_loss,
-                     validating ? results.mpjpe.overall.mean : kNaN,
-                     validating ? results.mpjpe_root_relative.overall.mean : kNaN,
-                     validating ? results.mpjpe_2d.overall.mean : kNaN, scheduler.lr(),
-                     static_cast<int64_t>(counter(kSkippedSteps)), counter(kSeconds)});
+    log_epoch_row(s, epoch + 1, train_loss, validating ? &m : nullptr, scheduler.lr(),
+                  counter(kSeconds));
     // An epoch's end is recorded as "epoch + 1 epochs done, batch 0".
     save(s, epoch + 1, 0, metric, &optimizer, scheduler);
   }
@@ -358,6 +454,10 @@ class TrainingRun {
   int64_t root_ = 0;
   std::unique_ptr<data::Loader> train_loader_;
   std::unique_ptr<data::Loader> val_loader_;
+  std::unique_ptr<data::Loader> train_eval_loader_;
+  int64_t train_eval_batches_ = 0;
+  std::vector<std::string> joint_names_;
+  std::vector<std::string> module_groups_;
   std::unique_ptr<RunFolder> run_;
   std::unique_ptr<CheckpointStore> store_;
   Position position_;
@@ -392,7 +492,9 @@ core::Schema run_schema() {
       .add_string_list("val.actions", v.actions, "actions or action-trials (empty: all)")
       .add_string_list("val.cameras", v.cameras, "cameras (empty: the training cameras)")
       .add_int("val.stride", v.stride, "every n-th frame")
-      .add_int("val.max_batches", v.max_batches, "batches per validation pass (0: all)");
+      .add_int("val.max_batches", v.max_batches, "batches per validation pass (0: all)")
+      .add_int("val.train_samples", v.train_samples,
+               "training samples evaluated with each validation pass (0: none)");
   models::declare_model_options(schema, "model");
   declare_stages_options(schema, "train");
   const TrainerOptions t;
@@ -441,6 +543,8 @@ ValidationOptions validation_options_from(const core::Config& config) {
   o.cameras = config.get_string_list("val.cameras");
   o.stride = config.get_int("val.stride");
   o.max_batches = config.get_int("val.max_batches");
+  o.train_samples = config.get_int("val.train_samples");
+  if (o.train_samples < 0) throw Error("val.train_samples must be >= 0");
   if (o.stride < 1) throw Error("val.stride must be >= 1");
   if (o.max_batches < 0) throw Error("val.max_batches must be >= 0");
   return o;

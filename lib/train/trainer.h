@@ -57,6 +57,10 @@ struct ValidationOptions {
   int64_t stride = 1;
   /// Batches per validation pass (0: all).
   int64_t max_batches = 0;
+  /// Training samples (a fixed random subset of the training split, rounded up to whole
+  /// batches) evaluated as the validation ones at every validation pass, for the training error
+  /// (0: none).
+  int64_t train_samples = 64;
 };
 
 /// The whole schema of a training run: data.*, val.*, model.*, train.* (stages and trainer).

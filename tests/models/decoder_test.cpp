@@ -1,6 +1,7 @@
 #include "models/decoder.h"
 
 #include <gtest/gtest.h>
+#include <cmath>
 #include <torch/torch.h>
 
 #include "core/error.h"
@@ -24,6 +25,27 @@ TEST(Decoder, ParameterCountIsThePapersLayerList) {
   for (const auto& p : decoder->parameters()) count += p.numel();
   const int64_t expected = 2048 * 256 * 9 + 2 * 256 * 256 * 9 + 3 * 2 * 256 + 256 * 17 + 17;
   EXPECT_EQ(count, expected);
+}
+
+TEST(Decoder, InitialisationIsSmallOrLibTorchsOwn) {
+  torch::manual_seed(0);
+  DecoderOptions options{64, 32, 5, 4};
+  options.init = DecoderInit::kSmall;
+  Decoder small(options);
+  EXPECT_NEAR(small->deconv1->weight.std().item<double>(), 1e-3, 1e-4);
+  EXPECT_NEAR(small->final_layer->weight.std().item<double>(), 1e-3, 3e-4);
+  options.init = DecoderInit::kStandard;
+  Decoder standard(options);
+  // LibTorch's default, Kaiming-uniform with a = sqrt(5): uniform in +-1/sqrt(fan_in), so the
+  // standard deviation is 1/sqrt(3 fan_in); fan_in of a transposed conv weight [in, out, k, k] is
+  // out·k² for the library.
+  EXPECT_NEAR(standard->deconv1->weight.std().item<double>(), 1.0 / std::sqrt(3.0 * 32 * 16),
+              2e-3);
+  EXPECT_NEAR(standard->final_layer->weight.std().item<double>(), 1.0 / std::sqrt(3.0 * 32),
+              0.02);
+  EXPECT_EQ(standard->final_layer->bias.abs().max().item<double>(), 0.0);
+  EXPECT_EQ(parse_decoder_init("standard"), DecoderInit::kStandard);
+  EXPECT_THROW(parse_decoder_init("xavier"), Error);
 }
 
 TEST(Decoder, BadOptionsAreErrors) {

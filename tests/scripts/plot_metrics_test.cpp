@@ -19,6 +19,23 @@ bool is_png(const std::string& path) {
   return testing::read_text(path).rfind("\x89PNG\r\n\x1a\n", 0) == 0;
 }
 
+TEST(PlotMetrics, WritesTheDiagnosticPlots) {
+  if (!has_matplotlib()) GTEST_SKIP() << "matplotlib is not available to " << testing::kPython;
+  const auto dir = testing::fresh_dir("plot_metrics_diagnostics");
+  testing::write_text(dir + "/metrics_steps.csv",
+                      "step,stage,epoch,loss,grad_norm_encoder,grad_norm_decoder,confidence,"
+                      "spread_ratio_min,confidence_Pelvis,spread_ratio_Pelvis\n"
+                      "1,stage1,0,9,0.5,2,0.1,0.2,0.1,0.2\n2,stage1,0,8,0.4,1,0.2,0.5,0.2,0.5\n");
+  testing::write_text(dir + "/metrics_epochs.csv",
+                      "step,stage,epoch,train_mpjpe,val_mpjpe,val_mpjpe_2d,val_confidence_Pelvis,"
+                      "val_spread_ratio_Pelvis\n2,stage1,1,50,60,3,0.3,0.9\n");
+  const auto result = testing::run_command(std::string(testing::kPython) + " " +
+                                           MVPOSE_SOURCE_DIR "/scripts/plot_metrics.py " + dir);
+  ASSERT_EQ(result.status, 0) << result.output;
+  for (const char* png : {"loss", "mpjpe", "mpjpe_2d", "grad_norms", "spread", "confidence"})
+    EXPECT_TRUE(is_png(dir + "/" + png + ".png")) << png << "\n" << result.output;
+}
+
 TEST(PlotMetrics, WritesLossAndMpjpePngs) {
   if (!has_matplotlib()) GTEST_SKIP() << "matplotlib is not available to " << testing::kPython;
   const auto dir = testing::fresh_dir("plot_metrics");

@@ -271,6 +271,35 @@ TEST(Generator, PerSequenceRigsDifferAndKeepLabelsOnTheirImages) {
   fs::remove_all(dir);
 }
 
+TEST(Generator, ImageScaleRendersSmallerImagesWithMatchingCamerasAndBoxes) {
+  const std::string full = fresh_dir("scale_full"), half = fresh_dir("scale_half");
+  generate_dataset(synth_options_from(tiny_config({"threads=1", "data.frames=2"})), full);
+  generate_dataset(
+      synth_options_from(tiny_config({"threads=1", "data.frames=2", "rig.image_scale=0.5"})), half);
+  const auto rig_full = geometry::read_rig_yaml(full + "/labels/cameras/A.yaml");
+  const auto rig_half = geometry::read_rig_yaml(half + "/labels/cameras/A.yaml");
+  ASSERT_EQ(rig_half.cameras.size(), 3u);
+  for (size_t c = 0; c < 3; ++c) {
+    EXPECT_EQ(rig_half.cameras[c].width, 80);
+    EXPECT_EQ(rig_half.cameras[c].height, 60);
+    EXPECT_NEAR(rig_half.cameras[c].K(0, 0), 0.5 * rig_full.cameras[c].K(0, 0), 1e-6);
+    const cv::Mat image = cv::imread(data::plain_image_path(half, "A", "Walking-1",
+                                                            rig_half.cameras[c].name, 0));
+    ASSERT_FALSE(image.empty());
+    EXPECT_EQ(image.cols, 80);
+    EXPECT_EQ(image.rows, 60);
+  }
+  // The same people and motion: the 3D labels are identical, the boxes about half as large.
+  EXPECT_EQ(read_bytes(full + "/labels/joints_3d.npy"), read_bytes(half + "/labels/joints_3d.npy"));
+  const auto boxes_full = core::read_npy(full + "/labels/bboxes.npy").as<int32_t>();
+  const auto boxes_half = core::read_npy(half + "/labels/bboxes.npy").as<int32_t>();
+  ASSERT_EQ(boxes_full.size(), boxes_half.size());
+  for (size_t i = 0; i < boxes_full.size(); ++i)
+    EXPECT_NEAR(boxes_half[i], 0.5 * boxes_full[i], 2.0) << i;
+  fs::remove_all(full);
+  fs::remove_all(half);
+}
+
 TEST(Generator, PerSequenceRigsNeedTheRandomPreset) {
   try {
     synth_options_from(tiny_config({"rig.per_sequence=true", "rig.preset=h36m"}));

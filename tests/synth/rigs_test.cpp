@@ -130,6 +130,30 @@ TEST(Rigs, LookAtCameraPutsTheTargetAtThePrincipalPoint) {
   EXPECT_LT(q.y() / q.z(), 0.0);
 }
 
+TEST(Rigs, ScaledRigProjectsWhereTheResizedImageShowsThePoint) {
+  Random rng(5);
+  RigOptions options;
+  int active = 0;
+  const geometry::Rig rig = random_rig(options, rng, &active);
+  const geometry::Rig scaled = scaled_rig(rig, 0.25);
+  ASSERT_EQ(scaled.cameras.size(), rig.cameras.size());
+  Eigen::Matrix3Xd world(3, 2);
+  world << 100.0, -300.0, 50.0, 200.0, 900.0, 1500.0;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    EXPECT_EQ(scaled.cameras[c].width, 250);
+    EXPECT_EQ(scaled.cameras[c].height, 250);
+    // cv::resize's sampling by hand: pixel edges scale, so u' = (u + 0.5) s - 0.5.
+    const Eigen::Matrix2Xd uv = rig.cameras[c].project(world, true);
+    const Eigen::Matrix2Xd uv_scaled = scaled.cameras[c].project(world, true);
+    for (int k = 0; k < 2; ++k)
+      for (int a = 0; a < 2; ++a)
+        EXPECT_NEAR(uv_scaled(a, k), (uv(a, k) + 0.5) * 0.25 - 0.5, 1e-9) << c << " " << k;
+  }
+  EXPECT_EQ(scaled_rig(rig, 1.0).cameras[0].K, rig.cameras[0].K);
+  options.image_scale = 0.0;
+  EXPECT_THROW(options.validate(), Error);
+}
+
 TEST(Rigs, BadOptionsAreErrors) {
   RigOptions options;
   options.preset = "ring";

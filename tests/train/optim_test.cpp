@@ -67,6 +67,31 @@ TEST(LrScheduler, SetsEveryParameterGroupAndRestores) {
   EXPECT_EQ(scheduler.state().epoch, 2);
 }
 
+TEST(LrScheduler, CosineDecaysWithinEpochsAfterALinearWarmUp) {
+  auto w = torch::ones({2}, torch::requires_grad());
+  OptimOptions options;
+  options.lr = 1.0;
+  auto optimizer = make_optimizer({w}, options);
+  ScheduleOptions schedule;
+  schedule.kind = "cosine";
+  schedule.min_lr = 0.0;
+  schedule.warmup_steps = 4;
+  const int64_t epochs = 2, batches = 10;
+  LrScheduler scheduler(*optimizer, schedule, options.lr, epochs);
+  for (int64_t epoch = 0; epoch < epochs; ++epoch)
+    for (int64_t batch = 0; batch < batches; ++batch) {
+      const int64_t step = epoch * batches + batch;
+      // By hand: the fraction of the stage done, the cosine of it, the warm-up ramp.
+      const double done = static_cast<double>(step) / (epochs * batches);
+      const double cosine = 0.5 * (1.0 + std::cos(M_PI * done));
+      const double ramp = step < 4 ? (step + 1) / 4.0 : 1.0;
+      EXPECT_NEAR(scheduler.set_step(epoch, batch, batches), cosine * ramp, 1e-12) << step;
+      EXPECT_NEAR(lr_of(*optimizer), cosine * ramp, 1e-12) << step;
+    }
+  schedule.warmup_steps = -1;
+  EXPECT_THROW(schedule.check(), Error);
+}
+
 TEST(Optimizer, SgdWithMomentumAndWeightDecayMatchesHandComputation) {
   // Loss w^2: gradient 2w. With weight decay d the gradient is 2w + d w; momentum buffer
   // b1 = g1, b2 = m b1 + g2; w <- w - lr b.

@@ -5,7 +5,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <sstream>
 #include <filesystem>
 #include <thread>
 
@@ -55,11 +58,22 @@ void expect_same_weights(const std::map<std::string, torch::Tensor>& a,
   }
 }
 
-// The epoch rows without the wall-clock column (the last one).
+// The epoch rows without the wall-clock column ("seconds").
 std::vector<std::string> epoch_rows(const std::string& run) {
   std::vector<std::string> rows;
   std::istringstream in(testing::read_text(run + "/metrics_epochs.csv"));
-  for (std::string line; std::getline(in, line);) rows.push_back(line.substr(0, line.rfind(',')));
+  size_t seconds_column = std::string::npos;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::istringstream fields(line);
+    for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
+    if (seconds_column == std::string::npos)
+      seconds_column = std::find(cells.begin(), cells.end(), "seconds") - cells.begin();
+    if (seconds_column < cells.size()) cells.erase(cells.begin() + seconds_column);
+    std::string row;
+    for (const auto& cell : cells) row += cell + ",";
+    rows.push_back(row);
+  }
   return rows;
 }
 
@@ -89,6 +103,47 @@ TEST(Trainer, LossFallsAndATinyModelOverfitsItsTrainingSet) {
   // The validation pass ran after each stage and best.ckpt holds one of them.
   EXPECT_TRUE(std::isfinite(summary.best_val_mpjpe));
   EXPECT_TRUE(fs::exists(run + "/checkpoints/best.ckpt"));
+  fs::remove_all(run);
+}
+
+TEST(Trainer, LogsTheTrainingSubsetErrorAndTheInstruments) {
+  const std::string run = fresh_dir("instruments");
+  fs::remove_all(run);
+  const core::Config config =
+      tiny_training_config({"train.stage1.epochs=2", "train.stage2.enabled=false",
+                            "train.val_every=1", "val.train_samples=100"});
+  const TrainSummary summary = train(config, run);
+
+  // With more val.train_samples than the 16 training samples, the logged training error is the
+  // evaluation of the final weights on the whole training split, computed here on its own.
+  auto model = deploy::load_model(summary.last_checkpoint).model;
+  const double expected = training_split_mpjpe(config, model);
+  const auto epochs = core::CsvTable::read(run + "/metrics_epochs.csv",
+                                           {"train_mpjpe", "val_mpjpe", "val_confidence",
+                                            "val_spread_ratio_min", "val_spread_ratio_Pelvis"});
+  ASSERT_EQ(epochs.rows(), 3u);
+  EXPECT_NEAR(epochs.number(2, "train_mpjpe"), expected, 1e-3 * expected);
+  for (const char* column : {"train_mpjpe", "val_mpjpe", "val_confidence"})
+    EXPECT_TRUE(std::isfinite(epochs.number(2, column))) << column;
+  const double confidence = epochs.number(2, "val_confidence");
+  EXPECT_GT(confidence, 0.0);
+  EXPECT_LE(confidence, 1.0);
+  EXPECT_LE(epochs.number(2, "val_spread_ratio_min"), epochs.number(2, "val_spread_ratio_Pelvis"));
+
+  // Every logged step has a gradient norm per module group and per-joint columns.
+  const auto steps = core::CsvTable::read(
+      run + "/metrics_steps.csv",
+      {"grad_norm", "grad_norm_encoder", "grad_norm_fusion", "grad_norm_decoder",
+       "confidence_RWrist", "spread_ratio_RWrist"});
+  ASSERT_GT(steps.rows(), 0u);
+  for (size_t row = 0; row < steps.rows(); ++row) {
+    const double total = steps.number(row, "grad_norm");
+    const double groups = std::hypot(steps.number(row, "grad_norm_encoder"),
+                                     steps.number(row, "grad_norm_fusion"),
+                                     steps.number(row, "grad_norm_decoder"));
+    EXPECT_NEAR(groups, total, 1e-4 * total) << "the groups' norms make up the whole";
+    EXPECT_TRUE(std::isfinite(steps.number(row, "spread_ratio_RWrist")));
+  }
   fs::remove_all(run);
 }
 

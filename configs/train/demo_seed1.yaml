@@ -1,0 +1,10 @@
+# The demo's training on configs/data/small_seed1.yaml (another seed, other people):
+#   mvpose synth --config configs/data/small_seed1.yaml --out data/small_seed1
+_base_: demo.yaml
+data:
+  root: data/small_seed1
+  subjects: [U01, U02, U03, U04, U05, U06, U07, U08, U09, U10, U11, U12, U13, U14, U15, U16, U17,
+             U18, U19, U20, U21, U22, U23, U24, U25, U26, U27, U28, U29, U30, U31, U32, U33, U34,
+             U35, U36, U37, U38, U39, U40]
+val:
+  subjects: [V1, V2]

@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# The learning-curve study of experiments/learning_curves/: validation 3D-MPJPE on the unseen
+# subjects against training wall-clock time on this machine, for configurations that each differ
+# from the demo's (configs/train/demo.yaml) in one thing. Writes
+# experiments/learning_curves/curves.png and table.md (nothing in them is typed by hand).
+#
+#   scripts/learning_curves.sh [run names...]      (default: all, in the order below)
+#
+# Every run validates after each epoch, so its metrics_epochs.csv is its curve (`seconds` since the
+# run started, validation passes included). Variants that cost more per step get fewer epochs, so
+# that every run takes about the demo's time: the table compares them at a matched budget.
+# Finished runs (summary.json) are kept, unfinished ones resume from their last checkpoint; remove
+# experiments/work/learning_curves/<name> to train one again. Run nothing else on the machine
+# meanwhile: the x axis is wall-clock time.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mvpose=build/mvpose
+python=/usr/bin/python3
+work=experiments/work/learning_curves
+out=experiments/learning_curves
+mkdir -p "$work" "$out"
+
+demo=configs/train/demo.yaml
+# name -> overrides of the demo config (one change each, with its epochs where the cost differs).
+declare -A runs=(
+  [demo]=""
+  [beta100]="model.soft_argmax.beta=100"
+  [old_decoder]="model.decoder.kernel=3 model.decoder.init=small"
+  [old_model]="model.soft_argmax.beta=100 model.decoder.kernel=3 model.decoder.init=small"
+  [constant_lr]="train.stage1.schedule.kind=constant train.stage1.schedule.warmup_steps=0 train.stage2.schedule.kind=constant"
+  [subjects2]="data.subjects=[S1,S2] train.stage1.epochs=48 train.stage2.epochs=8"
+  [no_rotation]="data.augment.rotation_deg=0"
+  [width64]="model.backbone.width=64 train.stage1.epochs=6 train.stage2.epochs=1"
+  [input96]="data.input_size=96 model.input_size=96 train.stage1.epochs=5 train.stage2.epochs=1"
+)
+order=(demo beta100 old_decoder old_model constant_lr subjects2 no_rotation width64 input96)
+selected=("${@:-${order[@]}}")
+
+[ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
+
+for name in "${selected[@]}"; do
+  [[ -v "runs[$name]" ]] || { echo "unknown run '$name' (known: ${order[*]})" >&2; exit 2; }
+  run="$work/$name"
+  if [ -f "$run/summary.json" ]; then continue; fi
+  if ls "$run"/checkpoints/step_*.ckpt > /dev/null 2>&1; then
+    "$mvpose" train --resume "$run" --fall-back
+  else
+    rm -rf "$run"
+    # shellcheck disable=SC2086
+    "$mvpose" train --config "$demo" --out "$run" train.val_every=1 ${runs[$name]}
+  fi
+done
+
+curves=()
+for name in "${order[@]}"; do
+  [ -f "$work/$name/metrics_epochs.csv" ] && curves+=("$name=$work/$name")
+done
+machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1)"
+"$python" scripts/plot_learning_curves.py --png "$out/curves.png" --table "$out/table.md" \
+  --title "Validation 3D-MPJPE, unseen subjects ($machine)" "${curves[@]}"
+{
+  echo
+  echo "Written by \`scripts/learning_curves.sh\` on $(date -u +%Y-%m-%d), $machine, 2 threads."
+  echo "Overrides of \`$demo\` per run:"
+  for name in "${order[@]}"; do echo "- $name: \`${runs[$name]:-none}\`"; done
+} >> "$out/table.md"
+echo "wrote $out/curves.png and $out/table.md"
