@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The end-to-end demo: generate the small synthetic dataset, train canonical fusion (2D stage,
 # then 3D through DLT-SII), evaluate it on the unseen subject, export it, predict one multi-view
-# frame from the export, and draw predictions. About 12 minutes on a 2-core CPU.
+# frame from the export, and draw predictions. About 13 minutes on a 2-core CPU.
 #
 #   scripts/demo.sh [out_dir]        (default: demo/)
 set -euo pipefail
@@ -35,6 +35,6 @@ import csv, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
 untrained = float(rows[0]["val_mpjpe"])
 trained = [float(r["val_mpjpe"]) for r in rows if r["val_mpjpe"] not in ("", "nan")][-1]
-print(f"validation 3D-MPJPE (unseen subject S9): untrained {untrained:.1f} mm -> trained {trained:.1f} mm")
+print(f"validation 3D-MPJPE (unseen subjects): untrained {untrained:.1f} mm -> trained {trained:.1f} mm")
 PY
 echo "demo finished in $(( ($(date +%s) - started) / 60 )) min; outputs in $out/"

@@ -1,7 +1,7 @@
 # The README demo: canonical fusion with DLT fine-tuning on the small synthetic preset
 #   mvpose synth --config configs/data/small.yaml --out data/small
-# A narrow ResNet-18 from random initialisation (no downloads) at 64 px, 40 training subjects
-# (8000 frames, 4 views), validated on the unseen subjects S9 and S11 (200 frames). The settings
+# A narrow ResNet-18 from random initialisation (no downloads) at 64 px, 80 training subjects
+# (8000 frames, 4 views), validated on 6 unseen subjects (300 frames). The settings
 # come from the learning-curve study (experiments/learning_curves/): soft-argmax with beta = 1
 # (beta = 100 makes heatmaps one-hot within the first steps and joints stop following the image),
 # an aligned kernel-4 decoder with LibTorch's initialisation, Adam with a short warm-up and cosine
@@ -9,9 +9,11 @@
 data:
   root: data/small
   format: h36m
-  subjects: [S1, S5, S6, S7, S8, T01, T02, T03, T04, T05, T06, T07, T08, T09, T10, T11, T12,
-             T13, T14, T15, T16, T17, T18, T19, T20, T21, T22, T23, T24, T25, T26, T27, T28,
-             T29, T30, T31, T32, T33, T34, T35]
+  subjects: [S1, S5, S6, S7, S8, T01, T02, T03, T04, T05, T06, T07, T08, T09, T10, T11, T12, T13,
+             T14, T15, T16, T17, T18, T19, T20, T21, T22, T23, T24, T25, T26, T27, T28, T29, T30,
+             T31, T32, T33, T34, T35, T36, T37, T38, T39, T40, T41, T42, T43, T44, T45, T46, T47,
+             T48, T49, T50, T51, T52, T53, T54, T55, T56, T57, T58, T59, T60, T61, T62, T63, T64,
+             T65, T66, T67, T68, T69, T70, T71, T72, T73, T74, T75]
   input_size: 64
   crop_scale: 1.0
   batch_size: 16
@@ -20,7 +22,7 @@ data:
   augment:
     rotation_deg: 15
 val:
-  subjects: [S9, S11]
+  subjects: [S9, S11, S2, S3, S4, S10]
 model:
   input_size: 64
   fusion: canonical

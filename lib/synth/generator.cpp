@@ -44,6 +44,10 @@ struct Studio {
 
 struct Subject {
   std::string name;
+  /// Every random draw of the subject is keyed by its name, not by its place in the subject
+  /// lists: the same seed gives the same person for a name whatever else is generated with it,
+  /// so a test subject stays the same when the training subjects change.
+  uint64_t key = 0;
   bool test = false;
   BodyShape shape;
   Appearance appearance;
@@ -64,7 +68,14 @@ const std::vector<std::string>& h36m_subjects() {
   return names;
 }
 
-Studio subject_studio(const RigOptions& options, const std::string& name, int index,
+// FNV-1a: a stable 64-bit key of a subject's name.
+uint64_t name_key(const std::string& name) {
+  uint64_t hash = 14695981039346656037ull;
+  for (const unsigned char c : name) hash = (hash ^ c) * 1099511628211ull;
+  return hash;
+}
+
+Studio subject_studio(const RigOptions& options, const std::string& name, uint64_t key,
                       uint64_t seed) {
   Studio studio;
   if (options.preset == "h36m") {
@@ -76,7 +87,7 @@ Studio subject_studio(const RigOptions& options, const std::string& name, int in
     const auto& real = h36m_subjects();
     static const std::set<std::string> known = {"S1", "S2", "S3", "S4",  "S5", "S6",
                                                 "S7", "S8", "S9", "S10", "S11"};
-    const std::string subject = known.count(name) ? name : real[index % real.size()];
+    const std::string subject = known.count(name) ? name : real[key % real.size()];
     studio.rig = h36m_rig_from_file(options.h36m_calibration, subject);
     return studio;
   }
@@ -85,7 +96,7 @@ Studio subject_studio(const RigOptions& options, const std::string& name, int in
     studio.rig = totalcapture_rig();
     return studio;
   }
-  Random rng = Random::keyed(seed, {3, static_cast<uint64_t>(index)});
+  Random rng = Random::keyed(seed, {3, key});
   studio.rig = random_rig(options, rng, &studio.active_cameras);
   return studio;
 }
@@ -253,12 +264,12 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
       Subject s;
       s.name = name;
       s.test = list == &options.test_subjects;
-      const uint64_t index = subjects.size();
-      s.shape = random_body_shape(Random::keyed(options.seed, {1, index}).next(),
+      s.key = name_key(name);
+      s.shape = random_body_shape(Random::keyed(options.seed, {1, s.key}).next(),
                                   options.motion.scale_sd, options.motion.bone_sd);
-      s.appearance = random_appearance(Random::keyed(options.seed, {2, index}).next(),
+      s.appearance = random_appearance(Random::keyed(options.seed, {2, s.key}).next(),
                                        options.render.left_right_contrast);
-      s.studio = subject_studio(options.rig, name, static_cast<int>(index), options.seed);
+      s.studio = subject_studio(options.rig, name, s.key, options.seed);
       s.studio.rig = scaled_rig(s.studio.rig, options.rig.image_scale);
       subjects.push_back(s);
     }
@@ -287,7 +298,7 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
         if (options.rig.per_sequence) {
           Random rng = Random::keyed(
               options.seed,
-              {8, static_cast<uint64_t>(s), static_cast<uint64_t>(a), static_cast<uint64_t>(k)});
+              {8, subjects[s].key, static_cast<uint64_t>(a), static_cast<uint64_t>(k)});
           studio.rig =
               scaled_rig(random_rig(options.rig, rng, &studio.active_cameras), options.rig.image_scale);
         }
@@ -311,7 +322,7 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
     const std::string action = action_names[job.spec * options.trials + job.trial];
     const auto keys = [&](uint64_t kind) {
       return Random::keyed(
-          options.seed, {kind, static_cast<uint64_t>(job.subject), static_cast<uint64_t>(job.spec),
+          options.seed, {kind, subject.key, static_cast<uint64_t>(job.spec),
                          static_cast<uint64_t>(job.trial)});
     };
     Random rng = keys(4);
@@ -333,7 +344,7 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
     if (options.images)
       for (int c = 0; c < studio.active_cameras; ++c) {
         Random bg_rng = Random::keyed(
-            options.seed, {6, static_cast<uint64_t>(job.subject), static_cast<uint64_t>(job.spec),
+            options.seed, {6, subject.key, static_cast<uint64_t>(job.spec),
                            static_cast<uint64_t>(job.trial), static_cast<uint64_t>(c)});
         backgrounds[c] = render_background(studio.rig.cameras[c], options.render, bg_rng);
         core::make_directories(
@@ -355,7 +366,7 @@ SynthSummary generate_dataset(const SynthOptions& options, const std::string& ou
         std::array<bool, joint::kCount> visible{};
         if (c < studio.active_cameras && options.images) {
           Random view_rng = Random::keyed(
-              options.seed, {7, static_cast<uint64_t>(job.subject), static_cast<uint64_t>(job.spec),
+              options.seed, {7, subject.key, static_cast<uint64_t>(job.spec),
                              static_cast<uint64_t>(job.trial), static_cast<uint64_t>(f),
                              static_cast<uint64_t>(c)});
           const RenderedView view =

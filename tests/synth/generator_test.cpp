@@ -300,6 +300,30 @@ TEST(Generator, ImageScaleRendersSmallerImagesWithMatchingCamerasAndBoxes) {
   fs::remove_all(half);
 }
 
+TEST(Generator, ASubjectIsTheSamePersonWhateverElseIsGenerated) {
+  const std::string alone = fresh_dir("keyed_alone"), more = fresh_dir("keyed_more");
+  generate_dataset(synth_options_from(tiny_config({"threads=1", "data.frames=2"})), alone);
+  generate_dataset(synth_options_from(tiny_config(
+                       {"threads=1", "data.frames=2", "data.train_subjects=[C, A, D]"})),
+                   more);
+  // B (test) and A (training) get the same build, clothes, rig, motion and images although
+  // their places in the subject lists differ.
+  for (const std::string subject : {"A", "B"}) {
+    EXPECT_EQ(read_bytes(alone + "/labels/cameras/" + subject + ".yaml"),
+              read_bytes(more + "/labels/cameras/" + subject + ".yaml"))
+        << subject;
+    const auto rig = geometry::read_rig_yaml(alone + "/labels/cameras/" + subject + ".yaml");
+    const auto image = [&](const std::string& root) {
+      return read_bytes(data::plain_image_path(root, subject, "Walking-1", rig.cameras[0].name, 0));
+    };
+    EXPECT_EQ(image(alone), image(more)) << subject;
+    EXPECT_FALSE(image(alone).empty()) << subject;
+  }
+  EXPECT_NE(read_bytes(more + "/labels/cameras/C.yaml"), read_bytes(more + "/labels/cameras/D.yaml"));
+  fs::remove_all(alone);
+  fs::remove_all(more);
+}
+
 TEST(Generator, PerSequenceRigsNeedTheRandomPreset) {
   try {
     synth_options_from(tiny_config({"rig.per_sequence=true", "rig.preset=h36m"}));

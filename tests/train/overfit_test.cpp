@@ -5,11 +5,15 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <memory>
 
 #include "data/dataset.h"
 #include "data/loader.h"
 #include "models/multiview_pose.h"
+#include "synth/generator.h"
 #include "train/diagnostics.h"
 #include "train/losses.h"
 #include "training_fixture.h"
@@ -17,22 +21,35 @@
 namespace mvpose::train {
 namespace {
 
+// Eight views sets of different people in different poses (4 subjects x 4 actions, one frame
+// each), so that every joint's target moves across the batch.
 data::Batch fixed_batch(int size) {
-  const core::Config config = testing::tiny_training_config();
-  // Every second frame of both sequences: different poses and both backgrounds.
-  data::DatasetOptions dataset_options = data::dataset_options_from(config);
-  dataset_options.stride = 2;
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("mvpose_overfit_data_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  core::Schema schema;
+  synth::declare_synth_options(schema);
+  const core::Config synth_config = core::Config::resolve(
+      schema, "",
+      {"threads=1", "data.train_subjects=[A, B, C, D]", "data.test_subjects=[]",
+       "data.actions=[walking, crouching, reaching, waving]", "data.trials=1", "data.frames=1",
+       "rig.preset=random", "rig.width=160", "rig.height=120", "rig.min_focal=150",
+       "rig.max_focal=200", "rig.min_cameras=3", "rig.max_cameras=3"});
+  synth::generate_dataset(synth::synth_options_from(synth_config), dir.string());
+  const core::Config config = testing::tiny_training_config({"data.root=" + dir.string(),
+                                                              "data.subjects=[A, B, C, D]"});
   const auto dataset =
-      std::shared_ptr<const data::Dataset>(data::make_dataset(dataset_options));
+      std::shared_ptr<const data::Dataset>(data::make_dataset(data::dataset_options_from(config)));
   data::LoaderOptions loader_options = data::loader_options_from(config);
   loader_options.batch_size = size;
-  loader_options.shuffle = false;
+  loader_options.shuffle = true;  // a fixed order (epoch 0 of seed 0) that mixes subjects
   loader_options.workers = 0;
   data::Loader loader(dataset, data::Pipeline(data::pipeline_options_from(config)),
                       loader_options);
   loader.start_epoch(0);
   data::Batch batch;
   EXPECT_TRUE(loader.next(&batch));
+  std::filesystem::remove_all(dir);
   return batch;
 }
 
