@@ -13,7 +13,6 @@
 #include "data/dataset.h"
 #include "data/loader.h"
 #include "models/multiview_pose.h"
-#include "synth/generator.h"
 #include "train/diagnostics.h"
 #include "train/losses.h"
 #include "training_fixture.h"
@@ -27,15 +26,10 @@ data::Batch fixed_batch(int size) {
   const auto dir = std::filesystem::temp_directory_path() /
                    ("mvpose_overfit_data_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
-  core::Schema schema;
-  synth::declare_synth_options(schema);
-  const core::Config synth_config = core::Config::resolve(
-      schema, "",
-      {"threads=1", "data.train_subjects=[A, B, C, D]", "data.test_subjects=[]",
-       "data.actions=[walking, crouching, reaching, waving]", "data.trials=1", "data.frames=1",
-       "rig.preset=random", "rig.width=160", "rig.height=120", "rig.min_focal=150",
-       "rig.max_focal=200", "rig.min_cameras=3", "rig.max_cameras=3"});
-  synth::generate_dataset(synth::synth_options_from(synth_config), dir.string());
+  testing::generate_tiny_dataset(
+      dir.string(), {"data.train_subjects=[A, B, C, D]", "data.test_subjects=[]",
+                     "data.actions=[walking, crouching, reaching, waving]", "data.trials=1",
+                     "data.frames=1"});
   const core::Config config = testing::tiny_training_config({"data.root=" + dir.string(),
                                                               "data.subjects=[A, B, C, D]"});
   const auto dataset =
