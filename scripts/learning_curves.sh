@@ -26,6 +26,7 @@ declare -A runs=(
   [demo]=""
   [beta100]="model.soft_argmax.beta=100"
   [old_decoder]="model.decoder.kernel=3 model.decoder.init=small"
+  [kernel3]="model.decoder.kernel=3"
   [old_model]="model.soft_argmax.beta=100 model.decoder.kernel=3 model.decoder.init=small"
   [constant_lr]="train.stage1.schedule.kind=constant train.stage1.schedule.warmup_steps=0 train.stage2.schedule.kind=constant"
   [subjects8]="data.subjects=[S1,S5,S6,S7,S8,T01,T02,T03] train.stage1.epochs=30 train.stage2.epochs=10"
@@ -34,8 +35,8 @@ declare -A runs=(
   [width64]="model.backbone.width=64 train.max_batches=250 train.stage1.epochs=2 train.stage2.epochs=1"
   [input96]="data.input_size=96 model.input_size=96 train.max_batches=300 train.stage1.epochs=2 train.stage2.epochs=1"
 )
-order=(demo old_model subjects8 subjects40 beta100 old_decoder constant_lr no_rotation width64
-       input96)
+order=(demo old_model kernel3 subjects8 subjects40 beta100 old_decoder constant_lr no_rotation
+       width64 input96)
 selected=("${@:-${order[@]}}")
 
 [ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
