@@ -8,10 +8,12 @@
 #include <iostream>
 
 #include "command.h"
+#include "core/device.h"
 #include "core/error.h"
 #include "core/logging.h"
 
 int main(int argc, char** argv) {
+  mvpose::core::reuse_freed_memory();
   spdlog::set_default_logger(spdlog::stderr_color_mt("mvpose"));
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
 

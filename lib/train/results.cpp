@@ -34,13 +34,14 @@ struct Sum {
 
 struct BreakdownSums {
   Sum overall;
-  std::map<std::string, Sum> per_action, per_subject, per_split, per_camera;
+  std::map<std::string, Sum> per_action, per_subject, per_sequence, per_split, per_camera;
   std::map<std::string, std::map<std::string, Sum>> per_split_action;
 
   void add(double value, const SampleInfo& info, const std::string& split) {
     overall.add(value);
     per_action[info.action].add(value);
     per_subject[info.subject].add(value);
+    per_sequence[info.subject + "/" + info.action].add(value);
     if (!split.empty()) {
       per_split[split].add(value);
       per_split_action[split][info.action].add(value);
@@ -57,6 +58,7 @@ struct BreakdownSums {
     result.overall = overall.stat();
     result.per_action = stats(per_action);
     result.per_subject = stats(per_subject);
+    result.per_sequence = stats(per_sequence);
     result.per_split = stats(per_split);
     result.per_camera = stats(per_camera);
     for (const auto& [split, actions] : per_split_action)
@@ -105,6 +107,7 @@ void write_breakdown(JsonWriter& json, const MetricBreakdown& breakdown, const c
   write_stat(json.key("overall"), breakdown.overall);
   write_group(json, "per_action", breakdown.per_action);
   write_group(json, "per_subject", breakdown.per_subject);
+  write_group(json, "per_sequence", breakdown.per_sequence);
   write_group(json, "per_split", breakdown.per_split);
   json.key("per_split_action").begin_object();
   for (const auto& [split, actions] : breakdown.per_split_action) write_group(json, split, actions);

@@ -59,6 +59,9 @@ struct MetricBreakdown {
   ErrorStat overall;
   std::map<std::string, ErrorStat> per_action;
   std::map<std::string, ErrorStat> per_subject;
+  /// "<subject>/<action>" -> stat: one entry per sequence, the unit a bootstrap over the test set
+  /// resamples (frames of one sequence are not independent).
+  std::map<std::string, ErrorStat> per_sequence;
   /// "seen" and "unseen" (subjects), when a set of seen subjects was given.
   std::map<std::string, ErrorStat> per_split;
   /// split -> action -> stat, for the TotalCapture tables.

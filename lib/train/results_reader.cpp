@@ -40,6 +40,7 @@ MetricBreakdown breakdown_from(const YAML::Node& node, const std::string& where)
   b.overall = stat_from(child(node, "overall", where), where + ".overall");
   b.per_action = group_from(node, "per_action", where);
   b.per_subject = group_from(node, "per_subject", where);
+  if (node["per_sequence"]) b.per_sequence = group_from(node, "per_sequence", where);
   b.per_split = group_from(node, "per_split", where);
   for (const auto& split : child(node, "per_split_action", where)) {
     const std::string name = split.first.as<std::string>();

@@ -41,6 +41,12 @@ TEST(Results, GroupsPerActionSubjectAndSplit) {
   EXPECT_DOUBLE_EQ(r.mpjpe.per_action.at("Acting").mean, 30.0);
   EXPECT_EQ(r.mpjpe.per_action.at("Acting").non_finite, 1);
   EXPECT_DOUBLE_EQ(r.mpjpe.per_subject.at("S1").mean, 20.0);
+  EXPECT_EQ(r.mpjpe.per_sequence.size(), 4u);
+  EXPECT_DOUBLE_EQ(r.mpjpe.per_sequence.at("S1/Walking").mean, 15.0);
+  EXPECT_EQ(r.mpjpe.per_sequence.at("S1/Walking").count, 2);
+  EXPECT_DOUBLE_EQ(r.mpjpe.per_sequence.at("S4/Walking").mean, 40.0);
+  EXPECT_EQ(r.mpjpe.per_sequence.at("S4/Acting").count, 0);
+  EXPECT_EQ(r.mpjpe.per_sequence.at("S4/Acting").non_finite, 1);
   EXPECT_DOUBLE_EQ(r.mpjpe.per_split.at("seen").mean, 20.0);
   EXPECT_DOUBLE_EQ(r.mpjpe.per_split.at("unseen").mean, 40.0);
   EXPECT_DOUBLE_EQ(r.mpjpe.per_split_action.at("seen").at("Walking").mean, 15.0);
@@ -199,6 +205,8 @@ TEST(Results, JsonReadBackDrawsTheSameTables) {
   ASSERT_EQ(read.size(), 2u);
   EXPECT_EQ(read[0].name, "canonical fusion");
   EXPECT_EQ(read[1].samples, 6);
+  EXPECT_DOUBLE_EQ(read[1].mpjpe.per_sequence.at("S4/Walking").mean, 47.5);  // (40 + 55) / 2
+  EXPECT_EQ(read[1].mpjpe.per_sequence.at("S4/Walking").count, 2);
   for (const auto layout : {TableLayout::kActions, TableLayout::kSplitActions, TableLayout::kSplits,
                             TableLayout::kCameras})
     for (const auto metric :
