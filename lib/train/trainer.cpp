@@ -162,6 +162,9 @@ class TrainingRun {
       resumed_ = &checkpoint;
       resumed_path_ = resume_from->path;
       run_ = std::make_unique<RunFolder>(RunFolder::resume(run_dir, checkpoint.step, columns()));
+      // The run goes on with the saved config and any overrides (a second stage switched on, a
+      // solver swapped): config.yaml says what the run from here computes.
+      config.save(run_->config_path());
       spdlog::info("resuming {} from {}: stage {} epoch {} batch {} step {}", run_dir,
                    resume_from->path, checkpoint.stage, checkpoint.epoch, checkpoint.batch,
                    checkpoint.step);

@@ -198,6 +198,42 @@ TEST_F(TrainCommand, AKilledRunResumesToTheSameWeightsAsAnUninterruptedOne) {
   fs::remove_all(dir);
 }
 
+// A finished first stage forks into second stages that differ (how the experiments compare
+// fine-tuning variants from one 2D-trained model): resumed with the second stage switched on and
+// the solver swapped, the run ends where the straight run with those settings ends, and its
+// config.yaml says what it computed.
+TEST_F(TrainCommand, AFinishedStageContinuesIntoASecondStageSwitchedOnAtResume) {
+  const std::string dir = fresh_dir("fork");
+  const std::string config = config_file(dir);
+  const auto straight = run_command(cli() + " train --config " + config + " --out " + dir +
+                                    "/straight model.triangulation=svd");
+  ASSERT_EQ(straight.status, 0) << straight.output;
+  const auto first = run_command(cli() + " train --config " + config + " --out " + dir +
+                                 "/fork train.stage2.enabled=false");
+  ASSERT_EQ(first.status, 0) << first.output;
+  fs::remove(dir + "/fork/summary.json");
+  const auto second = run_command(cli() + " train --resume " + dir +
+                                  "/fork train.stage2.enabled=true model.triangulation=svd");
+  ASSERT_EQ(second.status, 0) << second.output;
+  expect_same_weights(final_weights(dir + "/straight"), final_weights(dir + "/fork"));
+  // The second stage's rows; the first stage's 3D errors were triangulated by SII in the fork.
+  const auto second_stage = [](std::vector<std::string> rows) {
+    rows.erase(std::remove_if(rows.begin(), rows.end(),
+                              [](const std::string& row) {
+                                return row.find(",stage2,") == std::string::npos;
+                              }),
+               rows.end());
+    return rows;
+  };
+  const auto straight_rows = second_stage(epoch_rows(dir + "/straight"));
+  EXPECT_FALSE(straight_rows.empty());
+  EXPECT_EQ(straight_rows, second_stage(epoch_rows(dir + "/fork")));
+  const core::Config saved = core::Config::resolve(run_schema(), dir + "/fork/config.yaml");
+  EXPECT_EQ(saved.get_string("model.triangulation"), "svd");
+  EXPECT_TRUE(saved.get_bool("train.stage2.enabled"));
+  fs::remove_all(dir);
+}
+
 TEST_F(TrainCommand, ACorruptCheckpointIsReportedAndThePreviousOneUsedWhenAsked) {
   const std::string dir = fresh_dir("corrupt");
   const std::string config = config_file(dir);
