@@ -15,6 +15,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mvpose=build/mvpose
+# shellcheck source=lib/runs.sh
+source scripts/lib/runs.sh
 python=/usr/bin/python3
 work=experiments/work/learning_curves
 out=experiments/learning_curves
@@ -43,15 +45,8 @@ selected=("${@:-${order[@]}}")
 
 for name in "${selected[@]}"; do
   [[ -v "runs[$name]" ]] || { echo "unknown run '$name' (known: ${order[*]})" >&2; exit 2; }
-  run="$work/$name"
-  if [ -f "$run/summary.json" ]; then continue; fi
-  if ls "$run"/checkpoints/step_*.ckpt > /dev/null 2>&1; then
-    "$mvpose" train --resume "$run" --fall-back
-  else
-    rm -rf "$run"
-    # shellcheck disable=SC2086
-    "$mvpose" train --config "$demo" --out "$run" train.val_every=1 ${runs[$name]}
-  fi
+  # shellcheck disable=SC2086
+  train_run "$work/$name" "$demo" train.val_every=1 ${runs[$name]}
 done
 
 curves=()

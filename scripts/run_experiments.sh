@@ -2,54 +2,85 @@
 # Runs the experiments of experiments/README.md and writes experiments/RESULTS.md from their
 # results (nothing in RESULTS.md is typed by hand).
 #
-#   scripts/run_experiments.sh [small|full] [experiment numbers, default: 1 2 3 4 5]
+#   scripts/run_experiments.sh [small|full] [experiment numbers, default: 1 2 3 4]
 #
-# small: ResNet-18 at 128 px on small synthetic sets, sized for a 2-core CPU.
+# small: the demo's narrow ResNet-18 at 64 px on a synthetic TotalCapture studio of 80 training
+#        subjects, sized for a 2-core CPU; every method with seeds 0 1 2 (SEEDS="0 1 2 3" for
+#        more). Experiments 1-4 share one set of models. Experiment 5 (one seed per variant) is
+#        run only when named.
 # full:  the paper's settings (ResNet-152 at 256 px, 20 + 30 epochs, SGD 2.5e-2) on the default
-#        synthetic presets, for a GPU.
-# Finished runs (a run folder with summary.json) are kept and not trained again; an unfinished one
-# is resumed from its last checkpoint. Remove experiments/work/<variant> to start over.
+#        synthetic presets, for a GPU; seed 0 unless SEEDS says otherwise.
+#
+# Canonical fusion is trained through its first stage (2D-MPJPE) once per seed; its second
+# stages fork from that checkpoint: 3D-MPJPE through DLT-SII (the paper), the same through SVD
+# (experiment 4), and one more epoch of 2D-MPJPE at the second stage's learning rate (the model
+# without DLT fine-tuning, at the same number of steps). Finished runs (a run folder with
+# summary.json) are kept and not trained again; an unfinished one is resumed from its last
+# checkpoint. Remove experiments/work/<variant> to start over.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 variant="${1:-small}"
 shift || true
-selected=("${@:-1 2 3 4 5}")
+selected=("${@:-1 2 3 4}")
 selected=(${selected[*]})
 want() { [[ " ${selected[*]} " == *" $1 "* ]]; }
 mvpose=build/mvpose
 python=/usr/bin/python3
 work="experiments/work/$variant"
-mkdir -p "$work"/{1,2,3,4,5,difficulty}
+mkdir -p "$work"
 
 case "$variant" in
   small)
-    data_h36m=experiments/ablation_h36m/data.yaml
+    seeds=(${SEEDS:-0 1 2})
     data_tc=experiments/ablation_totalcapture/data.yaml
     data_random=experiments/generalisation/data_random_rigs.yaml
-    random_full=()
-    crop_px=128
+    config_tc=experiments/ablation_totalcapture/train.yaml
+    # Experiment 1 runs on the TotalCapture studio too: one set of models for Tables 1-3.
+    data_1="$data_tc"; config_1="$config_tc"; dir_1="$work/ablation"; data_dir_1=totalcapture
+    dir_2="$work/ablation"
+    crop_px=64
     size=()
+    random_full=()
+    # Test on trial 2 of the seen subjects S1-S3 and of the unseen S4-S9; the training-set error
+    # on trial 1 (the training frames) of 12 of the 80 training subjects.
+    test_1=("val.subjects=[S1,S2,S3,S4,S5,S6,S7,S8,S9]")
+    test_2=("${test_1[@]}")
+    train_set=("val.subjects=[S1,S2,S3,T01,T02,T03,T04,T05,T06,T07,T08,T09]"
+               "val.actions=[Walking-1,Reaching-1,Waving-1]")
+    data_overrides_1=(); data_overrides_2=()
     ;;
   full)
-    data_h36m=configs/data/h36m.yaml
+    seeds=(${SEEDS:-0})
     data_tc=configs/data/totalcapture.yaml
     data_random=configs/data/totalcapture.yaml
+    config_tc=experiments/ablation_totalcapture/train.yaml
+    data_1=configs/data/h36m.yaml; config_1=experiments/ablation_h36m/train.yaml
+    dir_1="$work/1"; data_dir_1=h36m
+    dir_2="$work/2"
     crop_px=256
     # The totalcapture preset's frames cut into 4 trials, each filmed by a new random rig.
     random_full=(rig.preset=random rig.per_sequence=true rig.min_cameras=4 rig.max_cameras=4
                  data.trials=4 data.frames=150)
-    size=(model.backbone.depth=152 model.input_size=256 data.input_size=256 model.channels=300
-          model.decoder.channels=256 data.batch_size=16 data.workers=8 train.threads=0
-          train.device=cuda train.stage1.epochs=20 train.stage2.epochs=30
-          train.stage1.optim.algorithm=sgd train.stage1.optim.lr=2.5e-2
+    size=(model.backbone.depth=152 model.backbone.width=64 model.input_size=256
+          data.input_size=256 model.channels=300 model.decoder.channels=256 data.batch_size=16
+          data.workers=8 train.threads=0 train.device=cuda train.stage1.epochs=20
+          train.stage2.epochs=30 train.stage1.optim.algorithm=sgd train.stage1.optim.lr=2.5e-2
           train.stage2.optim.algorithm=sgd train.stage2.optim.lr=2.5e-3)
+    # The presets' subjects and actions in place of the small set's.
+    data_overrides_1=("data.subjects=[S1,S5,S6,S7,S8]" "val.subjects=[S9,S11]")
+    data_overrides_2=("data.subjects=[S1,S2,S3]"
+                      "data.actions=[Walking-1,Reaching-1,Crouching-1,Waving-1]"
+                      "val.subjects=[S4,S5]"
+                      "val.actions=[Walking-2,Reaching-2,Crouching-2,Waving-2]")
+    test_1=(); test_2=("val.subjects=[S1,S2,S3,S4,S5]")
+    train_set=("val.stride=20")
     ;;
-  *) echo "usage: $0 [small|full]" >&2; exit 2 ;;
+  *) echo "usage: $0 [small|full] [experiments]" >&2; exit 2 ;;
 esac
 
-seconds_of() { "$python" -c 'import json,sys; print(round(json.load(open(sys.argv[1]))["seconds"]))' "$1/summary.json"; }
-last_checkpoint_of() { ls "$1"/checkpoints/step_*.ckpt | tail -1; }
+# shellcheck source=lib/runs.sh
+source scripts/lib/runs.sh
 
 # synth CONFIG OUT [overrides...]
 synth() {
@@ -58,31 +89,69 @@ synth() {
   [ -d "$out" ] || "$mvpose" synth --config "$config" --out "$out" "$@"
 }
 
-# train RUN CONFIG [overrides...]: trains (or resumes, or keeps) one run.
-train() {
-  local run="$1" config="$2"
-  shift 2
-  if [ -f "$run/summary.json" ]; then return; fi
-  if [ -d "$run/checkpoints" ] && ls "$run"/checkpoints/step_*.ckpt > /dev/null 2>&1; then
-    "$mvpose" train --resume "$run" --fall-back
-  else
-    rm -rf "$run"
-    "$mvpose" train --config "$config" --out "$run" "$@" "${size[@]}"
-  fi
-}
+# train RUN CONFIG [overrides...]: one run of the variant's size (lib/runs.sh).
+train() { train_run "$1" "$2" "${size[@]}" "${@:3}"; }
 
-# evaluate RUN NAME JSON [eval options...]
+# evaluate RUN JSON [eval options and overrides...]: the run's last checkpoint. --cameras takes
+# every word after it, so it comes last.
 evaluate() {
-  local run="$1" name="$2" json="$3"
-  shift 3
-  "$mvpose" eval --checkpoint "$(last_checkpoint_of "$run")" --name "$name" --json "$json" "$@" \
-    > /dev/null
+  local run="$1" json="$2"
+  shift 2
+  [ -f "$json" ] || "$mvpose" eval --checkpoint "$(last_checkpoint_of "$run")" --json "$json" \
+    "$@" > /dev/null
 }
 
-tables() {  # LAYOUT METRIC [--transpose] JSON...
-  local layout="$1" metric="$2"
+# ablation DIR CONFIG DATA_ROOT [overrides...]: baseline, fusion and canonical fusion for every
+# seed, and canonical fusion's second-stage variants, in DIR/<method>/seed<N>.
+methods=(baseline fusion canonical_no_dlt canonical)
+ablation() {
+  local dir="$1" config="$2" root="$3"
+  shift 3
+  for seed in "${seeds[@]}"; do
+    for m in baseline fusion; do
+      train "$dir/$m/seed$seed" "$config" data.root="$root" "$@" model.fusion=$m train.seed=$seed
+    done
+    train "$dir/canonical_stage1/seed$seed" "$config" data.root="$root" "$@" \
+      model.fusion=canonical train.seed=$seed train.stage2.enabled=false
+    fork_run "$dir/canonical/seed$seed" "$dir/canonical_stage1/seed$seed" train.stage2.enabled=true
+    fork_run "$dir/canonical_no_dlt/seed$seed" "$dir/canonical_stage1/seed$seed" \
+      train.stage2.enabled=true train.stage2.loss=mpjpe2d
+  done
+}
+
+# evaluate_all DIR NAME TEST_OVERRIDES...: every method and seed on the training cameras, and
+# its training-set error.
+evaluate_all() {
+  local dir="$1"
+  shift
+  for seed in "${seeds[@]}"; do
+    for m in "${methods[@]}"; do
+      evaluate "$dir/$m/seed$seed" "$dir/$m/seed$seed.json" --name "$m" "$@"
+      evaluate "$dir/$m/seed$seed" "$dir/$m/seed$seed.train.json" --name "$m" "${train_set[@]}"
+    done
+  done
+}
+
+# groups DIR SUFFIX METHOD...: "method=DIR/method/seed0SUFFIX,..." for seed_summary.py.
+groups() {
+  local dir="$1" suffix="$2"
   shift 2
-  "$mvpose" tables --layout "$layout" --metric "$metric" "$@"
+  for m in "$@"; do
+    local files=()
+    for seed in "${seeds[@]}"; do files+=("$dir/$m/seed$seed$suffix"); done
+    (IFS=,; echo "$m=${files[*]}")
+  done
+}
+
+summary() {  # DIR SUFFIX LAYOUTS METHOD... (LAYOUTS: "actions splits", ...)
+  local dir="$1" suffix="$2" layouts=()
+  for l in $3; do layouts+=(--layout "$l"); done
+  shift 3
+  local train_args=()
+  if [ "$suffix" = .json ]; then
+    for g in $(groups "$dir" .train.json "$@"); do train_args+=(--train "$g"); done
+  fi
+  "$python" scripts/seed_summary.py "${layouts[@]}" "${train_args[@]}" $(groups "$dir" "$suffix" "$@")
 }
 
 # hidden_shares EVAL_JSON...: a markdown table of the share of test views that hide each joint,
@@ -105,190 +174,194 @@ PY
 }
 
 started=$(date +%s)
-if want 1 || want 4; then synth "$data_h36m" "$work/data/h36m"; fi
+# Every invocation's time, finished or not, so the set's whole time survives re-invocations that
+# keep its runs.
+invocations="$work/invocations.tsv"
+log_invocation() {
+  printf '%s\t%s\t%s\t%s\n' "$(date -u +%Y-%m-%dT%H:%MZ)" "${selected[*]}" \
+    "$(( $(date +%s) - started ))" "$1" >> "$invocations"
+}
+trap 'status=$?; [ "$status" = 0 ] || log_invocation "stopped (exit $status)"' EXIT
+if want 1 || want 4; then synth "$data_1" "$work/data/$data_dir_1"; fi
 if want 2 || want 3 || want 5; then synth "$data_tc" "$work/data/totalcapture"; fi
 if want 5; then synth "$data_random" "$work/data/random_rigs" "${random_full[@]}"; fi
-h36m=(data.root="$work/data/h36m")
-tc=(data.root="$work/data/totalcapture")
-random_rigs=(data.root="$work/data/random_rigs")
 
-# 1. Ablation on the h36m preset.
-e1=experiments/ablation_h36m/train.yaml
+# 1 (and 4): the ablation on experiment 1's studio; 2 and 3: on the TotalCapture studio (the
+# same models in the small set).
 if want 1 || want 4; then
-train "$work/1/baseline" $e1 "${h36m[@]}" model.fusion=baseline
-train "$work/1/fusion" $e1 "${h36m[@]}" model.fusion=fusion
-train "$work/1/canonical_no_dlt" $e1 "${h36m[@]}" model.fusion=canonical train.stage2.enabled=false
-train "$work/1/canonical" $e1 "${h36m[@]}" model.fusion=canonical
-for m in baseline fusion canonical_no_dlt canonical; do
-  evaluate "$work/1/$m" "$(echo $m | sed 's/_no_dlt/ (no DLT)/; s/canonical/canonical fusion/')" \
-    "$work/1/$m.json"
-done
-evaluate "$work/1/baseline" "Human3.6M studio" "$work/difficulty/1.json"
+  ablation "$dir_1" "$config_1" "$work/data/$data_dir_1" "${data_overrides_1[@]}"
+  evaluate_all "$dir_1" "${test_1[@]}"
 fi
-
-# 2 and 3. Ablation on the totalcapture preset, cameras 1,3,5,7; then cameras 2,4,6,8.
-e2=experiments/ablation_totalcapture/train.yaml
 if want 2 || want 3; then
-for m in baseline fusion canonical; do
-  train "$work/2/$m" $e2 "${tc[@]}" model.fusion=$m
-  evaluate "$work/2/$m" "$m" "$work/2/$m.json"
-  evaluate "$work/2/$m" "$m" "$work/3/$m.json" --cameras 2,4,6,8
-done
-evaluate "$work/2/baseline" "TotalCapture studio (1,3,5,7)" "$work/difficulty/2.json"
+  ablation "$dir_2" "$config_tc" "$work/data/totalcapture" "${data_overrides_2[@]}"
+  evaluate_all "$dir_2" "${test_2[@]}"
+  for seed in "${seeds[@]}"; do
+    for m in "${methods[@]}"; do
+      evaluate "$dir_2/$m/seed$seed" "$dir_2/$m/seed$seed.unseen_cameras.json" --name "$m" \
+        "${test_2[@]}" --cameras 2,4,6,8
+    done
+  done
 fi
-
-# 4. DLT-SII against SVD in training: the SII run is experiment 1's canonical fusion (the same
-# config and seed), so only the SVD run is trained here.
+# 4. DLT-SVD in the second stage, forked from the same first stage as canonical fusion (DLT-SII).
 if want 4; then
-ln -sfn ../1/canonical "$work/4/sii"
-train "$work/4/svd" experiments/dlt_training/train.yaml "${h36m[@]}" model.triangulation=svd
-for m in sii svd; do evaluate "$work/4/$m" "DLT-${m^^}" "$work/4/$m.json"; done
+  for seed in "${seeds[@]}"; do
+    fork_run "$dir_1/canonical_svd/seed$seed" "$dir_1/canonical_stage1/seed$seed" \
+      train.stage2.enabled=true model.triangulation=svd
+    evaluate "$dir_1/canonical_svd/seed$seed" "$dir_1/canonical_svd/seed$seed.json" \
+      --name canonical_svd "${test_1[@]}"
+    evaluate "$dir_1/canonical_svd/seed$seed" "$dir_1/canonical_svd/seed$seed.train.json" \
+      --name canonical_svd "${train_set[@]}"
+  done
 fi
 
-# 5. What makes canonical fusion generalise: FTL switches and camera variation in training,
-# each evaluated on its training rig (2,4,6,8 unseen) of the totalcapture preset. The rig-randomised
-# models are trained on a new random rig per sequence and have seen neither camera set.
+# 5. What makes canonical fusion generalise: FTL switches and camera variation in training, one
+# seed each, evaluated on the training cameras 1,3,5,7 and the unseen 2,4,6,8. The
+# rig-randomised models are trained on a new random rig per sequence and have seen neither set.
 declare -A e5=(
   [paper]=""
-  [paper_seed1]="train.seed=1"
   [flattened]="model.ftl.layout=flattened"
   [pinv_intrinsics]="model.ftl.transform=pseudo_inverse model.ftl.normalisation=intrinsics"
   [mean_views]="model.ftl.combine=mean"
   [no_rotation]="data.augment.rotation_deg=0"
   [rotation30]="data.augment.rotation_deg=30"
 )
-e5_runs=(paper paper_seed1 flattened pinv_intrinsics mean_views no_rotation rotation30
+e5_runs=(paper flattened pinv_intrinsics mean_views no_rotation rotation30
          random_rigs random_rigs_fusion random_rigs_baseline)
 if want 5; then
-for m in paper paper_seed1 flattened pinv_intrinsics mean_views no_rotation rotation30; do
-  # shellcheck disable=SC2086
-  train "$work/5/$m" experiments/generalisation/train.yaml "${tc[@]}" ${e5[$m]}
-  evaluate "$work/5/$m" "$m" "$work/5/$m.seen.json"
-  evaluate "$work/5/$m" "$m" "$work/5/$m.unseen.json" --cameras 2,4,6,8
-done
-train "$work/5/random_rigs" experiments/generalisation/train_random_rigs.yaml "${random_rigs[@]}"
-train "$work/5/random_rigs_fusion" experiments/generalisation/train_random_rigs.yaml \
-  "${random_rigs[@]}" model.fusion=fusion
-train "$work/5/random_rigs_baseline" experiments/generalisation/train_random_rigs.yaml \
-  "${random_rigs[@]}" model.fusion=baseline
-for m in random_rigs random_rigs_fusion random_rigs_baseline; do
-  studio=(--config experiments/ablation_totalcapture/train.yaml "${tc[@]}")
-  evaluate "$work/5/$m" "$m" "$work/5/$m.seen.json" "${studio[@]}"
-  evaluate "$work/5/$m" "$m" "$work/5/$m.unseen.json" "${studio[@]}" --cameras 2,4,6,8
-  evaluate "$work/5/$m" "$m" "$work/5/$m.own.json"
-done
-evaluate "$work/5/random_rigs_baseline" "random rigs" "$work/difficulty/5.json"
+  mkdir -p "$work/5"
+  for m in paper flattened pinv_intrinsics mean_views no_rotation rotation30; do
+    # shellcheck disable=SC2086
+    train "$work/5/$m" experiments/generalisation/train.yaml data.root="$work/data/totalcapture" \
+      "${data_overrides_2[@]}" ${e5[$m]}
+    evaluate "$work/5/$m" "$work/5/$m.seen.json" --name "$m" "${test_2[@]}"
+    evaluate "$work/5/$m" "$work/5/$m.unseen.json" --name "$m" "${test_2[@]}" --cameras 2,4,6,8
+  done
+  for m in random_rigs random_rigs_fusion random_rigs_baseline; do
+    fusion=canonical
+    [ "$m" = random_rigs_fusion ] && fusion=fusion
+    [ "$m" = random_rigs_baseline ] && fusion=baseline
+    train "$work/5/$m" experiments/generalisation/train_random_rigs.yaml \
+      data.root="$work/data/random_rigs" "${data_overrides_2[@]}" model.fusion=$fusion
+    studio=(--config "$config_tc" data.root="$work/data/totalcapture" "${test_2[@]}")
+    evaluate "$work/5/$m" "$work/5/$m.seen.json" --name "$m" "${studio[@]}"
+    evaluate "$work/5/$m" "$work/5/$m.unseen.json" --name "$m" "${studio[@]}" --cameras 2,4,6,8
+    evaluate "$work/5/$m" "$work/5/$m.own.json" --name "$m"
+  done
 fi
 finished=$(date +%s)
+log_invocation finished
+total_minutes=$(awk -F'\t' '{s += $3} END {printf "%.0f", s / 60}' "$invocations")
+
+seconds_of() { "$python" -c 'import json,sys; print(round(json.load(open(sys.argv[1]))["seconds"]))' "$1/summary.json"; }
+# The seconds of a run's second stage: its last metrics_epochs.csv row against the first stage's.
+stage2_seconds_of() {
+  "$python" - "$1/metrics_epochs.csv" <<'PY'
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+first = [float(r["seconds"]) for r in rows if r["stage"] == "stage1"]
+print(round(float(rows[-1]["seconds"]) - max(first)))
+PY
+}
+mean_seconds() {  # RUN... -> "mean ± std"
+  "$python" - "$@" <<'PY'
+import json, statistics, sys
+s = [json.load(open(p + "/summary.json"))["seconds"] for p in sys.argv[1:]]
+print(f"{statistics.mean(s):.0f} ± {statistics.stdev(s):.0f}" if len(s) > 1 else f"{s[0]:.0f}")
+PY
+}
+runs_of() { local dir="$1" m="$2"; for seed in "${seeds[@]}"; do echo "$dir/$m/seed$seed"; done; }
 
 machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(free -g | awk '/Mem:/ {print $2}') GiB"
 {
   echo "# Results"
   echo
-  echo "Written by \`scripts/run_experiments.sh $variant\` on $(date -u +%Y-%m-%d) ($machine);"
-  echo "the whole run took $(( (finished - started) / 60 )) minutes. Synthetic data from"
-  echo "\`$data_h36m\` and \`$data_tc\`; training settings in each experiment's train.yaml"
-  echo "(variant overrides: ${size[*]:-none}). Errors are means over the test frames; 3D in mm"
-  echo "(world frame, no alignment), 2D in crop pixels. Each model is evaluated at its last epoch."
-  echo "Experiments run: ${selected[*]} (of 1-5)."
-  if want 1; then
+  echo "Written by \`scripts/run_experiments.sh $variant ${selected[*]}\` on $(date -u +%Y-%m-%d)"
+  echo "($machine). Its invocations took $total_minutes minutes in all, this one"
+  echo "$(( (finished - started) / 60 )) (runs finished by an earlier one are kept, not trained again;"
+  echo "\`$invocations\` lists each; each run's own time is below)."
+  echo "Seeds ${seeds[*]} (train.seed: weights, sample order, augmentation; the data is one draw)."
+  echo "Synthetic data from \`$data_tc\`; training settings in \`$config_tc\` (variant overrides:"
+  echo "${size[*]:-none}). 3D errors in mm (world frame, no alignment), 2D in ${crop_px} px crops;"
+  echo "each model is evaluated at its last step. A row gives the mean over seeds ± their"
+  echo "standard deviation, the spread as a share of the mean, and a 95% bootstrap interval for"
+  echo "the mean that resamples the test sequences (subject x action); the training-set error is"
+  echo "measured on trial 1 of 12 training subjects. Canonical fusion without DLT fine-tuning"
+  echo "takes the same steps as with it: its second stage is one more epoch of 2D-MPJPE."
+  echo "Experiments run: ${selected[*]}."
+  if want 1 || want 2; then
   echo
-  echo "## 1. Ablation, synthetic Human3.6M studio (paper Table 3)"
+  echo "## 1-2. Baseline, fusion and canonical fusion on the training cameras 1,3,5,7 (paper Tables 1 and 3)"
   echo
-  for m in baseline fusion canonical_no_dlt canonical; do
-    echo "- $m: $(seconds_of "$work/1/$m") s of training"
+  for m in baseline fusion; do
+    echo "- $m: $(mean_seconds $(runs_of "$dir_1" $m)) s of training per seed"
   done
+  echo "- canonical fusion: $(mean_seconds $(runs_of "$dir_1" canonical)) s per seed (its first stage $(mean_seconds $(runs_of "$dir_1" canonical_stage1)) s)"
   echo
-  tables actions mpjpe "$work"/1/{baseline,fusion,canonical_no_dlt,canonical}.json
-  echo
-  echo "Root-relative:"
-  echo
-  tables actions mpjpe_root_relative "$work"/1/{baseline,fusion,canonical_no_dlt,canonical}.json
-  fi
-  if want 2; then
-  echo
-  echo "## 2. Ablation, synthetic TotalCapture studio, cameras 1,3,5,7 (paper Table 1)"
-  echo
-  tables split_actions mpjpe "$work"/2/{baseline,fusion,canonical}.json
+  summary "$dir_1" .json "splits actions" "${methods[@]}"
   fi
   if want 3; then
   echo
-  echo "## 3. The models of 2 on the unseen cameras 2,4,6,8 (paper Table 2)"
+  echo "## 3. The same models on the unseen cameras 2,4,6,8 (paper Table 2)"
   echo
-  tables split_actions mpjpe "$work"/3/{baseline,fusion,canonical}.json
+  summary "$dir_2" .unseen_cameras.json splits "${methods[@]}"
   fi
   if want 4; then
   echo
   echo "## 4. DLT-SII against SVD in training"
   echo
-  for m in sii svd; do
-    echo "- $m: $(seconds_of "$work/4/$m") s of training, $("$python" -c 'import json,sys; s=json.load(open(sys.argv[1])); print(s["steps"], "steps,", s["skipped_steps"], "skipped (non-finite)")' "$work/4/$m/summary.json")"
+  echo "Both second stages start from the same first-stage checkpoint per seed."
+  echo
+  for seed in "${seeds[@]}"; do
+    for m in canonical canonical_svd; do
+      run="$dir_1/$m/seed$seed"
+      echo "- $m seed $seed: second stage $(stage2_seconds_of "$run") s, $("$python" -c 'import json,sys; s=json.load(open(sys.argv[1])); print(s["steps"], "steps in all,", s["skipped_steps"], "skipped (non-finite)")' "$run/summary.json")"
+    done
   done
   echo
-  tables actions mpjpe "$work"/4/{sii,svd}.json
+  summary "$dir_1" .json splits canonical canonical_svd
   fi
   if want 5; then
   echo
-  echo "## 5. What makes canonical fusion generalise (training rig 1,3,5,7 and unseen 2,4,6,8)"
+  echo "## 5. What makes canonical fusion generalise (one seed per row)"
   echo
-  echo "Rows paper to rotation30: canonical fusion of experiment 2 with one switch changed (paper:"
-  echo "none; paper_seed1: the same with another seed, for the spread one seed gives). Rows"
-  echo "random_rigs (canonical fusion), random_rigs_fusion and random_rigs_baseline: trained on a"
-  echo "new random 4-camera rig per sequence (\`$data_random\`), so they have seen"
-  echo "neither camera set of the studio."
+  echo "Rows paper to rotation30: canonical fusion of the ablation (seed 0) with one switch"
+  echo "changed. Rows random_rigs (canonical fusion), random_rigs_fusion and random_rigs_baseline:"
+  echo "trained on a new random 4-camera rig per sequence (\`$data_random\`), so they have seen"
+  echo "neither camera set of the studio. One seed: compare with the seed spread of 1-3."
   echo
   for m in "${e5_runs[@]}"; do
     echo "- $m: $(seconds_of "$work/5/$m") s of training"
   done
   echo
-  echo "Studio cameras 1,3,5,7 (the training rig of all but the random_rigs rows):"
+  echo "Studio cameras 1,3,5,7:"
   echo
-  tables splits mpjpe $(for m in "${e5_runs[@]}"; do echo "$work/5/$m.seen.json"; done)
+  "$mvpose" tables --layout splits --metric mpjpe $(for m in "${e5_runs[@]}"; do echo "$work/5/$m.seen.json"; done)
   echo
   echo "Unseen studio cameras 2,4,6,8:"
   echo
-  tables splits mpjpe $(for m in "${e5_runs[@]}"; do echo "$work/5/$m.unseen.json"; done)
-  echo
-  echo "The random_rigs models on their own test trial (trial 4, new random rigs):"
-  echo
-  tables splits mpjpe "$work"/5/{random_rigs,random_rigs_fusion,random_rigs_baseline}.own.json
+  "$mvpose" tables --layout splits --metric mpjpe $(for m in "${e5_runs[@]}"; do echo "$work/5/$m.unseen.json"; done)
   fi
-  # How hard the synthetic images are: the baselines' 2D error on the joints each view sees and on
-  # those hidden in it (by the body itself, an occluder, or the image border).
-  difficulty=()
-  want 1 && difficulty+=("$work/difficulty/1.json")
-  want 2 && difficulty+=("$work/difficulty/2.json")
-  want 5 && difficulty+=("$work/difficulty/5.json")
-  if [ ${#difficulty[@]} -gt 0 ]; then
+  if want 1 || want 2; then
+  # How hard the synthetic images are: the baseline's 2D error on the joints each view sees and
+  # on those hidden in it (by the body itself, an occluder, or the image border).
+  difficulty="$dir_1/baseline/seed${seeds[0]}.json"
   echo
   echo "## Difficulty of the synthetic data: the baseline's 2D error on seen and hidden joints"
   echo
-  echo "Baselines of experiments 1, 2 and 5 (random rigs, on their own test trial); 2D-MPJPE in"
-  echo "crop pixels at ${crop_px} px, per view over the joints it sees and over those hidden in it"
-  echo "(by the body, an occluder or the image border)."
+  echo "The baseline of seed ${seeds[0]}, 2D-MPJPE in ${crop_px} px crops, per view over the joints it"
+  echo "sees and over those hidden in it (by the body, an occluder or the image border):"
   echo
-  echo "Seen joints:"
+  echo "Joints a view sees, per split of subjects:"
   echo
-  tables splits mpjpe_2d_visible "${difficulty[@]}"
+  "$mvpose" tables --layout splits --metric mpjpe_2d_visible "$difficulty"
   echo
-  echo "Hidden joints:"
+  echo "Joints hidden in a view:"
   echo
-  tables splits mpjpe_2d_hidden "${difficulty[@]}"
+  "$mvpose" tables --layout splits --metric mpjpe_2d_hidden "$difficulty"
   echo
-  echo "Some joints are hidden far more often than others, so the means above mix how hard a joint"
-  echo "is with how often it is hidden. The share of test views hiding each joint:"
+  echo "The share of test views hiding each joint:"
   echo
-  hidden_shares "${difficulty[@]}"
-  echo
-  echo "Each joint's 2D error over the views that see it and over those that hide it:"
-  echo
-  echo "Seen:"
-  echo
-  tables joints mpjpe_2d_visible --transpose "${difficulty[@]}"
-  echo
-  echo "Hidden:"
-  echo
-  tables joints mpjpe_2d_hidden --transpose "${difficulty[@]}"
+  hidden_shares "$difficulty"
   fi
 } > "$work/RESULTS.md"
 cp "$work/RESULTS.md" experiments/RESULTS.md

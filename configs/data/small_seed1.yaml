@@ -1,5 +1,5 @@
 # The small preset drawn again with another seed and other subject names: 80 other people with
-# other motion draws, rooms and occluders, tested on six other unseen people. Training the demo
+# other motion draws, rooms and occluders, tested on 12 other unseen people. Training the demo
 # on it (configs/train/demo_seed1.yaml) shows whether the demo's result is a property of the
 # method and budget or of one draw of the data.
 _base_: small.yaml
@@ -10,4 +10,4 @@ data:
                    U33, U34, U35, U36, U37, U38, U39, U40, U41, U42, U43, U44, U45, U46, U47, U48,
                    U49, U50, U51, U52, U53, U54, U55, U56, U57, U58, U59, U60, U61, U62, U63, U64,
                    U65, U66, U67, U68, U69, U70, U71, U72, U73, U74, U75, U76, U77, U78, U79, U80]
-  test_subjects: [V1, V2, V3, V4, V5, V6]
+  test_subjects: [V1, V2, V3, V4, V5, V6, V7, V8, V9, V10, V11, V12]

@@ -1,7 +1,7 @@
 # The README demo: canonical fusion with DLT fine-tuning on the small synthetic preset
 #   mvpose synth --config configs/data/small.yaml --out data/small
 # A narrow ResNet-18 from random initialisation (no downloads) at 64 px, 80 training subjects
-# (8000 frames, 4 views), validated on 6 unseen subjects (300 frames). The settings
+# (8000 frames, 4 views), validated on 12 unseen subjects (600 frames). The settings
 # come from the learning-curve study (experiments/learning_curves/): soft-argmax with beta = 1
 # (beta = 100 makes heatmaps one-hot within the first steps and joints stop following the image),
 # an aligned kernel-4 decoder with LibTorch's initialisation, Adam with a short warm-up and cosine
@@ -22,7 +22,7 @@ data:
   augment:
     rotation_deg: 15
 val:
-  subjects: [S9, S11, S2, S3, S4, S10]
+  subjects: [S9, S11, S2, S3, S4, S10, S12, S13, S14, S15, S16, S17]
 model:
   input_size: 64
   fusion: canonical

@@ -9,4 +9,4 @@ data:
              U52, U53, U54, U55, U56, U57, U58, U59, U60, U61, U62, U63, U64, U65, U66, U67, U68,
              U69, U70, U71, U72, U73, U74, U75, U76, U77, U78, U79, U80]
 val:
-  subjects: [V1, V2, V3, V4, V5, V6]
+  subjects: [V1, V2, V3, V4, V5, V6, V7, V8, V9, V10, V11, V12]

@@ -1,6 +1,8 @@
-# Experiment 1 (paper Table 3 shape): baseline, fusion, canonical fusion without and with DLT
-# fine-tuning; ResNet-18 at half torchvision's width, random weights, 128 px crops.
-# run_experiments.sh sets model.fusion and train.stage2.enabled per method.
+# Experiment 1 of `scripts/run_experiments.sh full` (paper Table 3 shape) on the Human3.6M
+# preset: baseline, fusion, canonical fusion without and with DLT fine-tuning. The script sets
+# the paper's network and schedule (ResNet-152 at 256 px, 20 + 30 epochs, SGD), the subjects, the
+# fusion and the seed; the small set trains on the TotalCapture studio instead
+# (../ablation_totalcapture/).
 data:
   root: experiments/work/small/data/h36m
   subjects: [S1, S5, S6]

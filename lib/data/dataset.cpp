@@ -16,6 +16,8 @@ void DatasetOptions::check(const std::string& prefix) const {
   if (stride < 1) throw Error(prefix + ".stride must be >= 1, got " + std::to_string(stride));
   if (!(bbox_margin >= 0.0))
     throw Error(prefix + ".bbox_margin must be >= 0, got " + std::to_string(bbox_margin));
+  require_distinct(subjects, prefix + ".subjects");
+  require_distinct(cameras, prefix + ".cameras");
 }
 
 void declare_dataset_options(core::Schema& schema, const std::string& prefix) {

@@ -160,6 +160,7 @@ geometry::Rig read_totalcapture_calibration(const std::string& path) {
     camera.t << t[0], t[1], t[2];
     camera.t *= kMillimetresPerMetre;
     try {
+      geometry::accept_file_rotation(&camera, reader.where());
       camera.validate();
     } catch (const Error& e) {
       throw Error(reader.where() + ": " + e.what());

@@ -78,6 +78,7 @@ data::RawSample raw_sample_of(const PredictRequest& request, int64_t joints) {
   if (request.cameras.empty()) {
     for (size_t i = 0; i < rig.cameras.size(); ++i) indices.push_back(i);
   } else {
+    require_distinct(request.cameras, "--cameras");
     for (const auto& name : request.cameras) indices.push_back(rig.index_of(name));
   }
   if (request.images.size() != indices.size())

@@ -5,6 +5,8 @@
 #include <limits>
 #include <sstream>
 
+#include <spdlog/spdlog.h>
+
 #include "core/error.h"
 
 namespace mvpose::geometry {
@@ -100,6 +102,27 @@ Eigen::Vector2d Distortion::remove(const Eigen::Vector2d& distorted) const {
   throw Error(message.str());
 }
 
+double orthogonality_error(const Eigen::Matrix3d& R) {
+  return (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+}
+
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& R) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  return svd.matrixU() * svd.matrixV().transpose();
+}
+
+double accept_file_rotation(Camera* camera, const std::string& where) {
+  const double error = orthogonality_error(camera->R);
+  if (!std::isfinite(error) || error <= kRotationExactness || error > kRotationTolerance ||
+      !(camera->R.determinant() > 0.0))
+    return error;
+  spdlog::warn("{}: {}: R is off a rotation by {:.1e} (|RᵀR - I|, tolerance {:g}); using the "
+               "nearest rotation",
+               where, camera_label(*camera), error, kRotationTolerance);
+  camera->R = nearest_rotation(camera->R);
+  return error;
+}
+
 void Camera::validate() const {
   const std::string who = camera_label(*this);
   if (width <= 0 || height <= 0)
@@ -112,11 +135,14 @@ void Camera::validate() const {
     throw Error(who + ": K is singular or has non-positive focal lengths (fx = " +
                 std::to_string(K(0, 0)) + ", fy = " + std::to_string(K(1, 1)) + ")");
   if (!all_finite(R)) throw Error(who + ": R has non-finite entries");
-  const double orthogonality =
-      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (orthogonality > 1e-6 || R.determinant() < 0.0)
-    throw Error(who + ": R is not a rotation (|RᵀR - I| = " + std::to_string(orthogonality) +
-                ", det = " + std::to_string(R.determinant()) + ")");
+  const double orthogonality = orthogonality_error(R);
+  if (orthogonality > kRotationExactness || R.determinant() < 0.0) {
+    std::ostringstream message;
+    message << who << ": R is not a rotation (|RᵀR - I| = " << orthogonality
+            << ", det = " << R.determinant() << "; a calibration file's R may be off by up to "
+            << kRotationTolerance << " and is then replaced by the nearest rotation)";
+    throw Error(message.str());
+  }
   if (!all_finite(t)) throw Error(who + ": t has non-finite entries");
   for (double c : distortion.coefficients)
     if (!std::isfinite(c)) throw Error(who + ": distortion has non-finite coefficients");

@@ -38,6 +38,29 @@ struct Distortion {
   Eigen::Vector2d remove(const Eigen::Vector2d& distorted) const;
 };
 
+/// The largest |RᵀR - I| (largest entry) a rotation read from a calibration file may have.
+/// Files store R to 4-6 decimals, which leaves it off orthonormal by up to about 1e-4 (the Shelf
+/// calibration as published: 1e-6); within this a reader replaces R by the nearest rotation
+/// (accept_file_rotation), beyond it, or with det < 0, the camera is refused.
+inline constexpr double kRotationTolerance = 1e-3;
+/// What validate() accepts: a rotation exact to rounding. Deviations above it are warned about
+/// when a reader replaces R.
+inline constexpr double kRotationExactness = 1e-6;
+
+/// max |RᵀR - I| (0 for an exact rotation).
+double orthogonality_error(const Eigen::Matrix3d& R);
+/// The rotation nearest to R in the Frobenius norm, U Vᵀ of R = U Σ Vᵀ (for R within
+/// kRotationTolerance of a rotation, the one it was rounded from, to the rounding).
+Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& R);
+
+class Camera;
+/// What a calibration reader does with the R it read, before validate(): off a rotation by more
+/// than kRotationExactness but within kRotationTolerance (det > 0), R is replaced by
+/// nearest_rotation with a warning naming `where` and the camera; an R exact to rounding is
+/// kept as read, and anything further off is left for validate() to refuse. Returns the
+/// deviation R had.
+double accept_file_rotation(Camera* camera, const std::string& where);
+
 class Camera {
  public:
   std::string name;
@@ -48,7 +71,8 @@ class Camera {
   int width = 0;   ///< image width in pixels
   int height = 0;  ///< image height in pixels
 
-  /// Checks K (finite, positive focal lengths, invertible), R (orthonormal, det +1), t finite,
+  /// Checks K (finite, positive focal lengths, invertible), R (orthonormal to
+  /// kRotationExactness, det +1), t finite,
   /// image size positive. Throws mvpose::Error naming the camera and what is wrong.
   void validate() const;
 

@@ -100,6 +100,7 @@ class RigParser {
       }
     }
     try {
+      accept_file_rotation(&cam, path_ + ":" + std::to_string(node.Mark().line + 1));
       cam.validate();
     } catch (const Error& e) {
       fail(node, e.what());

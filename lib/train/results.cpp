@@ -1,10 +1,12 @@
 #include "train/results.h"
 
+#include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <limits>
 
 #include "core/error.h"
 #include "core/io.h"
@@ -13,6 +15,7 @@
 namespace mvpose::train {
 namespace {
 
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const char* const kSeen = "seen";
 const char* const kUnseen = "unseen";
 
@@ -29,7 +32,8 @@ struct Sum {
       ++non_finite;
     }
   }
-  ErrorStat stat() const { return {count ? sum / count : 0.0, count, non_finite}; }
+  // No finite error: the mean is undefined (NaN, null in JSON), never a perfect 0.
+  ErrorStat stat() const { return {count ? sum / count : kNaN, count, non_finite}; }
 };
 
 struct BreakdownSums {
@@ -345,9 +349,15 @@ Results ResultsAccumulator::summarize(const std::string& name,
   auto per_joint = [](const std::map<std::string, JointTotals>& totals) {
     std::map<std::string, ErrorStat> stats;
     for (const auto& [name, t] : totals)
-      stats[name] = {t.count ? t.sum / t.count : 0.0, t.count, t.non_finite};
+      stats[name] = {t.count ? t.sum / t.count : kNaN, t.count, t.non_finite};
     return stats;
   };
+  const ErrorStat& overall = results.mpjpe.overall;
+  if (overall.non_finite > 0)
+    spdlog::warn("{}: {} of {} sample(s) have a non-finite 3D prediction: {}", name,
+                 overall.non_finite, overall.count + overall.non_finite,
+                 overall.count > 0 ? "the 3D errors leave them out"
+                                   : "no 3D error can be measured (NaN)");
   results.mpjpe_2d.per_joint = per_joint(joint_all_);
   results.mpjpe_2d_visible.per_joint = per_joint(joint_visible_);
   results.mpjpe_2d_hidden.per_joint = per_joint(joint_hidden_);

@@ -46,7 +46,7 @@ struct SampleErrors {
 };
 
 struct ErrorStat {
-  /// Mean of the finite errors (0 when there is none).
+  /// Mean of the finite errors (NaN when there is none).
   double mean = 0.0;
   /// Number of finite errors in the mean.
   int64_t count = 0;

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <limits>
 #include <utility>
 
 #include "core/error.h"
@@ -19,7 +20,7 @@ YAML::Node child(const YAML::Node& node, const std::string& key, const std::stri
 ErrorStat stat_from(const YAML::Node& node, const std::string& where) {
   ErrorStat stat;
   const YAML::Node mean = child(node, "mean", where);
-  stat.mean = mean.IsNull() ? 0.0 : mean.as<double>();
+  stat.mean = mean.IsNull() ? std::numeric_limits<double>::quiet_NaN() : mean.as<double>();
   stat.count = child(node, "count", where).as<int64_t>();
   stat.non_finite = child(node, "non_finite", where).as<int64_t>();
   return stat;

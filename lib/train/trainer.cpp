@@ -48,7 +48,7 @@ RunColumns run_columns(const std::vector<std::string>& groups,
   RunColumns columns{{"stage", "epoch", "loss", "lr", "grad_norm", "samples_per_s"},
                      {"stage", "epoch", "train_loss", "train_mpjpe", "train_mpjpe_2d",
                       "val_mpjpe", "val_mpjpe_root_relative", "val_mpjpe_2d", "lr",
-                      "skipped_steps", "seconds"}};
+                      "skipped_steps", "skipped_samples", "seconds"}};
   for (const auto& group : groups) columns.steps.push_back("grad_norm_" + group);
   const auto add_joint_columns = [&](std::vector<std::string>& names, const std::string& prefix) {
     names.push_back(prefix + "confidence");
@@ -83,6 +83,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr const char* kEpochLossSum = "epoch_loss_sum";
 constexpr const char* kEpochLossCount = "epoch_loss_count";
 constexpr const char* kSkippedSteps = "skipped_steps";
+// Bad samples the training loader left out (data.skip_bad_samples), since the run began.
+constexpr const char* kSkippedSamples = "skipped_samples";
 constexpr const char* kSeconds = "seconds";
 constexpr const char* kLastValMpjpe = "last_val_mpjpe";
 
@@ -191,13 +193,16 @@ class TrainingRun {
     TrainSummary summary;
     summary.steps = position_.step;
     summary.skipped_steps = static_cast<int64_t>(counter(kSkippedSteps));
+    summary.skipped_samples = static_cast<int64_t>(counter(kSkippedSamples));
     summary.last_val_mpjpe = counters_.count(kLastValMpjpe) ? counter(kLastValMpjpe) : kNaN;
     summary.best_val_mpjpe = store_->best_metric();
     summary.last_checkpoint = last_checkpoint_;
     if (std::isfinite(store_->best_metric())) summary.best_checkpoint = store_->best_path();
     summary.seconds = now_seconds() - start;
-    spdlog::info("run finished: {} steps ({} skipped) in {:.1f} s; last checkpoint {}",
-                 summary.steps, summary.skipped_steps, summary.seconds, summary.last_checkpoint);
+    spdlog::info("run finished: {} steps ({} skipped), {} bad sample(s) left out, in {:.1f} s; "
+                 "last checkpoint {}",
+                 summary.steps, summary.skipped_steps, summary.skipped_samples, summary.seconds,
+                 summary.last_checkpoint);
     if (std::isfinite(summary.best_val_mpjpe))
       spdlog::info("best validation 3D-MPJPE {:.2f} mm: {}", summary.best_val_mpjpe,
                    summary.best_checkpoint);
@@ -212,6 +217,7 @@ class TrainingRun {
     json.begin_object()
         .key("steps").value(summary.steps)
         .key("skipped_steps").value(summary.skipped_steps)
+        .key("skipped_samples").value(summary.skipped_samples)
         .key("last_val_mpjpe").value(summary.last_val_mpjpe)
         .key("best_val_mpjpe").value(summary.best_val_mpjpe)
         .key("last_checkpoint").value(summary.last_checkpoint)
@@ -389,6 +395,7 @@ class TrainingRun {
                               m ? m->val.mpjpe_2d.overall.mean : kNaN,
                               lr,
                               static_cast<int64_t>(counter(kSkippedSteps)),
+                              static_cast<int64_t>(counter(kSkippedSamples)),
                               seconds};
     append_joint_values(m ? &m->val_statistics : nullptr, joint_names_.size(), &row);
     run_->log_epoch(row);
@@ -425,15 +432,25 @@ class TrainingRun {
     const double metric = validating && results.mpjpe.overall.count > 0
                               ? results.mpjpe.overall.mean
                               : kNaN;
+    count_skipped_samples();
     log_epoch_row(s, epoch + 1, train_loss, validating ? &m : nullptr, scheduler.lr(),
                   counter(kSeconds));
     // An epoch's end is recorded as "epoch + 1 epochs done, batch 0".
     save(s, epoch + 1, 0, metric, &optimizer, scheduler);
   }
 
+  // Adds the samples the loader has left out since the last count to the run's total.
+  void count_skipped_samples() {
+    const size_t skipped = train_loader_->skipped();
+    counters_[kSkippedSamples] =
+        counter(kSkippedSamples) + static_cast<double>(skipped - loader_skips_counted_);
+    loader_skips_counted_ = skipped;
+  }
+
   std::string save(size_t s, int64_t epochs_done, int64_t batch, double metric,
                    torch::optim::Optimizer* optimizer, const LrScheduler& scheduler) {
     counters_[kSeconds] = now_seconds() - seconds_at_start_;
+    count_skipped_samples();
     Checkpoint checkpoint = capture_checkpoint(*model_, optimizer);
     checkpoint.scheduler = scheduler.state();
     checkpoint.stage = stages_[s].name;
@@ -469,6 +486,8 @@ class TrainingRun {
   std::string resumed_path_;
   std::string last_checkpoint_;
   double seconds_at_start_ = 0.0;
+  // The training loader's skipped() already added to counters_[kSkippedSamples].
+  size_t loader_skips_counted_ = 0;
 };
 
 }  // namespace
@@ -550,6 +569,8 @@ ValidationOptions validation_options_from(const core::Config& config) {
   if (o.train_samples < 0) throw Error("val.train_samples must be >= 0");
   if (o.stride < 1) throw Error("val.stride must be >= 1");
   if (o.max_batches < 0) throw Error("val.max_batches must be >= 0");
+  require_distinct(o.subjects, "val.subjects");
+  require_distinct(o.cameras, "val.cameras");
   return o;
 }
 

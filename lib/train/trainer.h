@@ -78,6 +78,9 @@ struct TrainSummary {
   int64_t steps = 0;
   /// Steps skipped for non-finite loss or gradients.
   int64_t skipped_steps = 0;
+  /// Bad samples left out by the training loader (data.skip_bad_samples), counted when loaded
+  /// (a batch loaded ahead of a kill is counted again when the resumed run loads it).
+  int64_t skipped_samples = 0;
   /// 3D-MPJPE (mm) of the last validation pass and the best one; NaN without validation.
   double last_val_mpjpe = 0.0;
   double best_val_mpjpe = 0.0;

@@ -119,6 +119,9 @@ TEST(Predict, BadInputsExitNonZeroWithAMessage) {
       {" --images " + images + " --cameras " + raw.id.cameras[0] + "," + raw.id.cameras[1] +
            ",nowhere",
        "nowhere"},
+      {" --images " + images + " --cameras " + raw.id.cameras[0] + "," + raw.id.cameras[0] + "," +
+           raw.id.cameras[0],
+       "--cameras lists '" + raw.id.cameras[0] + "' twice"},
       {" --images " + images + " --bbox 1,2,3", "--bbox"},
       {" --images " + images + " --bbox 10,10,50,50", "1 --bbox for 3 images"},
   };

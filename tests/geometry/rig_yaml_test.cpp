@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "core/error.h"
@@ -108,6 +110,50 @@ TEST(RigYaml, ReadsJsonToo) {
   ASSERT_EQ(rig.cameras.size(), 1u);
   EXPECT_EQ(rig.cameras[0].distortion.model, DistortionModel::kH36M);
   EXPECT_EQ(rig.cameras[0].t, Eigen::Vector3d(1, 2, 3));
+}
+
+// A real calibration stores R to a few decimals, so RᵀR is off I by up to about 1e-4 (here 4
+// decimals: 1.1e-4); such an R is read as the nearest rotation, one further off than
+// kRotationTolerance is not.
+TEST(RigYaml, ARotationRoundedInTheFileIsReadAsTheNearestRotation) {
+  const Eigen::Matrix3d exact =
+      Eigen::AngleAxisd(2.1, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  auto rounded_text = [&](int decimals, Eigen::Matrix3d* rounded) {
+    const double scale = std::pow(10.0, decimals);
+    std::ostringstream text;
+    text.precision(17);
+    text << "[";
+    for (int r = 0; r < 3; ++r) {
+      text << (r ? ", [" : "[");
+      for (int c = 0; c < 3; ++c) {
+        (*rounded)(r, c) = std::round(exact(r, c) * scale) / scale;
+        text << (c ? ", " : "") << (*rounded)(r, c);
+      }
+      text << "]";
+    }
+    return text.str() + "]";
+  };
+  Eigen::Matrix3d four;
+  const auto path = write_temp("rounded4.yaml", "cameras:\n" + camera_text("a", kGoodK,
+                                                                           rounded_text(4, &four)));
+  const double off = (four.transpose() * four - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  ASSERT_GT(off, kRotationExactness) << "the rounded matrix must be off a rotation to test this";
+  const Rig rig = read_rig_yaml(path);
+  const Eigen::Matrix3d R = rig.cameras.at(0).R;
+  EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
+  EXPECT_LT((R - exact).cwiseAbs().maxCoeff(), 1e-4);  // rounding was at most 5e-5 per entry
+  EXPECT_GT((R - four).cwiseAbs().maxCoeff(), 0.0);      // R was replaced, not kept
+
+  // Two decimals leave RᵀR off by more than the tolerance: refused, with file and line.
+  Eigen::Matrix3d two;
+  const auto coarse = write_temp("rounded2.yaml", "cameras:\n" + camera_text("a", kGoodK,
+                                                                            rounded_text(2, &two)));
+  ASSERT_GT((two.transpose() * two - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(),
+            kRotationTolerance);
+  const std::string message = error_of(coarse);
+  EXPECT_NE(message.find(coarse + ":2:"), std::string::npos) << message;
+  EXPECT_NE(message.find("not a rotation"), std::string::npos) << message;
 }
 
 struct BadRig {

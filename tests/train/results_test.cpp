@@ -51,6 +51,9 @@ TEST(Results, GroupsPerActionSubjectAndSplit) {
   EXPECT_DOUBLE_EQ(r.mpjpe.per_split.at("unseen").mean, 40.0);
   EXPECT_DOUBLE_EQ(r.mpjpe.per_split_action.at("seen").at("Walking").mean, 15.0);
   EXPECT_EQ(r.mpjpe.per_split_action.at("unseen").at("Acting").count, 0);
+  // No finite error: an undefined mean, not a perfect 0 mm.
+  EXPECT_TRUE(std::isnan(r.mpjpe.per_split_action.at("unseen").at("Acting").mean));
+  EXPECT_TRUE(std::isnan(r.mpjpe.per_sequence.at("S4/Acting").mean));
   EXPECT_DOUBLE_EQ(r.mpjpe_root_relative.overall.mean, 2.5);
   EXPECT_EQ(r.mpjpe_root_relative.overall.count, 4);
 }

@@ -106,6 +106,34 @@ TEST(Trainer, LossFallsAndATinyModelOverfitsItsTrainingSet) {
   fs::remove_all(run);
 }
 
+// A run told to skip bad samples says how many it left out: per epoch in metrics_epochs.csv, in
+// summary.json and in its result.
+TEST(Trainer, CountsTheBadSamplesItSkips) {
+  const std::string dir = fresh_dir("skipped_samples");
+  fs::remove_all(dir);
+  testing::generate_tiny_dataset(dir + "/data", {"data.train_subjects=[A]", "data.test_subjects=[B]",
+                                                 "data.actions=[walking]", "data.trials=1",
+                                                 "data.frames=8"});
+  const core::Config config =
+      tiny_training_config({"data.root=" + dir + "/data", "data.skip_bad_samples=true",
+                            "train.stage1.epochs=2", "train.stage2.enabled=false"});
+  const auto dataset = data::make_dataset(data::dataset_options_from(config));
+  ASSERT_EQ(dataset->size(), 8u);
+  // Two frames of the training split made undecodable: each epoch leaves both out.
+  for (size_t i : {1, 5})
+    testing::write_text(dataset->get(i).views[0].image_path, "not an image");
+  const TrainSummary summary = train(config, dir + "/run");
+  EXPECT_EQ(summary.skipped_samples, 4);
+  const auto epochs = core::CsvTable::read(dir + "/run/metrics_epochs.csv", {"skipped_samples"});
+  ASSERT_EQ(epochs.rows(), 3u);  // untrained, epoch 1, epoch 2
+  EXPECT_EQ(epochs.number(0, "skipped_samples"), 0.0);
+  EXPECT_EQ(epochs.number(1, "skipped_samples"), 2.0);
+  EXPECT_EQ(epochs.number(2, "skipped_samples"), 4.0);
+  EXPECT_NE(testing::read_text(dir + "/run/summary.json").find("\"skipped_samples\": 4"),
+            std::string::npos);
+  fs::remove_all(dir);
+}
+
 TEST(Trainer, LogsTheTrainingSubsetErrorAndTheInstruments) {
   const std::string run = fresh_dir("instruments");
   fs::remove_all(run);
@@ -274,6 +302,10 @@ TEST_F(TrainCommand, BadArgumentsAndConfigsExitNonZeroWithAMessage) {
       {"train --config " + config + " --out " + dir + "/r train.seed=-1", "train.seed"},
       {"train --config " + config + " --out " + dir + "/r data.root=" + dir + "/nowhere",
        "nowhere"},
+      {"train --config " + config + " --out " + dir + "/r2 val.cameras=[1,1,1]",
+       "val.cameras lists '1' twice"},
+      {"train --config " + config + " --out " + dir + "/r3 data.cameras=[a,b,a]",
+       "data.cameras lists 'a' twice"},
       {"train --resume " + dir + "/no_run", "no_run"},
       {"train --resume " + dir + " --config " + config, "--resume"},
   };

@@ -1,0 +1,186 @@
+#!/usr/bin/env python3
+"""Markdown tables of methods trained with several seeds, from `mvpose eval --json` files.
+
+    seed_summary.py [--layout actions|splits]... [--train METHOD=F1,F2,...]... METHOD=F1,F2,... ...
+
+Each METHOD=... names one file per seed. Per method: the mean over seeds of the 3D-MPJPE with
+their standard deviation and its share of the mean, a 95% bootstrap interval for the mean that
+resamples the test sequences (subject x action: frames of one sequence are not independent, so
+they are resampled together), the root-relative and 2D errors and, with --train, the
+training-set error; then the errors per action and/or per split (seen / unseen subjects), one
+table per --layout (default: actions); then every
+pair of methods: the difference of their means, whether it exceeds the seed spread
+(|d| > 2 sqrt(s_a^2/n_a + s_b^2/n_b)), and a paired bootstrap interval over the sequences.
+Uses only the standard library and numpy.
+"""
+import argparse
+import json
+import math
+import statistics
+import sys
+
+import numpy as np
+
+BOOTSTRAP_DRAWS = 10000
+
+
+def fail(message):
+    print(f"seed_summary.py: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def read_result(path):
+    try:
+        with open(path) as f:
+            results = json.load(f)["results"]
+    except (OSError, ValueError, KeyError) as e:
+        fail(f"{path}: not an `mvpose eval --json` file ({e})")
+    if len(results) != 1:
+        fail(f"{path}: holds {len(results)} results, expected one")
+    return results[0]
+
+
+def group_arg(text):
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"'{text}': expected METHOD=FILE,FILE,...")
+    name, files = text.split("=", 1)
+    paths = [p for p in files.split(",") if p]
+    if not name or not paths:
+        raise argparse.ArgumentTypeError(f"'{text}': expected METHOD=FILE,FILE,...")
+    return name, paths
+
+
+def mean_of(result, metric, path):
+    value = result["metrics"][metric]["overall"]["mean"]
+    if value is None or not math.isfinite(value):
+        fail(f"{path}: {metric} has no finite mean")
+    return value
+
+
+def spread(values):
+    mean = statistics.mean(values)
+    std = statistics.stdev(values) if len(values) > 1 else float("nan")
+    return mean, std
+
+
+def plus_minus(values, decimals=1):
+    mean, std = spread(values)
+    if math.isnan(std):
+        return f"{mean:.{decimals}f}"
+    return f"{mean:.{decimals}f} ± {std:.{decimals}f}"
+
+
+class Method:
+    def __init__(self, name, paths):
+        self.name = name
+        self.paths = paths
+        self.results = [read_result(p) for p in paths]
+        self.mpjpe = [mean_of(r, "mpjpe", p) for r, p in zip(self.results, paths)]
+        self.root_relative = [mean_of(r, "mpjpe_root_relative", p)
+                              for r, p in zip(self.results, paths)]
+        self.mpjpe_2d = [r["metrics"]["mpjpe_2d"]["overall"]["mean"] for r in self.results]
+        self.train = None
+        # Per sequence: the mean over seeds of its error, and its frame count.
+        sequences = None
+        for r, p in zip(self.results, paths):
+            per_sequence = r["metrics"]["mpjpe"].get("per_sequence")
+            if not per_sequence:
+                fail(f"{p}: no per_sequence breakdown (written by an older mvpose eval)")
+            keys = {k for k, s in per_sequence.items() if s["count"] > 0}
+            sequences = keys if sequences is None else sequences & keys
+        self.sequences = sorted(sequences)
+        self.sequence_error = np.array([
+            statistics.mean(r["metrics"]["mpjpe"]["per_sequence"][q]["mean"] for r in self.results)
+            for q in self.sequences])
+        self.sequence_count = np.array([
+            self.results[0]["metrics"]["mpjpe"]["per_sequence"][q]["count"]
+            for q in self.sequences], dtype=float)
+
+
+def bootstrap_interval(errors, counts, draws):
+    """95% percentile interval of the count-weighted mean when the sequences are resampled."""
+    means = (errors[draws] * counts[draws]).sum(axis=1) / counts[draws].sum(axis=1)
+    return np.percentile(means, 2.5), np.percentile(means, 97.5)
+
+
+def draws_for(n):
+    return np.random.default_rng(0).integers(0, n, size=(BOOTSTRAP_DRAWS, n))
+
+
+def breakdown_table(methods, group):
+    """3D-MPJPE per action or per split, mean ± std over seeds, one row per method."""
+    columns = sorted({k for m in methods for r in m.results for k in r["metrics"]["mpjpe"][group]})
+    if not columns:
+        return
+    print()
+    print(f"3D-MPJPE (mm) {'per action' if group == 'per_action' else 'per split'}, mean ± "
+          "std over seeds:")
+    print()
+    print("| method | " + " | ".join(columns) + " |")
+    print("|---|" + "---:|" * len(columns))
+    for m in methods:
+        cells = []
+        for c in columns:
+            values = [r["metrics"]["mpjpe"][group].get(c, {}).get("mean") for r in m.results]
+            cells.append("-" if any(v is None for v in values) else plus_minus(values))
+        print(f"| {m.name} | " + " | ".join(cells) + " |")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--layout", choices=["actions", "splits"], action="append",
+                        help="a breakdown table: per action or per split (repeatable)")
+    parser.add_argument("--train", type=group_arg, action="append", default=[],
+                        help="METHOD=FILES of the training-set evaluation")
+    parser.add_argument("methods", type=group_arg, nargs="+")
+    args = parser.parse_args()
+
+    methods = [Method(name, paths) for name, paths in args.methods]
+    for name, paths in args.train:
+        match = [m for m in methods if m.name == name]
+        if not match:
+            fail(f"--train {name}: no such method among {[m.name for m in methods]}")
+        match[0].train = [mean_of(read_result(p), "mpjpe", p) for p in paths]
+
+    print("| method | seeds | 3D-MPJPE (mm) | seed std / mean | 95% interval (sequences) "
+          "| root-relative (mm) | 2D-MPJPE (px) | training set (mm) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for m in methods:
+        mean, std = spread(m.mpjpe)
+        lo, hi = bootstrap_interval(m.sequence_error, m.sequence_count, draws_for(len(m.sequences)))
+        share = "-" if math.isnan(std) else f"{100.0 * std / mean:.1f}%"
+        train = plus_minus(m.train) if m.train else "-"
+        print(f"| {m.name} | {len(m.mpjpe)} | {plus_minus(m.mpjpe)} | {share} | "
+              f"{lo:.1f}-{hi:.1f} | {plus_minus(m.root_relative)} | "
+              f"{plus_minus(m.mpjpe_2d, 2)} | {train} |")
+
+    for layout in args.layout or ["actions"]:
+        breakdown_table(methods, "per_action" if layout == "actions" else "per_split")
+
+    if len(methods) > 1:
+        print()
+        print("Differences (second minus first, mm). Exceeds the seed spread when |d| > "
+              "2 sqrt(s_a²/n_a + s_b²/n_b); the interval resamples the test sequences, paired:")
+        print()
+        for i, a in enumerate(methods):
+            for b in methods[i + 1:]:
+                mean_a, std_a = spread(a.mpjpe)
+                mean_b, std_b = spread(b.mpjpe)
+                d = mean_b - mean_a
+                shared = sorted(set(a.sequences) & set(b.sequences))
+                ia = [a.sequences.index(q) for q in shared]
+                ib = [b.sequences.index(q) for q in shared]
+                lo, hi = bootstrap_interval(b.sequence_error[ib] - a.sequence_error[ia],
+                                            a.sequence_count[ia], draws_for(len(shared)))
+                if math.isnan(std_a) or math.isnan(std_b):
+                    verdict = "one seed: no spread to compare with"
+                else:
+                    bound = 2.0 * math.sqrt(std_a ** 2 / len(a.mpjpe) + std_b ** 2 / len(b.mpjpe))
+                    verdict = (f"**exceeds** the seed spread (bound {bound:.1f})" if abs(d) > bound
+                               else f"within the seed spread (bound {bound:.1f})")
+                print(f"- {b.name} − {a.name}: {d:+.1f} mm ({100.0 * d / mean_a:+.1f}%), "
+                      f"{verdict}; sequences {lo:+.1f} to {hi:+.1f}")
+
+
+if __name__ == "__main__":
+    main()

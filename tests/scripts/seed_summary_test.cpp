@@ -1,0 +1,109 @@
+// Runs scripts/seed_summary.py on eval result files written here, with hand-computed numbers.
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "../train/test_helpers.h"
+
+namespace mvpose::train {
+namespace {
+
+bool has_numpy() {
+  return testing::python_available() &&
+         testing::run_command(std::string(testing::kPython) + " -c 'import numpy'").status == 0;
+}
+
+std::string stat(double mean, int count) {
+  return "{\"mean\": " + std::to_string(mean) + ", \"count\": " + std::to_string(count) +
+         ", \"non_finite\": 0}";
+}
+
+// An `mvpose eval --json` file of one method with two sequences of 10 frames each (S9/Walking,
+// S9/Waving), both unseen.
+std::string result_json(const std::string& name, double walking, double waving) {
+  const double overall = (walking + waving) / 2.0;
+  const std::string breakdown =
+      "{\"unit\": \"mm\", \"overall\": " + stat(overall, 20) +
+      ", \"per_action\": {\"Walking\": " + stat(walking, 10) + ", \"Waving\": " + stat(waving, 10) +
+      "}, \"per_subject\": {\"S9\": " + stat(overall, 20) + "}, \"per_sequence\": {\"S9/Walking\": " +
+      stat(walking, 10) + ", \"S9/Waving\": " + stat(waving, 10) + "}, \"per_split\": {\"unseen\": " +
+      stat(overall, 20) + "}, \"per_split_action\": {}, \"per_camera\": {}, \"per_joint\": {}}";
+  return "{\"results\": [{\"name\": \"" + name + "\", \"samples\": 20, \"metrics\": {\"mpjpe\": " +
+         breakdown + ", \"mpjpe_root_relative\": " + breakdown + ", \"mpjpe_2d\": " + breakdown +
+         "}}]}";
+}
+
+class SeedSummary : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!has_numpy()) GTEST_SKIP() << "numpy is not available to " << testing::kPython;
+    dir_ = testing::fresh_dir("seed_summary");
+  }
+  std::string write(const std::string& file, const std::string& text) {
+    testing::write_text(dir_ + "/" + file, text);
+    return dir_ + "/" + file;
+  }
+  testing::CommandResult summarise(const std::string& arguments) {
+    return testing::run_command(std::string(testing::kPython) + " " MVPOSE_SOURCE_DIR
+                                "/scripts/seed_summary.py " + arguments);
+  }
+  std::string dir_;
+};
+
+TEST_F(SeedSummary, MeansSpreadsIntervalsAndWhichDifferencesExceedTheSpread) {
+  // a: seeds at 10 and 14 mm (per sequence 8/12 and 12/16); b: 30 and 31 (28/32 and 29/33).
+  const std::string a = write("a0.json", result_json("a", 8, 12)) + "," +
+                        write("a1.json", result_json("a", 12, 16));
+  const std::string b = write("b0.json", result_json("b", 28, 32)) + "," +
+                        write("b1.json", result_json("b", 29, 33));
+  const std::string train = write("t0.json", result_json("a", 4, 6)) + "," +
+                            write("t1.json", result_json("a", 6, 8));
+  const auto result = summarise("--train a=" + train + " a=" + a + " b=" + b);
+  ASSERT_EQ(result.status, 0) << result.output;
+  // mean 12, sample std sqrt(8) = 2.83 (23.6% of the mean); the sequences average 10 and 14 over
+  // the seeds, so resampling them spans 10 to 14; the training set 5 and 7 mm.
+  EXPECT_NE(result.output.find("| a | 2 | 12.0 ± 2.8 | 23.6% | 10.0-14.0 |"), std::string::npos)
+      << result.output;
+  EXPECT_NE(result.output.find("| 6.0 ± 1.4 |"), std::string::npos) << result.output;
+  EXPECT_NE(result.output.find("| b | 2 | 30.5 ± 0.7 | 2.3% | 28.5-32.5 |"), std::string::npos)
+      << result.output;
+  // Per action: Walking 8 and 12 -> 10.0 ± 2.8.
+  EXPECT_NE(result.output.find("| a | 10.0 ± 2.8 | 14.0 ± 2.8 |"), std::string::npos)
+      << result.output;
+  // d = 18.5 against 2 sqrt(8/2 + 0.5/2) = 4.1; every sequence differs by 18.5.
+  EXPECT_NE(result.output.find("- b − a: +18.5 mm (+154.2%), **exceeds** the seed spread "
+                               "(bound 4.1); sequences +18.5 to +18.5"),
+            std::string::npos)
+      << result.output;
+}
+
+TEST_F(SeedSummary, ADifferenceWithinTheSpreadIsSaidToBe) {
+  const std::string a = write("a0.json", result_json("a", 8, 12)) + "," +
+                        write("a1.json", result_json("a", 12, 16));
+  const std::string b = write("b0.json", result_json("b", 10, 12)) + "," +
+                        write("b1.json", result_json("b", 12, 14));
+  const auto result = summarise("a=" + a + " b=" + b);
+  ASSERT_EQ(result.status, 0) << result.output;
+  // d = 12 - 12 = 0 against 2 sqrt(8/2 + 2/2) = 4.5.
+  EXPECT_NE(result.output.find("- b − a: +0.0 mm (+0.0%), within the seed spread (bound 4.5)"),
+            std::string::npos)
+      << result.output;
+}
+
+TEST_F(SeedSummary, AFileWithoutSequencesOrAMissingFileIsAnErrorNamingIt) {
+  std::string old = result_json("a", 8, 12);
+  const auto at = old.find(", \"per_sequence\"");
+  old.erase(at, old.find("}, \"per_split\"", at) + 1 - at);
+  const std::string path = write("old.json", old);
+  const auto result = summarise("a=" + path);
+  EXPECT_NE(result.status, 0);
+  EXPECT_NE(result.output.find(path + ": no per_sequence breakdown"), std::string::npos)
+      << result.output;
+  const auto missing = summarise("a=" + dir_ + "/none.json");
+  EXPECT_NE(missing.status, 0);
+  EXPECT_NE(missing.output.find(dir_ + "/none.json"), std::string::npos) << missing.output;
+}
+
+}  // namespace
+}  // namespace mvpose::train
