@@ -28,6 +28,8 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
+# libjpeg itself (the one OpenCV decodes with): its warnings about corrupt data become errors.
+find_package(JPEG REQUIRED)
 
 set(MVPOSE_WARNINGS -Wall -Wextra)
 
@@ -37,7 +39,8 @@ target_include_directories(mvpose PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 # LibTorch's headers are not ours: include them as system headers so -Wextra speaks only of our code.
 target_include_directories(mvpose SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 target_link_libraries(mvpose PUBLIC
-  ${TORCH_LIBRARIES} Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp spdlog::spdlog Threads::Threads)
+  ${TORCH_LIBRARIES} Eigen3::Eigen ${OpenCV_LIBS} JPEG::JPEG yaml-cpp spdlog::spdlog
+  Threads::Threads)
 target_compile_options(mvpose PRIVATE ${MVPOSE_WARNINGS})
 target_compile_definitions(mvpose PUBLIC MVPOSE_VERSION="${PROJECT_VERSION}"
   MVPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -7,7 +7,8 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build}
 
 packages=(cmake g++ make ccache pkg-config
-  libtorch-dev libeigen3-dev libopencv-dev libyaml-cpp-dev libcli11-dev libspdlog-dev libgtest-dev
+  libtorch-dev libeigen3-dev libopencv-dev libjpeg62-turbo-dev libyaml-cpp-dev libcli11-dev
+  libspdlog-dev libgtest-dev
   libopenblas0-openmp
   python3-torch python3-torchvision python3-numpy python3-matplotlib)
 missing=()

@@ -2,7 +2,12 @@
 
 // Helpers every test folder shares.
 
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
+
 #include <functional>
+#include <memory>
+#include <sstream>
 #include <string>
 
 #include "core/error.h"
@@ -19,5 +24,29 @@ inline std::string error_of(const std::function<void()>& f) {
   }
   return "(no error)";
 }
+
+/// What spdlog's default logger writes while it lives (warnings included), for tests of what a
+/// user is told.
+class CapturedLog {
+ public:
+  CapturedLog() : sink_(std::make_shared<spdlog::sinks::ostream_sink_mt>(text_)) {
+    spdlog::default_logger()->sinks().push_back(sink_);
+  }
+  ~CapturedLog() {
+    auto& sinks = spdlog::default_logger()->sinks();
+    for (auto it = sinks.begin(); it != sinks.end(); ++it)
+      if (*it == sink_) {
+        sinks.erase(it);
+        break;
+      }
+  }
+  CapturedLog(const CapturedLog&) = delete;
+  CapturedLog& operator=(const CapturedLog&) = delete;
+  std::string text() const { return text_.str(); }
+
+ private:
+  std::ostringstream text_;
+  spdlog::sink_ptr sink_;
+};
 
 }  // namespace mvpose::testing

@@ -5,7 +5,8 @@
 # come from the learning-curve study (experiments/learning_curves/): soft-argmax with beta = 1
 # (beta = 100 makes heatmaps one-hot within the first steps and joints stop following the image),
 # an aligned kernel-4 decoder with LibTorch's initialisation, Adam with a short warm-up and cosine
-# decay.
+# decay. 5 epochs of 2D-MPJPE and 1 of 3D-MPJPE (3,000 steps) fit the demo's 15 minutes on 2
+# cores; the fifth 2D epoch gained 0.4 mm, so more steps would buy little at this size.
 data:
   root: data/small
   format: h36m
@@ -45,7 +46,7 @@ train:
   log_every: 10
   stage1:
     loss: mpjpe2d
-    epochs: 3
+    epochs: 5
     optim:
       algorithm: adam
       lr: 1.0e-3

@@ -1,6 +1,7 @@
 #include "core/config.h"
 
 #include <filesystem>
+#include <set>
 #include <sstream>
 
 #include "core/error.h"
@@ -175,6 +176,8 @@ void Config::apply_overrides(const std::vector<std::string>& overrides) {
 void Config::merge_file(const std::string& file, int depth) {
   if (depth > 16) throw Error(file + ": _base_ chain deeper than 16 (a cycle?)");
   if (!std::filesystem::exists(file)) throw Error("config file not found: " + file);
+  if (std::filesystem::is_directory(file))
+    throw Error("config file " + file + " is a folder, not a YAML file");
   YAML::Node tree;
   try {
     tree = YAML::LoadFile(file);
@@ -184,18 +187,32 @@ void Config::merge_file(const std::string& file, int depth) {
   if (tree.IsNull()) return;
   if (!tree.IsMap()) throw Error(file + ": the top level of a config must be a mapping");
   if (const auto base = tree["_base_"]) {
-    auto bases = base.IsSequence() ? base : YAML::Node(std::vector<std::string>{base.as<std::string>()});
+    std::vector<YAML::Node> bases;  // the nodes themselves, whose marks give the line
+    if (base.IsSequence())
+      for (const auto& b : base) bases.push_back(b);
+    else
+      bases.push_back(base);
     for (const auto& b : bases) {
-      const auto base_path = std::filesystem::path(file).parent_path() / b.as<std::string>();
-      merge_file(base_path.lexically_normal().string(), depth + 1);
+      const auto base_path =
+          (std::filesystem::path(file).parent_path() / b.as<std::string>()).lexically_normal();
+      if (!std::filesystem::exists(base_path))
+        throw Error(where(file, b) + "_base_ '" + b.as<std::string>() + "' not found (" +
+                    base_path.string() + ")");
+      merge_file(base_path.string(), depth + 1);
     }
   }
   merge_tree(tree, "", file);
 }
 
 void Config::merge_tree(const YAML::Node& tree, const std::string& prefix, const std::string& file) {
+  // yaml-cpp keeps both entries of a key written twice and lookups see the first: one of the two
+  // values would be ignored without a word.
+  std::set<std::string> keys;
   for (const auto& entry : tree) {
     const std::string key = entry.first.as<std::string>();
+    if (!keys.insert(key).second)
+      throw Error(where(file, entry.first) + "key '" + (prefix.empty() ? key : prefix + "." + key) +
+                  "' is given twice in this mapping");
     if (prefix.empty() && key == "_base_") continue;
     const std::string path = prefix.empty() ? key : prefix + "." + key;
     if (schema_.find(path)) {

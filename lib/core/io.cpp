@@ -1,8 +1,10 @@
 #include "core/io.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -14,8 +16,52 @@
 namespace mvpose::core {
 namespace {
 
+namespace fs = std::filesystem;
+
+const char* const kTemporaryMarker = ".tmp.";
+
 std::string temporary_path_for(const std::string& path) {
-  return path + ".tmp." + std::to_string(::getpid());
+  return path + kTemporaryMarker + std::to_string(::getpid());
+}
+
+// Where a write to `path` lands. A symlink is followed to its final target, so the link stays and
+// its target gets the new content (renaming over the link would replace it by a regular file and
+// leave the target stale). A path that exists and is not a regular file (a device such as
+// /dev/null, a pipe, a socket) cannot be renamed over: it is written directly.
+struct WriteTarget {
+  std::string path;
+  bool direct = false;
+};
+
+WriteTarget resolve_write_target(const std::string& path) {
+  fs::path target = path;
+  for (int links = 0;; ++links) {
+    std::error_code error;
+    const auto status = fs::symlink_status(target, error);
+    if (error || status.type() == fs::file_type::not_found) return {target.string(), false};
+    if (status.type() == fs::file_type::directory)
+      throw Error("cannot write " + path + ": it is a folder, not a file");
+    if (status.type() != fs::file_type::symlink)
+      return {target.string(), status.type() != fs::file_type::regular};
+    if (links == 40) throw Error("cannot write " + path + ": too many levels of symbolic links");
+    const fs::path link = fs::read_symlink(target, error);
+    if (error) throw Error("cannot write " + path + ": " + error.message());
+    target = link.is_absolute() ? link : target.parent_path() / link;
+  }
+}
+
+// Copies the file `from` into the existing non-regular file `to` (device, pipe).
+void copy_into(const std::string& from, const std::string& to, const std::string& shown) {
+  std::ifstream in(from, std::ios::binary);
+  std::ofstream out(to, std::ios::binary);
+  if (!in || !out) throw Error("cannot write " + shown + ": " + std::strerror(errno));
+  out << in.rdbuf();
+  out.flush();
+  if (!out) throw Error("error while writing " + shown + ": " + std::strerror(errno));
+}
+
+bool process_is_alive(long pid) {
+  return pid > 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH);
 }
 
 void fsync_path(const std::string& path) {
@@ -75,17 +121,37 @@ void rename_durably(const std::string& from, const std::string& to) {
 
 void write_path_atomic(const std::string& path,
                        const std::function<void(const std::string&)>& write) {
-  const auto parent = std::filesystem::path(path).parent_path();
+  const WriteTarget target = resolve_write_target(path);
+  if (target.direct) {
+    // Written to a temporary file first all the same, so a writer that fails half-way sends
+    // nothing, and writers that need a real file name (OpenCV, torch::save) work.
+    const std::string temporary =
+        temporary_path_for((fs::temp_directory_path() / fs::path(path).filename()).string());
+    try {
+      write(temporary);
+      copy_into(temporary, target.path, path);
+    } catch (...) {
+      std::error_code ignored;
+      fs::remove(temporary, ignored);
+      throw;
+    }
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
+    return;
+  }
+  const auto parent = fs::path(target.path).parent_path();
   if (!parent.empty()) make_directories(parent.string());
-  const std::string temporary = temporary_path_for(path);
+  const std::string temporary = temporary_path_for(target.path);
   try {
     write(temporary);
-    if (!std::filesystem::exists(temporary)) throw Error("nothing was written to " + path);
+    if (!fs::exists(temporary)) throw Error("nothing was written to " + path);
     fsync_path(temporary);
-    std::filesystem::rename(temporary, path);
+    std::error_code error;
+    fs::rename(temporary, target.path, error);
+    if (error) throw Error("cannot write " + path + ": " + error.message());
   } catch (...) {
     std::error_code ignored;
-    std::filesystem::remove(temporary, ignored);
+    fs::remove(temporary, ignored);
     throw;
   }
   if (!parent.empty()) fsync_path(parent.string());
@@ -97,8 +163,27 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
     if (!out) throw Error("cannot write " + path + ": " + std::strerror(errno));
     write(out);
     out.flush();
-    if (!out) throw Error("error while writing " + path);
+    if (!out) throw Error("error while writing " + path + ": " + std::strerror(errno));
   });
+}
+
+std::vector<std::string> remove_stale_temporaries(const std::string& dir) {
+  std::vector<std::string> removed;
+  std::error_code error;
+  for (const auto& entry : fs::directory_iterator(dir, error)) {
+    const std::string name = entry.path().filename().string();
+    const auto marker = name.rfind(kTemporaryMarker);
+    if (marker == std::string::npos || marker == 0) continue;
+    const std::string digits = name.substr(marker + std::strlen(kTemporaryMarker));
+    if (digits.empty() || digits.size() > 9 ||
+        digits.find_first_not_of("0123456789") != std::string::npos)
+      continue;
+    if (process_is_alive(std::stol(digits)) || !entry.is_regular_file()) continue;
+    std::error_code ignored;
+    if (fs::remove(entry.path(), ignored)) removed.push_back(entry.path().string());
+  }
+  std::sort(removed.begin(), removed.end());
+  return removed;
 }
 
 CsvTable CsvTable::read(const std::string& path, const std::vector<std::string>& required) {
@@ -113,6 +198,8 @@ CsvTable CsvTable::read(const std::string& path, const std::vector<std::string>&
     if (!trim(line).empty()) break;
   }
   if (trim(line).empty()) throw Error(path + ": empty file, expected a header line");
+  // A UTF-8 byte order mark (spreadsheet exports write one) is not part of the first name.
+  if (line_number == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
   const auto header = split_csv_line(line);
   for (size_t i = 0; i < header.size(); ++i) table.columns_[header[i]] = i;
   for (const auto& name : required)

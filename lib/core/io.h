@@ -11,8 +11,11 @@
 
 namespace mvpose::core {
 
-/// Writes through `write` into a temporary file beside `path`, fsyncs, then renames it onto `path`.
-/// If `write` throws or the stream fails, the temporary file is removed and `path` is untouched.
+/// Writes through `write` into a temporary file beside `path` (`<path>.tmp.<pid>`), fsyncs, then
+/// renames it onto `path`. If `write` throws or the stream fails, the temporary file is removed and
+/// `path` is untouched. A symlink is written through: its final target gets the content and the
+/// link stays. A device, pipe or socket (/dev/null, /dev/stdout) is written directly, once the
+/// whole content was written to a temporary file. A folder is refused.
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write);
 
 /// Same, for writers that need a file name (OpenCV, torch::save): `write` gets the temporary path.
@@ -27,6 +30,10 @@ void write_file_plain(const std::string& path, const void* data, size_t size);
 /// Flushes everything written to the filesystem that holds `path` to disk (one syncfs instead of
 /// an fsync per file); throws mvpose::Error on failure.
 void sync_filesystem(const std::string& path);
+
+/// Removes the temporary files (`<name>.tmp.<pid>`) in `dir` that processes no longer alive left
+/// behind when they were killed mid-write; returns their paths.
+std::vector<std::string> remove_stale_temporaries(const std::string& dir);
 
 /// Renames `from` to `to` and fsyncs `to`'s parent folder so the rename itself is durable.
 void rename_durably(const std::string& from, const std::string& to);

@@ -1,5 +1,6 @@
 #include "data/h36m_dataset.h"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -140,6 +141,27 @@ H36mDataset::H36mDataset(const DatasetOptions& options)
     rows_.push_back(f);
     if (!sequence_rig_.count({s, a}))
       sequence_rig_.emplace(std::pair{s, a}, load_rig(s, a, selected_cameras));
+    check_boxes(f);
+  }
+}
+
+void H36mDataset::check_boxes(size_t f) const {
+  const geometry::Rig& rig = rigs_[sequence_rig_.at({subject_idx_[f], action_idx_[f]})];
+  for (const int c : camera_columns_) {
+    const int32_t* b = &bboxes_[(f * camera_names_.size() + c) * 4];
+    if (b[0] == 0 && b[1] == 0 && b[2] == 0 && b[3] == 0) continue;  // a missing view
+    const geometry::Camera& camera = rig.cameras[rig.index_of(camera_names_[c])];
+    const std::string where = fmt::format(
+        "{}/bboxes.npy: row {} ({} {} frame {}), camera '{}': box (top {}, left {}, bottom {}, "
+        "right {})",
+        labels_dir_, f, subject_names_[subject_idx_[f]], action_names_[action_idx_[f]],
+        frame_idx_[f], camera_names_[c], b[0], b[1], b[2], b[3]);
+    if (!(b[2] > b[0] && b[3] > b[1]))
+      throw Error(where + " is empty or inverted (bottom must exceed top and right left; mark a "
+                  "missing view with all zeros)");
+    if (b[2] <= 0 || b[3] <= 0 || b[0] >= camera.height || b[1] >= camera.width)
+      throw Error(fmt::format("{} lies outside the {}x{} image", where, camera.width,
+                              camera.height));
   }
 }
 

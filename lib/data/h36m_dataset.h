@@ -33,6 +33,9 @@ class H36mDataset : public Dataset {
   // Reads the rig of sequence (subject, action): its own rig file when present, else its
   // subject's; returns its index in rigs_.
   size_t load_rig(int subject, int action, const std::vector<std::string>& selected_cameras);
+  /// Throws naming bboxes.npy, the row and the camera when a selected view of frame row `f` has a
+  /// box that is inverted or lies outside its image (all zeros marks a missing view).
+  void check_boxes(size_t f) const;
 
   DatasetOptions options_;
   std::string labels_dir_;

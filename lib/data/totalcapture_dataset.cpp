@@ -159,12 +159,7 @@ geometry::Rig read_totalcapture_calibration(const std::string& path) {
     const auto t = reader.numbers(3, cam + " translation");
     camera.t << t[0], t[1], t[2];
     camera.t *= kMillimetresPerMetre;
-    try {
-      geometry::accept_file_rotation(&camera, reader.where());
-      camera.validate();
-    } catch (const Error& e) {
-      throw Error(reader.where() + ": " + e.what());
-    }
+    geometry::accept_file_camera(&camera, reader.where());
     rig.cameras.push_back(camera);
   }
   return rig;

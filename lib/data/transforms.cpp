@@ -1,6 +1,11 @@
 #include "data/transforms.h"
 
+// libjpeg's header needs <cstdio> (FILE) before it.
+#include <cstdio>
+#include <jpeglib.h>
+
 #include <algorithm>
+#include <csetjmp>
 #include <fstream>
 #include <iterator>
 #include <opencv2/imgcodecs.hpp>
@@ -42,6 +47,69 @@ cv::Mat warp_image(const cv::Mat& image, const geometry::Camera& source,
   return out;
 }
 
+namespace {
+
+// libjpeg's error manager, made strict: an error jumps back to decode_jpeg, and the first warning
+// (libjpeg's "Corrupt JPEG data: ...", which it otherwise prints to stderr naming no file and
+// then decodes on) is kept so that the image is refused.
+struct StrictJpegErrors {
+  jpeg_error_mgr manager;
+  std::jmp_buf jump;
+  char message[JMSG_LENGTH_MAX] = {};
+  bool warned = false;
+};
+
+[[noreturn]] void jpeg_error_exit(j_common_ptr info) {
+  auto* errors = reinterpret_cast<StrictJpegErrors*>(info->err);
+  (*info->err->format_message)(info, errors->message);
+  std::longjmp(errors->jump, 1);
+}
+
+void jpeg_emit_message(j_common_ptr info, int level) {
+  auto* errors = reinterpret_cast<StrictJpegErrors*>(info->err);
+  if (level >= 0 || errors->warned) return;  // level >= 0: trace messages
+  (*info->err->format_message)(info, errors->message);
+  errors->warned = true;
+}
+
+// Decodes a JPEG as 8-bit BGR, as cv::imdecode does (the same libjpeg, its default settings, no
+// EXIF rotation: calibration refers to the sensor's pixel grid). Returns an empty Mat for colour
+// spaces it leaves to OpenCV (CMYK, YCCK). No C++ object with a destructor lives between setjmp
+// and a longjmp back to it.
+cv::Mat decode_jpeg(const std::vector<unsigned char>& bytes, const std::string& path) {
+  jpeg_decompress_struct info;
+  StrictJpegErrors errors;
+  cv::Mat image;
+  info.err = jpeg_std_error(&errors.manager);
+  errors.manager.error_exit = jpeg_error_exit;
+  errors.manager.emit_message = jpeg_emit_message;
+  if (setjmp(errors.jump)) {
+    jpeg_destroy_decompress(&info);
+    throw Error(path + ": corrupt JPEG (" + errors.message + "); re-extract this frame");
+  }
+  jpeg_create_decompress(&info);
+  jpeg_mem_src(&info, bytes.data(), static_cast<unsigned long>(bytes.size()));
+  jpeg_read_header(&info, TRUE);
+  if (info.jpeg_color_space == JCS_CMYK || info.jpeg_color_space == JCS_YCCK) {
+    jpeg_destroy_decompress(&info);
+    return image;
+  }
+  info.out_color_space = JCS_EXT_BGR;
+  jpeg_start_decompress(&info);
+  image.create(static_cast<int>(info.output_height), static_cast<int>(info.output_width), CV_8UC3);
+  while (info.output_scanline < info.output_height) {
+    JSAMPROW row = image.ptr(static_cast<int>(info.output_scanline));
+    jpeg_read_scanlines(&info, &row, 1);
+  }
+  jpeg_finish_decompress(&info);
+  jpeg_destroy_decompress(&info);
+  if (errors.warned)
+    throw Error(path + ": corrupt JPEG data (" + errors.message + "); re-extract this frame");
+  return image;
+}
+
+}  // namespace
+
 cv::Mat read_image(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": image missing or unreadable");
@@ -50,14 +118,17 @@ cv::Mat read_image(const std::string& path) {
   // A JPEG ends with the EOI marker FF D9 (possibly followed by padding); OpenCV decodes a
   // truncated one into a partly grey image without reporting it.
   const bool jpeg = bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8;
+  cv::Mat image;
   if (jpeg) {
     size_t end = bytes.size();
     while (end > 2 && bytes[end - 1] == 0x00) --end;
     if (end < 4 || bytes[end - 2] != 0xFF || bytes[end - 1] != 0xD9)
       throw Error(path + ": truncated JPEG (no end-of-image marker); re-extract this frame");
+    // A file cut short and given an end marker again still decodes with libjpeg's warnings:
+    // decode_jpeg refuses it.
+    image = decode_jpeg(bytes, path);
   }
-  cv::Mat image;
-  if (!bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  if (image.empty() && !bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_COLOR);
   if (image.empty()) throw Error(path + ": not a decodable image (corrupt or empty file)");
   return image;
 }

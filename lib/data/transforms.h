@@ -31,7 +31,9 @@ cv::Mat warp_image(const cv::Mat& image, const geometry::Camera& source,
                    const geometry::Camera& target);
 
 /// Reads an image file as 8-bit BGR; throws mvpose::Error naming the file when it is missing,
-/// unreadable, or a truncated JPEG (which OpenCV would decode partially without failing).
+/// unreadable, or a truncated or corrupt JPEG (which OpenCV would decode partially without
+/// failing, libjpeg printing a warning that names no file). JPEGs are decoded by libjpeg with
+/// its warnings treated as errors, as cv::imdecode decodes them otherwise (no EXIF rotation).
 cv::Mat read_image(const std::string& path);
 
 /// Random brightness, contrast and saturation, each a factor in [1 - strength, 1 + strength]

@@ -3,6 +3,9 @@
 #include <torch/serialize.h>
 #include <yaml-cpp/yaml.h>
 
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
 #include <fstream>
 
 #include "core/error.h"
@@ -62,8 +65,36 @@ std::string meta_yaml(const LoadedModel& model, int64_t step) {
   return out.c_str();
 }
 
+// Verifies the export's checksum and removes it from `entries`. An export written before exports
+// had one loads with a warning.
+void verify_checksum(std::map<std::string, torch::Tensor>* entries, const std::string& path) {
+  const auto stored = entries->find(kChecksumKey);
+  if (stored == entries->end()) {
+    spdlog::warn("{} has no '{}' entry (exported before exports carried one): its weights cannot "
+                 "be verified; export it again to add one", path, kChecksumKey);
+    return;
+  }
+  if (stored->second.numel() != 1 || stored->second.scalar_type() != torch::kInt64)
+    throw Error(path + ": corrupt export ('" + std::string(kChecksumKey) +
+                "' is not one int64 value)");
+  const int64_t expected = stored->second.item<int64_t>();
+  entries->erase(stored);
+  const uint32_t computed = export_checksum(*entries);
+  if (static_cast<int64_t>(computed) != expected)
+    throw Error(fmt::format("{}: corrupt export: its weights do not match its checksum (stored "
+                            "{:08x}, computed {:08x}); export it again from its checkpoint",
+                            path, expected, computed));
+}
+
 LoadedModel load_export(const std::string& path) {
-  std::map<std::string, torch::Tensor> entries = models::read_tensor_dict(path);
+  std::map<std::string, torch::Tensor> entries;
+  try {
+    entries = models::read_tensor_dict(path);
+  } catch (const Error& e) {
+    throw Error(std::string(e.what()) + "; a model file is an export (mvpose export) or a "
+                "training checkpoint (its first bytes are MVPOSECK)");
+  }
+  verify_checksum(&entries, path);
   const auto meta = entries.find(kMetaKey);
   if (meta == entries.end())
     throw Error(path + ": not an mvpose export (no '" + std::string(kMetaKey) +
@@ -98,6 +129,18 @@ LoadedModel load_export(const std::string& path) {
 
 }  // namespace
 
+uint32_t export_checksum(const std::map<std::string, torch::Tensor>& entries) {
+  std::string bytes;
+  for (const auto& [name, tensor] : entries) {  // std::map: keys in byte order
+    if (name == kChecksumKey) continue;
+    const torch::Tensor data = tensor.detach().cpu().contiguous();
+    bytes += name;
+    bytes += '\0';
+    bytes.append(static_cast<const char*>(data.data_ptr()), data.numel() * data.element_size());
+  }
+  return train::crc32(bytes.data(), bytes.size());
+}
+
 models::MultiViewPose model_with_weights(const core::Config& config,
                                          const std::map<std::string, torch::Tensor>& weights,
                                          const std::string& origin) {
@@ -128,20 +171,29 @@ LoadedModel load_model(const std::string& path) {
 }
 
 void export_model(const std::string& checkpoint_path, const std::string& out_path) {
+  std::error_code ignored;
+  if (std::filesystem::exists(out_path) &&
+      std::filesystem::equivalent(checkpoint_path, out_path, ignored))
+    throw Error("export: --out " + out_path + " is the checkpoint itself (" + checkpoint_path +
+                "); choose another output file");
   if (first_bytes(checkpoint_path, 8) != "MVPOSECK")
     throw Error(checkpoint_path + ": not a training checkpoint (checkpoints/step_*.ckpt or "
                 "best.ckpt of a run folder)");
   const train::Checkpoint checkpoint = train::load_checkpoint(checkpoint_path);
   const LoadedModel model = from_checkpoint(checkpoint, checkpoint_path);
-  c10::Dict<std::string, torch::Tensor> dict;
+  std::map<std::string, torch::Tensor> entries;
   for (const auto& item : model.model->named_parameters())
-    dict.insert(item.key(), item.value().detach().cpu().contiguous());
+    entries[item.key()] = item.value().detach().cpu().contiguous();
   for (const auto& item : model.model->named_buffers())
-    dict.insert(item.key(), item.value().detach().cpu().contiguous());
+    entries[item.key()] = item.value().detach().cpu().contiguous();
   const std::string meta = meta_yaml(model, checkpoint.step);
-  dict.insert(kMetaKey, torch::from_blob(const_cast<char*>(meta.data()),
-                                         {static_cast<int64_t>(meta.size())}, torch::kUInt8)
-                            .clone());
+  entries[kMetaKey] = torch::from_blob(const_cast<char*>(meta.data()),
+                                       {static_cast<int64_t>(meta.size())}, torch::kUInt8)
+                          .clone();
+  const int64_t checksum = export_checksum(entries);
+  c10::Dict<std::string, torch::Tensor> dict;
+  for (const auto& [name, tensor] : entries) dict.insert(name, tensor);
+  dict.insert(kChecksumKey, torch::tensor({checksum}, torch::kInt64));
   const std::vector<char> bytes = torch::pickle_save(c10::IValue(dict));
   core::write_file_atomic(out_path, [&](std::ostream& out) {
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));

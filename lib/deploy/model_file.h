@@ -6,8 +6,12 @@
 // writes for a dict of tensors (torch::pickle_save of a c10::Dict, zip format), so
 //   sd = torch.load("model.pt")
 // gives the weights by name: "encoder.<torchvision ResNet name>" for the backbone, "fusion.*",
-// "decoder.*" for the rest, and "mvpose.meta", a uint8 tensor holding the metadata as YAML text.
+// "decoder.*" for the rest, "mvpose.meta", a uint8 tensor holding the metadata as YAML text, and
+// "mvpose.checksum", the CRC-32 of every other entry (export_checksum), verified on load: one
+// flipped bit in a weight is an error, not a different number.
 
+#include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -19,6 +23,14 @@ namespace mvpose::deploy {
 
 /// The key of the metadata entry in an export.
 inline constexpr const char* kMetaKey = "mvpose.meta";
+/// The key of the checksum entry: an int64 tensor of one element.
+inline constexpr const char* kChecksumKey = "mvpose.checksum";
+
+/// The CRC-32 of an export's entries other than the checksum: for each key in byte order, the
+/// key's bytes, one zero byte, then the tensor's contiguous bytes. In Python:
+///   crc = 0
+///   for k in sorted(sd): crc = zlib.crc32(k.encode() + b"\0" + sd[k].contiguous().numpy().tobytes(), crc)
+uint32_t export_checksum(const std::map<std::string, torch::Tensor>& entries);
 
 /// A model ready to run, from a checkpoint or an export.
 struct LoadedModel {

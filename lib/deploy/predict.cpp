@@ -1,6 +1,5 @@
 #include "deploy/predict.h"
 
-#include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
 
 #include <filesystem>
@@ -13,8 +12,10 @@
 #include "core/io.h"
 #include "data/joints.h"
 #include "data/pipeline.h"
+#include "data/transforms.h"
 #include "data/visualize.h"
 #include "train/evaluator.h"
+#include "train/json.h"
 
 namespace mvpose::deploy {
 namespace {
@@ -42,15 +43,6 @@ torch::Tensor crop_to_image(const torch::Tensor& crop, const geometry::Camera& c
   return out.to(torch::kFloat);
 }
 
-std::string number(double value) {
-  if (!std::isfinite(value)) return "null";
-  std::ostringstream out;
-  out << std::setprecision(7) << value;
-  return out.str();
-}
-
-std::string quoted(const std::string& text) { return "\"" + text + "\""; }
-
 }  // namespace
 
 data::Box parse_box(const std::string& text) {
@@ -72,8 +64,8 @@ data::Box parse_box(const std::string& text) {
   return box;
 }
 
-data::RawSample raw_sample_of(const PredictRequest& request, int64_t joints) {
-  const geometry::Rig rig = geometry::read_rig_yaml(request.rig);
+data::RawSample raw_sample_of(const PredictRequest& request, const geometry::Rig& rig,
+                              int64_t joints) {
   std::vector<size_t> indices;
   if (request.cameras.empty()) {
     for (size_t i = 0; i < rig.cameras.size(); ++i) indices.push_back(i);
@@ -95,9 +87,7 @@ data::RawSample raw_sample_of(const PredictRequest& request, int64_t joints) {
     data::RawView view;
     view.camera = rig.cameras[indices[v]];
     view.image_path = request.images[v];
-    view.image = cv::imread(view.image_path, cv::IMREAD_COLOR);
-    if (view.image.empty())
-      throw Error(view.image_path + ": missing or not a readable image");
+    view.image = data::read_image(view.image_path);
     if (view.image.cols != view.camera.width || view.image.rows != view.camera.height)
       throw Error(view.image_path + ": " + std::to_string(view.image.cols) + "x" +
                   std::to_string(view.image.rows) + " pixels, but camera " + view.camera.name +
@@ -107,6 +97,12 @@ data::RawSample raw_sample_of(const PredictRequest& request, int64_t joints) {
                    ? data::Box{0.0, 0.0, static_cast<double>(view.camera.height - 1),
                                static_cast<double>(view.camera.width - 1)}
                    : request.boxes[v];
+    const data::Box& box = view.box;
+    if (box.bottom <= 0 || box.right <= 0 || box.top >= view.camera.height ||
+        box.left >= view.camera.width)
+      throw Error(fmt::format("--bbox {} ({},{},{},{}) lies outside {} ({}x{} pixels)", v + 1,
+                              box.top, box.left, box.bottom, box.right, view.image_path,
+                              view.camera.width, view.camera.height));
     raw.id.cameras.push_back(view.camera.name);
     raw.views.push_back(std::move(view));
   }
@@ -139,37 +135,47 @@ Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device
 }
 
 std::string prediction_json(const Prediction& prediction) {
-  std::ostringstream out;
-  out << "{\n  \"unit\": \"mm\",\n  \"joints\": [";
-  for (size_t j = 0; j < prediction.joints.size(); ++j)
-    out << (j ? ", " : "") << quoted(prediction.joints[j]);
-  out << "],\n  \"joints_3d\": {";
+  train::JsonWriter json;
+  json.begin_object().key("unit");
+  if (prediction.unit.empty())
+    json.null();
+  else
+    json.value(prediction.unit);
+  json.key("joints").begin_array();
+  for (const auto& joint : prediction.joints) json.value(joint);
+  json.end_array();
   const auto p3 = prediction.joints_3d.to(torch::kDouble);
-  for (size_t j = 0; j < prediction.joints.size(); ++j)
-    out << (j ? ",\n" : "\n") << "    " << quoted(prediction.joints[j]) << ": ["
-        << number(p3[j][0].item<double>()) << ", " << number(p3[j][1].item<double>()) << ", "
-        << number(p3[j][2].item<double>()) << "]";
-  out << "\n  },\n  \"views\": [";
-  const auto p2 = prediction.joints_2d_image.to(torch::kDouble);
-  for (size_t v = 0; v < prediction.cameras.size(); ++v) {
-    out << (v ? ",\n" : "\n") << "    {\"camera\": " << quoted(prediction.cameras[v])
-        << ", \"joints_2d\": {";
-    for (size_t j = 0; j < prediction.joints.size(); ++j)
-      out << (j ? ", " : "") << quoted(prediction.joints[j]) << ": ["
-          << number(p2[v][j][0].item<double>()) << ", " << number(p2[v][j][1].item<double>())
-          << "]";
-    out << "}}";
+  json.key("joints_3d").begin_object();
+  for (size_t j = 0; j < prediction.joints.size(); ++j) {
+    json.key(prediction.joints[j]).begin_array();
+    for (int64_t axis = 0; axis < 3; ++axis) json.value(p3[j][axis].item<double>());
+    json.end_array();
   }
-  out << "\n  ]\n}\n";
-  return out.str();
+  json.end_object();
+  const auto p2 = prediction.joints_2d_image.to(torch::kDouble);
+  json.key("views").begin_array();
+  for (size_t v = 0; v < prediction.cameras.size(); ++v) {
+    json.begin_object().key("camera").value(prediction.cameras[v]).key("joints_2d").begin_object();
+    for (size_t j = 0; j < prediction.joints.size(); ++j)
+      json.key(prediction.joints[j])
+          .begin_array()
+          .value(p2[v][j][0].item<double>())
+          .value(p2[v][j][1].item<double>())
+          .end_array();
+    json.end_object().end_object();
+  }
+  json.end_array().end_object();
+  return json.str() + "\n";
 }
 
 Prediction run_predict(const PredictRequest& request) {
   core::set_threads(request.threads);
   const torch::Device device = core::resolve_device(request.device);
   LoadedModel model = load_model(request.model);
-  const data::RawSample raw = raw_sample_of(request, model.model->options().joints);
+  const geometry::Rig rig = geometry::read_rig_yaml(request.rig);
+  const data::RawSample raw = raw_sample_of(request, rig, model.model->options().joints);
   Prediction prediction = predict(model, raw, device);
+  prediction.unit = rig.unit;
   const std::string json = prediction_json(prediction);
   if (!request.json_out.empty())
     core::write_file_atomic(request.json_out, [&](std::ostream& out) { out << json; });

@@ -38,8 +38,10 @@ struct PredictRequest {
 struct Prediction {
   std::vector<std::string> joints;
   std::vector<std::string> cameras;
-  /// [J, 3] world units of the rig (mm).
+  /// [J, 3] in the rig's world units.
   torch::Tensor joints_3d;
+  /// The rig file's `unit` (empty when it states none).
+  std::string unit;
   /// [V, J, 2] pixels of the crops, and of the original (distorted) images.
   torch::Tensor joints_2d_crop;
   torch::Tensor joints_2d_image;
@@ -47,14 +49,17 @@ struct Prediction {
   data::Sample sample;
 };
 
-/// A RawSample of the request's images and rig cameras (labels unknown: zero joints).
-data::RawSample raw_sample_of(const PredictRequest& request, int64_t joints);
+/// A RawSample of the request's images and the cameras of `rig` (request.rig read) they name
+/// (labels unknown: zero joints).
+data::RawSample raw_sample_of(const PredictRequest& request, const geometry::Rig& rig,
+                              int64_t joints);
 
 /// Runs `model` on one raw sample (its labels are ignored).
 Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device);
 
-/// {"joints": [...names], "unit": "mm", "joints_3d": {name: [x, y, z]}, "views": [{"camera",
-///  "joints_2d": {name: [u, v]} original pixels}]}.
+/// {"unit": the rig's unit or null, "joints": [...names], "joints_3d": {name: [x, y, z]},
+///  "views": [{"camera", "joints_2d": {name: [u, v]} original pixels}]}; non-finite values are
+///  null, names escaped.
 std::string prediction_json(const Prediction& prediction);
 
 /// Loads the model, predicts, writes the JSON / PNG asked for; returns the prediction.

@@ -123,6 +123,15 @@ double accept_file_rotation(Camera* camera, const std::string& where) {
   return error;
 }
 
+void accept_file_camera(Camera* camera, const std::string& where) {
+  try {
+    accept_file_rotation(camera, where);
+    camera->validate();
+  } catch (const Error& e) {
+    throw Error(where + ": " + e.what());
+  }
+}
+
 void Camera::validate() const {
   const std::string who = camera_label(*this);
   if (width <= 0 || height <= 0)

@@ -60,6 +60,9 @@ class Camera;
 /// kept as read, and anything further off is left for validate() to refuse. Returns the
 /// deviation R had.
 double accept_file_rotation(Camera* camera, const std::string& where);
+/// What every calibration reader does with a camera it read: accept_file_rotation, then
+/// validate(); an error is rethrown prefixed with `where` (file and line, or file and subject).
+void accept_file_camera(Camera* camera, const std::string& where);
 
 class Camera {
  public:
@@ -122,6 +125,9 @@ class Camera {
 /// A rig: the cameras of one capture set-up, in a fixed order.
 struct Rig {
   std::vector<Camera> cameras;
+  /// The world unit of the cameras' translations as the file states it (`unit: m`); empty when
+  /// it does not. Outputs in world coordinates carry it.
+  std::string unit;
   /// Index of the camera named `name`; throws mvpose::Error listing the known names.
   size_t index_of(const std::string& name) const;
 };

@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <cstdio>
 #include <iomanip>
 #include <limits>
 #include <set>
@@ -75,7 +76,8 @@ class RigParser {
     if (!node.IsMap()) fail(node, context + ": expected a map with name, image_size, K, R, t");
     Camera cam;
     const YAML::Node name = require(node, "name", context);
-    if (!name.IsScalar() || name.Scalar().empty()) fail(name, context + ": name must be a string");
+    if (!name.IsScalar()) fail(name, context + ": name must be a string");
+    if (name.Scalar().empty()) fail(name, context + ": name is empty");
     cam.name = name.Scalar();
     context = "camera '" + cam.name + "'";
     const YAML::Node size = require(node, "image_size", context);
@@ -99,12 +101,7 @@ class RigParser {
         fail(model, context + ": " + e.what());
       }
     }
-    try {
-      accept_file_rotation(&cam, path_ + ":" + std::to_string(node.Mark().line + 1));
-      cam.validate();
-    } catch (const Error& e) {
-      fail(node, e.what());
-    }
+    accept_file_camera(&cam, path_ + ":" + std::to_string(node.Mark().line + 1));
     return cam;
   }
 
@@ -114,6 +111,11 @@ class RigParser {
     if (!cameras.IsSequence() || cameras.size() == 0)
       fail(cameras, "'cameras' must be a non-empty list");
     Rig rig;
+    if (const YAML::Node unit = root["unit"]) {
+      if (!unit.IsScalar() || unit.Scalar().empty())
+        fail(unit, "'unit' must be the name of the world unit (mm, m, ...)");
+      rig.unit = unit.Scalar();
+    }
     std::set<std::string> names;
     for (size_t i = 0; i < cameras.size(); ++i) {
       rig.cameras.push_back(camera(cameras[i], i));
@@ -127,11 +129,21 @@ class RigParser {
   std::string path_;
 };
 
+// A YAML double-quoted scalar: quotes and backslashes escaped, control characters as \xNN (a
+// raw line break inside quotes would be folded to a space when read back).
 std::string quoted(const std::string& text) {
   std::string out = "\"";
-  for (char c : text) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
+  for (const char c : text) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+      char escape[8];
+      std::snprintf(escape, sizeof escape, "\\x%02x", static_cast<unsigned char>(c));
+      out += escape;
+    } else {
+      out += c;
+    }
   }
   return out + "\"";
 }
@@ -161,6 +173,7 @@ void write_rig_yaml(const Rig& rig, const std::string& path) {
   for (const auto& camera : rig.cameras) camera.validate();
   core::write_file_atomic(path, [&](std::ostream& out) {
     out << std::setprecision(std::numeric_limits<double>::max_digits10);
+    if (!rig.unit.empty()) out << "unit: " << quoted(rig.unit) << "\n";
     out << "cameras:\n";
     for (const auto& camera : rig.cameras) {
       out << "  - name: " << quoted(camera.name) << "\n";

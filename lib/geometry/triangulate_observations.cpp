@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -47,10 +48,30 @@ std::vector<Observation> read_observations_csv(const std::string& path, const Ri
   return observations;
 }
 
+namespace {
+
+// Two cameras at one centre see every point along the same ray: a point seen by them alone has
+// no depth. Said once per pair, before the points that need it come out NaN.
+void warn_about_shared_centres(const Rig& rig) {
+  std::vector<Eigen::Vector3d> centres;
+  for (const auto& camera : rig.cameras) centres.push_back(-camera.R.transpose() * camera.t);
+  for (size_t a = 0; a < centres.size(); ++a)
+    for (size_t b = a + 1; b < centres.size(); ++b) {
+      const double scale = std::max({centres[a].norm(), centres[b].norm(), 1.0});
+      if ((centres[a] - centres[b]).norm() <= 1e-9 * scale)
+        spdlog::warn("cameras '{}' and '{}' share their centre: a point seen by these two alone "
+                     "cannot be triangulated",
+                     rig.cameras[a].name, rig.cameras[b].name);
+    }
+}
+
+}  // namespace
+
 std::vector<TriangulatedPoint> triangulate_observations(
     const Rig& rig, const std::vector<Observation>& observations,
     const TriangulateOptions& options) {
   for (const auto& camera : rig.cameras) camera.validate();
+  warn_about_shared_centres(rig);
   // One slot per (frame, joint); the map keeps them sorted by frame, then joint.
   std::map<std::pair<int64_t, int64_t>, int64_t> slots;
   for (const auto& o : observations) slots.emplace(std::make_pair(o.frame, o.joint), 0);
@@ -103,7 +124,8 @@ std::vector<TriangulatedPoint> triangulate_observations(
 
   std::vector<TriangulatedPoint> out;
   out.reserve(slots.size());
-  int64_t underdetermined = 0;
+  int64_t underdetermined = 0, failed = 0;
+  std::string first_failed;
   for (const auto& [key, i] : slots) {
     TriangulatedPoint point;
     point.frame = key.first;
@@ -111,6 +133,10 @@ std::vector<TriangulatedPoint> triangulate_observations(
     point.views = static_cast<int>(counts[i]);
     if (point.views >= 2) {
       point.world = Eigen::Vector3d(x[i][0], x[i][1], x[i][2]);
+      if (!point.world.allFinite()) {
+        point.world.setConstant(std::numeric_limits<double>::quiet_NaN());
+        if (failed++ == 0) first_failed = fmt::format("frame {}, joint {}", key.first, key.second);
+      }
     } else {
       point.world.setConstant(std::numeric_limits<double>::quiet_NaN());
       ++underdetermined;
@@ -120,6 +146,11 @@ std::vector<TriangulatedPoint> triangulate_observations(
   if (underdetermined > 0)
     spdlog::warn("{} of {} points have fewer than 2 views with positive confidence: written as NaN",
                  underdetermined, n);
+  if (failed > 0)
+    spdlog::warn("{} of {} points seen in 2 or more views have no finite solution (first: {}): "
+                 "their views' centres coincide, the point lies at infinity, or the rig's or the "
+                 "pixels' values overflow double precision; written as NaN",
+                 failed, n, first_failed);
   return out;
 }
 

@@ -1,5 +1,6 @@
 #include "geometry/triangulation.h"
 
+#include <fmt/format.h>
 #include <torch/torch.h>
 
 #include <array>
@@ -202,10 +203,15 @@ Prepared prepare(const torch::Tensor& points, const torch::Tensor& projections,
 
   // In the normalised frame P' = P [[s I, c], [0, 1]], so each row r becomes (s r₁₂₃, r₁₂₃·c + r₄);
   // then unit length, times the confidence divided by its root mean square over used views.
+  // Confidences are relative: divided by the point's largest first, so that tiny ones (1e-40)
+  // do not underflow when squared and leave AᵀA at zero (which returns the iterations' start).
   torch::Tensor normalised_weight;
   if (weighted) {
-    const auto mean_square = (weight * weight).sum(0) / used_count.clamp_min(1);
-    normalised_weight = weight * mean_square.clamp_min(std::numeric_limits<float>::min()).rsqrt();
+    const auto largest = std::get<0>(weight.detach().max(0));  // [N]
+    const auto relative = weight / torch::where(largest > 0, largest, one);
+    const auto mean_square = (relative * relative).sum(0) / used_count.clamp_min(1);
+    normalised_weight =
+        relative * mean_square.clamp_min(std::numeric_limits<float>::min()).rsqrt();
   }
   for (auto& row : out.rows) {
     const Vec3 r123 = {row[0], row[1], row[2]};
@@ -253,8 +259,10 @@ torch::Tensor to_world(const Prepared& prepared, const Vec4& x, const torch::Ten
 void DltOptions::validate() const {
   if (iterations < 1 || iterations > 100)
     throw Error("dlt.iterations must be in [1, 100], got " + std::to_string(iterations));
-  if (!(sigma > 0) || !std::isfinite(sigma))
-    throw Error("dlt.sigma must be a positive finite number, got " + std::to_string(sigma));
+  // The conditioned AᵀA has trace 2 per view and its second smallest eigenvalue is well below 1:
+  // a shift of 1 or more outweighs it and the iterations stay near where they start.
+  if (!(sigma > 0) || !(sigma < 1))
+    throw Error(fmt::format("dlt.sigma must be in (0, 1) (the paper's is 0.001), got {}", sigma));
 }
 
 void declare_dlt_options(core::Schema& schema, const std::string& prefix) {

@@ -212,9 +212,7 @@ void ResNetImpl::train(bool on) {
 
 std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path) {
   std::ifstream file(path, std::ios::binary);
-  if (!file)
-    throw Error("weights file not found or unreadable: " + path +
-                " (write one with scripts/export_torchvision_weights.py)");
+  if (!file) throw Error(path + ": file not found or unreadable");
   const std::vector<char> bytes((std::istreambuf_iterator<char>(file)),
                                 std::istreambuf_iterator<char>());
   torch::IValue loaded;
@@ -222,8 +220,7 @@ std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path) {
     loaded = torch::pickle_load(bytes);
   } catch (const c10::Error& e) {
     throw Error(path + ": not a dict saved by torch.save in the zip format (" +
-                e.what_without_backtrace() +
-                "); write it with scripts/export_torchvision_weights.py");
+                e.what_without_backtrace() + ")");
   }
   if (!loaded.isGenericDict())
     throw Error(path + ": expected a dict of name -> tensor, got " + loaded.tagKind());
@@ -239,7 +236,14 @@ std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path) {
 
 void load_state_dict(torch::nn::Module& module, const std::string& path,
                      const std::vector<std::string>& ignored_prefixes) {
-  load_state_dict(module, read_tensor_dict(path), path, ignored_prefixes);
+  std::map<std::string, torch::Tensor> entries;
+  try {
+    entries = read_tensor_dict(path);
+  } catch (const Error& e) {
+    throw Error(std::string(e.what()) + "; write backbone weights with "
+                "scripts/export_torchvision_weights.py");
+  }
+  load_state_dict(module, entries, path, ignored_prefixes);
 }
 
 void load_state_dict(torch::nn::Module& module, const std::map<std::string, torch::Tensor>& entries,

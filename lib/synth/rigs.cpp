@@ -157,12 +157,7 @@ geometry::Rig h36m_rig_from_file(const std::string& calibration_json, const std:
     camera.distortion.model = geometry::DistortionModel::kH36M;
     camera.width = 1000;
     camera.height = 1000;
-    try {
-      geometry::accept_file_rotation(&camera, calibration_json + ": " + subject);
-      camera.validate();
-    } catch (const Error& e) {
-      throw Error(calibration_json + ": " + subject + ": " + e.what());
-    }
+    geometry::accept_file_camera(&camera, calibration_json + ": " + subject);
     rig.cameras.push_back(camera);
   }
   return rig;

@@ -166,6 +166,8 @@ void decode_meta(const std::string& text, const std::string& origin, Checkpoint*
 }
 
 std::string read_file(const std::string& path) {
+  if (std::filesystem::is_directory(path))
+    throw Error("cannot read checkpoint " + path + ": it is a folder, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error("cannot read checkpoint " + path + ": " + std::strerror(errno));
   std::ostringstream bytes;
@@ -175,6 +177,17 @@ std::string read_file(const std::string& path) {
 
 void write_bytes_atomic(const std::string& path, const std::string& bytes) {
   core::write_file_atomic(path, [&](std::ostream& out) { out.write(bytes.data(), bytes.size()); });
+}
+
+// Deletes all but the newest `keep_last` step checkpoints in `dir`.
+void prune_step_checkpoints(const std::string& dir, int64_t keep_last) {
+  const auto existing = list_checkpoints(dir);
+  const auto keep = static_cast<size_t>(keep_last);
+  for (size_t i = 0; i + keep < existing.size(); ++i) {
+    std::error_code error;
+    std::filesystem::remove(existing[i], error);
+    if (error) spdlog::warn("cannot delete old checkpoint {}: {}", existing[i], error.message());
+  }
 }
 
 bool better(double candidate, double best, bool lower_is_better) {
@@ -381,12 +394,33 @@ CheckpointStore::CheckpointStore(std::string dir, CheckpointStoreOptions options
   if (options_.keep_last < 1)
     throw Error("checkpoints: keep_last must be >= 1, got " + std::to_string(options_.keep_last));
   core::make_directories(dir_);
+  // A run killed inside save() leaves one of three things wrong, each mended here: the temporary
+  // file of the write it was in, one step checkpoint more than keep_last (killed before pruning),
+  // or a best.ckpt older than a better step checkpoint (killed before copying it).
+  for (const auto& removed : core::remove_stale_temporaries(dir_))
+    spdlog::info("removed {}, left by an interrupted write", removed);
+  prune_step_checkpoints(dir_, options_.keep_last);
   if (std::filesystem::exists(best_path())) {
     try {
       best_metric_ = load_checkpoint(best_path()).metric;
     } catch (const Error& e) {
       spdlog::warn("{}; it will be replaced by the next best checkpoint", e.what());
     }
+  }
+  for (const auto& path : checkpoints()) {
+    std::string bytes;
+    double metric = std::numeric_limits<double>::quiet_NaN();
+    try {
+      bytes = read_file(path);
+      metric = decode_checkpoint(bytes, path).metric;
+    } catch (const Error&) {
+      continue;  // a corrupt step checkpoint is reported when it is resumed from, not here
+    }
+    if (!better(metric, best_metric_, options_.lower_is_better)) continue;
+    spdlog::warn("{} was older than {} (metric {:.4g}, better than {:.4g}): a save was interrupted; "
+                 "best.ckpt is now a copy of it", best_path(), path, metric, best_metric_);
+    write_bytes_atomic(best_path(), bytes);
+    best_metric_ = metric;
   }
 }
 
@@ -406,13 +440,7 @@ std::string CheckpointStore::save(const Checkpoint& checkpoint) {
     write_bytes_atomic(best_path(), bytes);
     best_metric_ = checkpoint.metric;
   }
-  auto existing = checkpoints();
-  const auto keep = static_cast<size_t>(options_.keep_last);
-  for (size_t i = 0; i + keep < existing.size(); ++i) {
-    std::error_code error;
-    std::filesystem::remove(existing[i], error);
-    if (error) spdlog::warn("cannot delete old checkpoint {}: {}", existing[i], error.message());
-  }
+  prune_step_checkpoints(dir_, options_.keep_last);
   return path;
 }
 

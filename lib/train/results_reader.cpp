@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <filesystem>
 #include <limits>
 #include <utility>
 
@@ -90,9 +91,13 @@ auto lookup_name(const Table& table, const std::string& name, const std::string&
 }  // namespace
 
 std::vector<Results> read_results_json(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path))
+    throw Error(path + (std::filesystem::exists(path) ? ": not a file" : ": no such file"));
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw Error(path + ": cannot read it");
   } catch (const YAML::Exception& e) {
     throw Error(path + ":" + std::to_string(e.mark.line + 1) + ": not a JSON file: " + e.msg);
   }

@@ -9,10 +9,14 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "train/checkpoint.h"
 #include "train/json.h"
 
 namespace mvpose::train {
 namespace {
+
+// train.log's line format: time, level, message.
+const char* const kRunLogPattern = "[%Y-%m-%d %H:%M:%S.%e] [%l] %v";
 
 namespace fs = std::filesystem;
 
@@ -204,13 +208,27 @@ void JsonlLog::append(int64_t step, const std::vector<std::pair<std::string, Log
   last_step_ = step;
 }
 
+void append_error_to_run_log(const std::string& dir, const std::string& message) {
+  const auto path = fs::path(dir) / "train.log";
+  if (!fs::exists(path)) return;
+  try {
+    auto sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(path.string(), false);
+    spdlog::logger logger("run", sink);
+    logger.set_pattern(kRunLogPattern);
+    logger.error(message);
+    logger.flush();
+  } catch (const spdlog::spdlog_ex&) {
+    // The console still gets the error from main.
+  }
+}
+
 RunLogSink::RunLogSink(const std::string& path) {
   try {
     sink_ = std::make_shared<spdlog::sinks::basic_file_sink_mt>(path, false);
   } catch (const spdlog::spdlog_ex& e) {
     throw Error("cannot open the log file " + path + ": " + e.what());
   }
-  sink_->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
+  sink_->set_pattern(kRunLogPattern);
   auto logger = spdlog::default_logger();
   logger->sinks().push_back(sink_);
   previous_flush_level_ = logger->flush_level();
@@ -243,14 +261,23 @@ RunFolder::RunFolder(std::string dir, const RunColumns& columns)
 RunFolder RunFolder::create(const std::string& dir, const core::Config& config,
                             const RunColumns& columns) {
   const auto config_file = fs::path(dir) / "config.yaml";
-  if (fs::exists(config_file))
-    throw Error("run folder " + dir + " already holds a run (" + config_file.string() +
-                "); resume it or choose another folder");
-  for (const char* log : {"metrics_steps.csv", "metrics_epochs.csv", "metrics.jsonl"})
-    if (fs::exists(fs::path(dir) / log))
-      throw Error("run folder " + dir + " holds " + log +
-                  " but no config.yaml; choose another "
-                  "folder");
+  const char* const logs[] = {"metrics_steps.csv", "metrics_epochs.csv", "metrics.jsonl"};
+  if (fs::exists(config_file)) {
+    if (!list_checkpoints((fs::path(dir) / "checkpoints").string()).empty())
+      throw Error("run folder " + dir + " already holds a run (" + config_file.string() +
+                  "); resume it or choose another folder");
+    // A run that stopped before its first checkpoint has nothing to continue from: it starts
+    // again here, and its train.log goes on so that what stopped it stays readable.
+    spdlog::warn("run folder {} holds a run that stopped before its first checkpoint (see its "
+                 "train.log): starting it again",
+                 dir);
+    for (const char* log : logs) fs::remove(fs::path(dir) / log);
+  } else {
+    for (const char* log : logs)
+      if (fs::exists(fs::path(dir) / log))
+        throw Error("run folder " + dir + " holds " + log +
+                    " but no config.yaml; choose another folder");
+  }
   core::make_directories(dir);
   config.save(config_file.string());
   return RunFolder(dir, columns);

@@ -82,6 +82,10 @@ class RunLogSink {
   spdlog::level::level_enum previous_flush_level_;
 };
 
+/// Appends an error line to `dir`/train.log, when there is one, and nowhere else (for errors that
+/// end a run after its log's sink is gone, which main reports on the console).
+void append_error_to_run_log(const std::string& dir, const std::string& message);
+
 /// Column names of the two CSV logs; "step" is added in front of both.
 struct RunColumns {
   std::vector<std::string> steps = {"stage", "epoch", "loss", "lr", "grad_norm"};
@@ -91,7 +95,8 @@ struct RunColumns {
 class RunFolder {
  public:
   /// Starts a new run in `dir`: writes config.yaml and creates the logs. Throws mvpose::Error when
-  /// `dir` already holds a run (resume it, or choose another folder).
+  /// `dir` already holds a run (resume it, or choose another folder), except one that stopped
+  /// before its first checkpoint, which starts again (its train.log goes on).
   static RunFolder create(const std::string& dir, const core::Config& config,
                           const RunColumns& columns = {});
   /// Reopens the run in `dir` to continue after the checkpoint of `step`: the rows logged after

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -584,31 +585,143 @@ data::DatasetOptions validation_dataset_options(const core::Config& config) {
   return options;
 }
 
-TrainSummary train(const core::Config& config, const std::string& run_dir) {
-  TrainingRun run(config, run_dir, nullptr);
-  return run.run();
+namespace {
+
+// The overrides --resume accepts: they change where and how fast the run computes, not what.
+const std::vector<std::string> kResumeOverrides = {"train.device", "train.threads",
+                                                   "data.workers"};
+
+void refuse_result_changing_overrides(const std::vector<std::string>& overrides,
+                                      const std::string& run) {
+  for (const auto& override_text : overrides) {
+    const std::string key = override_text.substr(0, override_text.find('='));
+    if (std::find(kResumeOverrides.begin(), kResumeOverrides.end(), key) != kResumeOverrides.end())
+      continue;
+    throw Error("--resume " + run + ": " + key +
+                " would change what the run computes; --resume accepts only train.device, "
+                "train.threads and data.workers. To go on under other settings, fork the run "
+                "into a new folder: mvpose train --fork " + run + " --out NEW_FOLDER " +
+                override_text);
+  }
 }
 
-TrainSummary resume_training(const std::string& path, bool fall_back,
-                             const std::vector<std::string>& overrides) {
+// Runs `body`, and writes the error that ends it to the run's train.log as well: main reports it
+// on the console once the run, and with it the log's sink, is gone.
+template <class Body>
+TrainSummary logging_fatal_errors(const std::string& run_dir, Body body) {
+  try {
+    return body();
+  } catch (const c10::Error& e) {
+    append_error_to_run_log(run_dir, std::string("LibTorch: ") + e.what_without_backtrace());
+    throw;
+  } catch (const std::exception& e) {
+    append_error_to_run_log(run_dir, e.what());
+    throw;
+  }
+}
+
+// The checkpoint a run continues from: the newest loadable one of a run folder, or a checkpoint
+// file in a run folder's checkpoints/. Sets `run_dir` to the run folder.
+LoadedCheckpoint load_continuation(const std::string& path, bool fall_back,
+                                   std::string* run_dir) {
   LoadedCheckpoint loaded;
-  std::string run_dir;
   if (fs::is_directory(path)) {
-    run_dir = path;
+    *run_dir = path;
     loaded = load_latest_good((fs::path(path) / "checkpoints").string(), fall_back);
   } else if (fs::is_regular_file(path)) {
     loaded.path = path;
     loaded.checkpoint = load_checkpoint(path);
-    run_dir = fs::path(path).parent_path().parent_path().string();
+    *run_dir = fs::path(path).parent_path().parent_path().string();
   } else {
-    throw Error("--resume " + path + ": no such run folder or checkpoint file");
+    throw Error(path + ": no such run folder or checkpoint file");
   }
   for (const auto& rejected : loaded.rejected) spdlog::warn("skipped {}", rejected);
-  // The config the run was started with, as the checkpoint recorded it.
+  return loaded;
+}
+
+}  // namespace
+
+TrainSummary train(const core::Config& config, const std::string& run_dir) {
+  return logging_fatal_errors(run_dir, [&] {
+    TrainingRun run(config, run_dir, nullptr);
+    return run.run();
+  });
+}
+
+TrainSummary resume_training(const std::string& path, bool fall_back,
+                             const std::vector<std::string>& overrides) {
+  refuse_result_changing_overrides(overrides, path);
+  const auto config_file = fs::path(path) / "config.yaml";
+  if (fs::is_directory(path) && fs::exists(config_file) &&
+      list_checkpoints((fs::path(path) / "checkpoints").string()).empty()) {
+    // Stopped before its first checkpoint (an error, a full disk, a kill): nothing to continue
+    // from, so the run starts again from the config it was started with.
+    spdlog::warn("{} holds no checkpoint yet: starting its run again from {}", path,
+                 config_file.string());
+    return train(core::Config::resolve(run_schema(), config_file.string(), overrides), path);
+  }
+  std::string run_dir;
+  LoadedCheckpoint loaded = load_continuation(path, fall_back, &run_dir);
+  return logging_fatal_errors(run_dir, [&] {
+    // The config the run was started with, as the checkpoint recorded it.
+    const core::Config config = core::Config::from_yaml_text(
+        run_schema(), loaded.checkpoint.config_yaml, loaded.path + " (saved config)", overrides);
+    TrainingRun run(config, run_dir, &loaded);
+    return run.run();
+  });
+}
+
+TrainSummary fork_training(const std::string& from, const std::string& run_dir, bool fall_back,
+                           const std::vector<std::string>& overrides) {
+  if (fs::exists(run_dir) && !(fs::is_directory(run_dir) && fs::is_empty(run_dir)))
+    throw Error("--fork: " + run_dir + " exists and is not an empty folder; a fork starts a "
+                "new run folder");
+  std::string from_dir;
+  LoadedCheckpoint loaded = load_continuation(from, fall_back, &from_dir);
   const core::Config config = core::Config::from_yaml_text(
       run_schema(), loaded.checkpoint.config_yaml, loaded.path + " (saved config)", overrides);
-  TrainingRun run(config, run_dir, &loaded);
-  return run.run();
+
+  // The new folder starts as the old run up to the checkpoint: its logs (the rows after the
+  // checkpoint's step are dropped when the run reopens them) and the checkpoint itself, which
+  // records the config the fork goes on with, so that resuming an interrupted fork is exact.
+  const fs::path to = run_dir;
+  core::make_directories((to / "checkpoints").string());
+  try {
+    for (const char* file : {"metrics_steps.csv", "metrics_epochs.csv", "metrics.jsonl",
+                             "train.log"}) {
+      const fs::path source = fs::path(from_dir) / file;
+      if (fs::exists(source)) fs::copy_file(source, to / file);
+    }
+    config.save((to / "config.yaml").string());
+    loaded.checkpoint.config_yaml = config.to_yaml(false);
+    const std::string checkpoint = (to / "checkpoints" / fs::path(loaded.path).filename()).string();
+    save_checkpoint(checkpoint, loaded.checkpoint);
+    std::string overrides_text;
+    for (const auto& item : overrides) overrides_text += " " + item;
+    core::write_file_atomic((to / "FORKED_FROM").string(), [&](std::ostream& out) {
+      out << "forked from " << loaded.path << " (step " << loaded.checkpoint.step
+          << ") with:" << overrides_text << "\n";
+    });
+    spdlog::info("forked {} (step {}) into {} with:{}", loaded.path, loaded.checkpoint.step,
+                 run_dir, overrides_text);
+    loaded.path = checkpoint;
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove_all(to, ignored);
+    throw;
+  }
+  return logging_fatal_errors(run_dir, [&] {
+    std::unique_ptr<TrainingRun> run;
+    try {
+      run = std::make_unique<TrainingRun>(config, run_dir, &loaded);
+    } catch (...) {
+      // The overrides do not fit the checkpoint (another architecture, say): no fork is left.
+      std::error_code ignored;
+      fs::remove_all(to, ignored);
+      throw;
+    }
+    return run->run();
+  });
 }
 
 }  // namespace mvpose::train

@@ -90,15 +90,27 @@ struct TrainSummary {
   double seconds = 0.0;
 };
 
-/// Starts a new run in `run_dir` (which must not hold one) from a resolved run_schema() config.
+/// Starts a new run in `run_dir` from a resolved run_schema() config. `run_dir` must not hold a
+/// run, except one that stopped before its first checkpoint, which starts again. An error that
+/// ends the run is also written to its train.log.
 TrainSummary train(const core::Config& config, const std::string& run_dir);
 
 /// Continues a run from `path`: a run folder (its newest loadable checkpoint) or a checkpoint
 /// file in a run folder's checkpoints/. With `fall_back`, a corrupt or truncated newest
-/// checkpoint is reported and the previous one used; otherwise it is an error. `overrides`
-/// ("train.threads=2") are applied to the run's saved config: anything but device, threads and
-/// workers changes what the run computes.
+/// checkpoint is reported and the previous one used; otherwise it is an error. `overrides` may
+/// set only train.device, train.threads and data.workers, which change where and how fast the
+/// run computes and not what; others are refused with the fork_training() command that applies
+/// them. A run folder that holds no checkpoint yet starts again from its config.yaml.
 TrainSummary resume_training(const std::string& path, bool fall_back,
                              const std::vector<std::string>& overrides = {});
+
+/// Continues the run at `from` (as resume_training() finds its checkpoint) in the new folder
+/// `run_dir` under `overrides` of any key: a finished first stage forked into second stages that
+/// differ. The new folder gets the old run's logs, a copy of the checkpoint that records the new
+/// config (so resuming an interrupted fork is exact) and FORKED_FROM, which says from what and
+/// how. `run_dir` must not exist or be empty; if the overrides do not fit the checkpoint, no
+/// folder is left.
+TrainSummary fork_training(const std::string& from, const std::string& run_dir, bool fall_back,
+                           const std::vector<std::string>& overrides);
 
 }  // namespace mvpose::train

@@ -5,32 +5,32 @@
 
 last_checkpoint_of() { ls "$1"/checkpoints/step_*.ckpt | tail -1; }
 
-# train_run RUN CONFIG [overrides...]
-train_run() {
-  local run="$1" config="$2"
-  shift 2
+# continue_or_start RUN ARGS...: keeps a finished run, resumes an interrupted one, or starts it
+# afresh with `mvpose train ARGS...`.
+continue_or_start() {
+  local run="$1"
+  shift
   if [ -f "$run/summary.json" ]; then return; fi
   if ls "$run"/checkpoints/step_*.ckpt > /dev/null 2>&1; then
     "$mvpose" train --resume "$run" --fall-back
   else
     rm -rf "$run"
-    "$mvpose" train --config "$config" --out "$run" "$@"
+    "$mvpose" train "$@"
   fi
+}
+
+# train_run RUN CONFIG [overrides...]
+train_run() {
+  local run="$1" config="$2"
+  shift 2
+  continue_or_start "$run" --config "$config" --out "$run" "$@"
 }
 
 # fork_run RUN FROM [overrides...]: continues the finished run FROM (its last checkpoint, the end
 # of its first stage) in a new run folder RUN with the overrides, which switch on or change its
-# second stage; resumes an interrupted fork, keeps a finished one.
+# second stage (`mvpose train --fork`); resumes an interrupted fork, keeps a finished one.
 fork_run() {
   local run="$1" from="$2"
   shift 2
-  if [ -f "$run/summary.json" ]; then return; fi
-  if ! ls "$run"/checkpoints/step_*.ckpt > /dev/null 2>&1; then
-    rm -rf "$run"
-    mkdir -p "$run/checkpoints"
-    cp "$from"/{config.yaml,metrics_steps.csv,metrics_epochs.csv,metrics.jsonl,train.log} "$run/"
-    cp "$(last_checkpoint_of "$from")" "$run/checkpoints/"
-    echo "forked from $(last_checkpoint_of "$from") with: $*" > "$run/FORKED_FROM"
-  fi
-  "$mvpose" train --resume "$run" --fall-back "$@"
+  continue_or_start "$run" --fork "$from" --out "$run" "$@"
 }

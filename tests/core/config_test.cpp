@@ -95,6 +95,31 @@ TEST(Config, MalformedOverrideAndMissingFile) {
       std::string::npos);
 }
 
+TEST(Config, AKeyGivenTwiceNamesTheLine) {
+  const auto file = write_temp("twice.yaml", "train:\n  epochs: 5\n  lr: 0.1\n  epochs: 6\n");
+  const auto message = error_of([&] { Config::resolve(example_schema(), file); });
+  EXPECT_NE(message.find("twice.yaml:4: key 'train.epochs' is given twice"), std::string::npos)
+      << message;
+}
+
+TEST(Config, AMissingBaseNamesTheFileThatRefersToIt) {
+  const auto child = write_temp("orphan.yaml", "train:\n  lr: 0.2\n_base_: [gone.yaml]\n");
+  const auto message = error_of([&] { Config::resolve(example_schema(), child); });
+  EXPECT_NE(message.find("orphan.yaml:3: _base_ 'gone.yaml' not found"), std::string::npos)
+      << message;
+  const auto scalar = write_temp("orphan2.yaml", "_base_: gone.yaml\n");
+  const auto scalar_message = error_of([&] { Config::resolve(example_schema(), scalar); });
+  EXPECT_NE(scalar_message.find("orphan2.yaml:1: _base_ 'gone.yaml'"), std::string::npos)
+      << scalar_message;
+}
+
+TEST(Config, AFolderIsNotAConfigFile) {
+  const auto dir = std::filesystem::temp_directory_path() / "mvpose_config_test" / "a_folder";
+  std::filesystem::create_directories(dir);
+  const auto message = error_of([&] { Config::resolve(example_schema(), dir.string()); });
+  EXPECT_NE(message.find("is a folder"), std::string::npos) << message;
+}
+
 TEST(Config, PrintedConfigResolvesToTheSameValues) {
   const auto config =
       Config::resolve(example_schema(), "", {"train.epochs=3", "data.mean=[0.1,0.2,0.3]"});

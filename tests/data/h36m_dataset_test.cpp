@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -202,6 +203,35 @@ TEST_F(H36mLabels, BadInputsAreErrorsNamingTheFile) {
       std::string::npos);
   std::ofstream(bad + "/labels/frame_idx.npy") << "not a numpy file";
   EXPECT_NE(error_of([&] { H36mDataset{o}; }).find("frame_idx.npy"), std::string::npos);
+}
+
+// A box that is inverted, or lies wholly outside its image, is an error naming the row, the
+// sequence and the camera: before, the first silently became a missing view and the second a
+// black crop that was trained on.
+TEST_F(H36mLabels, InvertedOrOutsideBoxesAreErrorsNamingRowAndCamera) {
+  const auto with_box = [&](const std::string& name, size_t row, size_t camera,
+                            std::array<int32_t, 4> box) {
+    const std::string copy = root_ + "_" + name;
+    fs::remove_all(copy);
+    fs::create_directories(copy);
+    fs::copy(root_ + "/labels", copy + "/labels", fs::copy_options::recursive);
+    auto boxes = core::read_npy(copy + "/labels/bboxes.npy");
+    std::vector<int32_t> values = boxes.as<int32_t>();
+    std::copy(box.begin(), box.end(), values.begin() + (row * 2 + camera) * 4);
+    core::write_npy(copy + "/labels/bboxes.npy", core::make_npy(values, boxes.shape));
+    auto o = options();
+    o.root = copy;
+    return error_of([&] { H36mDataset{o}; });
+  };
+  const auto inverted = with_box("inverted", 2, 0, {500, 200, 100, 600});
+  EXPECT_NE(inverted.find("bboxes.npy: row 2 (S1 Directions-1 frame 2), camera '54138969': box "
+                          "(top 500, left 200, bottom 100, right 600) is empty or inverted"),
+            std::string::npos)
+      << inverted;
+  const auto outside = with_box("outside", 1, 1, {2000, 210, 2400, 610});
+  EXPECT_NE(outside.find("row 1 (S1 Directions-1 frame 1), camera '55011271'"), std::string::npos)
+      << outside;
+  EXPECT_NE(outside.find("lies outside the 1000x1000 image"), std::string::npos) << outside;
 }
 
 // A fixture dataset with a second sequence (Walking-1, the same frames) whose own rig file

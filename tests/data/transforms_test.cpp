@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <opencv2/imgcodecs.hpp>
 
 #include "../test_support.h"
@@ -69,6 +70,43 @@ TEST(ReadImage, MissingCorruptAndTruncatedFilesAreErrorsNamingTheFile) {
   const std::string truncated = (dir / "truncated.jpg").string();
   EXPECT_NE(error_of([&] { read_image(truncated); }).find(truncated + ": truncated JPEG"),
             std::string::npos);
+  // Cut short and given its end marker again: libjpeg decodes it with a warning of its own,
+  // which names no file; read_image refuses it by name.
+  std::string bytes;
+  {
+    std::ifstream in(good, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::string patched = (dir / "patched.jpg").string();
+  std::ofstream(patched, std::ios::binary) << bytes.substr(0, bytes.size() / 2) << "\xFF\xD9";
+  EXPECT_NE(error_of([&] { read_image(patched); }).find(patched + ": corrupt JPEG data"),
+            std::string::npos)
+      << error_of([&] { read_image(patched); });
+}
+
+// libjpeg with its warnings as errors decodes exactly what OpenCV decodes: colour and grey
+// JPEGs written here, and real photographs from the test fixtures when ../shared has them.
+TEST(ReadImage, DecodesJpegsAsOpenCvDoes) {
+  const fs::path dir = fs::temp_directory_path() / "mvpose_read_image_same";
+  fs::create_directories(dir);
+  cv::Mat colour(37, 53, CV_8UC3), grey(29, 31, CV_8UC1);
+  cv::randu(colour, 0, 255);
+  cv::randu(grey, 0, 255);
+  std::vector<std::string> paths = {(dir / "colour.jpg").string(), (dir / "grey.jpg").string()};
+  cv::imwrite(paths[0], colour);
+  cv::imwrite(paths[1], grey);
+  const fs::path real = fs::path(MVPOSE_SOURCE_DIR) / "../shared/data/real/h36m-mmpose-fixtures";
+  if (fs::exists(real))
+    for (const auto& entry : fs::recursive_directory_iterator(real))
+      if (entry.path().extension() == ".jpg" && paths.size() < 8)
+        paths.push_back(entry.path().string());
+  for (const auto& path : paths) {
+    const cv::Mat ours = read_image(path);
+    const cv::Mat opencv = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+    ASSERT_EQ(ours.size(), opencv.size()) << path;
+    ASSERT_EQ(ours.type(), opencv.type()) << path;
+    EXPECT_EQ(cv::norm(ours, opencv, cv::NORM_INF), 0.0) << path;
+  }
 }
 
 TEST(CropCamera, LooksAtTheBoxCentreAndScalesItsSideToTheCrop) {

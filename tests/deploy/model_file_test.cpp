@@ -50,6 +50,13 @@ TEST(ModelFile, PythonTorchLoadReadsTheExportWithTorchvisionNames) {
   const std::string script = dir + "/read.py";
   std::ofstream(script) << "import sys, numpy, torch, torchvision\n"
                            "sd = torch.load(sys.argv[1])\n"
+                           "import zlib\n"
+                           "stored = int(sd.pop('mvpose.checksum'))\n"
+                           "crc = 0\n"
+                           "for k in sorted(sd):\n"
+                           "    crc = zlib.crc32(k.encode() + b'\\0' + "
+                           "sd[k].contiguous().numpy().tobytes(), crc)\n"
+                           "assert crc == stored, (crc, stored)\n"
                            "meta = bytes(sd.pop('mvpose.meta').numpy()).decode()\n"
                            "assert 'format_version: 1' in meta, meta[:200]\n"
                            "assert 'RAnkle' in meta\n"
@@ -72,9 +79,36 @@ TEST(ModelFile, PythonTorchLoadReadsTheExportWithTorchvisionNames) {
   std::vector<float> values = layer3.as<float>();
   const torch::Tensor from_python = torch::from_blob(values.data(), expected.sizes(), torch::kFloat);
   EXPECT_TRUE(torch::equal(from_python, expected));
-  // Every parameter and buffer is in the file (the metadata entry aside).
+  // Every parameter and buffer is in the file (the metadata and checksum entries aside).
   const size_t entries = model.model->named_parameters().size() + model.model->named_buffers().size();
   EXPECT_NE(result.output.find(std::to_string(entries)), std::string::npos) << result.output;
+  fs::remove_all(dir);
+}
+
+// One flipped bit in a weight is an error naming the file, not a model that predicts other
+// numbers.
+TEST(ModelFile, AFlippedBitInAnExportedWeightIsDetected) {
+  const std::string dir = fresh_dir("export_bit_flip");
+  write_untrained_checkpoint(tiny_training_config(), dir + "/model.ckpt");
+  export_model(dir + "/model.ckpt", dir + "/model.pt");
+  const LoadedModel model = load_model(dir + "/model.ckpt");
+  const torch::Tensor weight =
+      model.model->named_parameters()["encoder.layer3.1.conv2.weight"].contiguous();
+  const std::string weight_bytes(static_cast<const char*>(weight.data_ptr()),
+                                 weight.numel() * weight.element_size());
+  std::string file = train::testing::read_text(dir + "/model.pt");
+  const auto at = file.find(weight_bytes.substr(0, 256));
+  ASSERT_NE(at, std::string::npos) << "the weight's bytes are stored as they are";
+  file[at + 101] ^= 0x40;  // an exponent bit of one float
+  train::testing::write_text(dir + "/flipped.pt", file);
+  try {
+    load_model(dir + "/flipped.pt");
+    FAIL() << "a corrupt export loaded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("flipped.pt: corrupt export"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_NO_THROW(load_model(dir + "/model.pt"));
   fs::remove_all(dir);
 }
 
@@ -105,6 +139,12 @@ TEST(ModelFile, BadFilesAreReportedByName) {
                 .find("not a training checkpoint"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(dir + "/again.pt"));
+  // Exporting over its own checkpoint.
+  const std::string before = train::testing::read_text(dir + "/model.ckpt");
+  EXPECT_NE(error_of([&] { export_model(dir + "/model.ckpt", dir + "/model.ckpt"); })
+                .find("is the checkpoint itself"),
+            std::string::npos);
+  EXPECT_EQ(train::testing::read_text(dir + "/model.ckpt"), before);
   fs::remove_all(dir);
 }
 

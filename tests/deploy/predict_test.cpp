@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 
 #include "core/error.h"
@@ -95,6 +96,55 @@ TEST(Predict, AnExportPredictsWhatEvalMeasuresOnTheSameSample) {
   fs::remove_all(dir);
 }
 
+std::string hex_of(const std::string& text) {
+  std::string hex;
+  for (const unsigned char c : text) {
+    char byte[3];
+    std::snprintf(byte, sizeof byte, "%02x", c);
+    hex += byte;
+  }
+  return hex;
+}
+
+// The JSON is valid whatever the camera names hold, and carries the rig's unit; Python's json
+// module reads it and compares the names byte for byte.
+TEST(Predict, TheJsonEscapesNamesAndCarriesTheRigsUnit) {
+  if (!train::testing::python_available()) GTEST_SKIP() << "no " << train::testing::kPython;
+  const std::string dir = fresh_dir("predict_json");
+  const core::Config config = tiny_training_config();
+  write_untrained_checkpoint(config, dir + "/model.ckpt");
+  const auto dataset = data::make_dataset(train::validation_dataset_options(config));
+  const data::RawSample raw = dataset->get(0);
+  PredictRequest request = request_for(raw, dir, dir + "/model.ckpt");
+  geometry::Rig rig = geometry::read_rig_yaml(request.rig);
+  const std::vector<std::string> names = {"q\"x\\y", "line\nbreak", "tab\tand \x01"};
+  ASSERT_EQ(rig.cameras.size(), names.size());
+  for (size_t v = 0; v < names.size(); ++v) rig.cameras[v].name = names[v];
+  rig.unit = "m";
+  geometry::write_rig_yaml(rig, request.rig);
+  run_predict(request);
+
+  std::string expected;
+  for (const auto& name : names) expected += (expected.empty() ? "" : ",") + hex_of(name);
+  const auto check = run_command(
+      std::string(train::testing::kPython) + " -c \"import json, sys; d = json.load(open('" +
+      request.json_out + "')); assert d['unit'] == 'm', d['unit']; "
+      "names = [v['camera'].encode().hex() for v in d['views']]; "
+      "assert names == sys.argv[1].split(','), names; "
+      "assert len(d['joints_3d']) == len(d['joints'])\" " + expected);
+  EXPECT_EQ(check.status, 0) << check.output;
+
+  // A rig that states no unit gives null, not a unit it does not know.
+  rig.unit.clear();
+  geometry::write_rig_yaml(rig, request.rig);
+  run_predict(request);
+  const auto unstated = run_command(std::string(train::testing::kPython) +
+                                    " -c \"import json; d = json.load(open('" + request.json_out +
+                                    "')); assert d['unit'] is None, d['unit']\"");
+  EXPECT_EQ(unstated.status, 0) << unstated.output;
+  fs::remove_all(dir);
+}
+
 TEST(Predict, BadInputsExitNonZeroWithAMessage) {
   const std::string dir = fresh_dir("predict_bad");
   const core::Config config = tiny_training_config();
@@ -124,6 +174,8 @@ TEST(Predict, BadInputsExitNonZeroWithAMessage) {
        "--cameras lists '" + raw.id.cameras[0] + "' twice"},
       {" --images " + images + " --bbox 1,2,3", "--bbox"},
       {" --images " + images + " --bbox 10,10,50,50", "1 --bbox for 3 images"},
+      {" --images " + images + " --bbox 10,10,50,50 10,10,50,50 5000,10,5050,50",
+       "--bbox 3 (5000,10,5050,50) lies outside " + request.images[2]},
   };
   for (const auto& c : cases) {
     const auto result = run_command(base + c.arguments);

@@ -51,9 +51,12 @@ const std::string kGoodR = "[[1, 0, 0], [0, 0, -1], [0, 1, 0]]";
 
 TEST(RigYaml, WriteThenReadGivesTheSameRigExactly) {
   Rig rig;
+  rig.unit = "m";
+  // Names with quotes, backslashes, a line break and a tab survive the file.
+  const std::string names[] = {"cam \"0\"", "q\"x\\y", "line\nbreak\tand tab"};
   for (int i = 0; i < 3; ++i) {
     Camera c;
-    c.name = "cam \"" + std::to_string(i) + "\"";
+    c.name = names[i];
     c.K << 1000.0 + i / 3.0, 0.1, 320.25, 0.0, 1001.0 / 7.0, 240.5, 0.0, 0.0, 1.0;
     c.R = Eigen::AngleAxisd(0.7 * i + 0.1, Eigen::Vector3d(1.0, 2.0, 3.0).normalized())
               .toRotationMatrix();
@@ -67,6 +70,7 @@ TEST(RigYaml, WriteThenReadGivesTheSameRigExactly) {
   const auto path = (temp_dir() / "round_trip.yaml").string();
   write_rig_yaml(rig, path);
   const Rig back = read_rig_yaml(path);
+  EXPECT_EQ(back.unit, "m");
   ASSERT_EQ(back.cameras.size(), rig.cameras.size());
   for (size_t i = 0; i < rig.cameras.size(); ++i) {
     const Camera &a = rig.cameras[i], &b = back.cameras[i];
@@ -193,6 +197,9 @@ TEST(RigYaml, EachMalformedInputNamesFileAndLine) {
        13, "dist"},
       {"bad_size", "cameras:\n  - name: a\n    image_size: [640, -1]\n", 3, "positive integer"},
       {"no_cameras", "rig: 1\n", 1, "missing key 'cameras'"},
+      {"empty_name", "cameras:\n" + camera_text("", kGoodK, kGoodR), 2, "camera 0: name is empty"},
+      {"bad_unit", "unit: [m]\ncameras:\n" + camera_text("a", kGoodK, kGoodR), 1,
+       "'unit' must be the name of the world unit"},
       {"bad_yaml", "cameras:\n  - name: [unclosed\n", 3, "not valid YAML"},
   };
   for (const auto& c : cases) {

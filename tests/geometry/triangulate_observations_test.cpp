@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../test_support.h"
 #include "core/error.h"
 
 namespace mvpose::geometry {
@@ -69,6 +70,63 @@ TEST(TriangulateObservations, ZeroConfidenceViewsDoNotCountAndOneViewGivesNaN) {
   ASSERT_EQ(points.size(), 1u);
   EXPECT_EQ(points[0].views, 1);
   EXPECT_TRUE(points[0].world.array().isNaN().all());
+}
+
+// Confidences are relative weights: all of them at 1e-40 give the point that all at 1 give (SII
+// returned the iterations' start, near the rig's centre, when their squares underflowed).
+TEST(TriangulateObservations, TinyConfidencesWeighLikeLargeOnes) {
+  const Rig rig = three_cameras();
+  const Eigen::Vector3d a(100, -50, 200);
+  for (const auto method : {DltMethod::kSii, DltMethod::kSvd}) {
+    TriangulateOptions options;
+    options.method = method;
+    options.dlt.iterations = 8;
+    for (const double confidence : {1.0, 1e-40, 1e-300}) {
+      std::vector<Observation> obs;
+      for (size_t v = 0; v < 3; ++v)
+        obs.push_back({0, 0, v, pinhole(rig.cameras[v], a), confidence, "a"});
+      const auto points = triangulate_observations(rig, obs, options);
+      ASSERT_EQ(points.size(), 1u);
+      EXPECT_LT((points[0].world - a).norm(), 1e-6) << "confidence " << confidence;
+    }
+  }
+}
+
+// What has no finite answer comes out NaN with a warning that says why, not a number.
+TEST(TriangulateObservations, DegenerateInputsAreNaNWithAWarning) {
+  Rig rig = three_cameras();
+  Camera twin = rig.cameras[0];
+  twin.name = "twin";
+  twin.R = Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitY()).toRotationMatrix() * twin.R;
+  twin.t = -twin.R * Eigen::Vector3d(3000, 0, 0);  // c0's centre, turned a little
+  rig.cameras.push_back(twin);
+  const Eigen::Vector3d a(100, -50, 200);
+  std::vector<Observation> obs = {{0, 0, 0, pinhole(rig.cameras[0], a), 1.0, "a"},
+                                  {0, 0, 3, pinhole(rig.cameras[3], a), 1.0, "a"},
+                                  {1, 0, 0, Eigen::Vector2d(1e308, 500), 1.0, "b"},
+                                  {1, 0, 1, pinhole(rig.cameras[1], a), 1.0, "b"}};
+  mvpose::testing::CapturedLog log;
+  const auto points = triangulate_observations(rig, obs);
+  ASSERT_EQ(points.size(), 2u);
+  for (const auto& point : points) {
+    EXPECT_EQ(point.views, 2);
+    EXPECT_TRUE(point.world.array().isNaN().all()) << point.world.transpose();
+  }
+  EXPECT_NE(log.text().find("cameras 'c0' and 'twin' share their centre"), std::string::npos)
+      << log.text();
+  EXPECT_NE(log.text().find("2 of 2 points seen in 2 or more views have no finite solution"),
+            std::string::npos)
+      << log.text();
+}
+
+TEST(TriangulateObservations, AShiftThatOutweighsTheSystemIsRefused) {
+  const Rig rig = three_cameras();
+  std::vector<Observation> obs = {{0, 0, 0, {500, 500}, 1.0, "a"}, {0, 0, 1, {500, 500}, 1.0, "a"}};
+  TriangulateOptions options;
+  options.dlt.sigma = 1e10;
+  EXPECT_NE(mvpose::testing::error_of([&] { triangulate_observations(rig, obs, options); })
+                .find("dlt.sigma must be in (0, 1)"),
+            std::string::npos);
 }
 
 TEST(TriangulateObservations, SameCameraTwiceIsAnErrorNamingBothRows) {

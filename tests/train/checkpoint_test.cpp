@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <filesystem>
 #include <random>
 
@@ -182,16 +185,22 @@ TEST(Checkpoint, OptimiserOfAnotherKindIsAnError) {
   EXPECT_THROW(restore_checkpoint(checkpoint, *net, other.get(), "z.ckpt"), Error);
 }
 
+// A tiny model and its optimiser whose checkpoints go into a store that keeps 2 of them.
+struct StoreFixture {
+  Checkpoint at(int64_t step, double metric) {
+    return trained_checkpoint(net, *optimizer, step, metric);
+  }
+  TinyNet net;
+  std::unique_ptr<torch::optim::Optimizer> optimizer = sgd(net);
+  CheckpointStoreOptions options{/*keep_last=*/2};
+};
+
 TEST(CheckpointStore, KeepsTheLastKAndTheBest) {
   const auto dir = testing::fresh_dir("checkpoint_store");
-  TinyNet net;
-  auto optimizer = sgd(net);
-  CheckpointStoreOptions options;
-  options.keep_last = 2;
-  CheckpointStore store(dir, options);
+  StoreFixture f;
+  CheckpointStore store(dir, f.options);
   const double metrics[] = {5.0, 3.0, 4.0, 6.0};
-  for (int step = 1; step <= 4; ++step)
-    store.save(trained_checkpoint(net, *optimizer, step * 10, metrics[step - 1]));
+  for (int step = 1; step <= 4; ++step) store.save(f.at(step * 10, metrics[step - 1]));
   const auto kept = store.checkpoints();
   ASSERT_EQ(kept.size(), 2u);
   EXPECT_EQ(std::filesystem::path(kept[0]).filename().string(), "step_000000000030.ckpt");
@@ -200,12 +209,49 @@ TEST(CheckpointStore, KeepsTheLastKAndTheBest) {
   EXPECT_EQ(best.step, 20);
   EXPECT_DOUBLE_EQ(best.metric, 3.0);
   // A reopened store knows the best so far: a worse checkpoint does not replace it.
-  CheckpointStore reopened(dir, options);
+  CheckpointStore reopened(dir, f.options);
   EXPECT_DOUBLE_EQ(reopened.best_metric(), 3.0);
-  reopened.save(trained_checkpoint(net, *optimizer, 50, 3.5));
+  reopened.save(f.at(50, 3.5));
   EXPECT_EQ(load_checkpoint(reopened.best_path()).step, 20);
-  reopened.save(trained_checkpoint(net, *optimizer, 60, 2.5));
+  reopened.save(f.at(60, 2.5));
   EXPECT_EQ(load_checkpoint(reopened.best_path()).step, 60);
+}
+
+// The pid of a process that has exited (and been reaped), for temporary files of dead writers.
+pid_t pid_of_a_finished_process() {
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ::waitpid(child, nullptr, 0);
+  return child;
+}
+
+// A run killed inside save(), after writing a better step checkpoint and before copying it to
+// best.ckpt and pruning: reopening the store mends all three.
+TEST(CheckpointStore, ReopeningMendsWhatAKillInsideSaveLeftBehind) {
+  const auto dir = testing::fresh_dir("checkpoint_killed_in_save");
+  StoreFixture f;
+  {
+    CheckpointStore store(dir, f.options);
+    store.save(f.at(10, 5.0));
+    store.save(f.at(20, 3.0));
+  }
+  save_checkpoint(dir + "/step_000000000030.ckpt", f.at(30, 2.0));
+  const std::string stale = dir + "/best.ckpt.tmp." + std::to_string(pid_of_a_finished_process());
+  testing::write_text(stale, "half a checkpoint");
+  // The parent process is alive (this process's own pid names the store's own temporaries).
+  const std::string live = dir + "/best.ckpt.tmp." + std::to_string(::getppid());
+  testing::write_text(live, "a write in progress");
+  ASSERT_EQ(list_checkpoints(dir).size(), 3u);
+  ASSERT_EQ(load_checkpoint(dir + "/best.ckpt").step, 20);
+
+  CheckpointStore reopened(dir, f.options);
+  EXPECT_DOUBLE_EQ(reopened.best_metric(), 2.0);
+  EXPECT_EQ(load_checkpoint(reopened.best_path()).step, 30);
+  const auto kept = reopened.checkpoints();
+  ASSERT_EQ(kept.size(), 2u);
+  EXPECT_EQ(std::filesystem::path(kept[0]).filename().string(), "step_000000000020.ckpt");
+  EXPECT_FALSE(std::filesystem::exists(stale));
+  EXPECT_TRUE(std::filesystem::exists(live));  // its writer is alive: not ours to remove
 }
 
 TEST(CheckpointStore, LatestGoodFallsBackPastACorruptFile) {

@@ -234,6 +234,12 @@ TEST(Results, JsonReadBackDrawsTheSameTables) {
               std::string::npos)
         << e.what();
   }
+  try {
+    read_results_json(path + ".missing");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), path + ".missing: no such file");
+  }
 }
 
 }  // namespace

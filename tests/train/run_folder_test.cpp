@@ -51,7 +51,29 @@ TEST(RunFolder, CreatesTheLayoutAndWritesTheResolvedConfig) {
   EXPECT_EQ(count_lines(dir + "/metrics.jsonl"), 3u);
   EXPECT_NE(testing::read_text(dir + "/metrics.jsonl").find(R"({"step":2,"kind":"epoch")"),
             std::string::npos);
+  // A run with a checkpoint is refused (resume it); list_checkpoints goes by the file name.
+  testing::write_text(dir + "/checkpoints/step_000000000002.ckpt", "a checkpoint");
   EXPECT_THROW(RunFolder::create(dir, config), Error);
+}
+
+// A run that stopped before its first checkpoint has nothing to resume from: creating it again
+// starts it afresh, and its train.log, which says what stopped it, goes on.
+TEST(RunFolder, ARunWithoutACheckpointStartsAgain) {
+  const auto dir = testing::fresh_dir("run_restart") + "/run";
+  {
+    auto run = RunFolder::create(dir, example_config());
+    log_steps(run, 1, 3);
+    spdlog::info("first attempt");
+  }
+  append_error_to_run_log(dir, "disk full at the first checkpoint");
+  {
+    auto run = RunFolder::create(dir, example_config());
+    EXPECT_EQ(count_lines(dir + "/metrics_steps.csv"), 1u);  // the header only
+    EXPECT_EQ(count_lines(dir + "/metrics.jsonl"), 0u);
+  }
+  const auto log = testing::read_text(dir + "/train.log");
+  EXPECT_NE(log.find("first attempt"), std::string::npos) << log;
+  EXPECT_NE(log.find("[error] disk full at the first checkpoint"), std::string::npos) << log;
 }
 
 TEST(RunFolder, ResumeDropsRowsAfterTheCheckpointSoNoneIsDuplicated) {

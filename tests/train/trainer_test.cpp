@@ -184,13 +184,20 @@ class TrainCommand : public ::testing::Test {
     tiny_training_config({"train.checkpoint_every=2", "train.keep_last=2"}).save(path);
     return path;
   }
+  // `mvpose train --config config --out out overrides`, which must succeed.
+  static ::testing::AssertionResult trains(const std::string& config, const std::string& out,
+                                           const std::string& overrides = "") {
+    const auto result =
+        run_command(cli() + " train --config " + config + " --out " + out + " " + overrides);
+    if (result.status == 0) return ::testing::AssertionSuccess();
+    return ::testing::AssertionFailure() << result.output;
+  }
 };
 
 TEST_F(TrainCommand, AKilledRunResumesToTheSameWeightsAsAnUninterruptedOne) {
   const std::string dir = fresh_dir("resume");
   const std::string config = config_file(dir);
-  const auto whole = run_command(cli() + " train --config " + config + " --out " + dir + "/whole");
-  ASSERT_EQ(whole.status, 0) << whole.output;
+  ASSERT_TRUE(trains(config, dir + "/whole"));
 
   // The same run, killed with SIGKILL once a mid-epoch checkpoint exists.
   const pid_t child = ::fork();
@@ -227,22 +234,20 @@ TEST_F(TrainCommand, AKilledRunResumesToTheSameWeightsAsAnUninterruptedOne) {
 }
 
 // A finished first stage forks into second stages that differ (how the experiments compare
-// fine-tuning variants from one 2D-trained model): resumed with the second stage switched on and
-// the solver swapped, the run ends where the straight run with those settings ends, and its
-// config.yaml says what it computed.
-TEST_F(TrainCommand, AFinishedStageContinuesIntoASecondStageSwitchedOnAtResume) {
+// fine-tuning variants from one 2D-trained model): forked into a new folder with the second stage
+// switched on and the solver swapped, the run ends where the straight run with those settings
+// ends, its config.yaml says what it computed, and the first run is left as it was.
+TEST_F(TrainCommand, AFinishedStageForksIntoANewFolderWithASecondStageSwitchedOn) {
   const std::string dir = fresh_dir("fork");
   const std::string config = config_file(dir);
-  const auto straight = run_command(cli() + " train --config " + config + " --out " + dir +
-                                    "/straight model.triangulation=svd");
-  ASSERT_EQ(straight.status, 0) << straight.output;
-  const auto first = run_command(cli() + " train --config " + config + " --out " + dir +
-                                 "/fork train.stage2.enabled=false");
-  ASSERT_EQ(first.status, 0) << first.output;
-  fs::remove(dir + "/fork/summary.json");
-  const auto second = run_command(cli() + " train --resume " + dir +
+  ASSERT_TRUE(trains(config, dir + "/straight", "model.triangulation=svd"));
+  ASSERT_TRUE(trains(config, dir + "/first", "train.stage2.enabled=false"));
+  const auto first_rows = epoch_rows(dir + "/first");
+  const auto second = run_command(cli() + " train --fork " + dir + "/first --out " + dir +
                                   "/fork train.stage2.enabled=true model.triangulation=svd");
   ASSERT_EQ(second.status, 0) << second.output;
+  EXPECT_EQ(epoch_rows(dir + "/first"), first_rows);
+  EXPECT_TRUE(fs::exists(dir + "/fork/FORKED_FROM"));
   expect_same_weights(final_weights(dir + "/straight"), final_weights(dir + "/fork"));
   // The second stage's rows; the first stage's 3D errors were triangulated by SII in the fork.
   const auto second_stage = [](std::vector<std::string> rows) {
@@ -266,9 +271,7 @@ TEST_F(TrainCommand, ACorruptCheckpointIsReportedAndThePreviousOneUsedWhenAsked)
   const std::string dir = fresh_dir("corrupt");
   const std::string config = config_file(dir);
   const std::string run = dir + "/run";
-  const auto first = run_command(cli() + " train --config " + config + " --out " + run +
-                                 " train.stage2.enabled=false");
-  ASSERT_EQ(first.status, 0) << first.output;
+  ASSERT_TRUE(trains(config, run, "train.stage2.enabled=false"));
   const auto checkpoints = list_checkpoints(run + "/checkpoints");
   ASSERT_GE(checkpoints.size(), 2u);
   // Truncate the newest checkpoint.
@@ -285,6 +288,39 @@ TEST_F(TrainCommand, ACorruptCheckpointIsReportedAndThePreviousOneUsedWhenAsked)
   EXPECT_EQ(fell_back.status, 0) << fell_back.output;
   EXPECT_NE(fell_back.output.find(checkpoints[checkpoints.size() - 2]), std::string::npos)
       << fell_back.output;
+  fs::remove_all(dir);
+}
+
+// A run that stopped before its first checkpoint is not a dead end: --resume starts it again
+// from its config.yaml and it ends where an uninterrupted run ends.
+TEST_F(TrainCommand, ARunWithoutACheckpointIsStartedAgainByResume) {
+  const std::string dir = fresh_dir("restart");
+  const std::string config = config_file(dir);
+  ASSERT_TRUE(trains(config, dir + "/whole", "train.stage2.enabled=false"));
+  ASSERT_TRUE(trains(config, dir + "/stopped", "train.stage2.enabled=false"));
+  // What a kill before the first checkpoint leaves: the config, logs, no checkpoint.
+  fs::remove_all(dir + "/stopped/checkpoints");
+  fs::remove(dir + "/stopped/summary.json");
+  const auto restarted = run_command(cli() + " train --resume " + dir + "/stopped");
+  ASSERT_EQ(restarted.status, 0) << restarted.output;
+  EXPECT_NE(restarted.output.find("no checkpoint yet"), std::string::npos) << restarted.output;
+  expect_same_weights(final_weights(dir + "/whole"), final_weights(dir + "/stopped"));
+  EXPECT_EQ(epoch_rows(dir + "/whole"), epoch_rows(dir + "/stopped"));
+  fs::remove_all(dir);
+}
+
+// An error that ends a run after its folder was made reaches train.log, not only the console.
+TEST_F(TrainCommand, AFatalErrorIsWrittenToTrainLog) {
+  const std::string dir = fresh_dir("fatal");
+  const std::string config = config_file(dir);
+  // A folder where best.ckpt goes: the first checkpoint cannot be copied to it.
+  fs::create_directories(dir + "/run/checkpoints/best.ckpt");
+  const auto failed = run_command(cli() + " train --config " + config + " --out " + dir + "/run");
+  ASSERT_NE(failed.status, 0) << failed.output;
+  const auto log = testing::read_text(dir + "/run/train.log");
+  EXPECT_NE(log.find("[error] cannot write " + dir + "/run/checkpoints/best.ckpt: it is a folder"),
+            std::string::npos)
+      << log;
   fs::remove_all(dir);
 }
 
@@ -308,6 +344,15 @@ TEST_F(TrainCommand, BadArgumentsAndConfigsExitNonZeroWithAMessage) {
        "data.cameras lists 'a' twice"},
       {"train --resume " + dir + "/no_run", "no_run"},
       {"train --resume " + dir + " --config " + config, "--resume"},
+      // --resume continues a run as it was: settings that change results need --fork.
+      {"train --resume " + dir + "/run train.stage1.optim.lr=0.5",
+       "train.stage1.optim.lr would change what the run computes"},
+      {"train --resume " + dir + "/run data.batch_size=3", "--fork " + dir + "/run --out"},
+      {"train --resume " + dir + "/run --out " + dir + "/other", "drop --out"},
+      {"train --config " + config + " --out " + dir + "/r4 --fall-back", "--fall-back"},
+      {"train --fork " + dir + "/run", "--fork needs --out"},
+      {"train --fork " + dir + "/no_run --out " + dir + "/f", "no_run"},
+      {"train --fork " + dir + "/run --resume " + dir + "/run --out " + dir + "/f", "exclude"},
   };
   for (const auto& c : cases) {
     const auto result = run_command(cli() + " " + c.arguments);
