@@ -193,6 +193,8 @@ void Config::merge_file(const std::string& file, int depth) {
     else
       bases.push_back(base);
     for (const auto& b : bases) {
+      if (!b.IsScalar())
+        throw Error(where(file, b) + "_base_ must be a file name or a list of file names");
       const auto base_path =
           (std::filesystem::path(file).parent_path() / b.as<std::string>()).lexically_normal();
       if (!std::filesystem::exists(base_path))
@@ -201,7 +203,12 @@ void Config::merge_file(const std::string& file, int depth) {
       merge_file(base_path.string(), depth + 1);
     }
   }
-  merge_tree(tree, "", file);
+  try {
+    merge_tree(tree, "", file);
+  } catch (const YAML::Exception& e) {
+    // A shape the checks above did not foresee: still an error naming the file and line.
+    throw Error(file + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
 }
 
 void Config::merge_tree(const YAML::Node& tree, const std::string& prefix, const std::string& file) {
@@ -209,6 +216,8 @@ void Config::merge_tree(const YAML::Node& tree, const std::string& prefix, const
   // values would be ignored without a word.
   std::set<std::string> keys;
   for (const auto& entry : tree) {
+    if (!entry.first.IsScalar())
+      throw Error(where(file, entry.first) + "a key must be a name, not a list or a mapping");
     const std::string key = entry.first.as<std::string>();
     if (!keys.insert(key).second)
       throw Error(where(file, entry.first) + "key '" + (prefix.empty() ? key : prefix + "." + key) +

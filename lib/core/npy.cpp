@@ -1,5 +1,7 @@
 #include "core/npy.h"
 
+#include <algorithm>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <numeric>
@@ -89,9 +91,26 @@ NpyArray read_npy(const std::string& path) {
     throw Error(path + ": .npy header without 'shape'");
   const std::string dims = match[1];
   const std::regex digits("\\d+");
-  for (std::sregex_iterator it(dims.begin(), dims.end(), digits), end; it != end; ++it)
-    array.shape.push_back(std::stoll(it->str()));
-  const size_t size = dtype_size(array.dtype, path) * static_cast<size_t>(array.elements());
+  // The bytes the header promises, checked against what the file holds before anything is
+  // allocated (a corrupt shape must not become a huge allocation).
+  const auto data_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const auto available = static_cast<uint64_t>(in.tellg() - data_start);
+  in.seekg(data_start);
+  uint64_t size = dtype_size(array.dtype, path);
+  bool overflow = false;
+  for (std::sregex_iterator it(dims.begin(), dims.end(), digits), end; it != end; ++it) {
+    const std::string text = it->str();
+    const uint64_t dim = text.size() > 18 ? UINT64_MAX : std::stoull(text);
+    if (dim > static_cast<uint64_t>(INT64_MAX) || (dim != 0 && size > UINT64_MAX / dim))
+      overflow = true;
+    array.shape.push_back(static_cast<int64_t>(std::min<uint64_t>(dim, INT64_MAX)));
+    if (!overflow) size *= dim;
+  }
+  if (overflow) throw Error(path + ": .npy shape (" + dims + ") is too large");
+  if (size > available)
+    throw Error(path + ": truncated .npy data (expected " + std::to_string(size) +
+                " bytes, the file holds " + std::to_string(available) + ")");
   array.bytes.resize(size);
   if (!in.read(array.bytes.data(), static_cast<std::streamsize>(size)))
     throw Error(path + ": truncated .npy data (expected " + std::to_string(size) + " bytes)");

@@ -15,6 +15,13 @@ double lr_of(const torch::optim::Optimizer& optimizer) {
   return optimizer.param_groups().front().options().get_lr();
 }
 
+// An SGD optimiser at `lr` over one parameter of two elements.
+std::unique_ptr<torch::optim::Optimizer> optimizer_at(double lr) {
+  OptimOptions options;
+  options.lr = lr;
+  return make_optimizer({torch::ones({2}, torch::requires_grad())}, options);
+}
+
 TEST(Schedule, StepMultipliesByGammaAtEachMilestone) {
   ScheduleOptions schedule;
   schedule.kind = "step";
@@ -48,15 +55,12 @@ TEST(Schedule, ConstantStaysAndBadOptionsAreErrors) {
 }
 
 TEST(LrScheduler, SetsEveryParameterGroupAndRestores) {
-  auto w = torch::ones({2}, torch::requires_grad());
-  OptimOptions options;
-  options.lr = 0.8;
-  auto optimizer = make_optimizer({w}, options);
+  auto optimizer = optimizer_at(0.8);
   ScheduleOptions schedule;
   schedule.kind = "step";
   schedule.milestones = {1};
   schedule.gamma = 0.25;
-  LrScheduler scheduler(*optimizer, schedule, options.lr, 3);
+  LrScheduler scheduler(*optimizer, schedule, 0.8, 3);
   EXPECT_DOUBLE_EQ(lr_of(*optimizer), 0.8);
   scheduler.set_epoch(2);
   EXPECT_DOUBLE_EQ(lr_of(*optimizer), 0.2);
@@ -68,16 +72,13 @@ TEST(LrScheduler, SetsEveryParameterGroupAndRestores) {
 }
 
 TEST(LrScheduler, CosineDecaysWithinEpochsAfterALinearWarmUp) {
-  auto w = torch::ones({2}, torch::requires_grad());
-  OptimOptions options;
-  options.lr = 1.0;
-  auto optimizer = make_optimizer({w}, options);
+  auto optimizer = optimizer_at(1.0);
   ScheduleOptions schedule;
   schedule.kind = "cosine";
   schedule.min_lr = 0.0;
   schedule.warmup_steps = 4;
   const int64_t epochs = 2, batches = 10;
-  LrScheduler scheduler(*optimizer, schedule, options.lr, epochs);
+  LrScheduler scheduler(*optimizer, schedule, 1.0, epochs);
   for (int64_t epoch = 0; epoch < epochs; ++epoch)
     for (int64_t batch = 0; batch < batches; ++batch) {
       const int64_t step = epoch * batches + batch;
