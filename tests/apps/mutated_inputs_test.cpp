@@ -31,6 +31,8 @@
 #include "train/results_reader.h"
 #include "train/trainer.h"
 #include "../deploy/deploy_fixture.h"
+#include "../geometry/three_cameras.h"
+#include "../test_support.h"
 
 namespace mvpose {
 namespace {
@@ -38,22 +40,11 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string fresh_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / "mvpose_mutated_inputs" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
+  return mvpose::testing::empty_temp_dir("mvpose_mutated_inputs", name);
 }
 
-std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  return bytes.str();
-}
-
-void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
-}
+using mvpose::testing::read_bytes;
+using mvpose::testing::write_bytes;
 
 // Mutations drawn from a fixed-seed mt19937_64 by plain modulo (its output is the same on every
 // standard library; its distributions are not).
@@ -131,23 +122,10 @@ void expect_parse_or_error(const std::string& what, const std::string& seed_byte
   ::testing::Test::RecordProperty(what + " parsed", parsed);
 }
 
-// Three cameras 3 m from the origin, each looking at it.
 geometry::Rig three_cameras() {
-  geometry::Rig rig;
+  geometry::Rig rig = geometry::testing::three_cameras();
   rig.unit = "mm";
-  const Eigen::Vector3d centres[] = {{3000, 0, 0}, {0, 3000, 0}, {-3000, 0, 0}};
-  for (int i = 0; i < 3; ++i) {
-    geometry::Camera c;
-    c.name = "c" + std::to_string(i);
-    const Eigen::Vector3d z = -centres[i].normalized();
-    const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-    c.R << x.transpose(), z.cross(x).transpose(), z.transpose();
-    c.t = -c.R * centres[i];
-    c.K << 1000, 0, 500, 0, 1000, 500, 0, 0, 1;
-    c.distortion.coefficients = {-0.1, 0.01, 0.0, 0.0, 0.0};
-    c.width = c.height = 1000;
-    rig.cameras.push_back(c);
-  }
+  for (auto& camera : rig.cameras) camera.distortion.coefficients = {-0.1, 0.01, 0.0, 0.0, 0.0};
   return rig;
 }
 

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../test_support.h"
 #include "core/error.h"
 
 namespace mvpose::core {
@@ -17,18 +18,10 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string fresh_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / "mvpose_core_test" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
+  return mvpose::testing::empty_temp_dir("mvpose_core_test", name);
 }
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using mvpose::testing::read_bytes;
 
 void write_text_atomic(const std::string& path, const std::string& text) {
   write_file_atomic(path, [&](std::ostream& out) { out << text; });
@@ -47,7 +40,7 @@ TEST(WriteFileAtomic, ReplacesARegularFileAndLeavesNoTemporary) {
   const std::string path = dir + "/out.txt";
   write_text_atomic(path, "old");
   write_text_atomic(path, "new");
-  EXPECT_EQ(read_text(path), "new");
+  EXPECT_EQ(read_bytes(path), "new");
   EXPECT_TRUE(leftovers(dir, "out.txt").empty());
 }
 
@@ -61,7 +54,7 @@ TEST(WriteFileAtomic, AFailedWriteLeavesTheOldContent) {
                                    throw Error("the writer failed");
                                  }),
                Error);
-  EXPECT_EQ(read_text(path), "old");
+  EXPECT_EQ(read_bytes(path), "old");
   EXPECT_TRUE(leftovers(dir, "out.txt").empty());
 }
 
@@ -75,14 +68,14 @@ TEST(WriteFileAtomic, WritesThroughSymlinksToTheirTarget) {
   write_text_atomic(dir + "/chain.json", "new");
   EXPECT_TRUE(fs::is_symlink(dir + "/chain.json"));
   EXPECT_TRUE(fs::is_symlink(dir + "/latest.json"));
-  EXPECT_EQ(read_text(dir + "/results/eval.json"), "new");
+  EXPECT_EQ(read_bytes(dir + "/results/eval.json"), "new");
   EXPECT_EQ(leftovers(dir + "/results", "eval.json").size(), 0u);
 
   // A dangling link gets its target created.
   fs::create_symlink("results/fresh.json", dir + "/dangling.json");
   write_text_atomic(dir + "/dangling.json", "created");
   EXPECT_TRUE(fs::is_symlink(dir + "/dangling.json"));
-  EXPECT_EQ(read_text(dir + "/results/fresh.json"), "created");
+  EXPECT_EQ(read_bytes(dir + "/results/fresh.json"), "created");
 }
 
 TEST(WriteFileAtomic, WritesDevicesAndPipesDirectly) {
@@ -109,7 +102,7 @@ TEST(WriteFileAtomic, WritesDevicesAndPipesDirectly) {
   int status = 0;
   ::waitpid(reader, &status, 0);
   EXPECT_TRUE(fs::is_fifo(fifo));
-  EXPECT_EQ(read_text(dir + "/received"), "through the pipe");
+  EXPECT_EQ(read_bytes(dir + "/received"), "through the pipe");
 }
 
 TEST(WriteFileAtomic, AFolderIsRefusedAndKept) {

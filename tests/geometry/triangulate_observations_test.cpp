@@ -9,28 +9,13 @@
 #include <sstream>
 
 #include "../test_support.h"
+#include "three_cameras.h"
 #include "core/error.h"
 
 namespace mvpose::geometry {
 namespace {
 
-// Three undistorted cameras 3 m from the origin along x, y and -x, each looking at it.
-Rig three_cameras() {
-  Rig rig;
-  const Eigen::Vector3d centres[] = {{3000, 0, 0}, {0, 3000, 0}, {-3000, 0, 0}};
-  for (int i = 0; i < 3; ++i) {
-    Camera c;
-    c.name = "c" + std::to_string(i);
-    const Eigen::Vector3d z = -centres[i].normalized();
-    const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-    c.R << x.transpose(), z.cross(x).transpose(), z.transpose();
-    c.t = -c.R * centres[i];
-    c.K << 1000, 0, 500, 0, 1000, 500, 0, 0, 1;
-    c.width = c.height = 1000;
-    rig.cameras.push_back(c);
-  }
-  return rig;
-}
+using testing::three_cameras;
 
 // Pinhole projection written out here: x_cam = R X + t, u = fx x/z + cx.
 Eigen::Vector2d pinhole(const Camera& c, const Eigen::Vector3d& world) {

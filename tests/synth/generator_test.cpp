@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "../test_support.h"
 #include "core/error.h"
 #include "core/npy.h"
 #include "data/h36m_dataset.h"
@@ -43,12 +44,7 @@ std::string fresh_dir(const std::string& name) {
   return dir.string();
 }
 
-std::string read_bytes(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  std::stringstream s;
-  s << file.rdbuf();
-  return s.str();
-}
+using mvpose::testing::read_bytes;
 
 // Every file of a folder, by relative path, with its bytes.
 std::map<std::string, std::string> snapshot(const std::string& root) {
