@@ -38,7 +38,9 @@ class SeedSummary : public ::testing::Test {
  protected:
   void SetUp() override {
     if (!has_numpy()) GTEST_SKIP() << "numpy is not available to " << testing::kPython;
-    dir_ = testing::fresh_dir("seed_summary");
+    // One folder per test: ctest runs the tests of this suite in parallel processes.
+    dir_ = testing::fresh_dir(std::string("seed_summary_") +
+                              ::testing::UnitTest::GetInstance()->current_test_info()->name());
   }
   std::string write(const std::string& file, const std::string& text) {
     testing::write_text(dir_ + "/" + file, text);
