@@ -25,6 +25,17 @@ class RigParser {
     throw Error(path_ + ":" + std::to_string(node.Mark().line + 1) + ": " + what);
   }
 
+  // yaml-cpp keeps both entries of a key written twice and lookups see the first: the second
+  // value would be ignored without a word.
+  void refuse_repeated_keys(const YAML::Node& map, const std::string& context) const {
+    std::set<std::string> keys;
+    for (const auto& entry : map) {
+      if (!entry.first.IsScalar()) fail(entry.first, context + ": a key must be a name");
+      if (!keys.insert(entry.first.Scalar()).second)
+        fail(entry.first, context + ": key '" + entry.first.Scalar() + "' is given twice");
+    }
+  }
+
   YAML::Node require(const YAML::Node& map, const std::string& key,
                      const std::string& context) const {
     const YAML::Node value = map[key];
@@ -74,6 +85,7 @@ class RigParser {
   Camera camera(const YAML::Node& node, size_t index) const {
     std::string context = "camera " + std::to_string(index);
     if (!node.IsMap()) fail(node, context + ": expected a map with name, image_size, K, R, t");
+    refuse_repeated_keys(node, context);
     Camera cam;
     const YAML::Node name = require(node, "name", context);
     if (!name.IsScalar()) fail(name, context + ": name must be a string");
@@ -107,6 +119,7 @@ class RigParser {
 
   Rig rig(const YAML::Node& root) const {
     if (!root.IsMap()) fail(root, "expected a map with a 'cameras' list");
+    refuse_repeated_keys(root, "rig");
     const YAML::Node cameras = require(root, "cameras", "rig");
     if (!cameras.IsSequence() || cameras.size() == 0)
       fail(cameras, "'cameras' must be a non-empty list");

@@ -198,6 +198,8 @@ TEST(RigYaml, EachMalformedInputNamesFileAndLine) {
       {"bad_size", "cameras:\n  - name: a\n    image_size: [640, -1]\n", 3, "positive integer"},
       {"no_cameras", "rig: 1\n", 1, "missing key 'cameras'"},
       {"empty_name", "cameras:\n" + camera_text("", kGoodK, kGoodR), 2, "camera 0: name is empty"},
+      {"repeated_key", "cameras:\n" + camera_text("a", kGoodK, kGoodR, "    t: [0, 0, 1]\n"), 8,
+       "camera 0: key 't' is given twice"},
       {"bad_unit", "unit: [m]\ncameras:\n" + camera_text("a", kGoodK, kGoodR), 1,
        "'unit' must be the name of the world unit"},
       {"bad_yaml", "cameras:\n  - name: [unclosed\n", 3, "not valid YAML"},
