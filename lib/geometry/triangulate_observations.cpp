@@ -54,7 +54,7 @@ namespace {
 // no depth. Said once per pair, before the points that need it come out NaN.
 void warn_about_shared_centres(const Rig& rig) {
   std::vector<Eigen::Vector3d> centres;
-  for (const auto& camera : rig.cameras) centres.push_back(-camera.R.transpose() * camera.t);
+  for (const auto& camera : rig.cameras) centres.push_back(camera.centre());
   for (size_t a = 0; a < centres.size(); ++a)
     for (size_t b = a + 1; b < centres.size(); ++b) {
       const double scale = std::max({centres[a].norm(), centres[b].norm(), 1.0});
