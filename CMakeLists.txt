@@ -10,6 +10,25 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(MVPOSE_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Sanitizers for every target, e.g. -DMVPOSE_SANITIZE=address,undefined (scripts/sanitize.sh runs
+# the whole suite so). Undefined behaviour stops the program instead of printing and going on.
+set(MVPOSE_SANITIZE "" CACHE STRING "Comma-separated -fsanitize= checks for every target")
+# libFuzzer targets for every parser of user files (fuzz/, scripts/fuzz.sh); clang only.
+option(MVPOSE_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+
+if(MVPOSE_SANITIZE)
+  add_compile_options(-fsanitize=${MVPOSE_SANITIZE} -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${MVPOSE_SANITIZE})
+endif()
+if(MVPOSE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "MVPOSE_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), not "
+                        "${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  # Coverage feedback from all of mvpose's code; the fuzzer's main only in the targets.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 # ccache, with the sloppiness a precompiled header needs to get cache hits.
 find_program(CCACHE_PROGRAM ccache)
@@ -69,4 +88,23 @@ if(MVPOSE_BUILD_TESTS)
     MVPOSE_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
   add_dependencies(mvpose_tests mvpose_cli)
   gtest_discover_tests(mvpose_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+endif()
+
+if(MVPOSE_FUZZ)
+  # The parsers and their seeds (shared with the deterministic mutation test), compiled once.
+  add_library(mvpose_parser_inputs STATIC ${PROJECT_SOURCE_DIR}/tests/fuzzing/parser_inputs.cpp)
+  target_link_libraries(mvpose_parser_inputs PUBLIC mvpose)
+  target_compile_options(mvpose_parser_inputs PRIVATE ${MVPOSE_WARNINGS})
+  target_precompile_headers(mvpose_parser_inputs REUSE_FROM mvpose)
+  # One target per parser: the names of tests/fuzzing/parser_inputs.cpp.
+  set(MVPOSE_FUZZ_PARSERS rig_yaml observation_csv config_yaml npy checkpoint export eval_json bvh
+      asf amc totalcapture_calibration totalcapture_ground_truth jpeg)
+  foreach(parser IN LISTS MVPOSE_FUZZ_PARSERS)
+    add_executable(mvpose_fuzz_${parser} ${PROJECT_SOURCE_DIR}/fuzz/fuzz_parser.cpp)
+    target_compile_definitions(mvpose_fuzz_${parser} PRIVATE MVPOSE_FUZZ_PARSER="${parser}")
+    target_link_libraries(mvpose_fuzz_${parser} PRIVATE mvpose_parser_inputs)
+    target_link_options(mvpose_fuzz_${parser} PRIVATE -fsanitize=fuzzer)
+    set_target_properties(mvpose_fuzz_${parser} PROPERTIES
+      RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
+  endforeach()
 endif()

@@ -2,15 +2,22 @@
 # Installs what mvpose needs from Debian's packages (only what is missing), then configures and
 # builds in Release. Idempotent: with everything present it only runs the (incremental) build.
 #   scripts/bootstrap.sh [build-dir]        (default: build)
+#   scripts/bootstrap.sh --install-only     packages only (MVPOSE_EXTRA_PACKAGES adds to them)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
+install_only=0
+if [[ ${1:-} == --install-only ]]; then
+  install_only=1
+  shift
+fi
 build=${1:-$root/build}
 
 packages=(cmake g++ make ccache pkg-config
   libtorch-dev libeigen3-dev libopencv-dev libjpeg62-turbo-dev libyaml-cpp-dev libcli11-dev
   libspdlog-dev libgtest-dev
   libopenblas0-openmp
-  python3-torch python3-torchvision python3-numpy python3-matplotlib)
+  python3-torch python3-torchvision python3-numpy python3-matplotlib
+  ${MVPOSE_EXTRA_PACKAGES:-})
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -29,6 +36,8 @@ blas=$(update-alternatives --query libblas.so.3-x86_64-linux-gnu 2>/dev/null | a
 if [[ -n "$blas" && "$blas" != *openblas* ]]; then
   echo "bootstrap: warning: libblas.so.3 is $blas, not OpenBLAS (update-alternatives --config libblas.so.3-x86_64-linux-gnu)" >&2
 fi
+
+((install_only)) && exit 0
 
 jobs=$(nproc)
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release ${MVPOSE_CMAKE_ARGS:-}

@@ -26,6 +26,21 @@ constexpr double kMillimetresPerMetre = 1000.0;
 constexpr double kMillimetresPerInch = 25.4;
 const std::vector<std::string> kDefaultCameras = {"1", "3", "5", "7"};
 
+// The person's box in `camera` (the raw data has none): the projected skeleton grown by `margin`
+// of its size on each side. Empty when the camera does not see the person: a joint on or behind
+// its plane (project gives NaN there), or a box wholly outside the image, which would be a black
+// crop.
+Box skeleton_box(const geometry::Camera& camera, const Eigen::Matrix3Xd& joints, double margin) {
+  const Eigen::Matrix2Xd pixels = camera.project(joints, true);
+  if (!pixels.allFinite()) return {};
+  const Eigen::Vector2d lo = pixels.rowwise().minCoeff(), hi = pixels.rowwise().maxCoeff();
+  const Eigen::Vector2d grow = margin * (hi - lo);
+  const Box box{lo.y() - grow.y(), lo.x() - grow.x(), hi.y() + grow.y(), hi.x() + grow.x()};
+  if (box.bottom <= 0 || box.right <= 0 || box.top >= camera.height || box.left >= camera.width)
+    return {};
+  return box;
+}
+
 // A text file read line by line, for errors that name "file:line".
 class LineReader {
  public:
@@ -245,14 +260,51 @@ TotalCaptureDataset::TotalCaptureDataset(const DatasetOptions& options) : option
       for (size_t j = 0; j < columns.size(); ++j) joints.col(j) = frame.col(columns[j]);
       sequence.joints.push_back(joints);
     }
-    for (int f = 0; f < static_cast<int>(sequence.joints.size()); f += options.stride)
-      items_.push_back({sequences_.size(), f});
+    add_items_seen_by_two_cameras(sequence);
     sequences_.push_back(std::move(sequence));
   }
   if (sequences_.empty())
     throw Error(options.root +
                 ": no TotalCapture sequences match the selection (expected "
                 "<root>/<subject>/<sequence>/gt_skel_gbl_pos.txt)");
+}
+
+void TotalCaptureDataset::add_items_seen_by_two_cameras(const Sequence& sequence) {
+  // Per camera: how many frames it does not see the person in, and the first of them.
+  std::vector<int> unseen(cameras_.size(), 0), first_unseen(cameras_.size(), -1);
+  int dropped = 0, first_dropped = -1;
+  for (int f = 0; f < static_cast<int>(sequence.joints.size()); f += options_.stride) {
+    // Non-finite joints are reported by get(), which names the line.
+    if (!sequence.joints[f].allFinite()) {
+      items_.push_back({sequences_.size(), f});
+      continue;
+    }
+    int seen = 0;
+    for (size_t c = 0; c < cameras_.size(); ++c) {
+      if (!skeleton_box(cameras_[c], sequence.joints[f], options_.bbox_margin).empty()) {
+        ++seen;
+      } else if (unseen[c]++ == 0) {
+        first_unseen[c] = f;
+      }
+    }
+    // Fewer than two views can be neither triangulated nor scored in 3D.
+    if (seen >= 2) {
+      items_.push_back({sequences_.size(), f});
+    } else if (dropped++ == 0) {
+      first_dropped = f;
+    }
+  }
+  for (size_t c = 0; c < cameras_.size(); ++c)
+    if (unseen[c])
+      spdlog::warn("{}: camera {} does not see the person in {} frames (first: frame {}): the "
+                   "skeleton projects outside its {}x{} image or behind it; those views are "
+                   "missing",
+                   sequence.gt_path, cameras_[c].name, unseen[c], first_unseen[c],
+                   cameras_[c].width, cameras_[c].height);
+  if (dropped)
+    spdlog::warn("{}: {} frames (first: frame {}) are seen by fewer than two of the selected "
+                 "cameras and left out",
+                 sequence.gt_path, dropped, first_dropped);
 }
 
 RawSample TotalCaptureDataset::get(size_t index) const {
@@ -271,13 +323,7 @@ RawSample TotalCaptureDataset::get(size_t index) const {
     view.camera = camera;
     view.image_path =
         frames_dir(options_.root, sequence.subject, sequence.name) + "cam" + camera.name + file;
-    // The box is the projected skeleton grown by the margin (the raw data has no boxes).
-    const Eigen::Matrix2Xd pixels = camera.project(sample.joints_3d, true);
-    if (pixels.allFinite()) {
-      const Eigen::Vector2d lo = pixels.rowwise().minCoeff(), hi = pixels.rowwise().maxCoeff();
-      const Eigen::Vector2d grow = options_.bbox_margin * (hi - lo);
-      view.box = {lo.y() - grow.y(), lo.x() - grow.x(), hi.y() + grow.y(), hi.x() + grow.x()};
-    }
+    view.box = skeleton_box(camera, sample.joints_3d, options_.bbox_margin);
     view.valid = !view.box.empty();
     sample.id.cameras.push_back(camera.name);
     sample.views.push_back(std::move(view));

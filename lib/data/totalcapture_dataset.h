@@ -58,6 +58,10 @@ class TotalCaptureDataset : public Dataset {
     size_t sequence;
     int frame;
   };
+  /// Adds the sequence's frames (every stride-th) that at least two selected cameras see; warns,
+  /// naming the file, about frames a camera does not see (missing views) and frames left out.
+  void add_items_seen_by_two_cameras(const Sequence& sequence);
+
   DatasetOptions options_;
   std::vector<geometry::Camera> cameras_;  // selected, in view order
   std::vector<Sequence> sequences_;

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -49,32 +50,42 @@ class TotalCaptureFiles : public ::testing::Test {
     o.distortion = {geometry::DistortionModel::kOpenCV, {-0.1, 0, 0, 0, 0}};
     rig_ = fixture_rig(o);
     fs::create_directories(root_);
-    std::ofstream cal(root_ + "/calibration.cal");
-    cal << std::setprecision(17) << "8 1\n";
-    for (const auto& c : rig_.cameras) {
+    write_calibration(root_ + "/calibration.cal", rig_);
+    write_sequence("s1", "acting1", 3);
+    write_sequence("s2", "walking2", 2);
+  }
+
+  static void write_calibration(const std::string& path, const geometry::Rig& rig) {
+    std::ofstream cal(path);
+    cal << std::setprecision(17) << rig.cameras.size() << " 1\n";
+    for (const auto& c : rig.cameras) {
       cal << "0 " << c.height - 1 << " 0 " << c.width - 1 << "\n"
           << c.K(0, 0) << " " << c.K(1, 1) << " " << c.K(0, 2) << " " << c.K(1, 2) << "\n"
           << c.distortion.coefficients[0] << "\n";
       for (int r = 0; r < 3; ++r) cal << c.R(r, 0) << " " << c.R(r, 1) << " " << c.R(r, 2) << "\n";
       cal << c.t.x() / 1000 << " " << c.t.y() / 1000 << " " << c.t.z() / 1000 << "\n";
     }
-    write_sequence("s1", "acting1", 3);
-    write_sequence("s2", "walking2", 2);
   }
 
-  static void write_sequence(const std::string& subject, const std::string& name, int frames) {
-    const std::string dir = root_ + "/" + subject + "/" + name;
+  // Writes <dir>/gt_skel_gbl_pos.txt with joint j of frame f at inches_at(f, j).
+  static void write_ground_truth(const std::string& dir, int frames,
+                                 const std::function<Eigen::Vector3d(int, int)>& inches_at) {
     fs::create_directories(dir);
     std::ofstream gt(dir + "/gt_skel_gbl_pos.txt");
     for (const auto& joint : kVicon21) gt << joint << "\t";
     gt << "\n" << std::setprecision(10);
+    for (int f = 0; f < frames; ++f)
+      for (int j = 0; j < 21; ++j) {
+        const auto p = inches_at(f, j);
+        gt << p.x() << " " << p.y() << " " << p.z() << (j < 20 ? " " : "\n");
+      }
+  }
+
+  static void write_sequence(const std::string& subject, const std::string& name, int frames) {
+    write_ground_truth(root_ + "/" + subject + "/" + name, frames, inches);
     for (int f = 0; f < frames; ++f) {
       Eigen::Matrix3Xd mm(3, 21);
-      for (int j = 0; j < 21; ++j) {
-        const auto p = inches(f, j);
-        gt << p.x() << " " << p.y() << " " << p.z() << (j < 20 ? " " : "\n");
-        mm.col(j) = p * 25.4;
-      }
+      for (int j = 0; j < 21; ++j) mm.col(j) = inches(f, j) * 25.4;
       // Dots only for the 16 evaluation joints: the other Vicon joints are not in the sample.
       Eigen::Matrix3Xd evaluated(3, 16);
       for (int j = 0; j < 16; ++j) {
@@ -168,6 +179,53 @@ TEST_F(TotalCaptureFiles, FramesShowTheJointsWhereTheSampleSays) {
   EXPECT_GE(checked, 20);
 }
 
+TEST_F(TotalCaptureFiles, ViewsThatDoNotSeeThePersonAreMissingAndFramesSeenOnceLeftOut) {
+  // Camera 1 turned about the vertical to look away from the person; frame 1 a kilometre up,
+  // above every camera's plane; frames 0 and 2 where the others see them.
+  geometry::Rig rig = rig_;
+  geometry::Camera& away = rig.cameras[0];
+  const Eigen::Vector3d centre = away.centre();
+  away.R = away.R * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix().transpose();
+  away.t = -away.R * centre;
+  const std::string root = root_ + "_unseen";
+  fs::remove_all(root);
+  fs::create_directories(root);
+  write_calibration(root + "/calibration.cal", rig);
+  write_ground_truth(root + "/s1/freestyle3", 3, [](int f, int j) -> Eigen::Vector3d {
+    return inches(f, j) + Eigen::Vector3d(0, 0, f == 1 ? 1e6 / 25.4 : 0.0);
+  });
+  auto o = options();
+  o.root = root;
+  mvpose::testing::CapturedLog log;
+  const TotalCaptureDataset dataset(o);
+  ASSERT_EQ(dataset.size(), 2u);
+  EXPECT_EQ(dataset.get(1).id.frame, 2);
+  for (size_t i = 0; i < dataset.size(); ++i) {
+    const RawSample sample = dataset.get(i);
+    EXPECT_FALSE(sample.views[0].valid);
+    EXPECT_TRUE(sample.views[0].box.empty());
+    for (int v = 1; v < 4; ++v) EXPECT_TRUE(sample.views[v].valid) << "view " << v;
+  }
+  const std::string gt = root + "/s1/freestyle3/gt_skel_gbl_pos.txt";
+  EXPECT_NE(log.text().find(gt + ": camera 1 does not see the person in 3 frames (first: frame 0)"),
+            std::string::npos)
+      << log.text();
+  EXPECT_NE(log.text().find(gt + ": camera 3 does not see the person in 1 frames (first: frame 1)"),
+            std::string::npos)
+      << log.text();
+  EXPECT_NE(log.text().find(gt + ": 1 frames (first: frame 1) are seen by fewer than two"),
+            std::string::npos)
+      << log.text();
+
+  // A camera that sees the person only beyond the image's edge: its box lies wholly outside.
+  geometry::Rig shifted = rig_;
+  shifted.cameras[2].K(0, 2) += 10.0 * shifted.cameras[2].width;
+  write_calibration(root + "/calibration.cal", shifted);
+  const RawSample outside = TotalCaptureDataset(o).get(0);
+  EXPECT_TRUE(outside.views[0].valid);
+  EXPECT_FALSE(outside.views[1].valid);  // camera 3
+}
+
 TEST_F(TotalCaptureFiles, BadFilesAreErrorsNamingFileAndLine) {
   auto o = options();
   o.cameras = {"1", "9"};
@@ -203,7 +261,8 @@ TEST_F(TotalCaptureFiles, BadFilesAreErrorsNamingFileAndLine) {
   gt << "\n";
   for (int f = 0; f < 2; ++f)
     for (int j = 0; j < 21; ++j)
-      gt << (f == 1 && j == 0 ? "nan" : "1.5") << " 2 3" << (j < 20 ? " " : "\n");
+      gt << (f == 1 && j == 0 ? "nan" : std::to_string(1.5 + j)) << " 2 " << 3 + 2 * j
+         << (j < 20 ? " " : "\n");
   std::ofstream(bad + "/s1/rom1/gt_skel_gbl_pos.txt") << gt.str();
   o = options();
   o.root = bad;

@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Runs the libFuzzer targets that scripts/sanitize.sh builds (clang, AddressSanitizer and
+# UndefinedBehaviorSanitizer), each for a given time, two at a time. Each target starts from its
+# seed (the one the deterministic mutation test uses) and the corpus kept from earlier runs in
+# build-sanitize/fuzz/corpus/<parser>; an input that crashes one is kept in
+# build-sanitize/fuzz/crashes/<parser>/ and the run ends non-zero. A summary line per target
+# (runs, coverage, corpus size, outcome) goes to build-sanitize/fuzz/summary.txt.
+#   scripts/fuzz.sh [seconds] [parser...]      (default: 600 s, every parser)
+# Reproduce a crash: build-sanitize/fuzz/mvpose_fuzz_<parser> build-sanitize/fuzz/crashes/<parser>/crash-*
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${MVPOSE_SANITIZE_BUILD_DIR:-$root/build-sanitize}
+seconds=${1:-600}
+shift || true
+fuzz="$build/fuzz"
+if [[ ! -d "$fuzz" ]]; then
+  echo "fuzz: no $fuzz: run scripts/sanitize.sh first" >&2
+  exit 2
+fi
+parsers=("$@")
+if ((${#parsers[@]} == 0)); then
+  for target in "$fuzz"/mvpose_fuzz_*; do parsers+=("${target##*/mvpose_fuzz_}"); done
+fi
+
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:strict_string_checks=1}
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+
+run_one() {
+  local parser=$1 target="$fuzz/mvpose_fuzz_$1"
+  local corpus="$fuzz/corpus/$parser" crashes="$fuzz/crashes/$parser" log="$fuzz/logs/$parser.log"
+  mkdir -p "$corpus" "$crashes" "$fuzz/logs"
+  MVPOSE_FUZZ_SEED_DIR="$corpus" "$target" >/dev/null 2>&1 || {
+    echo "$parser: no seed (its fixture in ../shared is absent?)"
+    return 0
+  }
+  # -timeout: an input parsed for 10 s counts as a hang; -rss_limit_mb: memory is a failure too.
+  local status=0
+  "$target" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 \
+    -artifact_prefix="$crashes/" "$corpus" >"$log" 2>&1 || status=$?
+  local runs coverage
+  runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
+  coverage=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*' || echo "?")
+  local outcome="no failure"
+  ((status != 0)) && outcome="FAILED (exit $status; $(ls "$crashes" | tr '\n' ' '))"
+  echo "$parser: ${seconds} s, $runs inputs, coverage $coverage edges, corpus $(ls "$corpus" | wc -l), $outcome"
+  return "$status"
+}
+
+: >"$fuzz/summary.txt"
+failed=0
+running=0
+for parser in "${parsers[@]}"; do
+  run_one "$parser" >>"$fuzz/summary.txt" &
+  running=$((running + 1))
+  if ((running == 2)); then
+    wait -n || failed=1
+    running=$((running - 1))
+  fi
+done
+while ((running > 0)); do
+  wait -n || failed=1
+  running=$((running - 1))
+done
+cat "$fuzz/summary.txt"
+exit "$failed"
