@@ -16,8 +16,8 @@
 #include <fstream>
 #include <string>
 
-#include "core/error.h"
 #include "../tests/fuzzing/parser_inputs.h"
+#include "core/error.h"
 
 namespace {
 

@@ -4,7 +4,7 @@
 # seed (the one the deterministic mutation test uses) and the corpus kept from earlier runs in
 # build-sanitize/fuzz/corpus/<parser>; an input that crashes one is kept in
 # build-sanitize/fuzz/crashes/<parser>/ and the run ends non-zero. A summary line per target
-# (runs, coverage, corpus size, outcome) goes to build-sanitize/fuzz/summary.txt.
+# (runs, coverage, corpus size, outcome) is appended to build-sanitize/fuzz/summary.txt.
 #   scripts/fuzz.sh [seconds] [parser...]      (default: 600 s, every parser)
 # Reproduce a crash: build-sanitize/fuzz/mvpose_fuzz_<parser> build-sanitize/fuzz/crashes/<parser>/crash-*
 set -euo pipefail
@@ -35,7 +35,7 @@ run_one() {
     return 0
   }
   # -timeout: an input parsed for 10 s counts as a hang; -rss_limit_mb: memory is a failure too.
-  local status=0
+  local status=0 start=$SECONDS
   "$target" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 \
     -artifact_prefix="$crashes/" "$corpus" >"$log" 2>&1 || status=$?
   local runs coverage
@@ -43,11 +43,12 @@ run_one() {
   coverage=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*' || echo "?")
   local outcome="no failure"
   ((status != 0)) && outcome="FAILED (exit $status; $(ls "$crashes" | tr '\n' ' '))"
-  echo "$parser: ${seconds} s, $runs inputs, coverage $coverage edges, corpus $(ls "$corpus" | wc -l), $outcome"
+  echo "$parser: $((SECONDS - start)) s, $runs inputs, coverage $coverage edges, corpus $(ls "$corpus" | wc -l), $outcome"
   return "$status"
 }
 
-: >"$fuzz/summary.txt"
+# Each invocation appends its lines under a dated heading.
+echo "# $(date -u '+%Y-%m-%d %H:%M UTC'), $(nproc) cores: ${parsers[*]}" >>"$fuzz/summary.txt"
 failed=0
 running=0
 for parser in "${parsers[@]}"; do
@@ -62,5 +63,5 @@ while ((running > 0)); do
   wait -n || failed=1
   running=$((running - 1))
 done
-cat "$fuzz/summary.txt"
+tail -n $((${#parsers[@]} + 1)) "$fuzz/summary.txt"
 exit "$failed"

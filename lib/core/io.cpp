@@ -205,15 +205,35 @@ CsvTable CsvTable::read(const std::string& path, const std::vector<std::string>&
   for (const auto& name : required)
     if (!table.columns_.count(name))
       throw Error(path + ":" + std::to_string(line_number) + ": missing column '" + name + "'");
+  table.width_ = header.size();
+  // Sized once from the file (its bytes and lines), so no buffer grows by doubling: with freed
+  // memory kept for reuse (core/device.h), every outgrown copy would stay resident.
+  {
+    const std::streampos data_start = in.tellg();
+    size_t bytes = 0, lines = 0;
+    char chunk[1 << 16];
+    while (in.read(chunk, sizeof(chunk)) || in.gcount() > 0) {
+      bytes += static_cast<size_t>(in.gcount());
+      lines += static_cast<size_t>(std::count(chunk, chunk + in.gcount(), '\n'));
+    }
+    in.clear();
+    in.seekg(data_start);
+    table.text_.reserve(bytes);
+    table.ends_.reserve((lines + 1) * table.width_);
+    table.lines_.reserve(lines + 1);
+  }
   while (std::getline(in, line)) {
     ++line_number;
     if (trim(line).empty()) continue;
-    auto fields = split_csv_line(line);
+    const auto fields = split_csv_line(line);
     if (fields.size() != header.size())
       throw Error(path + ":" + std::to_string(line_number) + ": expected " +
                   std::to_string(header.size()) + " fields, found " +
                   std::to_string(fields.size()));
-    table.rows_.push_back(std::move(fields));
+    for (const auto& field : fields) {
+      table.text_ += field;
+      table.ends_.push_back(table.text_.size());
+    }
     table.lines_.push_back(line_number);
   }
   return table;
@@ -223,14 +243,16 @@ std::string CsvTable::where(size_t row) const {
   return path_ + ":" + std::to_string(lines_.at(row));
 }
 
-const std::string& CsvTable::text(size_t row, const std::string& column) const {
+std::string CsvTable::text(size_t row, const std::string& column) const {
   auto it = columns_.find(column);
   if (it == columns_.end()) throw Error(path_ + ": no column '" + column + "'");
-  return rows_.at(row)[it->second];
+  const size_t field = row * width_ + it->second;
+  const size_t begin = field == 0 ? 0 : ends_.at(field - 1);
+  return text_.substr(begin, ends_.at(field) - begin);
 }
 
 double CsvTable::number(size_t row, const std::string& column) const {
-  const std::string& field = text(row, column);
+  const std::string field = text(row, column);
   try {
     size_t used = 0;
     const double value = std::stod(field, &used);
@@ -241,7 +263,7 @@ double CsvTable::number(size_t row, const std::string& column) const {
 }
 
 int64_t CsvTable::integer(size_t row, const std::string& column) const {
-  const std::string& field = text(row, column);
+  const std::string field = text(row, column);
   try {
     size_t used = 0;
     const long long value = std::stoll(field, &used);

@@ -41,24 +41,31 @@ void rename_durably(const std::string& from, const std::string& to);
 /// Creates `dir` and its parents; throws mvpose::Error on failure.
 void make_directories(const std::string& dir);
 
-/// A CSV file with a header line. Fields are looked up by column name.
+/// A CSV file with a header line. Fields are looked up by column name. They are kept as one buffer
+/// of text with their end offsets, 8 bytes per field beside its text (a string per field took 32
+/// and a heap block for long ones), in buffers sized once from the file: a file of a million
+/// observations holds about 80 MB, not 230.
 class CsvTable {
  public:
   /// Reads the whole file; `required` columns must be in the header.
   static CsvTable read(const std::string& path, const std::vector<std::string>& required);
 
-  size_t rows() const { return rows_.size(); }
+  size_t rows() const { return lines_.size(); }
   bool has_column(const std::string& name) const { return columns_.count(name) > 0; }
-  const std::string& text(size_t row, const std::string& column) const;
+  std::string text(size_t row, const std::string& column) const;
   double number(size_t row, const std::string& column) const;
   int64_t integer(size_t row, const std::string& column) const;
   /// "file:line" of a data row, for error messages.
   std::string where(size_t row) const;
+  /// The line number (from 1) of a data row in the file.
+  size_t line(size_t row) const { return lines_.at(row); }
 
  private:
   std::string path_;
   std::map<std::string, size_t> columns_;
-  std::vector<std::vector<std::string>> rows_;
+  size_t width_ = 0;          // fields per row (the header's)
+  std::string text_;          // every field, trimmed, one after another, row by row
+  std::vector<size_t> ends_;  // where each field ends in text_
   std::vector<size_t> lines_;
 };
 

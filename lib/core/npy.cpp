@@ -75,6 +75,15 @@ NpyArray read_npy(const std::string& path) {
   } else {
     throw Error(path + ": unsupported .npy version " + std::to_string(int(magic[6])));
   }
+  // A corrupt length must not become a huge allocation: the header lies within the file.
+  const std::streamoff header_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::streamoff file_size = in.tellg();
+  in.seekg(header_start);
+  if (!in || header_start < 0 || header_length > static_cast<uint64_t>(file_size - header_start))
+    throw Error(path + ": truncated .npy header (it says " + std::to_string(header_length) +
+                " bytes, the file holds " + std::to_string(file_size - header_start) +
+                " after the length)");
   std::string header(header_length, '\0');
   if (!in.read(header.data(), header_length)) throw Error(path + ": truncated .npy header");
 

@@ -1,5 +1,6 @@
 #include "data/totalcapture_dataset.h"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -39,6 +40,14 @@ Box skeleton_box(const geometry::Camera& camera, const Eigen::Matrix3Xd& joints,
   if (box.bottom <= 0 || box.right <= 0 || box.top >= camera.height || box.left >= camera.width)
     return {};
   return box;
+}
+
+// A count or size read as a number: a whole number in [lo, hi], or an error saying `what` (a
+// double outside int's range cast to int is undefined behaviour, not an error).
+int whole_number(double value, int lo, int hi, const std::string& what) {
+  if (!(value >= lo && value <= hi) || value != std::floor(value))
+    throw Error(fmt::format("{} must be a whole number in [{}, {}], got {}", what, lo, hi, value));
+  return static_cast<int>(value);
 }
 
 // A text file read line by line, for errors that name "file:line".
@@ -144,21 +153,19 @@ FrameExtraction extract_totalcapture_frames(const std::string& videos_dir,
 geometry::Rig read_totalcapture_calibration(const std::string& path) {
   LineReader reader(path);
   const auto header = reader.numbers(2, "the header 'num_cameras distortion_order'");
-  const int count = static_cast<int>(header[0]);
-  const int order = static_cast<int>(header[1]);
-  if (count < 1 || count != header[0])
-    throw Error(reader.where() + ": bad camera count " + std::to_string(header[0]));
-  if (order < 0 || order > 3 || order != header[1])
-    throw Error(reader.where() + ": distortion order must be 0..3, got " +
-                std::to_string(header[1]));
+  const int count = whole_number(header[0], 1, 1 << 20, reader.where() + ": camera count");
+  const int order = whole_number(header[1], 0, 3, reader.where() + ": distortion order");
   geometry::Rig rig;
   for (int c = 0; c < count; ++c) {
     const std::string cam = "camera " + std::to_string(c + 1);
     geometry::Camera camera;
     camera.name = std::to_string(c + 1);
     const auto bounds = reader.numbers(4, cam + " 'min_row max_row min_col max_col'");
-    camera.height = static_cast<int>(bounds[1] - bounds[0] + 1);
-    camera.width = static_cast<int>(bounds[3] - bounds[2] + 1);
+    const std::string bounds_line = reader.where() + ": " + cam;
+    camera.height = whole_number(bounds[1] - bounds[0] + 1, 1, 1 << 20,
+                                 bounds_line + " image height (max_row - min_row + 1)");
+    camera.width = whole_number(bounds[3] - bounds[2] + 1, 1, 1 << 20,
+                                bounds_line + " image width (max_col - min_col + 1)");
     const auto intrinsics = reader.numbers(4, cam + " 'fx fy cx cy'");
     camera.K << intrinsics[0], 0, intrinsics[2], 0, intrinsics[1], intrinsics[3], 0, 0, 1;
     if (order > 0) {

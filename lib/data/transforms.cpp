@@ -65,12 +65,22 @@ struct StrictJpegErrors {
   std::longjmp(errors->jump, 1);
 }
 
-void jpeg_emit_message(j_common_ptr info, int level) {
+// A warning (corrupt data, premature end) ends the decoding at once: decoding on would fill the
+// rest of the image with guesses, which for a header promising gigapixels takes minutes.
+[[noreturn]] void jpeg_warning_exit(j_common_ptr info) {
   auto* errors = reinterpret_cast<StrictJpegErrors*>(info->err);
-  if (level >= 0 || errors->warned) return;  // level >= 0: trace messages
   (*info->err->format_message)(info, errors->message);
   errors->warned = true;
+  std::longjmp(errors->jump, 1);
 }
+
+void jpeg_emit_message(j_common_ptr info, int level) {
+  if (level < 0) jpeg_warning_exit(info);  // level >= 0: trace messages
+}
+
+// The largest image decoded (pixels): beyond every camera, and a corrupt header's size must not
+// become an allocation of gigabytes.
+constexpr uint64_t kMaxJpegPixels = uint64_t{1} << 27;
 
 // Decodes a JPEG as 8-bit BGR, as cv::imdecode does (the same libjpeg, its default settings, no
 // EXIF rotation: calibration refers to the sensor's pixel grid). Returns an empty Mat for colour
@@ -85,7 +95,8 @@ cv::Mat decode_jpeg(const std::vector<unsigned char>& bytes, const std::string& 
   errors.manager.emit_message = jpeg_emit_message;
   if (setjmp(errors.jump)) {
     jpeg_destroy_decompress(&info);
-    throw Error(path + ": corrupt JPEG (" + errors.message + "); re-extract this frame");
+    throw Error(path + (errors.warned ? ": corrupt JPEG data (" : ": corrupt JPEG (") +
+                errors.message + "); re-extract this frame");
   }
   jpeg_create_decompress(&info);
   jpeg_mem_src(&info, bytes.data(), static_cast<unsigned long>(bytes.size()));
@@ -93,6 +104,13 @@ cv::Mat decode_jpeg(const std::vector<unsigned char>& bytes, const std::string& 
   if (info.jpeg_color_space == JCS_CMYK || info.jpeg_color_space == JCS_YCCK) {
     jpeg_destroy_decompress(&info);
     return image;
+  }
+  if (uint64_t{info.image_width} * info.image_height > kMaxJpegPixels) {
+    const std::string size =
+        std::to_string(info.image_width) + "x" + std::to_string(info.image_height);
+    jpeg_destroy_decompress(&info);
+    throw Error(path + ": a JPEG of " + size + " pixels, more than the " +
+                std::to_string(kMaxJpegPixels) + " mvpose decodes (a corrupt header?)");
   }
   info.out_color_space = JCS_EXT_BGR;
   jpeg_start_decompress(&info);
@@ -103,8 +121,6 @@ cv::Mat decode_jpeg(const std::vector<unsigned char>& bytes, const std::string& 
   }
   jpeg_finish_decompress(&info);
   jpeg_destroy_decompress(&info);
-  if (errors.warned)
-    throw Error(path + ": corrupt JPEG data (" + errors.message + "); re-extract this frame");
   return image;
 }
 

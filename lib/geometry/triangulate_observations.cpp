@@ -22,27 +22,33 @@ DltMethod parse_dlt_method(const std::string& name) {
   throw Error("unknown triangulation method '" + name + "': expected sii or svd");
 }
 
+std::string SourceLine::str() const {
+  const std::string name = file ? *file : std::string("(observation)");
+  return line > 0 ? name + ":" + std::to_string(line) : name;
+}
+
 std::vector<Observation> read_observations_csv(const std::string& path, const Rig& rig) {
   const auto table = core::CsvTable::read(path, {"frame", "joint", "camera", "u", "v"});
   const bool has_confidence = table.has_column("confidence");
+  const auto file = std::make_shared<const std::string>(path);
   std::vector<Observation> observations;
   observations.reserve(table.rows());
   for (size_t row = 0; row < table.rows(); ++row) {
     Observation o;
-    o.where = table.where(row);
+    o.where = SourceLine(file, static_cast<int64_t>(table.line(row)));
     o.frame = table.integer(row, "frame");
     o.joint = table.integer(row, "joint");
     try {
       o.camera = rig.index_of(table.text(row, "camera"));
     } catch (const Error& e) {
-      throw Error(o.where + ": " + e.what());
+      throw Error(o.where.str() + ": " + e.what());
     }
     o.pixel = Eigen::Vector2d(table.number(row, "u"), table.number(row, "v"));
     if (has_confidence) o.confidence = table.number(row, "confidence");
     if (!o.pixel.allFinite() || !std::isfinite(o.confidence))
-      throw Error(o.where + ": u, v and confidence must be finite numbers");
+      throw Error(o.where.str() + ": u, v and confidence must be finite numbers");
     if (o.confidence < 0.0)
-      throw Error(o.where + ": confidence must be >= 0 (0 leaves the view out)");
+      throw Error(o.where.str() + ": confidence must be >= 0 (0 leaves the view out)");
     observations.push_back(std::move(o));
   }
   return observations;
@@ -87,14 +93,16 @@ std::vector<TriangulatedPoint> triangulate_observations(
   std::vector<const Observation*> seen(static_cast<size_t>(n * views), nullptr);
   for (const auto& o : observations) {
     if (o.camera >= rig.cameras.size())
-      throw Error(o.where + ": camera index " + std::to_string(o.camera) + " is not in the rig");
+      throw Error(o.where.str() + ": camera index " + std::to_string(o.camera) +
+                  " is not in the rig");
     const int64_t i = slots.at({o.frame, o.joint});
     const int64_t v = static_cast<int64_t>(o.camera);
     const Observation*& first = seen[static_cast<size_t>(i * views + v)];
     if (first)
-      throw Error(o.where + ": camera '" + rig.cameras[o.camera].name + "' observes frame " +
-                  std::to_string(o.frame) + ", joint " + std::to_string(o.joint) +
-                  " a second time (first at " + first->where + ")");
+      throw Error(o.where.str() + ": camera '" + rig.cameras[o.camera].name +
+                  "' observes frame " + std::to_string(o.frame) + ", joint " +
+                  std::to_string(o.joint) +
+                  " a second time (first at " + first->where.str() + ")");
     first = &o;
     // A view with confidence 0 is left out, so its pixel need not be undistortable.
     if (o.confidence <= 0.0) continue;
@@ -102,21 +110,27 @@ std::vector<TriangulatedPoint> triangulate_observations(
     try {
       undistorted = rig.cameras[o.camera].undistort_pixels(o.pixel);
     } catch (const Error& e) {
-      throw Error(o.where + ": " + e.what());
+      throw Error(o.where.str() + ": " + e.what());
     }
     p[i][v][0] = undistorted.x();
     p[i][v][1] = undistorted.y();
     w[i][v] = o.confidence;
   }
 
-  const auto projections = projection_tensor(rig.cameras).unsqueeze(0).expand({n, views, 3, 4});
-  torch::Tensor world;
-  if (n > 0) {
-    world = options.method == DltMethod::kSii
-                ? dlt_sii(points, projections, confidences, options.dlt)
-                : dlt_svd(points, projections, confidences, options.dlt);
-  } else {
-    world = torch::zeros({0, 3}, torch::kFloat64);
+  if (options.points_per_solve < 1)
+    throw Error("points_per_solve must be positive, got " +
+                std::to_string(options.points_per_solve));
+  const auto projections = projection_tensor(rig.cameras).unsqueeze(0);
+  torch::Tensor world = torch::empty({n, 3}, torch::kFloat64);
+  for (int64_t begin = 0; begin < n; begin += options.points_per_solve) {
+    const int64_t count = std::min(options.points_per_solve, n - begin);
+    const auto chunk_points = points.narrow(0, begin, count);
+    const auto chunk_confidences = confidences.narrow(0, begin, count);
+    const auto chunk_projections = projections.expand({count, views, 3, 4});
+    world.narrow(0, begin, count)
+        .copy_(options.method == DltMethod::kSii
+                   ? dlt_sii(chunk_points, chunk_projections, chunk_confidences, options.dlt)
+                   : dlt_svd(chunk_points, chunk_projections, chunk_confidences, options.dlt));
   }
   const auto view_counts = (confidences > 0).sum(1).to(torch::kInt64);
   auto x = world.accessor<double, 2>();

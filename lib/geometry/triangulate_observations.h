@@ -7,7 +7,9 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "geometry/camera.h"
@@ -28,6 +30,28 @@ struct TriangulateOptions {
   DltMethod method = DltMethod::kSii;
   /// Iterations and shift for DLT-SII (ignored by the SVD but for conditioning).
   DltOptions dlt;
+  /// Points solved per DLT call: the solvers' intermediates, about 2 KB per point in float64,
+  /// then stay near 10 MB for any number of points (all 250,000 points of a million
+  /// observations at once took hundreds of MB). Each point's solution is its own, so the result
+  /// does not depend on it.
+  int64_t points_per_solve = 1 << 12;
+};
+
+/// Where an observation comes from, for error messages: a file and line, the file's name shared
+/// by all its rows (a "file:line" string per row took a heap block of about 100 bytes beside
+/// each 80-byte observation).
+struct SourceLine {
+  std::shared_ptr<const std::string> file;
+  int64_t line = 0;
+
+  SourceLine() = default;
+  SourceLine(std::shared_ptr<const std::string> file, int64_t line)
+      : file(std::move(file)), line(line) {}
+  /// A label for an observation made in code rather than read (shown as it is).
+  SourceLine(const char* label) : file(std::make_shared<const std::string>(label)) {}
+
+  /// "file:line", or the label.
+  std::string str() const;
 };
 
 /// One 2D detection of one joint in one camera.
@@ -37,7 +61,7 @@ struct Observation {
   size_t camera = 0;                                ///< index into Rig::cameras
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  ///< distorted (raw image) pixel
   double confidence = 1.0;                          ///< 0 removes the view
-  std::string where;                                ///< "file:line" for error messages
+  SourceLine where;                                 ///< for error messages
 };
 
 /// One triangulated (frame, joint).

@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -36,7 +37,10 @@ double to_number(const std::string& word, const std::string& where) {
   throw Error(where + ": expected a number, found '" + word + "'");
 }
 
-// Acclaim's Euler convention: for the order string "XYZ" the rotation is Rz · Ry · Rx.
+bool is_axis_letter(char c) { return c != '\0' && std::strchr("XYZxyz", c) != nullptr; }
+
+// Acclaim's Euler convention: for the order string "XYZ" the rotation is Rz · Ry · Rx. The
+// letters are checked by the parser (is_axis_letter).
 Eigen::Matrix3d euler(const Eigen::Vector3d& degrees, const std::string& order) {
   Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
   for (char axis : order) {
@@ -80,7 +84,14 @@ AsfSkeleton parse_asf(const std::string& text, const std::string& origin) {
       }
       if (words[0] == "angle" && words.size() > 1) skeleton.degrees = words[1] == "deg";
     } else if (section == ":root") {
-      if (words[0] == "order") skeleton.root_order.assign(words.begin() + 1, words.end());
+      if (words[0] == "order") {
+        skeleton.root_order.assign(words.begin() + 1, words.end());
+        for (const auto& channel : skeleton.root_order)
+          if (channel.size() != 2 || !std::strchr("TtRr", channel[0]) ||
+              !is_axis_letter(channel[1]))
+            throw Error(where() + ": ASF root order channel '" + channel +
+                        "' is not one of TX TY TZ RX RY RZ");
+      }
       if (words[0] == "orientation" && words.size() >= 4) {
         const Eigen::Vector3d angles(to_number(words[1], where()), to_number(words[2], where()),
                                      to_number(words[3], where()));
@@ -103,7 +114,10 @@ AsfSkeleton parse_asf(const std::string& text, const std::string& origin) {
       } else if (words[0] == "axis" && words.size() >= 5) {
         const Eigen::Vector3d angles(to_number(words[1], where()), to_number(words[2], where()),
                                      to_number(words[3], where()));
-        bone->axis = euler(angles, words[4]);
+        const std::string& order = words[4];
+        if (order.size() != 3 || !std::all_of(order.begin(), order.end(), is_axis_letter))
+          throw Error(where() + ": ASF axis order '" + order + "' is not three of X, Y, Z");
+        bone->axis = euler(angles, order);
       } else if (words[0] == "dof") {
         bone->dof.assign(words.begin() + 1, words.end());
         for (const auto& d : bone->dof)

@@ -1,6 +1,7 @@
 // `mvpose triangulate` run as a process on a rig and observations made here with OpenCV.
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 
 #include <Eigen/Geometry>
@@ -9,12 +10,15 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <iostream>
 #include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "../sanitizers/address_sanitizer.h"
 
 namespace {
 
@@ -242,6 +246,41 @@ TEST_F(TriangulateCli, SameCameraTwiceForOnePointNamesBothLines) {
                          "frame,joint,camera,u,v\n0,0,cam0,500,400\n0,0,cam1,500,400\n"
                          "0,0,cam0,501,400\n");
   expect_failure(run_cli(rig, obs), obs + ":4", "first at " + obs + ":2");
+}
+
+// The largest resident set of any finished child process so far, in bytes (ru_maxrss is in KiB).
+double largest_child_bytes() {
+  rusage usage{};
+  getrusage(RUSAGE_CHILDREN, &usage);
+  return 1024.0 * static_cast<double>(usage.ru_maxrss);
+}
+
+// A million observations took 850 MB (the CSV held as a string per field, a "file:line" string
+// per observation, the DLT's intermediates for every point at once). What a run adds to
+// LibTorch's own footprint must grow by under 300 bytes per observation (it was 680; 170 now).
+TEST_F(TriangulateCli, MemoryPerObservationStaysSmall) {
+  if (mvpose::testing::kAddressSanitizer)
+    GTEST_SKIP() << "AddressSanitizer's shadow memory and quarantine are in the resident set";
+  const auto rig = write("rig.yaml", rig_yaml(cameras_));
+  const auto small = write("small.csv", good_observations());
+  ASSERT_EQ(run_cli(rig, small).exit_code, 0);
+  const double baseline = largest_child_bytes();
+
+  const int frames = 20000, joints = 4;  // 320,000 observations of 80,000 points
+  std::ostringstream csv;
+  csv << std::setprecision(9) << "frame,joint,camera,u,v,confidence\n";
+  for (int frame = 0; frame < frames; ++frame)
+    for (int joint = 0; joint < joints; ++joint)
+      for (const auto& camera : cameras_)
+        csv << frame << "," << joint << "," << camera.name << "," << 400.0 + (frame % 200) << ","
+            << 380.0 + 50 * joint << ",1\n";
+  const auto large = write("large.csv", csv.str());
+  const auto result = run_cli(rig, large);
+  ASSERT_EQ(result.exit_code, 0) << result.log;
+  const double per_observation = (largest_child_bytes() - baseline) / (frames * joints * 4.0);
+  EXPECT_LT(per_observation, 300.0) << "bytes per observation";
+  ::testing::Test::RecordProperty("bytes per observation", static_cast<int>(per_observation));
+  std::cout << "bytes per observation: " << per_observation << "\n";
 }
 
 }  // namespace

@@ -5,6 +5,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "../sanitizers/address_sanitizer.h"
+
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
@@ -20,6 +22,8 @@ TEST(ReuseFreedMemory, LargeBlocksComeFromTheHeapAndStayWhenFreed) {
   const char* tunables = std::getenv("GLIBC_TUNABLES");
   if (tunables && std::strstr(tunables, "glibc.malloc."))
     GTEST_SKIP() << "GLIBC_TUNABLES sets malloc tunables: reuse_freed_memory() leaves them";
+  if (mvpose::testing::kAddressSanitizer)
+    GTEST_SKIP() << "AddressSanitizer's allocator replaces glibc's malloc in this build";
   reuse_freed_memory();
   constexpr size_t kBytes = 16 << 20;
   const struct mallinfo2 before = mallinfo2();

@@ -185,7 +185,8 @@ TEST_F(TotalCaptureFiles, ViewsThatDoNotSeeThePersonAreMissingAndFramesSeenOnceL
   geometry::Rig rig = rig_;
   geometry::Camera& away = rig.cameras[0];
   const Eigen::Vector3d centre = away.centre();
-  away.R = away.R * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix().transpose();
+  const Eigen::Matrix3d half_turn = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).matrix();
+  away.R = away.R * half_turn.transpose();
   away.t = -away.R * centre;
   const std::string root = root_ + "_unseen";
   fs::remove_all(root);

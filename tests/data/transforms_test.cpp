@@ -82,6 +82,21 @@ TEST(ReadImage, MissingCorruptAndTruncatedFilesAreErrorsNamingTheFile) {
   EXPECT_NE(error_of([&] { read_image(patched); }).find(patched + ": corrupt JPEG data"),
             std::string::npos)
       << error_of([&] { read_image(patched); });
+  // A header claiming 8191x62503 pixels over no data (found by fuzzing: 1.5 GB allocated, then
+  // minutes of decoding guesses): refused from the header.
+  const size_t frame = bytes.find("\xFF\xC0");
+  ASSERT_NE(frame, std::string::npos);
+  const size_t scan = bytes.find("\xFF\xDA");
+  ASSERT_NE(scan, std::string::npos);
+  const size_t scan_header = 2 + (static_cast<unsigned char>(bytes[scan + 2]) << 8) +
+                             static_cast<unsigned char>(bytes[scan + 3]);
+  std::string huge = bytes.substr(0, scan + scan_header) + "\xFF\xD9";  // the scan, no data
+  huge.replace(frame + 5, 4, std::string("\xF4\x27\x1F\xFF", 4));  // height 62503, width 8191
+  const std::string claimed = (dir / "huge.jpg").string();
+  std::ofstream(claimed, std::ios::binary) << huge;
+  EXPECT_NE(error_of([&] { read_image(claimed); }).find(claimed + ": a JPEG of 8191x62503 pixels"),
+            std::string::npos)
+      << error_of([&] { read_image(claimed); });
 }
 
 // libjpeg with its warnings as errors decodes exactly what OpenCV decodes: colour and grey

@@ -9,18 +9,21 @@
 
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "../test_support.h"
 #include "core/error.h"
 #include "parser_inputs.h"
-#include "../test_support.h"
 
 namespace mvpose {
 namespace {
+
+namespace fs = std::filesystem;
 
 using mvpose::testing::write_bytes;
 
@@ -40,10 +43,10 @@ class Mutator {
   uint64_t below(uint64_t n) { return n == 0 ? 0 : random_() % n; }
 
   void mutate_once(std::string* bytes) {
-    static const std::array<char, 14> special = {'\0', '\n', '\r', '-', '9', 'e', '[', ']',
-                                                 '{',  ':',  ',',  ' ', '"', '\xFF'};
+    static const std::array<char, 14> special = {'\0', '\n', '\r', '-', '9', 'e', '[',
+                                                 ']',  '{',  ':',  ',', ' ', '"', '\xFF'};
     static const std::array<const char*, 6> numbers = {"1e308", "-1", "99999999999999999999",
-                                                       "nan", "-0", "4294967296"};
+                                                       "nan",   "-0", "4294967296"};
     const size_t size = bytes->size();
     const size_t at = static_cast<size_t>(below(size + 1));
     switch (below(6)) {
@@ -103,10 +106,33 @@ void expect_parse_or_error(const fuzzing::ParserInput& parser) {
   ::testing::Test::RecordProperty(parser.name + " parsed", parsed);
 }
 
+// The inputs libFuzzer found failing (scripts/fuzz.sh), kept in regressions/<parser>/ once fixed:
+// each must now parse or be refused with an mvpose::Error.
+void expect_regressions_parse_or_error(const fuzzing::ParserInput& parser) {
+  const fs::path kept = fs::path(MVPOSE_SOURCE_DIR) / "tests/fuzzing/regressions" / parser.name;
+  if (!fs::is_directory(kept)) return;
+  const std::string folder =
+      mvpose::testing::empty_temp_dir("mvpose_fuzz_regressions", parser.name);
+  if (!parser.prepare(folder)) GTEST_SKIP() << parser.name << ": its seed fixture is absent";
+  const std::string path = folder + "/" + parser.file_name;
+  for (const auto& entry : fs::directory_iterator(kept)) {
+    fs::copy_file(entry.path(), path, fs::copy_options::overwrite_existing);
+    try {
+      parser.parse(path);
+    } catch (const Error&) {
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << parser.name << ": " << entry.path()
+                    << " threw a non-mvpose exception: " << e.what();
+    }
+  }
+}
+
 class MutatedInputs : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(MutatedInputs, ParseOrRaiseAnMvposeError) {
-  expect_parse_or_error(fuzzing::parser_input(GetParam()));
+  const fuzzing::ParserInput& parser = fuzzing::parser_input(GetParam());
+  expect_regressions_parse_or_error(parser);
+  expect_parse_or_error(parser);
 }
 
 std::vector<std::string> parser_names() {

@@ -8,6 +8,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "../deploy/deploy_fixture.h"
+#include "../geometry/three_cameras.h"
+#include "../test_support.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/npy.h"
@@ -22,9 +25,6 @@
 #include "train/results.h"
 #include "train/results_reader.h"
 #include "train/trainer.h"
-#include "../deploy/deploy_fixture.h"
-#include "../geometry/three_cameras.h"
-#include "../test_support.h"
 
 namespace mvpose::fuzzing {
 namespace {
@@ -87,9 +87,9 @@ ParserInput config_yaml() {
 ParserInput npy() {
   return {"npy", "array.npy",
           [](const std::string& folder) -> std::optional<std::string> {
-            core::write_npy(folder + "/seed.npy",
-                            core::make_npy(std::vector<float>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12},
-                                           {3, 4}));
+            core::write_npy(
+                folder + "/seed.npy",
+                core::make_npy(std::vector<float>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}, {3, 4}));
             return read_bytes(folder + "/seed.npy");
           },
           [](const std::string& path) { core::read_npy(path); }};
@@ -125,18 +125,17 @@ ParserInput model_export() {
 }
 
 ParserInput eval_json() {
-  return {"eval_json", "eval.json",
-          [](const std::string& folder) -> std::optional<std::string> {
-            train::ResultsAccumulator accumulator;
-            accumulator.add({"h36m", "S9", "Walking", 1, 0, {"c1", "c2"}},
-                            {40.0, 30.0, {2.0, 3.0}});
-            accumulator.add({"h36m", "S9", "Sitting", 1, 4, {"c1", "c2"}},
-                            {50.0, 35.0, {1.0, 4.0}});
-            train::write_results_json(folder + "/seed.json",
-                                      {accumulator.summarize("canonical fusion", {})});
-            return read_bytes(folder + "/seed.json");
-          },
-          [](const std::string& path) { train::read_results_json(path); }};
+  return {
+      "eval_json", "eval.json",
+      [](const std::string& folder) -> std::optional<std::string> {
+        train::ResultsAccumulator accumulator;
+        accumulator.add({"h36m", "S9", "Walking", 1, 0, {"c1", "c2"}}, {40.0, 30.0, {2.0, 3.0}});
+        accumulator.add({"h36m", "S9", "Sitting", 1, 4, {"c1", "c2"}}, {50.0, 35.0, {1.0, 4.0}});
+        train::write_results_json(folder + "/seed.json",
+                                  {accumulator.summarize("canonical fusion", {})});
+        return read_bytes(folder + "/seed.json");
+      },
+      [](const std::string& path) { train::read_results_json(path); }};
 }
 
 ParserInput bvh() {
@@ -225,9 +224,9 @@ ParserInput jpeg() {
             cv::Mat image(24, 32, CV_8UC3);
             for (int y = 0; y < image.rows; ++y)
               for (int x = 0; x < image.cols; ++x)
-                image.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(8 * x),
-                                                      static_cast<uchar>(10 * y),
-                                                      static_cast<uchar>(4 * (x + y)));
+                image.at<cv::Vec3b>(y, x) =
+                    cv::Vec3b(static_cast<uchar>(8 * x), static_cast<uchar>(10 * y),
+                              static_cast<uchar>(4 * (x + y)));
             std::vector<uchar> bytes;
             cv::imencode(".jpg", image, bytes);
             return std::string(bytes.begin(), bytes.end());
@@ -238,11 +237,19 @@ ParserInput jpeg() {
 }  // namespace
 
 const std::vector<ParserInput>& parser_inputs() {
-  static const std::vector<ParserInput> all = {
-      rig_yaml(), observation_csv(), config_yaml(), npy(),
-      checkpoint(), model_export(), eval_json(), bvh(),
-      asf(), amc(), totalcapture_calibration(), totalcapture_ground_truth(),
-      jpeg()};
+  static const std::vector<ParserInput> all = {rig_yaml(),
+                                               observation_csv(),
+                                               config_yaml(),
+                                               npy(),
+                                               checkpoint(),
+                                               model_export(),
+                                               eval_json(),
+                                               bvh(),
+                                               asf(),
+                                               amc(),
+                                               totalcapture_calibration(),
+                                               totalcapture_ground_truth(),
+                                               jpeg()};
   return all;
 }
 

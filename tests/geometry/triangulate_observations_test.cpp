@@ -46,6 +46,40 @@ TEST(TriangulateObservations, RecoversPointsSortedByFrameThenJoint) {
   }
 }
 
+// Points are solved in slices of points_per_solve; a point's solution is its own, so slicing
+// changes no bit.
+TEST(TriangulateObservations, SolvingInSlicesGivesTheSamePoints) {
+  const Rig rig = three_cameras();
+  std::vector<Observation> obs;
+  for (int64_t frame = 0; frame < 23; ++frame)
+    for (size_t v = 0; v < 3; ++v) {
+      const double f = static_cast<double>(frame);
+      const Eigen::Vector3d x(100.0 * std::sin(f), -50.0 + 7.0 * f, 200.0 * std::cos(f));
+      // Noise, so that the solvers' answers are not exact and any difference would show.
+      obs.push_back({frame, 0, v, pinhole(rig.cameras[v], x) + Eigen::Vector2d(0.3 * v, -0.2 * v),
+                     0.4 + 0.2 * v, "a"});
+    }
+  for (const auto method : {DltMethod::kSii, DltMethod::kSvd}) {
+    TriangulateOptions whole;
+    whole.method = method;
+    TriangulateOptions sliced = whole;
+    sliced.points_per_solve = 5;
+    const auto expected = triangulate_observations(rig, obs, whole);
+    const auto points = triangulate_observations(rig, obs, sliced);
+    ASSERT_EQ(points.size(), expected.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+      EXPECT_EQ(points[i].frame, expected[i].frame);
+      EXPECT_EQ(points[i].views, expected[i].views);
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(points[i].world[k], expected[i].world[k]) << i;
+    }
+  }
+  TriangulateOptions none;
+  none.points_per_solve = 0;
+  EXPECT_NE(mvpose::testing::error_of([&] { triangulate_observations(rig, obs, none); })
+                .find("points_per_solve must be positive"),
+            std::string::npos);
+}
+
 TEST(TriangulateObservations, ZeroConfidenceViewsDoNotCountAndOneViewGivesNaN) {
   const Rig rig = three_cameras();
   const Eigen::Vector3d a(10, 20, 30);
@@ -138,7 +172,7 @@ TEST(TriangulateObservations, CsvRoundTripAndReaderErrors) {
   EXPECT_EQ(obs[0].camera, 2u);
   EXPECT_EQ(obs[0].confidence, 1.0);
   EXPECT_EQ(obs[0].pixel, Eigen::Vector2d(510.5, 499.25));
-  EXPECT_EQ(obs[0].where, obs_path + ":2");
+  EXPECT_EQ(obs[0].where.str(), obs_path + ":2");
 
   std::ofstream(obs_path) << "frame,joint,camera,u,v,confidence\n3,4,c2,510.5,499.25,-1\n";
   EXPECT_THROW(read_observations_csv(obs_path, rig), Error);

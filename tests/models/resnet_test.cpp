@@ -82,9 +82,11 @@ TEST(ResNet, ANarrowEncoderKeepsTorchvisionsNamesWithScaledChannels) {
   ResNet full(ResNetOptions{18, 64, "", false});
   ResNet narrow(ResNetOptions{18, 16, "", false});
   EXPECT_EQ(narrow->out_channels(), 128);  // 16 << 3
-  ASSERT_EQ(narrow->named_parameters().size(), full->named_parameters().size());
+  // Held here: find() points into the dict, which named_parameters() returns by value.
+  const auto narrow_parameters = narrow->named_parameters();
+  ASSERT_EQ(narrow_parameters.size(), full->named_parameters().size());
   for (const auto& item : full->named_parameters()) {
-    const auto* p = narrow->named_parameters().find(item.key());
+    const auto* p = narrow_parameters.find(item.key());
     ASSERT_NE(p, nullptr) << item.key();
     // Every tensor shrinks by the width ratio (4) in each channel dimension: once for BN vectors
     // and the stem (its 3 input channels stay), twice for the other convolutions.

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "../test_support.h"
 #include "core/error.h"
 
 namespace mvpose::synth {
@@ -81,6 +82,29 @@ TEST(AsfAmc, ForwardKinematicsMatchesHandDerivedPositions) {
   const auto moved = asf_positions(skeleton, frames[1]);
   EXPECT_NEAR((moved.at("femur") - Vector3d(1, 4, 3)).norm(), 0, 1e-12);
   EXPECT_NEAR((moved.at("tibia") - Vector3d(-2, 4, 3)).norm(), 0, 1e-12);
+}
+
+// Axis letters index the angles: one beyond X, Y, Z read (or wrote) past them (found by fuzzing).
+TEST(AsfAmc, AxisOrdersOtherThanXyzAreErrorsNamingTheLine) {
+  std::string bad_axis = kSkeleton;
+  bad_axis.replace(bad_axis.find("axis 0 0 90 XYZ"), 15, "axis 0 0 90 XYW");
+  EXPECT_NE(mvpose::testing::error_of([&] {
+              parse_asf(bad_axis, "s.asf");
+            }).find("s.asf:17: ASF axis order 'XYW' is not three of X, Y, Z"),
+            std::string::npos);
+  std::string short_axis = kSkeleton;
+  short_axis.replace(short_axis.find("axis 0 0 90 XYZ"), 15, "axis 0 0 90 XY");
+  EXPECT_NE(mvpose::testing::error_of([&] { parse_asf(short_axis, "s.asf"); }).find("s.asf:17"),
+            std::string::npos);
+  for (const std::string channel : {"TW", "R", "QX", "RXX"}) {
+    std::string bad_root = kSkeleton;
+    bad_root.replace(bad_root.find("RZ"), 2, channel);
+    EXPECT_NE(mvpose::testing::error_of([&] {
+                parse_asf(bad_root, "s.asf");
+              }).find("s.asf:7: ASF root order channel '" + channel + "'"),
+              std::string::npos)
+        << channel;
+  }
 }
 
 TEST(AsfAmc, MismatchedMotionIsAnErrorNamingTheLine) {
