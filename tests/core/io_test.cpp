@@ -5,6 +5,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -103,6 +105,17 @@ TEST(WriteFileAtomic, WritesDevicesAndPipesDirectly) {
   ::waitpid(reader, &status, 0);
   EXPECT_TRUE(fs::is_fifo(fifo));
   EXPECT_EQ(read_bytes(dir + "/received"), "through the pipe");
+}
+
+// A full disk is reported with its reason: /dev/full answers every write with ENOSPC.
+TEST(WriteFileAtomic, AFullDiskIsAnErrorWithItsReason) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this system";
+  const std::string message = mvpose::testing::error_of(
+      [] { write_text_atomic("/dev/full", std::string(1 << 20, 'x')); });
+  EXPECT_NE(message.find("error while writing /dev/full: " + std::string(std::strerror(ENOSPC))),
+            std::string::npos)
+      << message;
+  EXPECT_TRUE(fs::is_character_file("/dev/full"));
 }
 
 TEST(WriteFileAtomic, AFolderIsRefusedAndKept) {
