@@ -22,9 +22,7 @@ if ((${#parsers[@]} == 0)); then
   for target in "$fuzz"/mvpose_fuzz_*; do parsers+=("${target##*/mvpose_fuzz_}"); done
 fi
 
-export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:strict_string_checks=1}
-export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0}
-export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+source "$root/scripts/lib/sanitizer_env.sh"
 
 run_one() {
   local parser=$1 target="$fuzz/mvpose_fuzz_$1"

@@ -16,10 +16,8 @@ cmake -S "$root" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Rel
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DMVPOSE_SANITIZE=address,undefined -DMVPOSE_FUZZ=ON
 cmake --build "$build" -j "$(nproc)"
 
-# Leaks of objects LibTorch, OpenCV and the Python the tests start keep for the process's life are
-# theirs, not ours: tests/sanitizers/lsan.supp names them.
+# abort_on_error: a report ends the test process, so ctest counts the test as failed.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1}
-export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0}
-export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+source "$root/scripts/lib/sanitizer_env.sh"
 cd "$build"
 ctest --output-on-failure -j "$(nproc)" "$@"
