@@ -1,11 +1,11 @@
 #include "core/config.h"
 
 #include <filesystem>
-#include <set>
 #include <sstream>
 
 #include "core/error.h"
 #include "core/io.h"
+#include "core/yaml_keys.h"
 
 namespace mvpose::core {
 namespace {
@@ -212,16 +212,15 @@ void Config::merge_file(const std::string& file, int depth) {
 }
 
 void Config::merge_tree(const YAML::Node& tree, const std::string& prefix, const std::string& file) {
-  // yaml-cpp keeps both entries of a key written twice and lookups see the first: one of the two
-  // values would be ignored without a word.
-  std::set<std::string> keys;
+  if (const auto bad = first_bad_key(tree)) {
+    if (!bad->repeated)
+      throw Error(where(file, bad->key) + "a key must be a name, not a list or a mapping");
+    const std::string key = bad->key.Scalar();
+    throw Error(where(file, bad->key) + "key '" + (prefix.empty() ? key : prefix + "." + key) +
+                "' is given twice in this mapping");
+  }
   for (const auto& entry : tree) {
-    if (!entry.first.IsScalar())
-      throw Error(where(file, entry.first) + "a key must be a name, not a list or a mapping");
     const std::string key = entry.first.as<std::string>();
-    if (!keys.insert(key).second)
-      throw Error(where(file, entry.first) + "key '" + (prefix.empty() ? key : prefix + "." + key) +
-                  "' is given twice in this mapping");
     if (prefix.empty() && key == "_base_") continue;
     const std::string path = prefix.empty() ? key : prefix + "." + key;
     if (schema_.find(path)) {

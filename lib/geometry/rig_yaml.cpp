@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "core/yaml_keys.h"
 #include "geometry/camera.h"
 
 namespace mvpose::geometry {
@@ -25,15 +26,11 @@ class RigParser {
     throw Error(path_ + ":" + std::to_string(node.Mark().line + 1) + ": " + what);
   }
 
-  // yaml-cpp keeps both entries of a key written twice and lookups see the first: the second
-  // value would be ignored without a word.
   void refuse_repeated_keys(const YAML::Node& map, const std::string& context) const {
-    std::set<std::string> keys;
-    for (const auto& entry : map) {
-      if (!entry.first.IsScalar()) fail(entry.first, context + ": a key must be a name");
-      if (!keys.insert(entry.first.Scalar()).second)
-        fail(entry.first, context + ": key '" + entry.first.Scalar() + "' is given twice");
-    }
+    const auto bad = core::first_bad_key(map);
+    if (!bad) return;
+    if (!bad->repeated) fail(bad->key, context + ": a key must be a name");
+    fail(bad->key, context + ": key '" + bad->key.Scalar() + "' is given twice");
   }
 
   YAML::Node require(const YAML::Node& map, const std::string& key,
