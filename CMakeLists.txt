@@ -1,7 +1,8 @@
 cmake_minimum_required(VERSION 3.18)
 project(mvpose VERSION 0.1.0 LANGUAGES CXX)
 
-# One library (lib/), one executable (apps/), one test binary (tests/).
+# The library (lib/, one static library per layer), one executable (apps/), one test binary
+# (tests/).
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
@@ -51,27 +52,54 @@ find_package(Threads REQUIRED)
 find_package(JPEG REQUIRED)
 
 set(MVPOSE_WARNINGS -Wall -Wextra)
+# Warnings in mvpose's own code fail the build where it is on (scripts/test.sh, and so CI).
+option(MVPOSE_WERROR "Treat warnings in mvpose's own code as errors" OFF)
+if(MVPOSE_WERROR)
+  list(APPEND MVPOSE_WARNINGS -Werror)
+endif()
 
-file(GLOB_RECURSE MVPOSE_LIB_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lib/*.cpp)
-add_library(mvpose STATIC ${MVPOSE_LIB_SOURCES})
-target_include_directories(mvpose PUBLIC ${PROJECT_SOURCE_DIR}/lib)
+# One static library per layer of lib/ (cmake/Layers.cmake), each linked to the layers it may
+# use; a check at every build fails when a source includes a layer it may not use.
+include(${PROJECT_SOURCE_DIR}/cmake/Layers.cmake)
+add_custom_target(mvpose_layers ALL
+  COMMAND ${CMAKE_COMMAND} -DMVPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayers.cmake
+  COMMENT "Checking the includes of lib/ against cmake/Layers.cmake")
+foreach(layer IN LISTS MVPOSE_LAYERS)
+  file(GLOB MVPOSE_LAYER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lib/${layer}/*.cpp)
+  add_library(mvpose_${layer} STATIC ${MVPOSE_LAYER_SOURCES})
+  add_dependencies(mvpose_${layer} mvpose_layers)
+  target_compile_options(mvpose_${layer} PRIVATE ${MVPOSE_WARNINGS})
+  foreach(used IN LISTS MVPOSE_LAYER_USES_${layer})
+    target_link_libraries(mvpose_${layer} PUBLIC mvpose_${used})
+  endforeach()
+  if(layer STREQUAL "core")
+    # torch/torch.h costs seconds per translation unit: compile it once, for every target.
+    target_precompile_headers(mvpose_core PRIVATE ${PROJECT_SOURCE_DIR}/lib/pch.h)
+  else()
+    target_precompile_headers(mvpose_${layer} REUSE_FROM mvpose_core)
+  endif()
+endforeach()
+target_include_directories(mvpose_core PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 # LibTorch's headers are not ours: include them as system headers so -Wextra speaks only of our code.
-target_include_directories(mvpose SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
-target_link_libraries(mvpose PUBLIC
+target_include_directories(mvpose_core SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
+target_link_libraries(mvpose_core PUBLIC
   ${TORCH_LIBRARIES} Eigen3::Eigen ${OpenCV_LIBS} JPEG::JPEG yaml-cpp spdlog::spdlog
   Threads::Threads)
-target_compile_options(mvpose PRIVATE ${MVPOSE_WARNINGS})
-target_compile_definitions(mvpose PUBLIC MVPOSE_VERSION="${PROJECT_VERSION}"
+target_compile_definitions(mvpose_core PUBLIC MVPOSE_VERSION="${PROJECT_VERSION}"
   MVPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-# torch/torch.h costs seconds per translation unit: compile it once.
-target_precompile_headers(mvpose PRIVATE ${PROJECT_SOURCE_DIR}/lib/pch.h)
+# The whole library, for the CLI, the tests and the fuzz targets.
+add_library(mvpose INTERFACE)
+foreach(layer IN LISTS MVPOSE_LAYERS)
+  target_link_libraries(mvpose INTERFACE mvpose_${layer})
+endforeach()
 
 file(GLOB_RECURSE MVPOSE_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*.cpp)
 add_executable(mvpose_cli ${MVPOSE_APP_SOURCES})
 set_target_properties(mvpose_cli PROPERTIES OUTPUT_NAME mvpose RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 target_link_libraries(mvpose_cli PRIVATE mvpose CLI11::CLI11)
 target_compile_options(mvpose_cli PRIVATE ${MVPOSE_WARNINGS})
-target_precompile_headers(mvpose_cli REUSE_FROM mvpose)
+target_precompile_headers(mvpose_cli REUSE_FROM mvpose_core)
 
 if(MVPOSE_BUILD_TESTS)
   enable_testing()
@@ -81,13 +109,16 @@ if(MVPOSE_BUILD_TESTS)
   add_executable(mvpose_tests ${MVPOSE_TEST_SOURCES})
   target_link_libraries(mvpose_tests PRIVATE mvpose GTest::gtest GTest::gtest_main)
   target_compile_options(mvpose_tests PRIVATE ${MVPOSE_WARNINGS})
-  target_precompile_headers(mvpose_tests REUSE_FROM mvpose)
+  target_precompile_headers(mvpose_tests REUSE_FROM mvpose_core)
   # Tests that run the CLI or the Python scripts find them through these.
   target_compile_definitions(mvpose_tests PRIVATE
     MVPOSE_CLI_PATH="$<TARGET_FILE:mvpose_cli>"
     MVPOSE_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
   add_dependencies(mvpose_tests mvpose_cli)
   gtest_discover_tests(mvpose_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+  # The sources as clang-format lays them out (skipped without clang-format-14).
+  add_test(NAME FormatCheck COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_format.sh)
+  set_tests_properties(FormatCheck PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 
 if(MVPOSE_FUZZ)
@@ -95,7 +126,7 @@ if(MVPOSE_FUZZ)
   add_library(mvpose_parser_inputs STATIC ${PROJECT_SOURCE_DIR}/tests/fuzzing/parser_inputs.cpp)
   target_link_libraries(mvpose_parser_inputs PUBLIC mvpose)
   target_compile_options(mvpose_parser_inputs PRIVATE ${MVPOSE_WARNINGS})
-  target_precompile_headers(mvpose_parser_inputs REUSE_FROM mvpose)
+  target_precompile_headers(mvpose_parser_inputs REUSE_FROM mvpose_core)
   # One target per parser: the names of tests/fuzzing/parser_inputs.cpp.
   set(MVPOSE_FUZZ_PARSERS rig_yaml observation_csv config_yaml npy checkpoint export eval_json bvh
       asf amc totalcapture_calibration totalcapture_ground_truth jpeg)

@@ -6,19 +6,17 @@
 #include <iostream>
 #include <thread>
 
-#include "bench.h"
+#include "bench/data.h"
 #include "command.h"
-#include "data/benchmark.h"
+#include "commands.h"
 
 namespace mvpose::apps {
-namespace {
-
-void setup_bench_data(CLI::App& app) {
-  auto options = std::make_shared<data::DataBenchOptions>();
+void setup_bench_data(CLI::App& bench) {
+  auto options = std::make_shared<bench::DataBenchOptions>();
   options->dir = (std::filesystem::temp_directory_path() / "mvpose_bench_data").string();
   auto workers =
       std::make_shared<int>(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-  auto* command = bench_command(app)->add_subcommand(
+  auto* command = bench.add_subcommand(
       "data", "Samples/s of decode + undistort + warp + resize + augment + batch, 1 and N workers");
   command->add_option("--dir", options->dir, "folder for the generated dataset")
       ->capture_default_str();
@@ -34,7 +32,7 @@ void setup_bench_data(CLI::App& app) {
   command->callback([options, workers] {
     options->workers = {1};
     if (*workers > 1) options->workers.push_back(*workers);
-    const auto results = data::benchmark_data_pipeline(*options);
+    const auto results = bench::benchmark_data_pipeline(*options);
     std::cout << "views,image_size,input_size,batch_size,workers,samples,seconds,samples_per_s\n";
     for (const auto& r : results)
       std::cout << options->views << "," << options->image_size << "," << options->input_size << ","
@@ -43,7 +41,4 @@ void setup_bench_data(CLI::App& app) {
   });
 }
 
-const bool registered = register_command(90, setup_bench_data);
-
-}  // namespace
 }  // namespace mvpose::apps

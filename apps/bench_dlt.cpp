@@ -5,18 +5,16 @@
 #include <iostream>
 #include <memory>
 
-#include "bench.h"
+#include "bench/dlt.h"
 #include "command.h"
+#include "commands.h"
 #include "core/device.h"
-#include "geometry/dlt_benchmark.h"
 
 namespace mvpose::apps {
-namespace {
-
-void setup_bench_dlt(CLI::App& app) {
-  auto options = std::make_shared<geometry::DltBenchmarkOptions>();
+void setup_bench_dlt(CLI::App& bench) {
+  auto options = std::make_shared<bench::DltBenchmarkOptions>();
   auto threads = std::make_shared<int64_t>(0);
-  auto* command = bench_command(app)->add_subcommand(
+  auto* command = bench.add_subcommand(
       "dlt", "Figure 3: smallest singular value, accuracy and speed of DLT-SII against SVD");
   command->add_option("--out", options->out, "Folder for the CSVs")->capture_default_str();
   command->add_option("--threads", *threads, "CPU threads (0 = all cores)")->capture_default_str();
@@ -39,13 +37,10 @@ void setup_bench_dlt(CLI::App& app) {
   command->add_option("--seed", options->seed, "Seed of points and noise")->capture_default_str();
   command->callback([options, threads] {
     core::set_threads(*threads);
-    const auto result = geometry::run_dlt_benchmark(*options);
-    std::cout << geometry::format_dlt_benchmark(result) << std::flush;
+    const auto result = bench::run_dlt_benchmark(*options);
+    std::cout << bench::format_dlt_benchmark(result) << std::flush;
     for (const auto& file : result.files) spdlog::info("wrote {}", file);
   });
 }
 
-const bool registered = register_command(90, setup_bench_dlt);
-
-}  // namespace
 }  // namespace mvpose::apps

@@ -8,11 +8,12 @@
 #include <string>
 #include <vector>
 
-#include "bench.h"
+#include "bench/model.h"
 #include "command.h"
+#include "commands.h"
 #include "core/device.h"
 #include "core/error.h"
-#include "models/benchmark.h"
+#include "core/options.h"
 #include "models/multiview_pose.h"
 
 namespace mvpose::apps {
@@ -25,12 +26,12 @@ struct BenchModelArgs {
   int64_t depth = 0;
   int64_t size = 0;
   int64_t threads = 0;
-  models::ModelBenchOptions bench;
+  bench::ModelBenchOptions bench;
 };
 
 std::vector<std::string> variant_names(const std::string& variants) {
-  if (variants == "all") return {"baseline", "fusion", "canonical"};
-  models::parse_fusion_kind(variants);
+  if (variants == "all") return core::enum_choices<models::FusionKind>();
+  core::parse_enum<models::FusionKind>(variants, "--variants");
   return {variants};
 }
 
@@ -43,14 +44,15 @@ std::vector<torch::Device> devices_of(const std::string& spec) {
 
 void run(const BenchModelArgs& args) {
   core::Schema schema;
-  models::declare_model_options(schema, "model");
-  auto config = core::Config::resolve(schema);
-  if (!resolve_config(schema, args.config, &config)) return;
+  core::declare_options<models::ModelOptions>(schema, "model");
+  auto resolved = resolve_config(schema, args.config);
+  if (!resolved) return;
+  core::Config& config = *resolved;
   if (args.depth > 0) config.set("model.backbone.depth", std::to_string(args.depth), "--depth");
   if (args.size > 0) config.set("model.input_size", std::to_string(args.size), "--size");
   config.set("model.views", std::to_string(args.bench.views), "--views");
   core::set_threads(args.threads);
-  auto options = models::model_options_from(config, "model");
+  auto options = core::read_options<models::ModelOptions>(config, "model");
 
   std::printf(
       "ResNet-%ld encoder, %ld px crops, %ld views per frame, throughput batch %ld, "
@@ -66,8 +68,8 @@ void run(const BenchModelArgs& args) {
     std::printf("%-10s %12s %9s %12s %12s %12s %10s %12s\n", "variant", "parameters", "MiB",
                 "GFLOP/frame", "s/frame", "frames/s", "GFLOP/s", "encoder s");
     for (const auto& name : variant_names(args.variants)) {
-      options.fusion.kind = models::parse_fusion_kind(name);
-      const auto r = models::benchmark_model(options, device, args.bench);
+      options.fusion.kind = core::parse_enum<models::FusionKind>(name, "--variants");
+      const auto r = bench::benchmark_model(options, device, args.bench);
       std::printf("%-10s %12ld %9.1f %12.2f %12.4f %12.3f %10.1f %12.4f\n", name.c_str(),
                   static_cast<long>(r.parameters), r.megabytes, 2e-9 * r.macs_per_frame,
                   r.frame_seconds, r.frames_per_second(args.bench.batch),
@@ -82,9 +84,11 @@ void run(const BenchModelArgs& args) {
       "encoder alone on one frame's crops)\n");
 }
 
-void setup(CLI::App& app) {
+}  // namespace
+
+void setup_bench_model(CLI::App& bench) {
   auto args = std::make_shared<BenchModelArgs>();
-  auto* command = bench_command(app)->add_subcommand(
+  auto* command = bench.add_subcommand(
       "model", "Model size, FLOPs, latency and throughput per fusion variant (paper Table 4)");
   add_config_options(command, args->config);
   command->add_option("--device", args->device, "all (CPU, and CUDA if present)|cpu|cuda|cuda:N")
@@ -103,7 +107,4 @@ void setup(CLI::App& app) {
   command->callback([args] { run(*args); });
 }
 
-const bool registered = register_command(80, setup);
-
-}  // namespace
 }  // namespace mvpose::apps

@@ -3,22 +3,23 @@
 #include <iostream>
 
 #include "command.h"
+#include "commands.h"
 #include "deploy/evaluation.h"
 
 namespace mvpose::apps {
-namespace {
-
 void setup_eval(CLI::App& app) {
   auto request = std::make_shared<deploy::EvalRequest>();
   auto* command = app.add_subcommand(
-      "eval", "3D-MPJPE (absolute, root-relative) per action/subject/split and 2D-MPJPE per "
-              "camera of a checkpoint or export, as JSON and markdown tables");
+      "eval",
+      "3D-MPJPE (absolute, root-relative) per action/subject/split and 2D-MPJPE per "
+      "camera of a checkpoint or export, as JSON and markdown tables");
   command->add_option("--checkpoint,-m", request->model, "checkpoint (.ckpt) or export")
       ->required();
   command->add_option("--config,-c", request->config,
                       "config for data.* and val.* (default: the run's own)");
-  command->add_option("--cameras", request->cameras,
-                      "evaluate on these cameras (e.g. 2,4,6,8) instead of the training ones")
+  command
+      ->add_option("--cameras", request->cameras,
+                   "evaluate on these cameras (e.g. 2,4,6,8) instead of the training ones")
       ->delimiter(',');
   command->add_option("--name", request->name, "row title (default: the fusion kind)");
   command->add_option("--json", request->json_out, "write the results as JSON");
@@ -31,7 +32,4 @@ void setup_eval(CLI::App& app) {
   command->callback([request] { std::cout << deploy::evaluate_model(*request).markdown; });
 }
 
-const bool registered = register_command(42, setup_eval);
-
-}  // namespace
 }  // namespace mvpose::apps

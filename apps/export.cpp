@@ -3,17 +3,17 @@
 #include <spdlog/spdlog.h>
 
 #include "command.h"
+#include "commands.h"
 #include "deploy/model_file.h"
 
 namespace mvpose::apps {
-namespace {
-
 void setup_export(CLI::App& app) {
   auto checkpoint = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto* command = app.add_subcommand(
-      "export", "Write a checkpoint as a self-contained model file (weights, config, joint "
-                "names, input size, normalisation) that torch.load also reads");
+      "export",
+      "Write a checkpoint as a self-contained model file (weights, config, joint "
+      "names, input size, normalisation) that torch.load also reads");
   command->add_option("--checkpoint,-m", *checkpoint, "checkpoint (.ckpt) of a run")->required();
   command->add_option("--out,-o", *out, "model file to write (e.g. model.pt)")->required();
   command->callback([checkpoint, out] {
@@ -22,7 +22,4 @@ void setup_export(CLI::App& app) {
   });
 }
 
-const bool registered = register_command(44, setup_export);
-
-}  // namespace
 }  // namespace mvpose::apps

@@ -1,5 +1,5 @@
 // mvpose: multi-view 3D human pose (Remelli et al., CVPR 2020). A thin main: subcommands live in
-// apps/<name>.cpp and register themselves (apps/command.h).
+// apps/<name>.cpp; the table below adds them in the order `mvpose help` lists them.
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -7,10 +7,39 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 
-#include "command.h"
+#include "commands.h"
 #include "core/device.h"
 #include "core/error.h"
 #include "core/logging.h"
+
+namespace mvpose::apps {
+
+void setup_commands(CLI::App& app) {
+  // A group parent needs one of its subcommands.
+  const auto group = [&app](const char* name, const char* description) -> CLI::App& {
+    CLI::App* parent = app.add_subcommand(name, description);
+    parent->require_subcommand(1);
+    return *parent;
+  };
+  setup_triangulate(app);
+  setup_synth(app);
+  CLI::App& prepare = group("prepare", "Prepare a dataset for mvpose's loaders");
+  setup_prepare_totalcapture(prepare);
+  setup_train(app);
+  setup_eval(app);
+  setup_tables(app);
+  setup_export(app);
+  setup_predict(app);
+  CLI::App& viz = group("viz", "Draw samples, predictions and rigs to PNG");
+  setup_viz_sample(viz);
+  setup_viz_model(viz);
+  CLI::App& bench = group("bench", "Benchmarks: speed and accuracy, written as CSV");
+  setup_bench_model(bench);
+  setup_bench_dlt(bench);
+  setup_bench_data(bench);
+}
+
+}  // namespace mvpose::apps
 
 int main(int argc, char** argv) {
   mvpose::core::reuse_freed_memory();

@@ -1,9 +1,11 @@
 // `mvpose predict`: 3D joints from an export, a rig file and one image per camera.
 
+#include "deploy/predict.h"
+
 #include <spdlog/spdlog.h>
 
 #include "command.h"
-#include "deploy/predict.h"
+#include "commands.h"
 
 namespace mvpose::apps {
 namespace {
@@ -13,19 +15,23 @@ struct PredictArgs {
   std::vector<std::string> boxes;
 };
 
+}  // namespace
+
 void setup_predict(CLI::App& app) {
   auto args = std::make_shared<PredictArgs>();
   auto& request = args->request;
-  auto* command = app.add_subcommand(
-      "predict", "3D joints (JSON, world units of the rig) from an exported model, a rig "
-                 "calibration and one image per camera");
+  auto* command =
+      app.add_subcommand("predict",
+                         "3D joints (JSON, world units of the rig) from an exported model, a rig "
+                         "calibration and one image per camera");
   command->add_option("--model,-m", request.model, "export (mvpose export) or checkpoint")
       ->required();
   command->add_option("--rig", request.rig, "rig calibration YAML")->required();
   command->add_option("--images", request.images, "one image per camera, in camera order")
       ->required();
-  command->add_option("--cameras", request.cameras,
-                      "rig camera names of the images (default: all, in rig order)")
+  command
+      ->add_option("--cameras", request.cameras,
+                   "rig camera names of the images (default: all, in rig order)")
       ->delimiter(',');
   command->add_option("--bbox", args->boxes,
                       "person box per image as top,left,bottom,right (default: whole images)");
@@ -43,7 +49,4 @@ void setup_predict(CLI::App& app) {
   });
 }
 
-const bool registered = register_command(46, setup_predict);
-
-}  // namespace
 }  // namespace mvpose::apps

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include "command.h"
+#include "commands.h"
 #include "data/totalcapture_dataset.h"
 
 namespace mvpose::apps {
@@ -15,13 +16,12 @@ struct PrepareTotalCaptureArgs {
   int stride = 1;
 };
 
-void setup_prepare_totalcapture(CLI::App& app) {
+}  // namespace
+
+void setup_prepare_totalcapture(CLI::App& prepare) {
   auto args = std::make_shared<PrepareTotalCaptureArgs>();
-  auto* command =
-      parent_command(app, "prepare", "Prepare a dataset for mvpose's loaders")
-          ->add_subcommand(
-              "totalcapture",
-              "Extract TotalCapture video frames to <out>/frames/<subject>/<seq>/cam<k>/");
+  auto* command = prepare.add_subcommand(
+      "totalcapture", "Extract TotalCapture video frames to <out>/frames/<subject>/<seq>/cam<k>/");
   command->add_option("--videos", args->videos, "folder with TC_<S>_<seq>_cam<k>.mp4 videos")
       ->required();
   command->add_option("--out", args->out, "dataset root to write frames/ into")->required();
@@ -34,7 +34,4 @@ void setup_prepare_totalcapture(CLI::App& app) {
   });
 }
 
-const bool registered = register_command(20, setup_prepare_totalcapture);
-
-}  // namespace
 }  // namespace mvpose::apps

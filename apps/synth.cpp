@@ -10,12 +10,12 @@
 #include <memory>
 
 #include "command.h"
+#include "commands.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "synth/generator.h"
 
 namespace mvpose::apps {
-namespace {
-
 void setup_synth(CLI::App& app) {
   auto* command = app.add_subcommand(
       "synth", "Generate a synthetic multi-view human dataset (mvpose's plain format)");
@@ -25,11 +25,11 @@ void setup_synth(CLI::App& app) {
   command->add_option("--out,-o", *out, "Dataset folder to create (must not exist)");
   command->callback([args, out] {
     core::Schema schema;
-    synth::declare_synth_options(schema);
-    core::Config config = core::Config::resolve(schema);
-    if (!resolve_config(schema, *args, &config)) return;
+    core::declare_options<synth::SynthOptions>(schema);
+    const auto config = resolve_config(schema, *args);
+    if (!config) return;
     if (out->empty()) throw Error("synth: --out DIR is required (the dataset folder to create)");
-    const auto options = synth::synth_options_from(config);
+    const auto options = core::read_options<synth::SynthOptions>(*config);
 #ifdef __GLIBC__
     // Every rendered view allocates and frees some 20 MB of image buffers. By default glibc maps
     // buffers that large afresh and returns freed heap tops to the system, so each view pays for
@@ -38,7 +38,7 @@ void setup_synth(CLI::App& app) {
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
 #endif
-    const auto summary = synth::generate_dataset(options, *out, config.to_yaml(false));
+    const auto summary = synth::generate_dataset(options, *out, config->to_yaml(false));
     spdlog::info(
         "synth: {} frames, {} images in {:.1f} s -> {} ({:.1f}% of in-image joint views "
         "hidden by a nearer surface)",
@@ -47,7 +47,4 @@ void setup_synth(CLI::App& app) {
   });
 }
 
-const bool registered = register_command(20, setup_synth);
-
-}  // namespace
 }  // namespace mvpose::apps

@@ -4,7 +4,9 @@
 #include <iostream>
 
 #include "command.h"
-#include "train/results_reader.h"
+#include "commands.h"
+#include "core/enum_names.h"
+#include "eval/results_reader.h"
 
 namespace mvpose::apps {
 namespace {
@@ -17,14 +19,17 @@ struct TablesArgs {
   bool transpose = false;
 };
 
+}  // namespace
+
 void setup_tables(CLI::App& app) {
   auto args = std::make_shared<TablesArgs>();
   auto* command = app.add_subcommand(
       "tables", "One markdown table of several `mvpose eval --json` files, a row per method");
   command->add_option("files", args->files, "eval JSON files, in row order")->required();
   command
-      ->add_option("--layout", args->layout,
-                   "actions | split_actions (seen then unseen subjects) | splits | cameras | joints")
+      ->add_option(
+          "--layout", args->layout,
+          "actions | split_actions (seen then unseen subjects) | splits | cameras | joints")
       ->capture_default_str();
   command
       ->add_option("--metric", args->metric,
@@ -34,19 +39,16 @@ void setup_tables(CLI::App& app) {
       ->capture_default_str();
   command->add_flag("--transpose", args->transpose, "methods as columns, groups as rows");
   command->callback([args] {
-    train::MarkdownOptions options;
-    options.layout = train::table_layout_from(args->layout);
-    options.metric = train::table_metric_from(args->metric);
+    eval::MarkdownOptions options;
+    options.layout = core::parse_enum<eval::TableLayout>(args->layout, "--layout");
+    options.metric = core::parse_enum<eval::TableMetric>(args->metric, "--metric");
     options.decimals = args->decimals;
     options.transpose = args->transpose;
-    std::vector<train::Results> results;
+    std::vector<eval::Results> results;
     for (const auto& file : args->files)
-      for (auto& r : train::read_results_json(file)) results.push_back(std::move(r));
-    std::cout << train::results_markdown(results, options);
+      for (auto& r : eval::read_results_json(file)) results.push_back(std::move(r));
+    std::cout << eval::results_markdown(results, options);
   });
 }
 
-const bool registered = register_command(43, setup_tables);
-
-}  // namespace
 }  // namespace mvpose::apps

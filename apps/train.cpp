@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include "command.h"
+#include "commands.h"
 #include "core/error.h"
 #include "train/trainer.h"
 
@@ -20,15 +21,15 @@ struct TrainArgs {
 
 void run_train(const TrainArgs& args) {
   if (!args.resume.empty() && !args.fork.empty())
-    throw Error("--resume and --fork exclude each other: --resume continues a run in its folder, "
-                "--fork continues it in a new one");
+    throw Error(
+        "--resume and --fork exclude each other: --resume continues a run in its folder, "
+        "--fork continues it in a new one");
   const bool continues = !args.resume.empty() || !args.fork.empty();
   if (continues && !args.config.file.empty())
     throw Error(std::string(args.resume.empty() ? "--fork" : "--resume") +
                 " continues with the run's own config; drop --config " + args.config.file +
                 " (give key=value overrides instead)");
-  if (args.fall_back && !continues)
-    throw Error("--fall-back applies to --resume or --fork only");
+  if (args.fall_back && !continues) throw Error("--fall-back applies to --resume or --fork only");
   if (!args.resume.empty()) {
     if (!args.out.empty())
       throw Error("--resume continues the run in its own folder; drop --out " + args.out +
@@ -42,17 +43,20 @@ void run_train(const TrainArgs& args) {
     train::fork_training(args.fork, args.out, args.fall_back, args.config.overrides);
     return;
   }
-  core::Config config = core::Config::resolve(train::run_schema());
-  if (!resolve_config(train::run_schema(), args.config, &config)) return;
+  const auto config = resolve_config(train::run_schema(), args.config);
+  if (!config) return;
   if (args.out.empty()) throw Error("--out RUN_FOLDER is required for a new run");
-  train::train(config, args.out);
+  train::train(*config, args.out);
 }
+
+}  // namespace
 
 void setup_train(CLI::App& app) {
   auto args = std::make_shared<TrainArgs>();
   auto* command = app.add_subcommand(
-      "train", "Train a model: stages (2D-MPJPE, then 3D-MPJPE through DLT-SII), validation, "
-               "checkpoints, into a run folder");
+      "train",
+      "Train a model: stages (2D-MPJPE, then 3D-MPJPE through DLT-SII), validation, "
+      "checkpoints, into a run folder");
   add_config_options(command, args->config);
   command->add_option("--out,-o", args->out, "run folder to create (must not hold a run)");
   command->add_option("--resume", args->resume,
@@ -67,7 +71,4 @@ void setup_train(CLI::App& app) {
   command->callback([args] { run_train(*args); });
 }
 
-const bool registered = register_command(40, setup_train);
-
-}  // namespace
 }  // namespace mvpose::apps

@@ -7,6 +7,8 @@
 #include <string>
 
 #include "command.h"
+#include "commands.h"
+#include "core/enum_names.h"
 #include "geometry/camera.h"
 #include "geometry/triangulate_observations.h"
 
@@ -25,13 +27,15 @@ void run_triangulate(const TriangulateArgs& args) {
   const auto rig = geometry::read_rig_yaml(args.cameras);
   const auto observations = geometry::read_observations_csv(args.points, rig);
   geometry::TriangulateOptions options;
-  options.method = geometry::parse_dlt_method(args.method);
+  options.method = core::parse_enum<geometry::DltMethod>(args.method, "--method");
   options.dlt = args.dlt;
   const auto points = geometry::triangulate_observations(rig, observations, options);
   geometry::write_points_csv(args.out, points);
   spdlog::info("triangulated {} points from {} observations in {} cameras -> {}", points.size(),
                observations.size(), rig.cameras.size(), args.out);
 }
+
+}  // namespace
 
 void setup_triangulate(CLI::App& app) {
   auto args = std::make_shared<TriangulateArgs>();
@@ -51,7 +55,7 @@ void setup_triangulate(CLI::App& app) {
       ->check(CLI::ExistingFile);
   command->add_option("--out", args->out, "Output CSV of 3D points")->required();
   command->add_option("--method", args->method, "DLT solver: sii (Algorithm 1) or svd")
-      ->check(CLI::IsMember({"sii", "svd"}))
+      ->check(CLI::IsMember(core::enum_choices<geometry::DltMethod>()))
       ->capture_default_str();
   command->add_option("--iterations", args->dlt.iterations, "Shifted inverse iterations (sii)")
       ->check(CLI::PositiveNumber)
@@ -62,7 +66,4 @@ void setup_triangulate(CLI::App& app) {
   command->callback([args] { run_triangulate(*args); });
 }
 
-const bool registered = register_command(10, setup_triangulate);
-
-}  // namespace
 }  // namespace mvpose::apps

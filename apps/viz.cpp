@@ -6,7 +6,9 @@
 #include <sstream>
 
 #include "command.h"
+#include "commands.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "data/dataset.h"
 #include "data/pipeline.h"
 #include "data/visualize.h"
@@ -29,15 +31,17 @@ struct VizSampleArgs {
 
 core::Schema viz_sample_schema() {
   core::Schema schema;
-  data::declare_dataset_options(schema, "data");
-  data::declare_pipeline_options(schema, "data");
+  core::declare_options<data::DatasetOptions>(schema, "data");
+  core::declare_options<data::PipelineOptions>(schema, "data");
   return schema;
 }
 
 void run_viz_sample(const VizSampleArgs& args) {
-  core::Config config = core::Config::resolve(viz_sample_schema());
-  if (!resolve_config(viz_sample_schema(), args.config, &config)) return;
-  data::PipelineOptions pipeline_options = data::pipeline_options_from(config, "data");
+  const auto resolved = resolve_config(viz_sample_schema(), args.config);
+  if (!resolved) return;
+  const core::Config& config = *resolved;
+  data::PipelineOptions pipeline_options =
+      core::read_options<data::PipelineOptions>(config, "data");
   pipeline_options.augment = args.augment;
   const data::Pipeline pipeline(pipeline_options);
   if (!args.rig.empty()) {
@@ -45,7 +49,7 @@ void run_viz_sample(const VizSampleArgs& args) {
     if (!args.point.empty() && args.point.size() != 3)
       throw Error("--point needs three numbers x,y,z (world units of the rig)");
     const Eigen::Vector3d point =
-        args.point.empty() ? data::rig_look_at_point(rig)
+        args.point.empty() ? geometry::rig_look_at_point(rig)
                            : Eigen::Vector3d(args.point[0], args.point[1], args.point[2]);
     spdlog::info("cropping around ({:.1f}, {:.1f}, {:.1f}), cube of side {}", point.x(), point.y(),
                  point.z(), args.extent);
@@ -53,7 +57,8 @@ void run_viz_sample(const VizSampleArgs& args) {
         data::raw_sample_around_point(rig, args.images, point, args.extent), args.seed);
     data::write_sample_png(sample, nullptr, pipeline_options, args.out);
   } else {
-    const auto dataset = data::make_dataset(data::dataset_options_from(config, "data"));
+    const auto dataset =
+        data::make_dataset(core::read_options<data::DatasetOptions>(config, "data"));
     if (args.index < 0 || static_cast<size_t>(args.index) >= dataset->size())
       throw Error("--index " + std::to_string(args.index) + " is outside the dataset's " +
                   std::to_string(dataset->size()) + " samples");
@@ -64,13 +69,12 @@ void run_viz_sample(const VizSampleArgs& args) {
   spdlog::info("wrote {}", args.out);
 }
 
-void setup_viz_sample(CLI::App& app) {
+}  // namespace
+
+void setup_viz_sample(CLI::App& viz) {
   auto args = std::make_shared<VizSampleArgs>();
-  auto* command =
-      parent_command(app, "viz", "Draw samples, predictions and rigs to PNG")
-          ->add_subcommand(
-              "sample",
-              "Draw one sample's crops with projected joints (dataset from data.*, or --rig)");
+  auto* command = viz.add_subcommand(
+      "sample", "Draw one sample's crops with projected joints (dataset from data.*, or --rig)");
   add_config_options(command, args->config);
   command->add_option("--index", args->index, "sample index in the dataset")->capture_default_str();
   command->add_flag("--augment", args->augment, "apply the training augmentation");
@@ -86,7 +90,4 @@ void setup_viz_sample(CLI::App& app) {
   command->callback([args] { run_viz_sample(*args); });
 }
 
-const bool registered = register_command(60, setup_viz_sample);
-
-}  // namespace
 }  // namespace mvpose::apps

@@ -1,6 +1,7 @@
 // `mvpose viz predictions` (the paper's Figure 4) and `mvpose viz novel-views` (Figure 5).
 
 #include "command.h"
+#include "commands.h"
 #include "deploy/figures.h"
 
 namespace mvpose::apps {
@@ -18,29 +19,29 @@ void add_figure_options(CLI::App* command, deploy::FigureRequest& request) {
       ->type_name("KEY=VALUE");
 }
 
-void setup_viz_model(CLI::App& app) {
-  CLI::App* viz = parent_command(app, "viz", "Draw samples, predictions and rigs to PNG");
+}  // namespace
+
+void setup_viz_model(CLI::App& viz) {
   auto grid = std::make_shared<deploy::FigureRequest>();
   grid->out = "predictions.png";
-  auto* predictions = viz->add_subcommand(
-      "predictions", "Input crop, ground truth and prediction per view for random test samples "
-                     "(the paper's Figure 4)");
+  auto* predictions =
+      viz.add_subcommand("predictions",
+                         "Input crop, ground truth and prediction per view for random test samples "
+                         "(the paper's Figure 4)");
   add_figure_options(predictions, *grid);
   predictions->add_option("--samples", grid->samples, "samples (rows)")->capture_default_str();
   predictions->callback([grid] { deploy::write_prediction_grid(*grid); });
 
   auto novel = std::make_shared<deploy::FigureRequest>();
   novel->out = "novel_views.png";
-  auto* views = viz->add_subcommand(
-      "novel-views", "Canonical fusion: decode one sample's p3D for cameras rolled about their "
-                     "axis and moved around the subject (the paper's Figure 5)");
+  auto* views =
+      viz.add_subcommand("novel-views",
+                         "Canonical fusion: decode one sample's p3D for cameras rolled about their "
+                         "axis and moved around the subject (the paper's Figure 5)");
   add_figure_options(views, *novel);
   views->add_option("--index", novel->index, "sample of the split (default: random)");
   views->add_option("--view", novel->view, "the view to roll and move")->capture_default_str();
   views->callback([novel] { deploy::write_novel_views(*novel); });
 }
 
-const bool registered = register_command(62, setup_viz_model);
-
-}  // namespace
 }  // namespace mvpose::apps

@@ -3,12 +3,11 @@
 // same; this header only makes it cheap.
 #pragma once
 
-#include <torch/torch.h>
-
-#include <Eigen/Dense>
 #include <spdlog/spdlog.h>
+#include <torch/torch.h>
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <functional>

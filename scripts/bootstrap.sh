@@ -12,7 +12,7 @@ if [[ ${1:-} == --install-only ]]; then
 fi
 build=${1:-$root/build}
 
-packages=(cmake g++ make ccache pkg-config
+packages=(cmake g++ make ccache pkg-config clang-format-14
   libtorch-dev libeigen3-dev libopencv-dev libjpeg62-turbo-dev libyaml-cpp-dev libcli11-dev
   libspdlog-dev libgtest-dev
   libopenblas0-openmp

@@ -31,11 +31,11 @@ declare -A runs=(
   [kernel3]="model.decoder.kernel=3"
   [old_model]="model.soft_argmax.beta=100 model.decoder.kernel=3 model.decoder.init=small"
   [constant_lr]="train.stage1.schedule.kind=constant train.stage1.schedule.warmup_steps=0 train.stage2.schedule.kind=constant"
-  [subjects8]="data.subjects=[S1,S5,S6,S7,S8,T01,T02,T03] train.stage1.epochs=30 train.stage2.epochs=10"
-  [subjects40]="data.subjects=[S1,S5,S6,S7,S8,$(seq -f 'T%02g' -s , 1 35)] train.stage1.epochs=6 train.stage2.epochs=2"
+  [subjects8]="data.subjects=[S1,S5,S6,S7,S8,T01,T02,T03] train.stage1.epochs=50 train.stage2.epochs=10 train.val_every=5"
+  [subjects40]="data.subjects=[S1,S5,S6,S7,S8,$(seq -f 'T%02g' -s , 1 35)] train.stage1.epochs=10 train.stage2.epochs=2"
   [no_rotation]="data.augment.rotation_deg=0"
-  [width64]="model.backbone.width=64 train.max_batches=250 train.stage1.epochs=2 train.stage2.epochs=1"
-  [input96]="data.input_size=96 model.input_size=96 train.max_batches=300 train.stage1.epochs=2 train.stage2.epochs=1"
+  [width64]="model.backbone.width=64 train.max_batches=375 train.stage1.epochs=2 train.stage2.epochs=1"
+  [input96]="data.input_size=96 model.input_size=96 train.max_batches=450 train.stage1.epochs=2 train.stage2.epochs=1"
 )
 order=(demo old_model kernel3 subjects8 subjects40 beta100 old_decoder constant_lr no_rotation
        width64 input96)

@@ -3,6 +3,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${MVPOSE_BUILD_DIR:-$root/build}
-"$root/scripts/bootstrap.sh" "$build"
+# Warnings in mvpose's own code fail this build.
+MVPOSE_CMAKE_ARGS="-DMVPOSE_WERROR=ON ${MVPOSE_CMAKE_ARGS:-}" "$root/scripts/bootstrap.sh" "$build"
 cd "$build"
 ctest --output-on-failure -j "$(nproc)"

@@ -5,6 +5,8 @@
 #include <spdlog/sinks/ostream_sink.h>
 #include <spdlog/spdlog.h>
 
+#include <array>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -47,6 +49,30 @@ inline std::string empty_temp_dir(const std::string& suite, const std::string& n
   std::filesystem::create_directories(dir);
   return dir.string();
 }
+
+struct CommandResult {
+  int status = -1;
+  std::string output;
+};
+
+/// Runs a shell command, capturing stdout and stderr.
+inline CommandResult run_command(const std::string& command) {
+  CommandResult result;
+  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return result;
+  std::array<char, 4096> buffer;
+  size_t read = 0;
+  while ((read = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
+    result.output.append(buffer.data(), read);
+  result.status = ::pclose(pipe);
+  return result;
+}
+
+/// Debian's python3 (with numpy, matplotlib, torch), not the first python3 on PATH: the
+/// independent reader of what the code writes.
+inline const char* kPython = "/usr/bin/python3";
+
+inline bool python_available() { return std::filesystem::exists(kPython); }
 
 /// What spdlog's default logger writes while it lives (warnings included), for tests of what a
 /// user is told.

@@ -52,13 +52,20 @@ bool matches(const YAML::Node& node, ValueType type) {
     return true;
   };
   switch (type) {
-    case ValueType::kBool: return scalar_is<bool>(node);
-    case ValueType::kInt: return is_int(node);
-    case ValueType::kFloat: return is_float(node);
-    case ValueType::kString: return node.IsScalar();
-    case ValueType::kIntList: return all(is_int);
-    case ValueType::kFloatList: return all(is_float);
-    case ValueType::kStringList: return all([](const YAML::Node& n) { return n.IsScalar(); });
+    case ValueType::kBool:
+      return scalar_is<bool>(node);
+    case ValueType::kInt:
+      return is_int(node);
+    case ValueType::kFloat:
+      return is_float(node);
+    case ValueType::kString:
+      return node.IsScalar();
+    case ValueType::kIntList:
+      return all(is_int);
+    case ValueType::kFloatList:
+      return all(is_float);
+    case ValueType::kStringList:
+      return all([](const YAML::Node& n) { return n.IsScalar(); });
   }
   return false;
 }
@@ -67,19 +74,27 @@ bool matches(const YAML::Node& node, ValueType type) {
 
 std::string to_string(ValueType type) {
   switch (type) {
-    case ValueType::kBool: return "bool";
-    case ValueType::kInt: return "int";
-    case ValueType::kFloat: return "float";
-    case ValueType::kString: return "string";
-    case ValueType::kIntList: return "list of int";
-    case ValueType::kFloatList: return "list of float";
-    case ValueType::kStringList: return "list of string";
+    case ValueType::kBool:
+      return "bool";
+    case ValueType::kInt:
+      return "int";
+    case ValueType::kFloat:
+      return "float";
+    case ValueType::kString:
+      return "string";
+    case ValueType::kIntList:
+      return "list of int";
+    case ValueType::kFloatList:
+      return "list of float";
+    case ValueType::kStringList:
+      return "list of string";
   }
   return "?";
 }
 
 Schema& Schema::add(OptionSpec spec) {
-  if (index_.count(spec.path)) throw Error("config schema: option '" + spec.path + "' declared twice");
+  if (index_.count(spec.path))
+    throw Error("config schema: option '" + spec.path + "' declared twice");
   index_[spec.path] = options_.size();
   options_.push_back(std::move(spec));
   return *this;
@@ -142,14 +157,16 @@ std::string Schema::nearest(const std::string& path) const {
 Config Config::resolve(const Schema& schema, const std::string& file,
                        const std::vector<std::string>& overrides) {
   Config config(schema);
-  for (const auto& option : schema.options()) config.values_[option.path] = YAML::Clone(option.default_value);
+  for (const auto& option : schema.options())
+    config.values_[option.path] = YAML::Clone(option.default_value);
   if (!file.empty()) config.merge_file(file, 0);
   config.apply_overrides(overrides);
   return config;
 }
 
 Config Config::from_yaml_text(const Schema& schema, const std::string& text,
-                              const std::string& origin, const std::vector<std::string>& overrides) {
+                              const std::string& origin,
+                              const std::vector<std::string>& overrides) {
   YAML::Node tree;
   try {
     tree = YAML::Load(text);
@@ -163,13 +180,17 @@ Config Config::from_yaml_text(const Schema& schema, const std::string& text,
   return config;
 }
 
+Override Override::parse(const std::string& text) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw Error("command-line override '" + text + "': expected key.sub=value");
+  return {text.substr(0, eq), text.substr(eq + 1)};
+}
+
 void Config::apply_overrides(const std::vector<std::string>& overrides) {
   for (const auto& override_text : overrides) {
-    const auto eq = override_text.find('=');
-    if (eq == std::string::npos || eq == 0)
-      throw Error("command-line override '" + override_text + "': expected key.sub=value");
-    set(override_text.substr(0, eq), override_text.substr(eq + 1),
-        "command-line override '" + override_text + "'");
+    const Override parsed = Override::parse(override_text);
+    set(parsed.key, parsed.value, "command-line override '" + override_text + "'");
   }
 }
 
@@ -211,7 +232,8 @@ void Config::merge_file(const std::string& file, int depth) {
   }
 }
 
-void Config::merge_tree(const YAML::Node& tree, const std::string& prefix, const std::string& file) {
+void Config::merge_tree(const YAML::Node& tree, const std::string& prefix,
+                        const std::string& file) {
   if (const auto bad = first_bad_key(tree)) {
     if (!bad->repeated)
       throw Error(where(file, bad->key) + "a key must be a name, not a list or a mapping");
@@ -236,9 +258,11 @@ void Config::merge_tree(const YAML::Node& tree, const std::string& prefix, const
   }
 }
 
-void Config::set(const std::string& path, const std::string& yaml_value, const std::string& origin) {
+void Config::set(const std::string& path, const std::string& yaml_value,
+                 const std::string& origin) {
   if (!schema_.find(path))
-    throw Error(origin + ": unknown key '" + path + "' (did you mean '" + schema_.nearest(path) + "'?)");
+    throw Error(origin + ": unknown key '" + path + "' (did you mean '" + schema_.nearest(path) +
+                "'?)");
   YAML::Node node;
   try {
     node = YAML::Load(yaml_value);
@@ -277,9 +301,15 @@ const YAML::Node& Config::value(const std::string& path, ValueType expected) con
   return values_.at(path);
 }
 
-bool Config::get_bool(const std::string& path) const { return value(path, ValueType::kBool).as<bool>(); }
-int64_t Config::get_int(const std::string& path) const { return value(path, ValueType::kInt).as<int64_t>(); }
-double Config::get_float(const std::string& path) const { return value(path, ValueType::kFloat).as<double>(); }
+bool Config::get_bool(const std::string& path) const {
+  return value(path, ValueType::kBool).as<bool>();
+}
+int64_t Config::get_int(const std::string& path) const {
+  return value(path, ValueType::kInt).as<int64_t>();
+}
+double Config::get_float(const std::string& path) const {
+  return value(path, ValueType::kFloat).as<double>();
+}
 std::string Config::get_string(const std::string& path) const {
   return value(path, ValueType::kString).as<std::string>();
 }
@@ -303,7 +333,8 @@ std::string Config::to_yaml(bool with_docs) const {
     std::stringstream split(option.path);
     for (std::string part; std::getline(split, part, '.');) parts.push_back(part);
     size_t common = 0;
-    while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common]) ++common;
+    while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common])
+      ++common;
     while (open.size() > common) out << YAML::EndMap, open.pop_back();
     for (size_t i = common; i + 1 < parts.size(); ++i) {
       out << YAML::Key << parts[i] << YAML::Value << YAML::BeginMap;

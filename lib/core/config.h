@@ -28,8 +28,8 @@ struct OptionSpec {
 };
 
 /// Every option of a command, declared once. Components add their own section
-/// (`geometry::declare_dlt_options(schema, "dlt")`), so a command's schema is the union of the
-/// components it wires together.
+/// (`core::declare_options<geometry::DltOptions>(schema, "dlt")`, core/options.h), so a
+/// command's schema is the union of the components it wires together.
 class Schema {
  public:
   Schema& add_bool(const std::string& path, bool value, const std::string& doc);
@@ -55,6 +55,14 @@ class Schema {
   Schema& add(OptionSpec spec);
   std::vector<OptionSpec> options_;
   std::map<std::string, size_t> index_;
+};
+
+/// A command-line override "key.sub=value" split into its key and its value (YAML text); throws
+/// mvpose::Error for text that is not of that form.
+struct Override {
+  std::string key;
+  std::string value;
+  static Override parse(const std::string& text);
 };
 
 /// A resolved configuration: every declared option has a value of its declared type.

@@ -16,11 +16,13 @@
 namespace mvpose::core {
 
 torch::Device resolve_device(const std::string& spec) {
-  if (spec == "auto") return torch::cuda::is_available() ? torch::Device(torch::kCUDA, 0) : torch::kCPU;
+  if (spec == "auto")
+    return torch::cuda::is_available() ? torch::Device(torch::kCUDA, 0) : torch::kCPU;
   if (spec == "cpu") return torch::kCPU;
   if (spec.rfind("cuda", 0) == 0) {
     if (!torch::cuda::is_available())
-      throw Error("device '" + spec + "' requested but CUDA is not available (use device=cpu or auto)");
+      throw Error("device '" + spec +
+                  "' requested but CUDA is not available (use device=cpu or auto)");
     int index = 0;
     if (spec.size() > 4) {
       if (spec[4] != ':') throw Error("unknown device '" + spec + "' (auto|cpu|cuda|cuda:N)");
@@ -39,7 +41,8 @@ torch::Device resolve_device(const std::string& spec) {
 }
 
 void set_threads(int64_t threads) {
-  if (threads < 0) throw Error("threads must be >= 0 (0 = all cores), got " + std::to_string(threads));
+  if (threads < 0)
+    throw Error("threads must be >= 0 (0 = all cores), got " + std::to_string(threads));
   const int n = threads > 0 ? static_cast<int>(threads)
                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   at::set_num_threads(n);

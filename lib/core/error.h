@@ -19,8 +19,7 @@ class Error : public std::runtime_error {
 /// one: a camera listed twice would feed the same view twice and pass for a wider rig.
 inline void require_distinct(const std::vector<std::string>& names, const std::string& what) {
   for (auto it = names.begin(); it != names.end(); ++it)
-    if (std::find(names.begin(), it, *it) != it)
-      throw Error(what + " lists '" + *it + "' twice");
+    if (std::find(names.begin(), it, *it) != it) throw Error(what + " lists '" + *it + "' twice");
 }
 
 }  // namespace mvpose

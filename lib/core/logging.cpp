@@ -81,7 +81,8 @@ void Progress::draw(bool final_line) {
     const int filled = static_cast<int>(fraction * kWidth);
     std::string bar(filled, '#');
     bar.resize(kWidth, '.');
-    std::fprintf(stderr, "\r\033[K%s [%s] %s %s", label_.c_str(), bar.c_str(), numbers, status_.c_str());
+    std::fprintf(stderr, "\r\033[K%s [%s] %s %s", label_.c_str(), bar.c_str(), numbers,
+                 status_.c_str());
     if (final_line) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   } else {

@@ -15,7 +15,8 @@ namespace {
 
 size_t dtype_size(const std::string& dtype, const std::string& path) {
   static const std::vector<std::pair<std::string, size_t>> known = {
-      {"<f4", 4}, {"<f8", 8}, {"<i2", 2}, {"<i4", 4}, {"<i8", 8}, {"|u1", 1}, {"|b1", 1}, {"|i1", 1}};
+      {"<f4", 4}, {"<f8", 8}, {"<i2", 2}, {"<i4", 4},
+      {"<i8", 8}, {"|u1", 1}, {"|b1", 1}, {"|i1", 1}};
   for (const auto& [name, size] : known)
     if (name == dtype) return size;
   throw Error(path + ": unsupported .npy dtype '" + dtype + "' (little-endian numeric only)");
@@ -43,14 +44,22 @@ size_t NpyArray::item_size() const { return dtype_size(dtype, "array"); }
 template <typename T>
 std::vector<T> NpyArray::as() const {
   std::vector<T> out;
-  if (dtype == "<f4") convert<T, float>(bytes, &out);
-  else if (dtype == "<f8") convert<T, double>(bytes, &out);
-  else if (dtype == "<i2") convert<T, int16_t>(bytes, &out);
-  else if (dtype == "<i4") convert<T, int32_t>(bytes, &out);
-  else if (dtype == "<i8") convert<T, int64_t>(bytes, &out);
-  else if (dtype == "|u1" || dtype == "|b1") convert<T, uint8_t>(bytes, &out);
-  else if (dtype == "|i1") convert<T, int8_t>(bytes, &out);
-  else throw Error("unsupported .npy dtype '" + dtype + "'");
+  if (dtype == "<f4")
+    convert<T, float>(bytes, &out);
+  else if (dtype == "<f8")
+    convert<T, double>(bytes, &out);
+  else if (dtype == "<i2")
+    convert<T, int16_t>(bytes, &out);
+  else if (dtype == "<i4")
+    convert<T, int32_t>(bytes, &out);
+  else if (dtype == "<i8")
+    convert<T, int64_t>(bytes, &out);
+  else if (dtype == "|u1" || dtype == "|b1")
+    convert<T, uint8_t>(bytes, &out);
+  else if (dtype == "|i1")
+    convert<T, int8_t>(bytes, &out);
+  else
+    throw Error("unsupported .npy dtype '" + dtype + "'");
   return out;
 }
 template std::vector<float> NpyArray::as<float>() const;
@@ -129,9 +138,11 @@ NpyArray read_npy(const std::string& path) {
 void write_npy(const std::string& path, const NpyArray& array) {
   std::string shape = "(";
   for (size_t i = 0; i < array.shape.size(); ++i)
-    shape += std::to_string(array.shape[i]) + (array.shape.size() == 1 ? "," : (i + 1 < array.shape.size() ? ", " : ""));
+    shape += std::to_string(array.shape[i]) +
+             (array.shape.size() == 1 ? "," : (i + 1 < array.shape.size() ? ", " : ""));
   shape += ")";
-  std::string header = "{'descr': '" + array.dtype + "', 'fortran_order': False, 'shape': " + shape + ", }";
+  std::string header =
+      "{'descr': '" + array.dtype + "', 'fortran_order': False, 'shape': " + shape + ", }";
   // Pad so that the data starts on a 64-byte boundary, as numpy does.
   const size_t unpadded = 10 + header.size() + 1;
   header.append((64 - unpadded % 64) % 64, ' ');

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "core/enum_names.h"
 #include "data/joints.h"
 #include "data/sample.h"
 
@@ -26,9 +26,22 @@ class Dataset {
   virtual int views() const = 0;
 };
 
+/// The formats on disk.
+enum class DatasetFormat {
+  /// mvpose's plain label format (data/README.md): Human3.6M converted, and what `mvpose synth`
+  /// writes. "h36m" is its old name, still read.
+  kPlain,
+  /// TotalCapture's raw files.
+  kTotalCapture,
+};
+constexpr core::EnumName<DatasetFormat> kDatasetFormatNames[] = {
+    {DatasetFormat::kPlain, "plain"},
+    {DatasetFormat::kPlain, "h36m"},
+    {DatasetFormat::kTotalCapture, "totalcapture"}};
+constexpr const auto& enum_names(DatasetFormat) { return kDatasetFormatNames; }
+
 struct DatasetOptions {
-  /// "h36m" (the plain label format, data/README.md) or "totalcapture" (raw files).
-  std::string format = "h36m";
+  DatasetFormat format = DatasetFormat::kPlain;
   /// Dataset root folder.
   std::string root;
   /// Subjects to use; empty: all subjects of the dataset.
@@ -46,12 +59,24 @@ struct DatasetOptions {
   /// totalcapture: the box from projected joints grows by this fraction of its size on each side.
   double bbox_margin = 0.15;
 
-  /// Throws mvpose::Error naming the key when a value is out of range.
-  void check(const std::string& prefix = "data") const;
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("format", format, "dataset format: plain (data/README.md; also read as h36m) | totalcapture");
+    b("root", root, "dataset root folder (data/README.md)");
+    b("subjects", subjects, "subjects; empty: all");
+    b("actions", actions, "actions ('Directions' or 'Directions-1', 'acting1'); empty: all");
+    b("cameras", cameras, "camera names in view order; empty: h36m all, totalcapture 1,3,5,7");
+    b("stride", stride, "use every stride-th frame");
+    b("undistorted_images", undistorted_images,
+      "h36m: read imageSequence-undistorted (distortion treated as zero)");
+    b("drop_damaged", drop_damaged,
+      "h36m: drop S9 Greeting-2, SittingDown-2, Waiting-1 (damaged labels)");
+    b("bbox_margin", bbox_margin,
+      "totalcapture: box from projected joints grows by this fraction per side");
+  }
+  /// Throws mvpose::Error naming the key (relative to data.*) when a value is out of range.
+  void check() const;
 };
-
-void declare_dataset_options(core::Schema& schema, const std::string& prefix = "data");
-DatasetOptions dataset_options_from(const core::Config& config, const std::string& prefix = "data");
 
 /// The dataset class for options.format.
 std::unique_ptr<Dataset> make_dataset(const DatasetOptions& options);

@@ -6,28 +6,22 @@
 #include <random>
 
 #include "core/io.h"
+#include "core/math.h"
 #include "data/joints.h"
 #include "data/transforms.h"
 
 namespace mvpose::data {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
+// A look-at camera whose principal point is a few pixels off the image centre, as real ones are.
 geometry::Camera look_at(const std::string& name, const Eigen::Vector3d& centre,
                          const Eigen::Vector3d& target, const FixtureOptions& o) {
-  geometry::Camera camera;
-  camera.name = name;
-  const Eigen::Vector3d z = (target - centre).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);  // image y points down, world z up
-  camera.R << x.transpose(), y.transpose(), z.transpose();
-  camera.t = -camera.R * centre;
   const double f = 1.1 * o.width;
-  camera.K << f, 0, 0.5 * (o.width - 1) + 3.0, 0, f, 0.5 * (o.height - 1) - 2.0, 0, 0, 1;
+  geometry::Camera camera =
+      geometry::look_at_camera(name, centre, target, 0.0, f, o.width, o.height);
+  camera.K(0, 2) += 3.0;
+  camera.K(1, 2) -= 2.0;
   camera.distortion = o.distortion;
-  camera.width = o.width;
-  camera.height = o.height;
   return camera;
 }
 
@@ -37,7 +31,7 @@ geometry::Rig fixture_rig(const FixtureOptions& options) {
   geometry::Rig rig;
   for (int v = 0; v < options.views; ++v) {
     // Heights and distances vary a little so that no view is a rotated copy of another.
-    const double azimuth = 2.0 * kPi * v / options.views + 0.3;
+    const double azimuth = 2.0 * core::kPi * v / options.views + 0.3;
     const double distance = 4000.0 + 150.0 * v;
     const Eigen::Vector3d centre(distance * std::cos(azimuth), distance * std::sin(azimuth),
                                  1200.0 + 100.0 * v);

@@ -15,20 +15,47 @@ const JointSet& h36m17() {
       "h36m17",
       {"RAnkle", "RKnee", "RHip", "LHip", "LKnee", "LAnkle", "Pelvis", "Spine", "Thorax", "HeadTop",
        "RWrist", "RElbow", "RShoulder", "LShoulder", "LElbow", "LWrist", "Nose"},
-      {{0, 1}, {1, 2}, {2, 6}, {6, 3}, {3, 4}, {4, 5}, {6, 7}, {7, 8}, {8, 16}, {16, 9},
-       {8, 12}, {12, 11}, {11, 10}, {8, 13}, {13, 14}, {14, 15}},
+      {{0, 1},
+       {1, 2},
+       {2, 6},
+       {6, 3},
+       {3, 4},
+       {4, 5},
+       {6, 7},
+       {7, 8},
+       {8, 16},
+       {16, 9},
+       {8, 12},
+       {12, 11},
+       {11, 10},
+       {8, 13},
+       {13, 14},
+       {14, 15}},
       6};
   return set;
 }
 
 const JointSet& totalcapture16() {
-  static const JointSet set{
-      "totalcapture16",
-      {"Hips", "RightUpLeg", "RightLeg", "RightFoot", "LeftUpLeg", "LeftLeg", "LeftFoot", "Spine",
-       "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm", "RightForeArm", "RightHand"},
-      {{0, 1}, {1, 2}, {2, 3}, {0, 4}, {4, 5}, {5, 6}, {0, 7}, {7, 8}, {8, 9},
-       {8, 10}, {10, 11}, {11, 12}, {8, 13}, {13, 14}, {14, 15}},
-      0};
+  static const JointSet set{"totalcapture16",
+                            {"Hips", "RightUpLeg", "RightLeg", "RightFoot", "LeftUpLeg", "LeftLeg",
+                             "LeftFoot", "Spine", "Neck", "Head", "LeftArm", "LeftForeArm",
+                             "LeftHand", "RightArm", "RightForeArm", "RightHand"},
+                            {{0, 1},
+                             {1, 2},
+                             {2, 3},
+                             {0, 4},
+                             {4, 5},
+                             {5, 6},
+                             {0, 7},
+                             {7, 8},
+                             {8, 9},
+                             {8, 10},
+                             {10, 11},
+                             {11, 12},
+                             {8, 13},
+                             {13, 14},
+                             {14, 15}},
+                            0};
   return set;
 }
 

@@ -22,7 +22,8 @@ struct JointSet {
   int index_of(const std::string& joint) const;
 };
 
-/// Human3.6M's 17 joints in learnable-triangulation's order (PAPER.md): RAnkle first, pelvis = 6.
+/// Human3.6M's 17 joints in the order of learnable-triangulation (Iskakov et al. 2019), whose
+/// labels the converter reads: RAnkle first, pelvis = 6.
 const JointSet& h36m17();
 /// TotalCapture's 16 evaluation joints (a subset of its 21 Vicon joints, by name).
 const JointSet& totalcapture16();

@@ -6,18 +6,14 @@
 #include <numeric>
 
 #include "core/error.h"
+#include "core/random.h"
 
 namespace mvpose::data {
 namespace {
 
-// splitmix64: a fixed, portable mixing function, so orders and seeds are the same on every
-// platform (std::shuffle's algorithm is implementation-defined).
-uint64_t mix(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+// A fixed, portable mixing function, so orders and seeds are the same on every platform
+// (std::shuffle's algorithm is implementation-defined).
+uint64_t mix(uint64_t x) { return core::splitmix64(x); }
 
 std::vector<size_t> epoch_order(size_t n, uint64_t seed, int epoch, bool shuffle) {
   std::vector<size_t> order(n);
@@ -40,29 +36,10 @@ void pin(Batch* batch) {
 
 }  // namespace
 
-void LoaderOptions::check(const std::string& prefix) const {
-  if (batch_size < 1) throw Error(prefix + ".batch_size must be >= 1");
-  if (workers < 0) throw Error(prefix + ".workers must be >= 0");
-  if (prefetch < 1) throw Error(prefix + ".prefetch must be >= 1");
-}
-
-void declare_loader_options(core::Schema& schema, const std::string& prefix) {
-  const LoaderOptions d;
-  schema.add_int(prefix + ".batch_size", d.batch_size, "samples per batch")
-      .add_int(prefix + ".workers", d.workers, "loader threads (0: the calling thread)")
-      .add_int(prefix + ".prefetch", d.prefetch, "batches built ahead")
-      .add_bool(prefix + ".skip_bad_samples", d.skip_bad_samples,
-                "skip (and count) samples with missing/corrupt images or bad labels");
-}
-
-LoaderOptions loader_options_from(const core::Config& config, const std::string& prefix) {
-  LoaderOptions o;
-  o.batch_size = static_cast<int>(config.get_int(prefix + ".batch_size"));
-  o.workers = static_cast<int>(config.get_int(prefix + ".workers"));
-  o.prefetch = static_cast<int>(config.get_int(prefix + ".prefetch"));
-  o.skip_bad_samples = config.get_bool(prefix + ".skip_bad_samples");
-  o.check(prefix);
-  return o;
+void LoaderOptions::check() const {
+  if (batch_size < 1) throw Error("batch_size must be >= 1");
+  if (workers < 0) throw Error("workers must be >= 0");
+  if (prefetch < 1) throw Error("prefetch must be >= 1");
 }
 
 uint64_t sample_seed(uint64_t seed, int epoch, size_t index) {

@@ -42,13 +42,18 @@ struct LoaderOptions {
   /// CUDA device can be asynchronous. Ignored when CUDA is not available.
   bool pin_memory = false;
 
-  void check(const std::string& prefix = "data") const;
+  /// batch_size, workers, prefetch and skip_bad_samples; shuffle, drop_last, seed and
+  /// pin_memory are not keys: the command sets them.
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("batch_size", batch_size, "samples per batch");
+    b("workers", workers, "loader threads (0: the calling thread)");
+    b("prefetch", prefetch, "batches built ahead");
+    b("skip_bad_samples", skip_bad_samples,
+      "skip (and count) samples with missing/corrupt images or bad labels");
+  }
+  void check() const;
 };
-
-/// Declares batch_size, workers, prefetch and skip_bad_samples under `prefix`.
-void declare_loader_options(core::Schema& schema, const std::string& prefix = "data");
-/// shuffle, drop_last, seed and pin_memory are left at their defaults: the command sets them.
-LoaderOptions loader_options_from(const core::Config& config, const std::string& prefix = "data");
 
 /// The seed of one sample's augmentation.
 uint64_t sample_seed(uint64_t seed, int epoch, size_t index);

@@ -4,12 +4,11 @@
 #include <random>
 
 #include "core/error.h"
+#include "core/math.h"
 #include "data/transforms.h"
 
 namespace mvpose::data {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 torch::Tensor to_tensor(const Eigen::MatrixXd& m) {
   torch::Tensor out = torch::empty({m.rows(), m.cols()}, torch::kFloat32);
@@ -33,34 +32,13 @@ constexpr int kSizeTolerance = 2;
 
 }  // namespace
 
-void PipelineOptions::check(const std::string& prefix) const {
-  if (input_size < 8)
-    throw Error(prefix + ".input_size must be >= 8, got " + std::to_string(input_size));
-  if (!(crop_scale > 0.0)) throw Error(prefix + ".crop_scale must be > 0");
+void PipelineOptions::check() const {
+  if (input_size < 8) throw Error("input_size must be >= 8, got " + std::to_string(input_size));
+  if (!(crop_scale > 0.0)) throw Error("crop_scale must be > 0");
   if (!(rotation_deg >= 0.0 && rotation_deg <= 180.0))
-    throw Error(prefix + ".augment.rotation_deg must be in [0, 180]");
+    throw Error("augment.rotation_deg must be in [0, 180]");
   if (!(color_jitter >= 0.0 && color_jitter < 1.0))
-    throw Error(prefix + ".augment.color_jitter must be in [0, 1)");
-}
-
-void declare_pipeline_options(core::Schema& schema, const std::string& prefix) {
-  const PipelineOptions d;
-  schema.add_int(prefix + ".input_size", d.input_size, "crop side in pixels")
-      .add_float(prefix + ".crop_scale", d.crop_scale, "crop side = max box side * crop_scale")
-      .add_float(prefix + ".augment.rotation_deg", d.rotation_deg,
-                 "training: in-plane rotation up to +-this many degrees (camera rolls with it)")
-      .add_float(prefix + ".augment.color_jitter", d.color_jitter,
-                 "training: brightness/contrast/saturation factors in [1-x, 1+x]");
-}
-
-PipelineOptions pipeline_options_from(const core::Config& config, const std::string& prefix) {
-  PipelineOptions o;
-  o.input_size = static_cast<int>(config.get_int(prefix + ".input_size"));
-  o.crop_scale = config.get_float(prefix + ".crop_scale");
-  o.rotation_deg = config.get_float(prefix + ".augment.rotation_deg");
-  o.color_jitter = config.get_float(prefix + ".augment.color_jitter");
-  o.check(prefix);
-  return o;
+    throw Error("augment.color_jitter must be in [0, 1)");
 }
 
 Pipeline::Pipeline(PipelineOptions options) : options_(std::move(options)) { options_.check(); }
@@ -90,7 +68,7 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
     const RawView& view = raw.views[v];
     // Draw the augmentation for every view, used or not, so one view's validity never changes
     // another view's draw.
-    const double angle = options_.augment ? angle_deg(rng) * kPi / 180.0 : 0.0;
+    const double angle = options_.augment ? angle_deg(rng) * core::kPi / 180.0 : 0.0;
     std::mt19937_64 view_rng(rng());
     const bool valid = view.valid && !view.box.empty();
     const Box box = valid ? view.box : fallback_box(view.camera, raw.joints_3d);

@@ -31,14 +31,19 @@ struct PipelineOptions {
   std::array<double, 3> mean{0.485, 0.456, 0.406};
   std::array<double, 3> std{0.229, 0.224, 0.225};
 
-  void check(const std::string& prefix = "data") const;
+  /// input_size, crop_scale, augment.rotation_deg and augment.color_jitter; `augment` is not a
+  /// key: the command decides whether it trains.
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("input_size", input_size, "crop side in pixels");
+    b("crop_scale", crop_scale, "crop side = max box side * crop_scale");
+    b("augment.rotation_deg", rotation_deg,
+      "training: in-plane rotation up to +-this many degrees (camera rolls with it)");
+    b("augment.color_jitter", color_jitter,
+      "training: brightness/contrast/saturation factors in [1-x, 1+x]");
+  }
+  void check() const;
 };
-
-/// Declares input_size, crop_scale, augment.rotation_deg and augment.color_jitter under `prefix`.
-void declare_pipeline_options(core::Schema& schema, const std::string& prefix = "data");
-/// `augment` is left false: the command decides whether it trains.
-PipelineOptions pipeline_options_from(const core::Config& config,
-                                      const std::string& prefix = "data");
 
 class Pipeline {
  public:

@@ -1,8 +1,12 @@
 #include "data/plain_format.h"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 #include "core/error.h"
 #include "core/io.h"
@@ -81,6 +85,223 @@ std::string plain_image_path(const std::string& root, const std::string& subject
   std::snprintf(file, sizeof(file), "img_%06d.jpg", frame + 1);
   return root + "/processed/" + subject + "/" + action + "/" +
          (undistorted ? "imageSequence-undistorted" : "imageSequence") + "/" + camera + "/" + file;
+}
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// The S9 trials whose 3D labels are broken, which learnable-triangulation's evaluation leaves out.
+bool is_damaged(const std::string& subject, const std::string& action) {
+  return subject == "S9" &&
+         (action == "Greeting-2" || action == "SittingDown-2" || action == "Waiting-1");
+}
+
+std::vector<std::string> string_list(const YAML::Node& meta, const std::string& key,
+                                     const std::string& path) {
+  const YAML::Node node = meta[key];
+  if (!node || !node.IsSequence() || node.size() == 0)
+    throw Error(path + ": '" + key + "' must be a non-empty list");
+  std::vector<std::string> values;
+  for (const auto& item : node) values.push_back(item.as<std::string>());
+  return values;
+}
+
+core::NpyArray read_labels(const std::string& dir, const std::string& name,
+                           const std::vector<int64_t>& expected_shape) {
+  const std::string path = dir + "/" + name;
+  if (!fs::exists(path)) throw Error(path + ": missing (data/README.md lists the label files)");
+  core::NpyArray array = core::read_npy(path);
+  bool ok = array.shape.size() == expected_shape.size();
+  for (size_t i = 0; ok && i < expected_shape.size(); ++i)
+    ok = expected_shape[i] < 0 || array.shape[i] == expected_shape[i];
+  if (!ok) {
+    std::string got, want;
+    for (auto s : array.shape) got += (got.empty() ? "" : ", ") + std::to_string(s);
+    for (auto s : expected_shape)
+      want += (want.empty() ? "" : ", ") + (s < 0 ? "?" : std::to_string(s));
+    throw Error(path + ": shape [" + got + "], expected [" + want + "]");
+  }
+  return array;
+}
+
+int find_name(const std::vector<std::string>& names, const std::string& name,
+              const std::string& what, const std::string& meta_path) {
+  const auto it = std::find(names.begin(), names.end(), name);
+  if (it != names.end()) return static_cast<int>(it - names.begin());
+  std::string known;
+  for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
+  throw Error(meta_path + ": no " + what + " '" + name + "' (known: " + known + ")");
+}
+
+void check_index(const std::vector<int32_t>& idx, size_t count, const std::string& path) {
+  for (size_t f = 0; f < idx.size(); ++f)
+    if (idx[f] < 0 || static_cast<size_t>(idx[f]) >= count)
+      throw Error(path + ": row " + std::to_string(f) + " has index " + std::to_string(idx[f]) +
+                  ", outside [0, " + std::to_string(count) + ")");
+}
+
+}  // namespace
+
+PlainDataset::PlainDataset(const DatasetOptions& options)
+    : options_(options), labels_dir_(options.root + "/labels") {
+  const std::string meta_path = labels_dir_ + "/meta.yaml";
+  if (!fs::exists(meta_path))
+    throw Error(meta_path + ": missing; is '" + options.root +
+                "' a dataset root in the plain format (data/README.md)?");
+  YAML::Node meta;
+  try {
+    meta = YAML::LoadFile(meta_path);
+  } catch (const YAML::Exception& e) {
+    throw Error(meta_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  try {
+    joint_set_ = &joint_set(meta["joint_set"] ? meta["joint_set"].as<std::string>() : "h36m17");
+    if (meta["world_unit"] && meta["world_unit"].as<std::string>() != "mm")
+      throw Error("world_unit must be mm");
+    subject_names_ = string_list(meta, "subject_names", meta_path);
+    camera_names_ = string_list(meta, "camera_names", meta_path);
+    action_names_ = string_list(meta, "action_names", meta_path);
+  } catch (const YAML::Exception& e) {
+    throw Error(meta_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  } catch (const Error& e) {
+    throw Error(meta_path + ": " + e.what());
+  }
+
+  const auto subject = read_labels(labels_dir_, "subject_idx.npy", {-1});
+  const int64_t frames = subject.shape[0];
+  const int64_t joints = joint_set_->size();
+  const int64_t cameras = static_cast<int64_t>(camera_names_.size());
+  subject_idx_ = subject.as<int32_t>();
+  action_idx_ = read_labels(labels_dir_, "action_idx.npy", {frames}).as<int32_t>();
+  frame_idx_ = read_labels(labels_dir_, "frame_idx.npy", {frames}).as<int32_t>();
+  joints_3d_ = read_labels(labels_dir_, "joints_3d.npy", {frames, joints, 3}).as<float>();
+  bboxes_ = read_labels(labels_dir_, "bboxes.npy", {frames, cameras, 4}).as<int32_t>();
+  if (fs::exists(labels_dir_ + "/joints_visible.npy")) {
+    joints_visible_ =
+        read_labels(labels_dir_, "joints_visible.npy", {frames, cameras, joints}).as<uint8_t>();
+    const auto bad = std::find_if(joints_visible_.begin(), joints_visible_.end(),
+                                  [](uint8_t v) { return v > 1; });
+    if (bad != joints_visible_.end())
+      throw Error(labels_dir_ + "/joints_visible.npy: row " +
+                  std::to_string((bad - joints_visible_.begin()) / (cameras * joints)) + " holds " +
+                  std::to_string(*bad) + "; values must be 0 (hidden) or 1 (visible)");
+  }
+  check_index(subject_idx_, subject_names_.size(), labels_dir_ + "/subject_idx.npy");
+  check_index(action_idx_, action_names_.size(), labels_dir_ + "/action_idx.npy");
+
+  std::vector<std::string> selected_cameras = options.cameras;
+  if (selected_cameras.empty()) selected_cameras = camera_names_;
+  for (const auto& name : selected_cameras)
+    camera_columns_.push_back(find_name(camera_names_, name, "camera", meta_path));
+
+  std::vector<bool> subject_used(subject_names_.size(), options.subjects.empty());
+  for (const auto& name : options.subjects)
+    subject_used[find_name(subject_names_, name, "subject", meta_path)] = true;
+  for (const auto& name : options.actions) {
+    const bool known =
+        std::any_of(action_names_.begin(), action_names_.end(),
+                    [&](const std::string& a) { return action_selected({name}, a); });
+    if (!known) find_name(action_names_, name, "action", meta_path);  // throws, listing names
+  }
+  std::vector<bool> action_used(action_names_.size());
+  for (size_t a = 0; a < action_names_.size(); ++a)
+    action_used[a] = action_selected(options.actions, action_names_[a]);
+
+  for (size_t f = 0; f < static_cast<size_t>(frames); ++f) {
+    const int s = subject_idx_[f], a = action_idx_[f];
+    if (!subject_used[s] || !action_used[a]) continue;
+    if (frame_idx_[f] % options.stride != 0) continue;
+    if (options.drop_damaged && is_damaged(subject_names_[s], action_names_[a])) continue;
+    rows_.push_back(f);
+    if (!sequence_rig_.count({s, a}))
+      sequence_rig_.emplace(std::pair{s, a}, load_rig(s, a, selected_cameras));
+    check_boxes(f);
+  }
+}
+
+void PlainDataset::check_boxes(size_t f) const {
+  const geometry::Rig& rig = rigs_[sequence_rig_.at({subject_idx_[f], action_idx_[f]})];
+  for (const int c : camera_columns_) {
+    const int32_t* b = &bboxes_[(f * camera_names_.size() + c) * 4];
+    if (b[0] == 0 && b[1] == 0 && b[2] == 0 && b[3] == 0) continue;  // a missing view
+    const geometry::Camera& camera = rig.cameras[rig.index_of(camera_names_[c])];
+    const std::string where = fmt::format(
+        "{}/bboxes.npy: row {} ({} {} frame {}), camera '{}': box (top {}, left {}, bottom {}, "
+        "right {})",
+        labels_dir_, f, subject_names_[subject_idx_[f]], action_names_[action_idx_[f]],
+        frame_idx_[f], camera_names_[c], b[0], b[1], b[2], b[3]);
+    if (!(b[2] > b[0] && b[3] > b[1]))
+      throw Error(where +
+                  " is empty or inverted (bottom must exceed top and right left; mark a "
+                  "missing view with all zeros)");
+    if (b[2] <= 0 || b[3] <= 0 || b[0] >= camera.height || b[1] >= camera.width)
+      throw Error(
+          fmt::format("{} lies outside the {}x{} image", where, camera.width, camera.height));
+  }
+}
+
+size_t PlainDataset::load_rig(int subject, int action,
+                              const std::vector<std::string>& selected_cameras) {
+  // A sequence's own rig file overrides its subject's; both are read once.
+  const std::string& name = subject_names_[subject];
+  const std::string sequence_path = sequence_rig_path(options_.root, name, action_names_[action]);
+  const bool own = fs::exists(sequence_path);
+  if (!own && subject_rig_.count(subject)) return subject_rig_.at(subject);
+  const std::string path = own ? sequence_path : subject_rig_path(options_.root, name);
+  if (!fs::exists(path))
+    throw Error(path + ": missing camera file of subject " + name + " (and no " + sequence_path +
+                ")");
+  geometry::Rig rig = geometry::read_rig_yaml(path);
+  try {
+    for (const auto& camera : selected_cameras) rig.index_of(camera);
+  } catch (const Error& e) {
+    // Every sample needs the same views: a rig lists every selected camera, and a camera that
+    // is not in use in a sequence keeps its entry with all-zero bboxes.
+    throw Error(path + ": " + e.what() +
+                " (every rig file must list every camera of meta.yaml's camera_names; mark a "
+                "view missing with an all-zero bbox)");
+  }
+  rigs_.push_back(std::move(rig));
+  if (!own) subject_rig_[subject] = rigs_.size() - 1;
+  return rigs_.size() - 1;
+}
+
+RawSample PlainDataset::get(size_t index) const {
+  const size_t f = rows_.at(index);
+  const std::string& subject = subject_names_[subject_idx_[f]];
+  const std::string& action = action_names_[action_idx_[f]];
+  RawSample sample;
+  const auto [action_name, trial] = split_action_trial(action);
+  sample.id = {"h36m", subject, action_name, trial, frame_idx_[f], {}};
+
+  const int joints = joint_set_->size();
+  sample.joints_3d.resize(3, joints);
+  for (int j = 0; j < joints; ++j)
+    for (int k = 0; k < 3; ++k) sample.joints_3d(k, j) = joints_3d_[(f * joints + j) * 3 + k];
+  if (!sample.joints_3d.allFinite())
+    throw Error(labels_dir_ + "/joints_3d.npy: row " + std::to_string(f) + " (" +
+                sample.id.to_string() + ") has non-finite joints");
+
+  const geometry::Rig& rig = rigs_[sequence_rig_.at({subject_idx_[f], action_idx_[f]})];
+  for (const int c : camera_columns_) {
+    const std::string& camera_name = camera_names_[c];
+    RawView view;
+    view.camera = rig.cameras[rig.index_of(camera_name)];
+    if (options_.undistorted_images) view.camera = view.camera.undistorted();
+    const int32_t* b = &bboxes_[(f * camera_names_.size() + c) * 4];
+    view.box = {double(b[0]), double(b[1]), double(b[2]), double(b[3])};
+    view.valid = !view.box.empty();
+    if (!joints_visible_.empty()) {
+      const uint8_t* visible = &joints_visible_[(f * camera_names_.size() + c) * joints];
+      view.joints_visible.assign(visible, visible + joints);
+    }
+    view.image_path = plain_image_path(options_.root, subject, action, camera_name, frame_idx_[f],
+                                       options_.undistorted_images);
+    sample.id.cameras.push_back(camera_name);
+    sample.views.push_back(std::move(view));
+  }
+  return sample;
 }
 
 }  // namespace mvpose::data

@@ -1,14 +1,15 @@
 #pragma once
 
-// Writing mvpose's plain dataset format (data/README.md) from C++: labels/meta.yaml, the
-// per-subject (and optional per-sequence) rig files and the .npy arrays. H36mDataset reads it;
-// the synthetic generator, benchmarks and tests write it.
+// mvpose's plain dataset format (data/README.md): labels/meta.yaml, the per-subject (and
+// optional per-sequence) rig files and the .npy arrays. write_plain_labels writes it (the
+// synthetic generator, benchmarks and tests do), PlainDataset reads it.
 
 #include <map>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "data/dataset.h"
 #include "geometry/camera.h"
 
 namespace mvpose::data {
@@ -48,5 +49,47 @@ std::string sequence_rig_path(const std::string& root, const std::string& subjec
 std::string plain_image_path(const std::string& root, const std::string& subject,
                              const std::string& action, const std::string& camera, int frame,
                              bool undistorted = false);
+
+/// Reads the plain format (data/README.md): Human3.6M as scripts/h36m/convert_labels.py makes it
+/// from learnable-triangulation's labels (with that tool's processed/ image tree), and what
+/// `mvpose synth` writes. A sequence's own rig file
+/// (labels/cameras/<subject>/<action>-<trial>.yaml, as `mvpose synth` writes with rig.per_sequence)
+/// overrides its subject's rig.
+class PlainDataset : public Dataset {
+ public:
+  /// Reads <root>/labels; throws mvpose::Error naming the file for missing or inconsistent labels
+  /// and for subjects, actions or cameras the labels lack.
+  explicit PlainDataset(const DatasetOptions& options);
+
+  size_t size() const override { return rows_.size(); }
+  RawSample get(size_t index) const override;
+  const JointSet& joints() const override { return *joint_set_; }
+  int views() const override { return static_cast<int>(camera_columns_.size()); }
+
+  /// The label row (index into the .npy arrays) of sample `index`.
+  size_t row(size_t index) const { return rows_.at(index); }
+
+ private:
+  // Reads the rig of sequence (subject, action): its own rig file when present, else its
+  // subject's; returns its index in rigs_.
+  size_t load_rig(int subject, int action, const std::vector<std::string>& selected_cameras);
+  /// Throws naming bboxes.npy, the row and the camera when a selected view of frame row `f` has a
+  /// box that is inverted or lies outside its image (all zeros marks a missing view).
+  void check_boxes(size_t f) const;
+
+  DatasetOptions options_;
+  std::string labels_dir_;
+  const JointSet* joint_set_ = nullptr;
+  std::vector<std::string> subject_names_, camera_names_, action_names_;
+  std::vector<geometry::Rig> rigs_;
+  std::map<int, size_t> subject_rig_;                   // subject index -> rigs_ index
+  std::map<std::pair<int, int>, size_t> sequence_rig_;  // (subject, action) -> rigs_ index
+  std::vector<int> camera_columns_;  // selected cameras, as columns of bboxes.npy
+  std::vector<int32_t> subject_idx_, action_idx_, frame_idx_;
+  std::vector<float> joints_3d_;         // [F, J, 3]
+  std::vector<int32_t> bboxes_;          // [F, C, 4]
+  std::vector<uint8_t> joints_visible_;  // [F, C, J]; empty without labels/joints_visible.npy
+  std::vector<size_t> rows_;             // selected rows
+};
 
 }  // namespace mvpose::data

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "data/sample_id.h"
 #include "geometry/camera.h"
 
 namespace mvpose::data {
@@ -23,18 +24,6 @@ constexpr int8_t kJointVisible = 1;  ///< seen in the view
 constexpr int8_t kJointVisibilityUnknown = -1;  ///< the dataset does not say
 
 /// Where a sample came from; enough to find its images again.
-struct SampleId {
-  std::string dataset;               ///< "h36m", "totalcapture", ...
-  std::string subject;               ///< "S9", "s1"
-  std::string action;                ///< action without the trial: "Directions", "acting"
-  int trial = 0;                     ///< 1-based trial of the action (0 when the format has none)
-  int frame = 0;                     ///< 0-based frame index in the sequence
-  std::vector<std::string> cameras;  ///< camera names, in view order
-
-  /// "S9/Directions-1/frame 000064" for logs and error messages.
-  std::string to_string() const;
-};
-
 /// Box in pixels of the original image, (top, left, bottom, right) as learnable-triangulation's
 /// bbox_by_camera_tlbr; all zero means the view is missing.
 struct Box {
@@ -87,14 +76,14 @@ struct Sample {
 
 /// B samples stacked: every tensor of Sample with a leading B.
 struct Batch {
-  torch::Tensor images;     ///< [B, V, 3, H, W]
-  torch::Tensor K;          ///< [B, V, 3, 3]
-  torch::Tensor R;          ///< [B, V, 3, 3]
-  torch::Tensor t;          ///< [B, V, 3]
-  torch::Tensor proj;       ///< [B, V, 3, 4]
-  torch::Tensor joints_2d;  ///< [B, V, J, 2]
-  torch::Tensor joints_3d;  ///< [B, J, 3]
-  torch::Tensor valid;      ///< [B, V]
+  torch::Tensor images;          ///< [B, V, 3, H, W]
+  torch::Tensor K;               ///< [B, V, 3, 3]
+  torch::Tensor R;               ///< [B, V, 3, 3]
+  torch::Tensor t;               ///< [B, V, 3]
+  torch::Tensor proj;            ///< [B, V, 3, 4]
+  torch::Tensor joints_2d;       ///< [B, V, J, 2]
+  torch::Tensor joints_3d;       ///< [B, J, 3]
+  torch::Tensor valid;           ///< [B, V]
   torch::Tensor joints_visible;  ///< [B, V, J] int8
   std::vector<SampleId> ids;
 

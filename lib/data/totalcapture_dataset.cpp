@@ -303,15 +303,17 @@ void TotalCaptureDataset::add_items_seen_by_two_cameras(const Sequence& sequence
   }
   for (size_t c = 0; c < cameras_.size(); ++c)
     if (unseen[c])
-      spdlog::warn("{}: camera {} does not see the person in {} frames (first: frame {}): the "
-                   "skeleton projects outside its {}x{} image or behind it; those views are "
-                   "missing",
-                   sequence.gt_path, cameras_[c].name, unseen[c], first_unseen[c],
-                   cameras_[c].width, cameras_[c].height);
+      spdlog::warn(
+          "{}: camera {} does not see the person in {} frames (first: frame {}): the "
+          "skeleton projects outside its {}x{} image or behind it; those views are "
+          "missing",
+          sequence.gt_path, cameras_[c].name, unseen[c], first_unseen[c], cameras_[c].width,
+          cameras_[c].height);
   if (dropped)
-    spdlog::warn("{}: {} frames (first: frame {}) are seen by fewer than two of the selected "
-                 "cameras and left out",
-                 sequence.gt_path, dropped, first_dropped);
+    spdlog::warn(
+        "{}: {} frames (first: frame {}) are seen by fewer than two of the selected "
+        "cameras and left out",
+        sequence.gt_path, dropped, first_dropped);
 }
 
 RawSample TotalCaptureDataset::get(size_t index) const {

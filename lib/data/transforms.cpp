@@ -1,11 +1,11 @@
 #include "data/transforms.h"
 
 // libjpeg's header needs <cstdio> (FILE) before it.
-#include <cstdio>
 #include <jpeglib.h>
 
 #include <algorithm>
 #include <csetjmp>
+#include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <opencv2/imgcodecs.hpp>

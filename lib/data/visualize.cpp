@@ -74,27 +74,10 @@ void write_sample_png(const Sample& sample, const JointSet* joints, const Pipeli
 
 void write_png(const cv::Mat& image, const std::string& path) {
   std::vector<unsigned char> png;
-  if (!cv::imencode(".png", image, png))
-    throw Error(path + ": PNG encoding failed");
+  if (!cv::imencode(".png", image, png)) throw Error(path + ": PNG encoding failed");
   core::write_file_atomic(path, [&](std::ostream& out) {
     out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
   });
-}
-
-Eigen::Vector3d rig_look_at_point(const geometry::Rig& rig) {
-  if (rig.cameras.size() < 2) throw Error("rig_look_at_point: needs at least two cameras");
-  // Minimises sum_i |(I - d_i d_iᵀ)(x - c_i)|² over x: one 3x3 linear system.
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  for (const auto& camera : rig.cameras) {
-    const Eigen::Vector3d d = camera.R.row(2).transpose();  // optical axis in world coordinates
-    const Eigen::Matrix3d m = Eigen::Matrix3d::Identity() - d * d.transpose();
-    A += m;
-    b += m * camera.centre();
-  }
-  if (std::abs(A.determinant()) < 1e-12)
-    throw Error("rig_look_at_point: the optical axes are parallel; give the point explicitly");
-  return A.ldlt().solve(b);
 }
 
 RawSample raw_sample_around_point(const geometry::Rig& rig, const std::vector<std::string>& images,

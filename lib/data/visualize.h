@@ -30,9 +30,6 @@ void write_png(const cv::Mat& image, const std::string& path);
 void write_sample_png(const Sample& sample, const JointSet* joints, const PipelineOptions& options,
                       const std::string& path);
 
-/// The point nearest (least squares) to every camera's optical axis: where a rig looks.
-Eigen::Vector3d rig_look_at_point(const geometry::Rig& rig);
-
 /// A RawSample of one rig and one image per camera (same order); each view's box is a square
 /// centred on `point`'s projection, as wide as `extent` (world units) at the point's depth, so
 /// the crops are centred on it. joints_3d is the point and the 8 corners of the cube of side

@@ -8,10 +8,11 @@
 #include "core/device.h"
 #include "core/error.h"
 #include "core/io.h"
+#include "core/options.h"
 #include "data/dataset.h"
 #include "data/loader.h"
 #include "deploy/model_file.h"
-#include "train/evaluator.h"
+#include "eval/evaluator.h"
 #include "train/trainer.h"
 
 namespace mvpose::deploy {
@@ -19,9 +20,12 @@ namespace {
 
 std::string kind_name(models::FusionKind kind) {
   switch (kind) {
-    case models::FusionKind::kBaseline: return "baseline";
-    case models::FusionKind::kFusion: return "fusion";
-    case models::FusionKind::kCanonical: return "canonical fusion";
+    case models::FusionKind::kBaseline:
+      return "baseline";
+    case models::FusionKind::kFusion:
+      return "fusion";
+    case models::FusionKind::kCanonical:
+      return "canonical fusion";
   }
   return "model";
 }
@@ -29,8 +33,7 @@ std::string kind_name(models::FusionKind kind) {
 // The cameras a model can be evaluated on. Fusion (and canonical fusion that concatenates views)
 // is built for its number of views: another count is refused. Fusion on the same count of other
 // cameras runs, with a warning: its weights are tied to the training cameras' positions.
-void check_cameras(const LoadedModel& model, const std::vector<std::string>& cameras,
-                   int views) {
+void check_cameras(const LoadedModel& model, const std::vector<std::string>& cameras, int views) {
   const models::FusionOptions& fusion = model.model->options().fusion;
   const bool tied = fusion.kind == models::FusionKind::kFusion ||
                     (fusion.kind == models::FusionKind::kCanonical &&
@@ -38,30 +41,31 @@ void check_cameras(const LoadedModel& model, const std::vector<std::string>& cam
   if (tied && views != fusion.views)
     throw Error(model.path + ": " + kind_name(fusion.kind) + " is built for " +
                 std::to_string(fusion.views) + " views (its training rig); the evaluation split " +
-                "has " + std::to_string(views) + ". Evaluate it on " + std::to_string(fusion.views) +
-                " cameras" +
+                "has " + std::to_string(views) + ". Evaluate it on " +
+                std::to_string(fusion.views) + " cameras" +
                 (fusion.kind == models::FusionKind::kCanonical ? ", or train with "
                                                                  "model.ftl.combine=mean"
                                                                : ""));
   if (fusion.kind == models::FusionKind::kFusion && !cameras.empty() &&
       cameras != model.training_cameras)
-    spdlog::warn("fusion was trained on cameras [{}]; on other cameras its view-specific "
-                 "weights see a rig they were not built for",
-                 fmt::join(model.training_cameras, ","));
+    spdlog::warn(
+        "fusion was trained on cameras [{}]; on other cameras its view-specific "
+        "weights see a rig they were not built for",
+        fmt::join(model.training_cameras, ","));
 }
 
 }  // namespace
 
-std::string results_tables(const std::vector<train::Results>& results) {
-  using train::MarkdownOptions;
-  using train::TableLayout;
-  using train::TableMetric;
+std::string results_tables(const std::vector<eval::Results>& results) {
+  using eval::MarkdownOptions;
+  using eval::TableLayout;
+  using eval::TableMetric;
   std::ostringstream out;
   auto table = [&](const std::string& title, TableLayout layout, TableMetric metric) {
     MarkdownOptions options;
     options.layout = layout;
     options.metric = metric;
-    out << "**" << title << "**\n\n" << train::results_markdown(results, options) << "\n";
+    out << "**" << title << "**\n\n" << eval::results_markdown(results, options) << "\n";
   };
   table("3D-MPJPE (mm, world frame, no alignment) per action", TableLayout::kActions,
         TableMetric::kMpjpe);
@@ -101,32 +105,32 @@ EvalReport evaluate_model(const EvalRequest& request) {
   std::vector<std::string> overrides = request.overrides;
   if (!request.cameras.empty()) {
     std::string list = "[";
-    for (size_t i = 0; i < request.cameras.size(); ++i)
-      list += (i ? "," : "") + request.cameras[i];
+    for (size_t i = 0; i < request.cameras.size(); ++i) list += (i ? "," : "") + request.cameras[i];
     overrides.push_back("val.cameras=" + list + "]");
   }
   const core::Config config = evaluation_config(model, request.config, overrides);
-  if (train::validation_options_from(config).subjects.empty())
-    throw Error("eval: no evaluation split; set val.subjects (in --config or as "
-                "val.subjects=[S9,S11])");
+  if (core::read_options<train::ValidationOptions>(config, "val").subjects.empty())
+    throw Error(
+        "eval: no evaluation split; set val.subjects (in --config or as "
+        "val.subjects=[S9,S11])");
   const auto dataset = std::shared_ptr<const data::Dataset>(
       data::make_dataset(train::validation_dataset_options(config)));
   check_cameras(model, request.cameras, dataset->views());
 
-  data::LoaderOptions loader_options = data::loader_options_from(config);
+  data::LoaderOptions loader_options = core::read_options<data::LoaderOptions>(config, "data");
   loader_options.shuffle = false;
   loader_options.pin_memory = device.is_cuda();
   data::PipelineOptions pipeline = model.pipeline;
   pipeline.augment = false;
   data::Loader loader(dataset, data::Pipeline(pipeline), loader_options);
   model.model->to(device);
-  train::EvaluatorOptions evaluator;
+  eval::EvaluatorOptions evaluator;
   evaluator.device = device;
   evaluator.root = dataset->joints().root;
   evaluator.joint_names = dataset->joints().joints;
-  evaluator.max_batches = train::validation_options_from(config).max_batches;
+  evaluator.max_batches = core::read_options<train::ValidationOptions>(config, "val").max_batches;
   evaluator.progress = request.progress;
-  const train::ResultsAccumulator accumulated = train::Evaluator(evaluator).run(model.model, loader);
+  const eval::ResultsAccumulator accumulated = eval::Evaluator(evaluator).run(model.model, loader);
   if (loader.skipped() > 0)
     spdlog::warn("eval: skipped {} bad sample(s); first: {}", loader.skipped(),
                  loader.first_skip_message());
@@ -137,7 +141,7 @@ EvalReport evaluate_model(const EvalRequest& request) {
   report.results = accumulated.summarize(
       request.name.empty() ? kind_name(model.model->options().fusion.kind) : request.name, seen);
   report.markdown = results_tables({report.results});
-  if (!request.json_out.empty()) train::write_results_json(request.json_out, {report.results});
+  if (!request.json_out.empty()) eval::write_results_json(request.json_out, {report.results});
   if (!request.markdown_out.empty())
     core::write_file_atomic(request.markdown_out,
                             [&](std::ostream& out) { out << report.markdown; });

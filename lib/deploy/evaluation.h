@@ -9,7 +9,7 @@
 
 #include "core/config.h"
 #include "deploy/model_file.h"
-#include "train/results.h"
+#include "eval/results.h"
 
 namespace mvpose::deploy {
 
@@ -34,7 +34,7 @@ struct EvalRequest {
 };
 
 struct EvalReport {
-  train::Results results;
+  eval::Results results;
   /// The tables: per action, seen/unseen (when the split has both), root-relative, 2D per camera.
   std::string markdown;
 };
@@ -49,6 +49,6 @@ core::Config evaluation_config(const LoadedModel& model, const std::string& conf
 EvalReport evaluate_model(const EvalRequest& request);
 
 /// The markdown tables of `results` (several methods as rows).
-std::string results_tables(const std::vector<train::Results>& results);
+std::string results_tables(const std::vector<eval::Results>& results);
 
 }  // namespace mvpose::deploy

@@ -1,14 +1,15 @@
 #include "deploy/figures.h"
 
-#include <Eigen/Geometry>
-#include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <opencv2/imgproc.hpp>
 #include <random>
 
 #include "core/device.h"
 #include "core/error.h"
+#include "core/math.h"
 #include "data/dataset.h"
 #include "data/pipeline.h"
 #include "data/transforms.h"
@@ -23,8 +24,6 @@ namespace {
 const cv::Scalar kTruth(0, 220, 0);
 const cv::Scalar kPrediction(40, 40, 255);
 const cv::Scalar kText(255, 255, 255);
-
-constexpr double kPi = 3.14159265358979323846;
 
 void label(cv::Mat& image, const std::string& text) {
   cv::putText(image, text, {4, 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4, kText, 1, cv::LINE_AA);
@@ -79,8 +78,7 @@ struct FigureInputs {
 FigureInputs figure_inputs(const FigureRequest& request) {
   core::set_threads(request.threads);
   FigureInputs inputs{load_model(request.model), nullptr};
-  const core::Config config =
-      evaluation_config(inputs.model, request.config, request.overrides);
+  const core::Config config = evaluation_config(inputs.model, request.config, request.overrides);
   inputs.dataset = data::make_dataset(train::validation_dataset_options(config));
   return inputs;
 }
@@ -119,7 +117,7 @@ std::vector<geometry::Camera> rolled_cameras(const geometry::Camera& camera,
                                              const std::vector<double>& roll_degrees) {
   std::vector<geometry::Camera> cameras;
   for (double degrees : roll_degrees)
-    cameras.push_back(camera.rotated_about_optical_axis(degrees * kPi / 180.0));
+    cameras.push_back(camera.rotated_about_optical_axis(degrees * core::kPi / 180.0));
   return cameras;
 }
 
@@ -132,7 +130,8 @@ std::vector<geometry::Camera> orbiting_cameras(const geometry::Camera& camera,
     // The camera moves rigidly with the rotation Q about the axis: its centre goes to
     // pivot + Q (c - pivot) and its orientation to R Qᵀ, so the subject stays where it was in
     // the image while the camera looks at it from the new side.
-    const Eigen::Matrix3d q = Eigen::AngleAxisd(degrees * kPi / 180.0, up.normalized()).matrix();
+    const Eigen::Matrix3d q =
+        Eigen::AngleAxisd(degrees * core::kPi / 180.0, up.normalized()).matrix();
     geometry::Camera moved = camera;
     const Eigen::Vector3d centre = pivot + q * (camera.centre() - pivot);
     moved.R = camera.R * q.transpose();
@@ -145,7 +144,8 @@ std::vector<geometry::Camera> orbiting_cameras(const geometry::Camera& camera,
 cv::Mat novel_views(LoadedModel& model, const data::Sample& sample, const data::JointSet& joints,
                     int64_t view) {
   if (model.model->options().fusion.kind != models::FusionKind::kCanonical)
-    throw Error(model.path + ": novel views need canonical fusion (model.fusion=canonical); "
+    throw Error(model.path +
+                ": novel views need canonical fusion (model.fusion=canonical); "
                 "only its p_3D is camera-independent");
   if (view < 0 || view >= sample.images.size(0))
     throw Error("--view " + std::to_string(view) + ": the sample has " +
@@ -206,8 +206,8 @@ void write_prediction_grid(const FigureRequest& request) {
   std::vector<data::Sample> samples;
   std::vector<torch::Tensor> predictions;
   torch::NoGradGuard no_grad;
-  for (size_t index : random_indices(inputs.dataset->size(), static_cast<size_t>(request.samples),
-                                     request.seed)) {
+  for (size_t index :
+       random_indices(inputs.dataset->size(), static_cast<size_t>(request.samples), request.seed)) {
     samples.push_back(pipeline.process(inputs.dataset->get(index), 0));
     const data::Batch batch = data::collate({samples.back()});
     predictions.push_back(

@@ -1,15 +1,17 @@
 #include "deploy/model_file.h"
 
+#include <spdlog/spdlog.h>
 #include <torch/serialize.h>
 #include <yaml-cpp/yaml.h>
-
-#include <spdlog/spdlog.h>
 
 #include <filesystem>
 #include <fstream>
 
+#include "core/crc32.h"
 #include "core/error.h"
 #include "core/io.h"
+#include "core/options.h"
+#include "core/tensor_file.h"
 #include "data/joints.h"
 #include "models/resnet.h"
 #include "train/checkpoint.h"
@@ -30,7 +32,10 @@ std::string first_bytes(const std::string& path, size_t n) {
 }
 
 const data::JointSet& joints_of_format(const std::string& format) {
-  return format == "totalcapture" ? data::totalcapture16() : data::h36m17();
+  return core::parse_enum<data::DatasetFormat>(format, "data.format") ==
+                 data::DatasetFormat::kTotalCapture
+             ? data::totalcapture16()
+             : data::h36m17();
 }
 
 LoadedModel describe(models::MultiViewPose model, core::Config config, const std::string& path) {
@@ -38,7 +43,7 @@ LoadedModel describe(models::MultiViewPose model, core::Config config, const std
   loaded.model = std::move(model);
   loaded.model->eval();
   loaded.joints = joints_of_format(config.get_string("data.format")).joints;
-  loaded.pipeline = data::pipeline_options_from(config);
+  loaded.pipeline = core::read_options<data::PipelineOptions>(config, "data");
   loaded.training_cameras = config.get_string_list("data.cameras");
   loaded.training_views = loaded.model->options().fusion.views;
   loaded.config = std::move(config);
@@ -70,8 +75,10 @@ std::string meta_yaml(const LoadedModel& model, int64_t step) {
 void verify_checksum(std::map<std::string, torch::Tensor>* entries, const std::string& path) {
   const auto stored = entries->find(kChecksumKey);
   if (stored == entries->end()) {
-    spdlog::warn("{} has no '{}' entry (exported before exports carried one): its weights cannot "
-                 "be verified; export it again to add one", path, kChecksumKey);
+    spdlog::warn(
+        "{} has no '{}' entry (exported before exports carried one): its weights cannot "
+        "be verified; export it again to add one",
+        path, kChecksumKey);
     return;
   }
   if (stored->second.numel() != 1 || stored->second.scalar_type() != torch::kInt64)
@@ -81,17 +88,19 @@ void verify_checksum(std::map<std::string, torch::Tensor>* entries, const std::s
   entries->erase(stored);
   const uint32_t computed = export_checksum(*entries);
   if (static_cast<int64_t>(computed) != expected)
-    throw Error(fmt::format("{}: corrupt export: its weights do not match its checksum (stored "
-                            "{:08x}, computed {:08x}); export it again from its checkpoint",
-                            path, expected, computed));
+    throw Error(
+        fmt::format("{}: corrupt export: its weights do not match its checksum (stored "
+                    "{:08x}, computed {:08x}); export it again from its checkpoint",
+                    path, expected, computed));
 }
 
 LoadedModel load_export(const std::string& path) {
   std::map<std::string, torch::Tensor> entries;
   try {
-    entries = models::read_tensor_dict(path);
+    entries = core::read_tensor_dict(path);
   } catch (const Error& e) {
-    throw Error(std::string(e.what()) + "; a model file is an export (mvpose export) or a "
+    throw Error(std::string(e.what()) +
+                "; a model file is an export (mvpose export) or a "
                 "training checkpoint (its first bytes are MVPOSECK)");
   }
   verify_checksum(&entries, path);
@@ -130,21 +139,20 @@ LoadedModel load_export(const std::string& path) {
 }  // namespace
 
 uint32_t export_checksum(const std::map<std::string, torch::Tensor>& entries) {
-  std::string bytes;
+  uint32_t crc = 0;
   for (const auto& [name, tensor] : entries) {  // std::map: keys in byte order
     if (name == kChecksumKey) continue;
     const torch::Tensor data = tensor.detach().cpu().contiguous();
-    bytes += name;
-    bytes += '\0';
-    bytes.append(static_cast<const char*>(data.data_ptr()), data.numel() * data.element_size());
+    crc = core::crc32(name.c_str(), name.size() + 1, crc);  // the name and its terminating NUL
+    crc = core::crc32(data.data_ptr(), data.numel() * data.element_size(), crc);
   }
-  return train::crc32(bytes.data(), bytes.size());
+  return crc;
 }
 
 models::MultiViewPose model_with_weights(const core::Config& config,
                                          const std::map<std::string, torch::Tensor>& weights,
                                          const std::string& origin) {
-  models::ModelOptions options = models::model_options_from(config, "model");
+  models::ModelOptions options = core::read_options<models::ModelOptions>(config, "model");
   options.backbone.weights.clear();
   models::MultiViewPose model(options);
   models::load_state_dict(*model, weights, origin);
@@ -177,7 +185,8 @@ void export_model(const std::string& checkpoint_path, const std::string& out_pat
     throw Error("export: --out " + out_path + " is the checkpoint itself (" + checkpoint_path +
                 "); choose another output file");
   if (first_bytes(checkpoint_path, 8) != "MVPOSECK")
-    throw Error(checkpoint_path + ": not a training checkpoint (checkpoints/step_*.ckpt or "
+    throw Error(checkpoint_path +
+                ": not a training checkpoint (checkpoints/step_*.ckpt or "
                 "best.ckpt of a run folder)");
   const train::Checkpoint checkpoint = train::load_checkpoint(checkpoint_path);
   const LoadedModel model = from_checkpoint(checkpoint, checkpoint_path);

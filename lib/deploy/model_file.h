@@ -29,7 +29,8 @@ inline constexpr const char* kChecksumKey = "mvpose.checksum";
 /// The CRC-32 of an export's entries other than the checksum: for each key in byte order, the
 /// key's bytes, one zero byte, then the tensor's contiguous bytes. In Python:
 ///   crc = 0
-///   for k in sorted(sd): crc = zlib.crc32(k.encode() + b"\0" + sd[k].contiguous().numpy().tobytes(), crc)
+///   for k in sorted(sd): crc = zlib.crc32(k.encode() + b"\0" +
+///   sd[k].contiguous().numpy().tobytes(), crc)
 uint32_t export_checksum(const std::map<std::string, torch::Tensor>& entries);
 
 /// A model ready to run, from a checkpoint or an export.

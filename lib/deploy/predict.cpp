@@ -10,12 +10,12 @@
 #include "core/device.h"
 #include "core/error.h"
 #include "core/io.h"
+#include "core/json.h"
 #include "data/joints.h"
 #include "data/pipeline.h"
 #include "data/transforms.h"
 #include "data/visualize.h"
-#include "train/evaluator.h"
-#include "train/json.h"
+#include "eval/evaluator.h"
 
 namespace mvpose::deploy {
 namespace {
@@ -114,7 +114,7 @@ Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device
   pipeline.augment = false;
   Prediction prediction;
   prediction.sample = data::Pipeline(pipeline).process(raw, 0);
-  const data::Batch batch = train::batch_to(data::collate({prediction.sample}), device);
+  const data::Batch batch = eval::batch_to(data::collate({prediction.sample}), device);
   model.model->to(device);
   model.model->eval();
   torch::NoGradGuard no_grad;
@@ -129,13 +129,14 @@ Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device
     prediction.joints_2d_image[v] = crop_to_image(
         prediction.joints_2d_crop[v], prediction.sample.cameras[v], raw.views[v].camera);
   if (!torch::isfinite(prediction.joints_3d).all().item<bool>())
-    spdlog::warn("the triangulation failed for some joints (fewer than two usable views): "
-                 "they are null in the output");
+    spdlog::warn(
+        "the triangulation failed for some joints (fewer than two usable views): "
+        "they are null in the output");
   return prediction;
 }
 
 std::string prediction_json(const Prediction& prediction) {
-  train::JsonWriter json;
+  core::JsonWriter json;
   json.begin_object().key("unit");
   if (prediction.unit.empty())
     json.null();

@@ -1,11 +1,11 @@
 #include "geometry/camera.h"
 
+#include <spdlog/spdlog.h>
+
 #include <Eigen/Dense>
 #include <cmath>
 #include <limits>
 #include <sstream>
-
-#include <spdlog/spdlog.h>
 
 #include "core/error.h"
 
@@ -52,16 +52,6 @@ bool all_finite(const Eigen::MatrixXd& m) { return m.allFinite(); }
 
 }  // namespace
 
-DistortionModel parse_distortion_model(const std::string& name) {
-  if (name == "opencv") return DistortionModel::kOpenCV;
-  if (name == "h36m") return DistortionModel::kH36M;
-  throw Error("unknown distortion model '" + name + "': expected opencv or h36m");
-}
-
-std::string to_string(DistortionModel model) {
-  return model == DistortionModel::kOpenCV ? "opencv" : "h36m";
-}
-
 bool Distortion::is_zero() const {
   for (double c : coefficients)
     if (c != 0.0) return false;
@@ -96,7 +86,7 @@ Eigen::Vector2d Distortion::remove(const Eigen::Vector2d& distorted) const {
   }
   std::ostringstream message;
   message << "undistortion did not converge for normalised point (" << distorted.x() << ", "
-          << distorted.y() << ") with " << to_string(model) << " coefficients [";
+          << distorted.y() << ") with " << core::enum_name(model) << " coefficients [";
   for (size_t i = 0; i < coefficients.size(); ++i) message << (i ? ", " : "") << coefficients[i];
   message << "]: the point lies outside the region where the distortion is invertible";
   throw Error(message.str());
@@ -116,9 +106,10 @@ double accept_file_rotation(Camera* camera, const std::string& where) {
   if (!std::isfinite(error) || error <= kRotationExactness || error > kRotationTolerance ||
       !(camera->R.determinant() > 0.0))
     return error;
-  spdlog::warn("{}: {}: R is off a rotation by {:.1e} (|RᵀR - I|, tolerance {:g}); using the "
-               "nearest rotation",
-               where, camera_label(*camera), error, kRotationTolerance);
+  spdlog::warn(
+      "{}: {}: R is off a rotation by {:.1e} (|RᵀR - I|, tolerance {:g}); using the "
+      "nearest rotation",
+      where, camera_label(*camera), error, kRotationTolerance);
   camera->R = nearest_rotation(camera->R);
   return error;
 }
@@ -126,13 +117,13 @@ double accept_file_rotation(Camera* camera, const std::string& where) {
 void accept_file_camera(Camera* camera, const std::string& where) {
   try {
     accept_file_rotation(camera, where);
-    camera->validate();
+    camera->check();
   } catch (const Error& e) {
     throw Error(where + ": " + e.what());
   }
 }
 
-void Camera::validate() const {
+void Camera::check() const {
   const std::string who = camera_label(*this);
   if (width <= 0 || height <= 0)
     throw Error(who + ": image size must be positive, got " + std::to_string(width) + "x" +
@@ -328,6 +319,45 @@ size_t Rig::index_of(const std::string& name) const {
     known += (i ? ", " : "") + ("'" + cameras[i].name + "'");
   }
   throw Error("unknown camera '" + name + "'; the rig has " + (known.empty() ? "none" : known));
+}
+
+Camera look_at_camera(const std::string& name, const Eigen::Vector3d& centre,
+                      const Eigen::Vector3d& target, double roll, double focal, int width,
+                      int height) {
+  // Camera axes in the world: z forward (to the target), x right, y down (image rows).
+  const Eigen::Vector3d forward = (target - centre).normalized();
+  Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ());
+  if (right.norm() < 1e-6) right = Eigen::Vector3d::UnitX();
+  right.normalize();
+  const Eigen::Vector3d down = forward.cross(right);
+  Eigen::Matrix3d world_from_cam;
+  world_from_cam << right, down, forward;
+  const Eigen::Matrix3d rolled =
+      world_from_cam * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Camera camera;
+  camera.name = name;
+  camera.R = rolled.transpose();
+  camera.t = -camera.R * centre;
+  camera.K << focal, 0, 0.5 * (width - 1), 0, focal, 0.5 * (height - 1), 0, 0, 1;
+  camera.width = width;
+  camera.height = height;
+  return camera;
+}
+
+Eigen::Vector3d rig_look_at_point(const Rig& rig) {
+  if (rig.cameras.size() < 2) throw Error("rig_look_at_point: needs at least two cameras");
+  // Minimises sum_i |(I - d_i d_iᵀ)(x - c_i)|² over x: one 3x3 linear system.
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const auto& camera : rig.cameras) {
+    const Eigen::Vector3d d = camera.R.row(2).transpose();  // optical axis in world coordinates
+    const Eigen::Matrix3d m = Eigen::Matrix3d::Identity() - d * d.transpose();
+    A += m;
+    b += m * camera.centre();
+  }
+  if (std::abs(A.determinant()) < 1e-12)
+    throw Error("rig_look_at_point: the optical axes are parallel; give the point explicitly");
+  return A.ldlt().solve(b);
 }
 
 }  // namespace mvpose::geometry

@@ -10,10 +10,11 @@
 // (`warp_from`), so that an image and its camera can never drift apart.
 
 #include <Eigen/Core>
-
 #include <array>
 #include <string>
 #include <vector>
+
+#include "core/enum_names.h"
 
 namespace mvpose::geometry {
 
@@ -22,9 +23,9 @@ enum class DistortionModel {
   kH36M,    ///< Human3.6M's own: same radial terms, tangential terms as its 2D labels were made
 };
 
-/// Parses "opencv" | "h36m"; throws mvpose::Error otherwise.
-DistortionModel parse_distortion_model(const std::string& name);
-std::string to_string(DistortionModel model);
+constexpr core::EnumName<DistortionModel> kDistortionModelNames[] = {
+    {DistortionModel::kOpenCV, "opencv"}, {DistortionModel::kH36M, "h36m"}};
+constexpr const auto& enum_names(DistortionModel) { return kDistortionModelNames; }
 
 struct Distortion {
   DistortionModel model = DistortionModel::kOpenCV;
@@ -43,7 +44,7 @@ struct Distortion {
 /// calibration as published: 1e-6); within this a reader replaces R by the nearest rotation
 /// (accept_file_rotation), beyond it, or with det < 0, the camera is refused.
 inline constexpr double kRotationTolerance = 1e-3;
-/// What validate() accepts: a rotation exact to rounding. Deviations above it are warned about
+/// What check() accepts: a rotation exact to rounding. Deviations above it are warned about
 /// when a reader replaces R.
 inline constexpr double kRotationExactness = 1e-6;
 
@@ -54,14 +55,14 @@ double orthogonality_error(const Eigen::Matrix3d& R);
 Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& R);
 
 class Camera;
-/// What a calibration reader does with the R it read, before validate(): off a rotation by more
+/// What a calibration reader does with the R it read, before check(): off a rotation by more
 /// than kRotationExactness but within kRotationTolerance (det > 0), R is replaced by
 /// nearest_rotation with a warning naming `where` and the camera; an R exact to rounding is
-/// kept as read, and anything further off is left for validate() to refuse. Returns the
+/// kept as read, and anything further off is left for check() to refuse. Returns the
 /// deviation R had.
 double accept_file_rotation(Camera* camera, const std::string& where);
 /// What every calibration reader does with a camera it read: accept_file_rotation, then
-/// validate(); an error is rethrown prefixed with `where` (file and line, or file and subject).
+/// check(); an error is rethrown prefixed with `where` (file and line, or file and subject).
 void accept_file_camera(Camera* camera, const std::string& where);
 
 class Camera {
@@ -77,7 +78,7 @@ class Camera {
   /// Checks K (finite, positive focal lengths, invertible), R (orthonormal to
   /// kRotationExactness, det +1), t finite,
   /// image size positive. Throws mvpose::Error naming the camera and what is wrong.
-  void validate() const;
+  void check() const;
 
   /// P = K [R | t], 3x4, without distortion.
   Eigen::Matrix<double, 3, 4> projection() const;
@@ -131,6 +132,17 @@ struct Rig {
   /// Index of the camera named `name`; throws mvpose::Error listing the known names.
   size_t index_of(const std::string& name) const;
 };
+
+/// A camera at `centre` looking at `target` (world, z up) with `roll` about its optical axis
+/// (radians), focal length `focal` pixels and the principal point at the image centre; no
+/// distortion. World up is image up; looking straight up or down, the image x axis is world x.
+Camera look_at_camera(const std::string& name, const Eigen::Vector3d& centre,
+                      const Eigen::Vector3d& target, double roll, double focal, int width,
+                      int height);
+
+/// The point nearest to every optical axis of `rig` (least squares): where the cameras look.
+/// Throws mvpose::Error for fewer than two cameras or parallel axes.
+Eigen::Vector3d rig_look_at_point(const Rig& rig);
 
 /// Reads a rig calibration YAML (README, "Rig calibration files"). Errors name file and line.
 Rig read_rig_yaml(const std::string& path);

@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/io.h"
 #include "core/yaml_keys.h"
@@ -105,7 +106,7 @@ class RigParser {
     if (const YAML::Node model = node["dist_model"]) {
       if (!model.IsScalar()) fail(model, context + ": dist_model must be opencv or h36m");
       try {
-        cam.distortion.model = parse_distortion_model(model.Scalar());
+        cam.distortion.model = core::parse_enum<DistortionModel>(model.Scalar(), "dist_model");
       } catch (const Error& e) {
         fail(model, context + ": " + e.what());
       }
@@ -180,7 +181,7 @@ Rig read_rig_yaml(const std::string& path) {
 }
 
 void write_rig_yaml(const Rig& rig, const std::string& path) {
-  for (const auto& camera : rig.cameras) camera.validate();
+  for (const auto& camera : rig.cameras) camera.check();
   core::write_file_atomic(path, [&](std::ostream& out) {
     out << std::setprecision(std::numeric_limits<double>::max_digits10);
     if (!rig.unit.empty()) out << "unit: " << quoted(rig.unit) << "\n";
@@ -201,7 +202,7 @@ void write_rig_yaml(const Rig& rig, const std::string& path) {
       out << "\n    dist: [";
       for (size_t i = 0; i < camera.distortion.coefficients.size(); ++i)
         out << (i ? ", " : "") << camera.distortion.coefficients[i];
-      out << "]\n    dist_model: " << to_string(camera.distortion.model) << "\n";
+      out << "]\n    dist_model: " << core::enum_name(camera.distortion.model) << "\n";
     }
   });
 }

@@ -12,15 +12,10 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "core/options.h"
 #include "geometry/camera_tensors.h"
 
 namespace mvpose::geometry {
-
-DltMethod parse_dlt_method(const std::string& name) {
-  if (name == "sii") return DltMethod::kSii;
-  if (name == "svd") return DltMethod::kSvd;
-  throw Error("unknown triangulation method '" + name + "': expected sii or svd");
-}
 
 std::string SourceLine::str() const {
   const std::string name = file ? *file : std::string("(observation)");
@@ -65,9 +60,10 @@ void warn_about_shared_centres(const Rig& rig) {
     for (size_t b = a + 1; b < centres.size(); ++b) {
       const double scale = std::max({centres[a].norm(), centres[b].norm(), 1.0});
       if ((centres[a] - centres[b]).norm() <= 1e-9 * scale)
-        spdlog::warn("cameras '{}' and '{}' share their centre: a point seen by these two alone "
-                     "cannot be triangulated",
-                     rig.cameras[a].name, rig.cameras[b].name);
+        spdlog::warn(
+            "cameras '{}' and '{}' share their centre: a point seen by these two alone "
+            "cannot be triangulated",
+            rig.cameras[a].name, rig.cameras[b].name);
     }
 }
 
@@ -76,7 +72,8 @@ void warn_about_shared_centres(const Rig& rig) {
 std::vector<TriangulatedPoint> triangulate_observations(
     const Rig& rig, const std::vector<Observation>& observations,
     const TriangulateOptions& options) {
-  for (const auto& camera : rig.cameras) camera.validate();
+  core::check_options(options.dlt, "dlt");
+  for (const auto& camera : rig.cameras) camera.check();
   warn_about_shared_centres(rig);
   // One slot per (frame, joint); the map keeps them sorted by frame, then joint.
   std::map<std::pair<int64_t, int64_t>, int64_t> slots;
@@ -99,9 +96,8 @@ std::vector<TriangulatedPoint> triangulate_observations(
     const int64_t v = static_cast<int64_t>(o.camera);
     const Observation*& first = seen[static_cast<size_t>(i * views + v)];
     if (first)
-      throw Error(o.where.str() + ": camera '" + rig.cameras[o.camera].name +
-                  "' observes frame " + std::to_string(o.frame) + ", joint " +
-                  std::to_string(o.joint) +
+      throw Error(o.where.str() + ": camera '" + rig.cameras[o.camera].name + "' observes frame " +
+                  std::to_string(o.frame) + ", joint " + std::to_string(o.joint) +
                   " a second time (first at " + first->where.str() + ")");
     first = &o;
     // A view with confidence 0 is left out, so its pixel need not be undistortable.
@@ -128,9 +124,8 @@ std::vector<TriangulatedPoint> triangulate_observations(
     const auto chunk_confidences = confidences.narrow(0, begin, count);
     const auto chunk_projections = projections.expand({count, views, 3, 4});
     world.narrow(0, begin, count)
-        .copy_(options.method == DltMethod::kSii
-                   ? dlt_sii(chunk_points, chunk_projections, chunk_confidences, options.dlt)
-                   : dlt_svd(chunk_points, chunk_projections, chunk_confidences, options.dlt));
+        .copy_(
+            dlt(options.method, chunk_points, chunk_projections, chunk_confidences, options.dlt));
   }
   const auto view_counts = (confidences > 0).sum(1).to(torch::kInt64);
   auto x = world.accessor<double, 2>();
@@ -161,10 +156,11 @@ std::vector<TriangulatedPoint> triangulate_observations(
     spdlog::warn("{} of {} points have fewer than 2 views with positive confidence: written as NaN",
                  underdetermined, n);
   if (failed > 0)
-    spdlog::warn("{} of {} points seen in 2 or more views have no finite solution (first: {}): "
-                 "their views' centres coincide, the point lies at infinity, or the rig's or the "
-                 "pixels' values overflow double precision; written as NaN",
-                 failed, n, first_failed);
+    spdlog::warn(
+        "{} of {} points seen in 2 or more views have no finite solution (first: {}): "
+        "their views' centres coincide, the point lies at infinity, or the rig's or the "
+        "pixels' values overflow double precision; written as NaN",
+        failed, n, first_failed);
   return out;
 }
 

@@ -17,14 +17,6 @@
 
 namespace mvpose::geometry {
 
-enum class DltMethod {
-  kSii,  ///< Algorithm 1, shifted inverse iterations
-  kSvd,  ///< the last right singular vector
-};
-
-/// Parses "sii" | "svd"; throws mvpose::Error otherwise.
-DltMethod parse_dlt_method(const std::string& name);
-
 struct TriangulateOptions {
   /// Which DLT solver to use.
   DltMethod method = DltMethod::kSii;

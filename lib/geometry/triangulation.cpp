@@ -16,8 +16,8 @@ namespace {
 // Conditioning (why float32 works, and why σ = 1e-3 means something).
 // Raw P maps millimetres to pixels: a row u p³ᵀ - p¹ᵀ of A has entries from ~1 (pixels) to ~10⁷
 // (pixels x millimetres), so the spectrum of AᵀA depends on image size, focal length and world
-// unit, and a fixed shift σ is either swamped by it or swamps its smallest eigenvalue (PAPER.md:
-// unit rows with the world in millimetres give errors of metres in float32). We therefore solve
+// unit, and a fixed shift σ is either swamped by it or swamps its smallest eigenvalue (unit rows
+// alone, with the world in millimetres, give errors of metres in float32). We therefore solve
 // for the point in a normalised world frame x_world = c + s x, chosen from the rig alone:
 //   c = centroid of the used camera centres, s = their mean distance to c (the rig's size),
 // so the subject lies at |x| of order one (and near 0 for a rig around it, which is what makes the
@@ -210,8 +210,7 @@ Prepared prepare(const torch::Tensor& points, const torch::Tensor& projections,
     const auto largest = std::get<0>(weight.detach().max(0));  // [N]
     const auto relative = weight / torch::where(largest > 0, largest, one);
     const auto mean_square = (relative * relative).sum(0) / used_count.clamp_min(1);
-    normalised_weight =
-        relative * mean_square.clamp_min(std::numeric_limits<float>::min()).rsqrt();
+    normalised_weight = relative * mean_square.clamp_min(std::numeric_limits<float>::min()).rsqrt();
   }
   for (auto& row : out.rows) {
     const Vec3 r123 = {row[0], row[1], row[2]};
@@ -256,37 +255,13 @@ torch::Tensor to_world(const Prepared& prepared, const Vec4& x, const torch::Ten
 
 }  // namespace
 
-void DltOptions::validate() const {
+void DltOptions::check() const {
   if (iterations < 1 || iterations > 100)
-    throw Error("dlt.iterations must be in [1, 100], got " + std::to_string(iterations));
+    throw Error("iterations must be in [1, 100], got " + std::to_string(iterations));
   // The conditioned AᵀA has trace 2 per view and its second smallest eigenvalue is well below 1:
   // a shift of 1 or more outweighs it and the iterations stay near where they start.
   if (!(sigma > 0) || !(sigma < 1))
-    throw Error(fmt::format("dlt.sigma must be in (0, 1) (the paper's is 0.001), got {}", sigma));
-}
-
-void declare_dlt_options(core::Schema& schema, const std::string& prefix) {
-  const auto key = [&](const std::string& name) {
-    return prefix.empty() ? name : prefix + "." + name;
-  };
-  const DltOptions defaults;
-  schema
-      .add_int(key("iterations"), defaults.iterations, "shifted inverse iterations T (Algorithm 1)")
-      .add_float(key("sigma"), defaults.sigma, "shift added to the conditioned AᵀA (Algorithm 1)")
-      .add_bool(key("condition"), defaults.condition,
-                "normalise world by the rig, unit rows, normalised confidences");
-}
-
-DltOptions dlt_options_from(const core::Config& config, const std::string& prefix) {
-  const auto key = [&](const std::string& name) {
-    return prefix.empty() ? name : prefix + "." + name;
-  };
-  DltOptions options;
-  options.iterations = config.get_int(key("iterations"));
-  options.sigma = config.get_float(key("sigma"));
-  options.condition = config.get_bool(key("condition"));
-  options.validate();
-  return options;
+    throw Error(fmt::format("sigma must be in (0, 1) (the paper's is 0.001), got {}", sigma));
 }
 
 DltSystem build_dlt_system(const torch::Tensor& points, const torch::Tensor& projections,
@@ -303,7 +278,7 @@ DltSystem build_dlt_system(const torch::Tensor& points, const torch::Tensor& pro
 
 torch::Tensor dlt_sii(const torch::Tensor& points, const torch::Tensor& projections,
                       const torch::Tensor& confidences, const DltOptions& options) {
-  options.validate();
+  options.check();
   const auto prepared = prepare(points, projections, confidences, options.condition);
   // The 10 distinct entries of AᵀA + σI, [N] each, summed over views across slabs. Points that
   // cannot be triangulated get the identity so that their (masked) arithmetic stays finite.
@@ -372,6 +347,12 @@ torch::Tensor dlt_svd(const torch::Tensor& points, const torch::Tensor& projecti
   a = torch::where(prepared.valid.view({n, 1, 1}), a, stand_in);
   const auto x = std::get<2>(at::linalg_svd(a, /*full_matrices=*/false)).select(1, 3).unbind(1);
   return to_world(prepared, {x[0], x[1], x[2], x[3]}, points);
+}
+
+torch::Tensor dlt(DltMethod method, const torch::Tensor& points, const torch::Tensor& projections,
+                  const torch::Tensor& confidences, const DltOptions& options) {
+  return method == DltMethod::kSvd ? dlt_svd(points, projections, confidences, options)
+                                   : dlt_sii(points, projections, confidences, options);
 }
 
 int64_t count_underdetermined(const torch::Tensor& confidences, int64_t views) {

@@ -17,9 +17,18 @@
 
 #include <string>
 
-#include "core/config.h"
+#include "core/enum_names.h"
 
 namespace mvpose::geometry {
+
+/// The two DLT solvers.
+enum class DltMethod {
+  kSii,  ///< Algorithm 1, shifted inverse iterations
+  kSvd,  ///< the last right singular vector
+};
+constexpr core::EnumName<DltMethod> kDltMethodNames[] = {{DltMethod::kSii, "sii"},
+                                                         {DltMethod::kSvd, "svd"}};
+constexpr const auto& enum_names(DltMethod) { return kDltMethodNames; }
 
 struct DltOptions {
   /// Number of shifted inverse iterations T (Algorithm 1).
@@ -30,12 +39,15 @@ struct DltOptions {
   /// Condition A (world normalised by the rig, unit rows, confidences normalised); see the .cpp.
   bool condition = true;
 
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("iterations", iterations, "shifted inverse iterations T (Algorithm 1)");
+    b("sigma", sigma, "shift added to the conditioned AᵀA (Algorithm 1)");
+    b("condition", condition, "normalise world by the rig, unit rows, normalised confidences");
+  }
   /// Throws mvpose::Error if a field is out of range.
-  void validate() const;
+  void check() const;
 };
-
-void declare_dlt_options(core::Schema& schema, const std::string& prefix);
-DltOptions dlt_options_from(const core::Config& config, const std::string& prefix);
 
 // points:      [..., V, 2] pixel coordinates (undistorted) in the images that `projections` map to
 // projections: [..., V, 3, 4] P = K [R | t] (cast to the dtype of points)
@@ -45,6 +57,9 @@ torch::Tensor dlt_sii(const torch::Tensor& points, const torch::Tensor& projecti
                       const torch::Tensor& confidences = {}, const DltOptions& options = {});
 torch::Tensor dlt_svd(const torch::Tensor& points, const torch::Tensor& projections,
                       const torch::Tensor& confidences = {}, const DltOptions& options = {});
+/// dlt_sii or dlt_svd.
+torch::Tensor dlt(DltMethod method, const torch::Tensor& points, const torch::Tensor& projections,
+                  const torch::Tensor& confidences = {}, const DltOptions& options = {});
 
 /// The DLT design matrix, conditioned as dlt_sii and dlt_svd use it (N = all leading dims).
 struct DltSystem {

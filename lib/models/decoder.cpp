@@ -22,22 +22,16 @@ torch::nn::ConvTranspose2d up2(int64_t in, int64_t out, int64_t kernel) {
 
 }  // namespace
 
-DecoderInit parse_decoder_init(const std::string& name) {
-  if (name == "small") return DecoderInit::kSmall;
-  if (name == "standard") return DecoderInit::kStandard;
-  throw Error("model.decoder.init: unknown '" + name + "' (use small or standard)");
-}
-
-void DecoderOptions::validate() const {
+void DecoderOptions::check() const {
   if (kernel != 3 && kernel != 4)
-    throw Error("model.decoder.kernel: must be 3 or 4, got " + std::to_string(kernel));
-  if (channels < 1) throw Error("model.decoder.channels: must be positive");
-  if (joints < 1) throw Error("model.joints: must be positive, got " + std::to_string(joints));
-  if (in_channels < 1) throw Error("decoder: in_channels must be positive");
+    throw Error("decoder.kernel: must be 3 or 4, got " + std::to_string(kernel));
+  if (channels < 1) throw Error("decoder.channels: must be positive");
+  if (joints < 1) throw Error("joints: must be positive, got " + std::to_string(joints));
+  if (in_channels < 1) throw Error("decoder.in_channels: must be positive");
 }
 
 DecoderImpl::DecoderImpl(const DecoderOptions& options) : options_(options) {
-  options_.validate();
+  options_.check();
   const int64_t c = options_.channels;
   deconv1 = register_module("deconv1", up2(options_.in_channels, c, options_.kernel));
   bn1 = register_module("bn1", torch::nn::BatchNorm2d(c));

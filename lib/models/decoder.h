@@ -13,6 +13,8 @@
 #include <cstdint>
 #include <string>
 
+#include "core/enum_names.h"
+
 namespace mvpose::models {
 
 /// How the decoder's weights start.
@@ -26,7 +28,9 @@ enum class DecoderInit {
   kStandard,
 };
 
-DecoderInit parse_decoder_init(const std::string& name);  ///< small | standard
+constexpr core::EnumName<DecoderInit> kDecoderInitNames[] = {{DecoderInit::kSmall, "small"},
+                                                             {DecoderInit::kStandard, "standard"}};
+constexpr const auto& enum_names(DecoderInit) { return kDecoderInitNames; }
 
 struct DecoderOptions {
   /// Input channels (the encoder's: 2048, or 512 for ResNet-18/34).
@@ -44,7 +48,7 @@ struct DecoderOptions {
   DecoderInit init = DecoderInit::kStandard;
 
   /// Throws mvpose::Error naming the model.decoder.* key that is wrong.
-  void validate() const;
+  void check() const;
 };
 
 class DecoderImpl : public torch::nn::Module {

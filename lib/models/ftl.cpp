@@ -14,24 +14,6 @@ void check_proj(const torch::Tensor& proj, const char* what) {
 
 }  // namespace
 
-FtlLayout parse_ftl_layout(const std::string& name) {
-  if (name == "per_position") return FtlLayout::kPerPosition;
-  if (name == "flattened") return FtlLayout::kFlattened;
-  throw Error("model.ftl.layout: unknown '" + name + "' (use per_position or flattened)");
-}
-
-FtlTransform parse_ftl_transform(const std::string& name) {
-  if (name == "pseudo_inverse") return FtlTransform::kPseudoInverse;
-  if (name == "rotation") return FtlTransform::kRotation;
-  throw Error("model.ftl.transform: unknown '" + name + "' (use pseudo_inverse or rotation)");
-}
-
-FtlNormalisation parse_ftl_normalisation(const std::string& name) {
-  if (name == "frobenius") return FtlNormalisation::kFrobenius;
-  if (name == "intrinsics") return FtlNormalisation::kIntrinsics;
-  throw Error("model.ftl.normalisation: unknown '" + name + "' (use frobenius or intrinsics)");
-}
-
 ProjectionFactors decompose_projection(const torch::Tensor& proj) {
   check_proj(proj, "decompose_projection");
   // P and -P are the same camera: pick the sign that makes det(KR) = det(M) positive.

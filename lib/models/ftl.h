@@ -13,6 +13,8 @@
 #include <cstdint>
 #include <string>
 
+#include "core/enum_names.h"
+
 namespace mvpose::models {
 
 /// How channels become points.
@@ -41,18 +43,24 @@ enum class FtlNormalisation {
   kIntrinsics,
 };
 
-FtlLayout parse_ftl_layout(const std::string& name);                ///< per_position | flattened
-FtlTransform parse_ftl_transform(const std::string& name);          ///< pseudo_inverse | rotation
-FtlNormalisation parse_ftl_normalisation(const std::string& name);  ///< frobenius | intrinsics
+constexpr core::EnumName<FtlLayout> kFtlLayoutNames[] = {{FtlLayout::kPerPosition, "per_position"},
+                                                         {FtlLayout::kFlattened, "flattened"}};
+constexpr const auto& enum_names(FtlLayout) { return kFtlLayoutNames; }
+constexpr core::EnumName<FtlTransform> kFtlTransformNames[] = {
+    {FtlTransform::kPseudoInverse, "pseudo_inverse"}, {FtlTransform::kRotation, "rotation"}};
+constexpr const auto& enum_names(FtlTransform) { return kFtlTransformNames; }
+constexpr core::EnumName<FtlNormalisation> kFtlNormalisationNames[] = {
+    {FtlNormalisation::kFrobenius, "frobenius"}, {FtlNormalisation::kIntrinsics, "intrinsics"}};
+constexpr const auto& enum_names(FtlNormalisation) { return kFtlNormalisationNames; }
 
 struct FtlOptions {
   /// Per-position triplets keep every point inside one spatial cell, so the transform acts on
   /// what the network computes at that cell; the flattened layout mixes neighbouring cells.
   FtlLayout layout = FtlLayout::kPerPosition;
-  /// Rotation by default: in the synthetic study (PAPER.md, "Hazards") it did better than the
-  /// pseudo-inverse form on the training rig (20.8 vs 21.7 mm) and is the invertible,
-  /// norm-preserving map the supplementary asks for; it is also the one whose Table 4 model size
-  /// matches (251 MB, `mvpose bench model`).
+  /// Rotation by default: the invertible, norm-preserving map the supplementary ("Feature
+  /// Transform Layer") asks of an FTL matrix, and the one with which ResNet-152 + fusion has the
+  /// model size of the paper's Table 4 (`mvpose bench model`). The pseudo-inverse form is a
+  /// switch (model.ftl.transform) for experiments that compare them.
   FtlTransform transform = FtlTransform::kRotation;
   /// Only used by kPseudoInverse.
   FtlNormalisation normalisation = FtlNormalisation::kFrobenius;

@@ -31,33 +31,20 @@ torch::Tensor mask_views(const torch::Tensor& x, const torch::Tensor& valid) {
 
 }  // namespace
 
-FusionKind parse_fusion_kind(const std::string& name) {
-  if (name == "baseline") return FusionKind::kBaseline;
-  if (name == "fusion") return FusionKind::kFusion;
-  if (name == "canonical") return FusionKind::kCanonical;
-  throw Error("model.fusion: unknown '" + name + "' (use baseline, fusion or canonical)");
-}
-
-ViewCombine parse_view_combine(const std::string& name) {
-  if (name == "concat") return ViewCombine::kConcat;
-  if (name == "mean") return ViewCombine::kMean;
-  throw Error("model.ftl.combine: unknown '" + name + "' (use concat or mean)");
-}
-
-void FusionOptions::validate() const {
+void FusionOptions::check() const {
   if (kind == FusionKind::kBaseline) return;
   if (channels < 1 || feature_channels < 1)
-    throw Error("model.channels: must be positive, got " + std::to_string(channels));
-  if (views < 1) throw Error("model.views: must be positive, got " + std::to_string(views));
+    throw Error("channels: must be positive, got " + std::to_string(channels));
+  if (views < 1) throw Error("views: must be positive, got " + std::to_string(views));
   // A flattened rotation FTL depends on the map size too: forward() checks it.
   const bool size_dependent =
       ftl.layout == FtlLayout::kFlattened && ftl.transform == FtlTransform::kRotation;
   if (kind == FusionKind::kCanonical && !size_dependent)
-    check_ftl_channels(channels, 1, 1, ftl, "model.channels");
+    check_ftl_channels(channels, 1, 1, ftl, "channels");
 }
 
 FusionImpl::FusionImpl(const FusionOptions& options) : options_(options) {
-  options_.validate();
+  options_.check();
   if (options_.kind == FusionKind::kBaseline) return;
   const int64_t c = options_.channels, v = options_.views;
   down = register_module("down", conv1x1(options_.feature_channels, c));

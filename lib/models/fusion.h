@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <string>
 
+#include "core/enum_names.h"
 #include "models/ftl.h"
 
 namespace mvpose::models {
@@ -29,8 +30,13 @@ enum class ViewCombine {
   kMean,
 };
 
-FusionKind parse_fusion_kind(const std::string& name);    ///< baseline | fusion | canonical
-ViewCombine parse_view_combine(const std::string& name);  ///< concat | mean
+constexpr core::EnumName<FusionKind> kFusionKindNames[] = {{FusionKind::kBaseline, "baseline"},
+                                                           {FusionKind::kFusion, "fusion"},
+                                                           {FusionKind::kCanonical, "canonical"}};
+constexpr const auto& enum_names(FusionKind) { return kFusionKindNames; }
+constexpr core::EnumName<ViewCombine> kViewCombineNames[] = {{ViewCombine::kConcat, "concat"},
+                                                             {ViewCombine::kMean, "mean"}};
+constexpr const auto& enum_names(ViewCombine) { return kViewCombineNames; }
 
 struct FusionOptions {
   /// Which of the paper's three modules.
@@ -46,8 +52,8 @@ struct FusionOptions {
   /// Canonical only: the feature transform layers.
   FtlOptions ftl;
 
-  /// Throws mvpose::Error naming the model.* key that is wrong.
-  void validate() const;
+  /// Throws mvpose::Error naming the key (relative to model.*) that is wrong.
+  void check() const;
 };
 
 struct FusionOutput {

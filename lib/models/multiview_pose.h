@@ -9,7 +9,6 @@
 #include <cstdint>
 #include <string>
 
-#include "core/config.h"
 #include "geometry/triangulation.h"
 #include "models/decoder.h"
 #include "models/fusion.h"
@@ -33,25 +32,53 @@ struct ModelOptions {
   int64_t input_size = 256;
   /// Weight each view's two DLT rows by the heatmap confidence as well as the validity mask.
   bool heatmap_confidence = false;
-  /// The triangulation layer: "sii" (the paper's shifted inverse iterations) or "svd" (the
-  /// smallest right singular vector; its backward is NaN when singular values repeat).
-  std::string triangulation = "sii";
+  /// The triangulation layer: the paper's shifted inverse iterations, or the smallest right
+  /// singular vector (its backward is NaN when singular values repeat).
+  geometry::DltMethod triangulation = geometry::DltMethod::kSii;
   geometry::DltOptions dlt;
 
-  /// Throws mvpose::Error naming the model.* key that is wrong.
-  void validate() const;
+  /// The model.* keys: the fusion module's and the decoder's fields sit directly under model.*
+  /// (model.fusion is the kind, model.channels its code width), as the paper names them.
+  template <typename Binder>
+  void bind(Binder& b) {
+    b.section("backbone", backbone);
+    b("fusion", fusion.kind, "fusion module: baseline|fusion|canonical");
+    b("channels", fusion.channels, "fusion code width C (paper: 300)");
+    b("views", fusion.views,
+      "views the fusion module is built for (fusion; canonical with ftl.combine=concat)");
+    b("ftl.layout", fusion.ftl.layout,
+      "FTL points: per_position (channel triplets per cell) | flattened");
+    b("ftl.transform", fusion.ftl.transform,
+      "FTL matrices: rotation (R^T, R) | pseudo_inverse (P^+, P)");
+    b("ftl.normalisation", fusion.ftl.normalisation,
+      "scale of P for pseudo_inverse: frobenius (metres, unit norm) | intrinsics "
+      "(K^-1 P = [R|t], metres)");
+    b("ftl.combine", fusion.combine,
+      "canonical: concat world features (paper; V fixed) | mean over valid views");
+    b("decoder.channels", decoder.channels, "decoder width");
+    b("decoder.kernel", decoder.kernel, "transposed conv kernel: 3|4");
+    b("decoder.init", decoder.init,
+      "decoder weights: small (normal, std 1e-3) | standard (LibTorch's)");
+    b("joints", joints, "number of joints K");
+    b("input_size", input_size, "input crop side in pixels (multiple of 32)");
+    b("soft_argmax.normalisation", soft_argmax.normalisation,
+      "heatmap to distribution: softmax (of beta x heatmap) | relu");
+    b("soft_argmax.beta", soft_argmax.beta, "softmax multiplier beta");
+    b("heatmap_confidence", heatmap_confidence,
+      "weight DLT views by heatmap confidence too (not only the validity mask)");
+    b("triangulation", triangulation, "DLT solver: sii (paper, shifted inverse iterations) | svd");
+    b.section("dlt", dlt);
+  }
+  /// Throws mvpose::Error naming the key (relative to model.*) that is wrong.
+  void check() const;
 };
 
-/// Declares the model.* options (backbone, fusion, FTL, decoder, soft-argmax, sizes).
-void declare_model_options(core::Schema& schema, const std::string& prefix);
-ModelOptions model_options_from(const core::Config& config, const std::string& prefix);
-
 struct ModelOutput {
-  torch::Tensor heatmaps;   ///< [B, V, K, h, w] raw heatmaps, h = H / 4
-  torch::Tensor joints_2d;  ///< [B, V, K, 2] crop pixels of the input images
-  torch::Tensor confidence; ///< [B, V, K] largest heatmap cell probability
-  torch::Tensor joints_3d;  ///< [B, K, 3] world units of proj; NaN with fewer than 2 valid views
-  torch::Tensor p3d;        ///< [B, Cw, H / 32, W / 32] canonical only (undefined otherwise)
+  torch::Tensor heatmaps;    ///< [B, V, K, h, w] raw heatmaps, h = H / 4
+  torch::Tensor joints_2d;   ///< [B, V, K, 2] crop pixels of the input images
+  torch::Tensor confidence;  ///< [B, V, K] largest heatmap cell probability
+  torch::Tensor joints_3d;   ///< [B, K, 3] world units of proj; NaN with fewer than 2 valid views
+  torch::Tensor p3d;         ///< [B, Cw, H / 32, W / 32] canonical only (undefined otherwise)
 };
 
 class MultiViewPoseImpl : public torch::nn::Module {

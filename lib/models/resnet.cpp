@@ -1,8 +1,5 @@
 #include "models/resnet.h"
 
-#include <caffe2/serialize/inline_container.h>
-#include <caffe2/serialize/read_adapter_interface.h>
-#include <torch/csrc/jit/serialization/import_read.h>
 #include <torch/nn/functional/activation.h>
 #include <torch/nn/functional/pooling.h>
 #include <torch/nn/init.h>
@@ -17,6 +14,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/tensor_file.h"
 #include "models/macs.h"
 
 namespace mvpose::models {
@@ -62,36 +60,18 @@ DepthSpec depth_spec(int64_t depth) {
     case 152:
       return {true, {3, 8, 36, 3}};
     default:
-      throw Error("model.backbone.depth: unknown ResNet depth " + std::to_string(depth) +
+      throw Error("depth: unknown ResNet depth " + std::to_string(depth) +
                   " (use 18, 34, 50, 101 or 152)");
   }
 }
 
 }  // namespace
 
-void ResNetOptions::validate() const {
+void ResNetOptions::check() const {
   depth_spec(depth);
   if (width < 8 || width % 8 != 0)
-    throw Error("model.backbone.width must be a positive multiple of 8 (torchvision: 64), got " +
+    throw Error("width must be a positive multiple of 8 (torchvision: 64), got " +
                 std::to_string(width));
-}
-
-void declare_resnet_options(core::Schema& schema, const std::string& prefix) {
-  schema.add_int(prefix + ".depth", 152, "ResNet depth: 18|34|50|101|152 (paper: 152)")
-      .add_int(prefix + ".width", 64, "stem and first-stage channels (torchvision: 64)")
-      .add_string(prefix + ".weights", "",
-                  "state dict from scripts/export_torchvision_weights.py; empty: random init")
-      .add_bool(prefix + ".frozen_bn", false, "keep the encoder's BatchNorm in eval mode");
-}
-
-ResNetOptions resnet_options_from(const core::Config& config, const std::string& prefix) {
-  ResNetOptions options;
-  options.depth = config.get_int(prefix + ".depth");
-  options.width = config.get_int(prefix + ".width");
-  options.weights = config.get_string(prefix + ".weights");
-  options.frozen_bn = config.get_bool(prefix + ".frozen_bn");
-  options.validate();
-  return options;
 }
 
 BasicBlockImpl::BasicBlockImpl(int64_t in_channels, int64_t planes, int64_t stride) {
@@ -143,8 +123,8 @@ int64_t BottleneckImpl::macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_
 }
 
 ResNetImpl::ResNetImpl(const ResNetOptions& options) : options_(options) {
+  options.check();
   const DepthSpec spec = depth_spec(options.depth);
-  options.validate();
   conv1 = register_module("conv1", conv(3, options.width, 7, 2));
   bn1 = register_module("bn1", torch::nn::BatchNorm2d(options.width));
   const int64_t expansion =
@@ -216,70 +196,14 @@ void ResNetImpl::train(bool on) {
     if (module->as<torch::nn::BatchNorm2dImpl>()) module->eval();
 }
 
-namespace {
-
-// torch::pickle_load reads through LibTorch's VectorReader, which copies whatever range the zip
-// reader asks for: a corrupt zip directory asks for ranges beyond the buffer, a heap overflow
-// (found by fuzzing). This reader returns only the bytes that exist, which the zip reader then
-// reports as an error.
-class BoundedBytesReader final : public caffe2::serialize::ReadAdapterInterface {
- public:
-  explicit BoundedBytesReader(const std::vector<char>& bytes) : bytes_(bytes) {}
-  size_t size() const override { return bytes_.size(); }
-  size_t read(uint64_t pos, void* buf, size_t n, const char* /*what*/) const override {
-    if (pos >= bytes_.size()) return 0;
-    const size_t available = static_cast<size_t>(std::min<uint64_t>(n, bytes_.size() - pos));
-    std::memcpy(buf, bytes_.data() + pos, available);
-    return available;
-  }
-
- private:
-  const std::vector<char>& bytes_;
-};
-
-// What torch::pickle_load does (the archive "data" of a torch.save zip file), through the reader
-// above.
-torch::IValue pickle_load_bounded(const std::vector<char>& bytes) {
-  caffe2::serialize::PyTorchStreamReader reader(std::make_shared<BoundedBytesReader>(bytes));
-  return torch::jit::readArchiveAndTensors("data", /*pickle_prefix=*/"", /*tensor_prefix=*/"",
-                                           /*type_resolver=*/c10::nullopt,
-                                           /*obj_loader=*/c10::nullopt, /*device=*/c10::nullopt,
-                                           reader);
-}
-
-}  // namespace
-
-std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw Error(path + ": file not found or unreadable");
-  const std::vector<char> bytes((std::istreambuf_iterator<char>(file)),
-                                std::istreambuf_iterator<char>());
-  torch::IValue loaded;
-  try {
-    loaded = pickle_load_bounded(bytes);
-  } catch (const c10::Error& e) {
-    throw Error(path + ": not a dict saved by torch.save in the zip format (" +
-                e.what_without_backtrace() + ")");
-  }
-  if (!loaded.isGenericDict())
-    throw Error(path + ": expected a dict of name -> tensor, got " + loaded.tagKind());
-  std::map<std::string, torch::Tensor> entries;
-  for (const auto& item : loaded.toGenericDict()) {
-    if (!item.key().isString() || !item.value().isTensor())
-      throw Error(path + ": expected a dict of name -> tensor; an entry is " +
-                  item.key().tagKind() + " -> " + item.value().tagKind());
-    entries[item.key().toStringRef()] = item.value().toTensor();
-  }
-  return entries;
-}
-
 void load_state_dict(torch::nn::Module& module, const std::string& path,
                      const std::vector<std::string>& ignored_prefixes) {
   std::map<std::string, torch::Tensor> entries;
   try {
-    entries = read_tensor_dict(path);
+    entries = core::read_tensor_dict(path);
   } catch (const Error& e) {
-    throw Error(std::string(e.what()) + "; write backbone weights with "
+    throw Error(std::string(e.what()) +
+                "; write backbone weights with "
                 "scripts/export_torchvision_weights.py");
   }
   load_state_dict(module, entries, path, ignored_prefixes);

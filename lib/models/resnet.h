@@ -35,13 +35,17 @@ struct ResNetOptions {
   /// when the model trains: small multi-view batches give noisy batch statistics.
   bool frozen_bn = false;
 
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("depth", depth, "ResNet depth: 18|34|50|101|152 (paper: 152)");
+    b("width", width, "stem and first-stage channels (torchvision: 64)");
+    b("weights", weights,
+      "state dict from scripts/export_torchvision_weights.py; empty: random init");
+    b("frozen_bn", frozen_bn, "keep the encoder's BatchNorm in eval mode");
+  }
   /// Throws mvpose::Error for an unknown depth or a width that is not a positive multiple of 8.
-  void validate() const;
+  void check() const;
 };
-
-/// Declares `<prefix>.depth`, `<prefix>.width`, `<prefix>.weights`, `<prefix>.frozen_bn`.
-void declare_resnet_options(core::Schema& schema, const std::string& prefix);
-ResNetOptions resnet_options_from(const core::Config& config, const std::string& prefix);
 
 /// torchvision's BasicBlock (ResNet-18/34): two 3x3 convolutions and an identity shortcut.
 class BasicBlockImpl : public torch::nn::Module {
@@ -97,10 +101,6 @@ class ResNetImpl : public torch::nn::Module {
   int64_t out_channels_ = 0;
 };
 TORCH_MODULE(ResNet);
-
-/// Reads a dict of name -> tensor saved by Python `torch.save` in the zip format (what
-/// scripts/export_torchvision_weights.py writes). Throws mvpose::Error naming the file otherwise.
-std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path);
 
 /// Loads a state dict file (a dict of name -> tensor, saved by Python `torch.save` in the zip
 /// format, as scripts/export_torchvision_weights.py writes it) into `module`. Every parameter and

@@ -6,12 +6,6 @@
 
 namespace mvpose::models {
 
-HeatmapNormalisation parse_heatmap_normalisation(const std::string& name) {
-  if (name == "softmax") return HeatmapNormalisation::kSoftmax;
-  if (name == "relu") return HeatmapNormalisation::kRelu;
-  throw Error("model.soft_argmax.normalisation: unknown '" + name + "' (use softmax or relu)");
-}
-
 SoftArgmaxResult soft_argmax(const torch::Tensor& heatmaps, int64_t input_height,
                              int64_t input_width, const SoftArgmaxOptions& options) {
   if (heatmaps.dim() != 4)

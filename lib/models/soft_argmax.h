@@ -10,6 +10,8 @@
 #include <cstdint>
 #include <string>
 
+#include "core/enum_names.h"
+
 namespace mvpose::models {
 
 enum class HeatmapNormalisation {
@@ -19,7 +21,9 @@ enum class HeatmapNormalisation {
   kRelu,
 };
 
-HeatmapNormalisation parse_heatmap_normalisation(const std::string& name);  ///< softmax | relu
+constexpr core::EnumName<HeatmapNormalisation> kHeatmapNormalisationNames[] = {
+    {HeatmapNormalisation::kSoftmax, "softmax"}, {HeatmapNormalisation::kRelu, "relu"}};
+constexpr const auto& enum_names(HeatmapNormalisation) { return kHeatmapNormalisationNames; }
 
 struct SoftArgmaxOptions {
   /// How a heatmap becomes a distribution over its cells.

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::synth {
 namespace {
@@ -45,7 +46,8 @@ Eigen::Matrix3d euler(const Eigen::Vector3d& degrees, const std::string& order) 
   Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
   for (char axis : order) {
     const int a = std::toupper(axis) - 'X';
-    r = Eigen::AngleAxisd(degrees[a] * M_PI / 180.0, Eigen::Vector3d::Unit(a)).toRotationMatrix() *
+    r = Eigen::AngleAxisd(degrees[a] * core::kPi / 180.0, Eigen::Vector3d::Unit(a))
+            .toRotationMatrix() *
         r;
   }
   return r;

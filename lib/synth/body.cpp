@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "core/error.h"
-#include "synth/random.h"
+#include "core/random.h"
 
 namespace mvpose::synth {
 namespace {
@@ -207,12 +207,6 @@ std::vector<Vector3d> retarget(const std::vector<Vector3d>& joints, const BodySh
     }
   }
   return out;
-}
-
-LimbColourMode parse_limb_colour_mode(const std::string& name) {
-  if (name == "clothing") return LimbColourMode::kClothing;
-  if (name == "per_limb") return LimbColourMode::kPerLimb;
-  throw Error("unknown limb colour mode '" + name + "' (clothing|per_limb)");
 }
 
 Appearance random_appearance(uint64_t seed, double left_right_contrast) {

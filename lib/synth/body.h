@@ -10,7 +10,13 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
+#include "core/random.h"
+
 namespace mvpose::synth {
+
+/// Every draw of the generator comes from a keyed stream.
+using core::Random;
 
 /// h36m17 joint indices (lib/data/joints.h order); the kinematic code names joints by these.
 namespace joint {
@@ -67,13 +73,13 @@ std::vector<Eigen::Vector3d> forward_kinematics(const BodyShape& shape, const Po
 std::vector<Eigen::Vector3d> retarget(const std::vector<Eigen::Vector3d>& joints,
                                       const BodyShape& shape);
 
-/// How a subject looks: per-subject clothing, not per-limb colours (PAPER.md, Hazards: left and
-/// right limbs differ only subtly so that the network must learn which is which from the body).
+/// How a subject looks: per-subject clothing, not per-limb colours: left and right limbs differ
+/// only subtly, as on real people, so that the network must learn which is which from the body.
 struct Appearance {
   std::array<double, 3> top_bgr{};     ///< shirt colour (torso and upper arms)
   std::array<double, 3> bottom_bgr{};  ///< trousers colour (legs)
   std::array<double, 3> skin_bgr{};    ///< head, forearms and hands
-  /// Left/right brightness difference (fraction); small by default: the hazard of PAPER.md.
+  /// Left/right brightness difference (fraction); small by default, as in real clothing.
   double left_right_contrast = 0.04;
   int top_pattern = 0;               ///< 0 plain, 1 stripes, 2 checks, 3 speckle
   int bottom_pattern = 0;            ///< same choices
@@ -89,7 +95,9 @@ enum class LimbColourMode {
   kClothing,  ///< per-subject clothing, left and right nearly alike (default, realistic)
   kPerLimb,   ///< a distinct colour per limb (easy: for ablations only)
 };
-LimbColourMode parse_limb_colour_mode(const std::string& name);
+constexpr core::EnumName<LimbColourMode> kLimbColourModeNames[] = {
+    {LimbColourMode::kClothing, "clothing"}, {LimbColourMode::kPerLimb, "per_limb"}};
+constexpr const auto& enum_names(LimbColourMode) { return kLimbColourModeNames; }
 
 Appearance random_appearance(uint64_t seed, double left_right_contrast);
 

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::synth {
 namespace {
@@ -160,8 +161,8 @@ std::vector<Eigen::Vector3d> bvh_positions(const BvhMotion& motion, int frame) {
         translation[axis] += value;
       } else {
         rotation =
-            rotation *
-            Eigen::AngleAxisd(value * M_PI / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+            rotation * Eigen::AngleAxisd(value * core::kPi / 180.0, Eigen::Vector3d::Unit(axis))
+                           .toRotationMatrix();
       }
     }
     Eigen::Isometry3d local = Eigen::Isometry3d::Identity();

@@ -8,14 +8,17 @@
 #include <chrono>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <mutex>
 #include <set>
 #include <thread>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/io.h"
 #include "core/logging.h"
 #include "core/npy.h"
+#include "core/options.h"
 #include "data/plain_format.h"
 #include "synth/mocap.h"
 
@@ -24,9 +27,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string key(const std::string& prefix, const std::string& name) {
-  return prefix.empty() ? name : prefix + "." + name;
-}
+// What each random stream of the generator draws (the first key of Random::keyed). The values
+// are fixed: changing one changes every dataset generated with it.
+enum StreamKey : uint64_t {
+  kBodyShapeStream = 1,
+  kAppearanceStream = 2,
+  kSubjectRigStream = 3,
+  kMotionStream = 4,
+  kSceneStream = 5,
+  kBackgroundStream = 6,
+  kViewStream = 7,
+  kSequenceRigStream = 8,
+};
 
 // One entry of action_names before the trial suffix: a procedural action or a mocap clip.
 struct ActionSpec {
@@ -96,7 +108,7 @@ Studio subject_studio(const RigOptions& options, const std::string& name, uint64
     studio.rig = totalcapture_rig();
     return studio;
   }
-  Random rng = Random::keyed(seed, {3, key});
+  Random rng = Random::keyed(seed, {kSubjectRigStream, key});
   studio.rig = random_rig(options, rng, &studio.active_cameras);
   return studio;
 }
@@ -151,7 +163,7 @@ void write_meta(const std::string& path, const SynthOptions& options,
 
 }  // namespace
 
-void SynthOptions::validate() const {
+void SynthOptions::check() const {
   if (train_subjects.empty() && test_subjects.empty())
     throw Error("data.train_subjects and data.test_subjects are both empty: name some subjects");
   std::set<std::string> names;
@@ -164,7 +176,7 @@ void SynthOptions::validate() const {
     }
   if (motion.source != "mocap" && actions.empty())
     throw Error("data.actions is empty: name procedural actions or set motion.source=mocap");
-  for (const auto& action : actions) parse_action(action);
+  for (const auto& action : actions) core::parse_enum<Action>(action, "data.actions");
   if (trials < 1 || trials > 100) throw Error("data.trials must be in [1, 100]");
   if (frames < 1 || frames > 1000000) throw Error("data.frames must be in [1, 1000000]");
   if (!(fps > 0 && fps <= 1000)) throw Error("data.fps must be in (0, 1000]");
@@ -172,297 +184,284 @@ void SynthOptions::validate() const {
     throw Error("data.train_frame_step and data.test_frame_step must be >= 1");
   if (!(bbox_margin >= 0 && bbox_margin <= 2)) throw Error("data.bbox_margin must be in [0, 2]");
   if (threads < 0) throw Error("threads must be >= 0 (0: all cores)");
-  motion.validate();
-  rig.validate();
-  render.validate();
+  core::check_options(motion, "motion");
+  core::check_options(rig, "rig");
+  core::check_options(render, "render");
 }
 
-void declare_synth_options(core::Schema& schema, const std::string& prefix) {
-  const SynthOptions d;
-  schema.add_int(key(prefix, "seed"), static_cast<int64_t>(d.seed), "seed of every random draw")
-      .add_int(key(prefix, "threads"), d.threads, "worker threads (0: all cores)")
-      .add_string_list(key(prefix, "data.train_subjects"), d.train_subjects, "training subjects")
-      .add_string_list(key(prefix, "data.test_subjects"), d.test_subjects, "test subjects (unseen)")
-      .add_string_list(key(prefix, "data.actions"), d.actions,
-                       "procedural actions: walking|reaching|crouching|sitting|waving")
-      .add_int(key(prefix, "data.trials"), d.trials, "trials per action and subject")
-      .add_int(key(prefix, "data.frames"), d.frames, "frames per sequence")
-      .add_float(key(prefix, "data.fps"), d.fps, "frame rate (Hz)")
-      .add_int(key(prefix, "data.train_frame_step"), d.train_frame_step,
-               "keep every n-th frame of training subjects")
-      .add_int(key(prefix, "data.test_frame_step"), d.test_frame_step,
-               "keep every n-th frame of test subjects")
-      .add_float(key(prefix, "data.bbox_margin"), d.bbox_margin,
-                 "bbox margin around projected joints (fraction of the longer side)")
-      .add_bool(key(prefix, "data.images"), d.images, "write images (false: labels only)");
-  declare_motion_options(schema, key(prefix, "motion"));
-  declare_rig_options(schema, key(prefix, "rig"));
-  declare_render_options(schema, key(prefix, "render"));
-}
+namespace {
 
-SynthOptions synth_options_from(const core::Config& config, const std::string& prefix) {
-  SynthOptions o;
-  const int64_t seed = config.get_int(key(prefix, "seed"));
-  if (seed < 0) throw Error("seed must be >= 0 (got " + std::to_string(seed) + ")");
-  o.seed = static_cast<uint64_t>(seed);
-  o.threads = static_cast<int>(config.get_int(key(prefix, "threads")));
-  o.train_subjects = config.get_string_list(key(prefix, "data.train_subjects"));
-  o.test_subjects = config.get_string_list(key(prefix, "data.test_subjects"));
-  o.actions = config.get_string_list(key(prefix, "data.actions"));
-  o.trials = static_cast<int>(config.get_int(key(prefix, "data.trials")));
-  o.frames = static_cast<int>(config.get_int(key(prefix, "data.frames")));
-  o.fps = config.get_float(key(prefix, "data.fps"));
-  o.train_frame_step = static_cast<int>(config.get_int(key(prefix, "data.train_frame_step")));
-  o.test_frame_step = static_cast<int>(config.get_int(key(prefix, "data.test_frame_step")));
-  o.bbox_margin = config.get_float(key(prefix, "data.bbox_margin"));
-  o.images = config.get_bool(key(prefix, "data.images"));
-  o.motion = motion_options_from(config, key(prefix, "motion"));
-  o.rig = rig_options_from(config, key(prefix, "rig"));
-  o.render = render_options_from(config, key(prefix, "render"));
-  o.validate();
-  return o;
-}
+// One sequence to render, with the studio it is filmed in: its subject's, or with
+// rig.per_sequence a random rig of its own (same camera names and count, so every sample of the
+// dataset has the same views).
+struct Job {
+  int subject, spec, trial;
+  Studio studio;
+};
 
-SynthSummary generate_dataset(const SynthOptions& options, const std::string& out_dir,
-                              const std::string& settings_yaml) {
-  options.validate();
-  const auto start = std::chrono::steady_clock::now();
-  if (out_dir.empty()) throw Error("synth: --out is empty; give the dataset folder to create");
-  if (fs::exists(out_dir))
-    throw Error("synth: '" + out_dir + "' already exists; remove it or choose another --out");
-
-  // Motion sources.
+// Everything decided before rendering: motion sources, subjects, sequences.
+struct Plan {
   std::vector<MocapClip> clips;
-  if (options.motion.source != "procedural")
-    clips = load_mocap_dir(options.motion.mocap_dir, options.motion.bvh_unit_mm,
-                           options.motion.amc_fps);
   std::vector<ActionSpec> specs;
+  std::vector<std::string> action_names;  // per (spec, trial): "<spec name>-<trial>"
+  std::vector<Subject> subjects;          // training subjects, then test subjects
+  std::vector<std::string> camera_names;
+  std::vector<Job> jobs;
+  int64_t total_views = 0;  // frames of all jobs, for the progress bar
+
+  const std::string& action_of(const Job& job, int trials) const {
+    return action_names[job.spec * trials + job.trial];
+  }
+};
+
+Plan plan_dataset(const SynthOptions& options) {
+  Plan plan;
+  if (options.motion.source != "procedural")
+    plan.clips = load_mocap_dir(options.motion.mocap_dir, options.motion.bvh_unit_mm,
+                                options.motion.amc_fps);
   if (options.motion.source != "mocap")
     for (const auto& name : options.actions) {
       ActionSpec spec;
-      spec.action = parse_action(name);
+      spec.action = core::parse_enum<Action>(name, "data.actions");
       spec.name = display_name(spec.action);
-      specs.push_back(spec);
+      plan.specs.push_back(spec);
     }
-  for (size_t c = 0; c < clips.size(); ++c) {
+  for (size_t c = 0; c < plan.clips.size(); ++c) {
     ActionSpec spec;
     spec.procedural = false;
     spec.clip = static_cast<int>(c);
-    spec.name = "Mocap_" + clips[c].name;
+    spec.name = "Mocap_" + plan.clips[c].name;
     std::replace(spec.name.begin(), spec.name.end(), '-', '_');
-    specs.push_back(spec);
+    plan.specs.push_back(spec);
   }
-  std::vector<std::string> action_names;
-  for (const auto& spec : specs)
+  for (const auto& spec : plan.specs)
     for (int k = 0; k < options.trials; ++k)
-      action_names.push_back(spec.name + "-" + std::to_string(k + 1));
+      plan.action_names.push_back(spec.name + "-" + std::to_string(k + 1));
 
   // Subjects: build, clothes and rig.
-  std::vector<Subject> subjects;
   for (const auto* list : {&options.train_subjects, &options.test_subjects})
     for (const auto& name : *list) {
       Subject s;
       s.name = name;
       s.test = list == &options.test_subjects;
       s.key = name_key(name);
-      s.shape = random_body_shape(Random::keyed(options.seed, {1, s.key}).next(),
+      s.shape = random_body_shape(Random::keyed(options.seed, {kBodyShapeStream, s.key}).next(),
                                   options.motion.scale_sd, options.motion.bone_sd);
-      s.appearance = random_appearance(Random::keyed(options.seed, {2, s.key}).next(),
-                                       options.render.left_right_contrast);
+      s.appearance =
+          random_appearance(Random::keyed(options.seed, {kAppearanceStream, s.key}).next(),
+                            options.render.left_right_contrast);
       s.studio = subject_studio(options.rig, name, s.key, options.seed);
       s.studio.rig = scaled_rig(s.studio.rig, options.rig.image_scale);
-      subjects.push_back(s);
+      plan.subjects.push_back(s);
     }
-  std::vector<std::string> camera_names;
-  for (const auto& camera : subjects[0].studio.rig.cameras) camera_names.push_back(camera.name);
-  const int cameras = static_cast<int>(camera_names.size());
-  const LimbColourMode colour_mode = parse_limb_colour_mode(options.render.limb_colour);
+  for (const auto& camera : plan.subjects[0].studio.rig.cameras)
+    plan.camera_names.push_back(camera.name);
 
-  const std::string temp = out_dir + ".partial." + std::to_string(::getpid());
-  fs::remove_all(temp);
-  core::make_directories(temp + "/labels/cameras");
-
-  // One job per sequence, with the studio it is filmed in: its subject's, or with
-  // rig.per_sequence a random rig of its own (same camera names and count, so every sample of
-  // the dataset has the same views).
-  struct Job {
-    int subject, spec, trial;
-    Studio studio;
-  };
-  std::vector<Job> jobs;
-  int64_t total_views = 0;
-  for (int s = 0; s < static_cast<int>(subjects.size()); ++s)
-    for (int a = 0; a < static_cast<int>(specs.size()); ++a)
+  for (int s = 0; s < static_cast<int>(plan.subjects.size()); ++s)
+    for (int a = 0; a < static_cast<int>(plan.specs.size()); ++a)
       for (int k = 0; k < options.trials; ++k) {
-        Studio studio = subjects[s].studio;
+        Studio studio = plan.subjects[s].studio;
         if (options.rig.per_sequence) {
-          Random rng = Random::keyed(
-              options.seed,
-              {8, subjects[s].key, static_cast<uint64_t>(a), static_cast<uint64_t>(k)});
-          studio.rig =
-              scaled_rig(random_rig(options.rig, rng, &studio.active_cameras), options.rig.image_scale);
+          Random rng =
+              Random::keyed(options.seed, {kSequenceRigStream, plan.subjects[s].key,
+                                           static_cast<uint64_t>(a), static_cast<uint64_t>(k)});
+          studio.rig = scaled_rig(random_rig(options.rig, rng, &studio.active_cameras),
+                                  options.rig.image_scale);
         }
-        jobs.push_back({s, a, k, std::move(studio)});
-        const int step = subjects[s].test ? options.test_frame_step : options.train_frame_step;
-        total_views += static_cast<int64_t>((options.frames + step - 1) / step);
+        plan.jobs.push_back({s, a, k, std::move(studio)});
+        const int step = plan.subjects[s].test ? options.test_frame_step : options.train_frame_step;
+        plan.total_views += static_cast<int64_t>((options.frames + step - 1) / step);
       }
-  std::vector<SequenceLabels> results(jobs.size());
+  return plan;
+}
 
-  std::mutex progress_mutex;
-  core::Progress progress("synth", static_cast<size_t>(total_views));
+// Renders one sequence's images into `temp` and returns its labels; `advance` is called once per
+// frame, and a set `stop` ends the sequence early.
+SequenceLabels render_sequence(const Plan& plan, const Job& job, const SynthOptions& options,
+                               const std::string& temp, const std::atomic<bool>& stop,
+                               const std::function<void()>& advance) {
+  const Subject& subject = plan.subjects[job.subject];
+  const Studio& studio = job.studio;
+  const ActionSpec& spec = plan.specs[job.spec];
+  const std::string& action = plan.action_of(job, options.trials);
+  const int cameras = static_cast<int>(plan.camera_names.size());
+  // The stream of one kind of draw for this sequence, with further keys (frame, camera).
+  const auto stream = [&](StreamKey kind, std::initializer_list<uint64_t> more = {}) {
+    std::vector<uint64_t> keys = {kind, subject.key, static_cast<uint64_t>(job.spec),
+                                  static_cast<uint64_t>(job.trial)};
+    keys.insert(keys.end(), more.begin(), more.end());
+    return Random::keyed(options.seed, keys);
+  };
+  Random rng = stream(kMotionStream);
+  const StageOptions& stage = options.motion.stage;
+  const double facing = draw_facing(stage, rng);
+  std::vector<Joints> motion;
+  if (spec.procedural) {
+    motion = procedural_motion(spec.action, subject.shape, options.frames, options.fps, facing,
+                               stage, rng);
+  } else {
+    motion = sample_clip(plan.clips[spec.clip], options.frames, options.fps, rng);
+    for (auto& frame : motion) frame = retarget(frame, subject.shape);
+  }
+  motion = place_in_volume(std::move(motion), facing, subject.shape.ankle_height, stage, rng);
+  Random scene_rng = stream(kSceneStream);
+  const auto occluders = random_occluders(studio.rig, studio.active_cameras,
+                                          options.render.occluders, stage, scene_rng);
+  std::vector<cv::Mat> backgrounds(cameras);
+  if (options.images)
+    for (int c = 0; c < studio.active_cameras; ++c) {
+      Random bg_rng = stream(kBackgroundStream, {static_cast<uint64_t>(c)});
+      backgrounds[c] = render_background(studio.rig.cameras[c], options.render, bg_rng);
+      core::make_directories(
+          fs::path(data::plain_image_path(temp, subject.name, action, plan.camera_names[c], 0))
+              .parent_path()
+              .string());
+    }
+  SequenceLabels labels;
+  const int step = subject.test ? options.test_frame_step : options.train_frame_step;
+  for (int f = 0; f < options.frames && !stop; f += step) {
+    labels.frame_idx.push_back(f);
+    for (const auto& p : motion[f])
+      for (int a = 0; a < 3; ++a) labels.joints.push_back(static_cast<float>(p[a]));
+    for (int c = 0; c < cameras; ++c) {
+      const auto& camera = studio.rig.cameras[c];
+      std::array<int32_t, 4> box{0, 0, 0, 0};
+      if (c < studio.active_cameras) box = joint_bbox(camera, motion[f], options.bbox_margin);
+      labels.bboxes.insert(labels.bboxes.end(), box.begin(), box.end());
+      std::array<bool, joint::kCount> visible{};
+      if (c < studio.active_cameras && options.images) {
+        Random view_rng = stream(kViewStream, {static_cast<uint64_t>(f), static_cast<uint64_t>(c)});
+        const RenderedView view =
+            render_view(camera, backgrounds[c], motion[f], subject.appearance,
+                        options.render.limb_colour, occluders, options.render, view_rng);
+        visible = view.visible;
+        const auto bytes = encode_jpeg(view.image, options.render.jpeg_quality);
+        // Plain writes: the whole folder is flushed once and renamed at the end.
+        core::write_file_plain(
+            data::plain_image_path(temp, subject.name, action, plan.camera_names[c], f),
+            bytes.data(), bytes.size());
+        ++labels.images;
+        Eigen::Matrix3Xd world(3, joint::kCount);
+        for (int k = 0; k < joint::kCount; ++k) world.col(k) = motion[f][k];
+        const Eigen::Matrix2Xd uv = camera.project(world, true);
+        for (int k = 0; k < joint::kCount; ++k) {
+          const bool inside = uv(0, k) >= 0 && uv(1, k) >= 0 && uv(0, k) <= camera.width - 1 &&
+                              uv(1, k) <= camera.height - 1;
+          labels.in_view += inside ? 1 : 0;
+          labels.hidden += inside && !visible[k] ? 1 : 0;
+        }
+      }
+      for (int k = 0; k < joint::kCount; ++k) labels.visible.push_back(visible[k] ? 1 : 0);
+    }
+    advance();
+  }
+  return labels;
+}
+
+// Renders every job of the plan on `threads` workers (0: all cores); the first error stops them
+// all and is rethrown.
+std::vector<SequenceLabels> render_all(const Plan& plan, const SynthOptions& options,
+                                       const std::string& temp) {
+  std::vector<SequenceLabels> results(plan.jobs.size());
+  std::mutex mutex;
+  core::Progress progress("synth", static_cast<size_t>(plan.total_views));
+  const auto advance = [&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    progress.advance();
+  };
   std::atomic<size_t> next{0};
   std::atomic<bool> failed{false};
   std::exception_ptr error;
-
-  const auto run_job = [&](size_t j) {
-    const Job& job = jobs[j];
-    const Subject& subject = subjects[job.subject];
-    const Studio& studio = job.studio;
-    const ActionSpec& spec = specs[job.spec];
-    const std::string action = action_names[job.spec * options.trials + job.trial];
-    const auto keys = [&](uint64_t kind) {
-      return Random::keyed(
-          options.seed, {kind, subject.key, static_cast<uint64_t>(job.spec),
-                         static_cast<uint64_t>(job.trial)});
-    };
-    Random rng = keys(4);
-    const StageOptions& stage = options.motion.stage;
-    const double facing = draw_facing(stage, rng);
-    std::vector<Joints> motion;
-    if (spec.procedural) {
-      motion = procedural_motion(spec.action, subject.shape, options.frames, options.fps, facing,
-                                 stage, rng);
-    } else {
-      motion = sample_clip(clips[spec.clip], options.frames, options.fps, rng);
-      for (auto& frame : motion) frame = retarget(frame, subject.shape);
-    }
-    motion = place_in_volume(std::move(motion), facing, subject.shape.ankle_height, stage, rng);
-    Random scene_rng = keys(5);
-    const auto occluders = random_occluders(studio.rig, studio.active_cameras,
-                                            options.render.occluders, stage, scene_rng);
-    std::vector<cv::Mat> backgrounds(cameras);
-    if (options.images)
-      for (int c = 0; c < studio.active_cameras; ++c) {
-        Random bg_rng = Random::keyed(
-            options.seed, {6, subject.key, static_cast<uint64_t>(job.spec),
-                           static_cast<uint64_t>(job.trial), static_cast<uint64_t>(c)});
-        backgrounds[c] = render_background(studio.rig.cameras[c], options.render, bg_rng);
-        core::make_directories(
-            fs::path(data::plain_image_path(temp, subject.name, action, camera_names[c], 0))
-                .parent_path()
-                .string());
-      }
-    SequenceLabels& labels = results[j];
-    const int step = subject.test ? options.test_frame_step : options.train_frame_step;
-    for (int f = 0; f < options.frames && !failed; f += step) {
-      labels.frame_idx.push_back(f);
-      for (const auto& p : motion[f])
-        for (int a = 0; a < 3; ++a) labels.joints.push_back(static_cast<float>(p[a]));
-      for (int c = 0; c < cameras; ++c) {
-        const auto& camera = studio.rig.cameras[c];
-        std::array<int32_t, 4> box{0, 0, 0, 0};
-        if (c < studio.active_cameras) box = joint_bbox(camera, motion[f], options.bbox_margin);
-        labels.bboxes.insert(labels.bboxes.end(), box.begin(), box.end());
-        std::array<bool, joint::kCount> visible{};
-        if (c < studio.active_cameras && options.images) {
-          Random view_rng = Random::keyed(
-              options.seed, {7, subject.key, static_cast<uint64_t>(job.spec),
-                             static_cast<uint64_t>(job.trial), static_cast<uint64_t>(f),
-                             static_cast<uint64_t>(c)});
-          const RenderedView view =
-              render_view(camera, backgrounds[c], motion[f], subject.appearance, colour_mode,
-                          occluders, options.render, view_rng);
-          visible = view.visible;
-          const auto bytes = encode_jpeg(view.image, options.render.jpeg_quality);
-          // Plain writes: the whole folder is flushed once and renamed at the end.
-          core::write_file_plain(
-              data::plain_image_path(temp, subject.name, action, camera_names[c], f), bytes.data(),
-              bytes.size());
-          ++labels.images;
-          Eigen::Matrix3Xd world(3, joint::kCount);
-          for (int k = 0; k < joint::kCount; ++k) world.col(k) = motion[f][k];
-          const Eigen::Matrix2Xd uv = camera.project(world, true);
-          for (int k = 0; k < joint::kCount; ++k) {
-            const bool inside = uv(0, k) >= 0 && uv(1, k) >= 0 && uv(0, k) <= camera.width - 1 &&
-                                uv(1, k) <= camera.height - 1;
-            labels.in_view += inside ? 1 : 0;
-            labels.hidden += inside && !visible[k] ? 1 : 0;
-          }
-        }
-        for (int k = 0; k < joint::kCount; ++k) labels.visible.push_back(visible[k] ? 1 : 0);
-      }
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      progress.advance();
-    }
-  };
-
   const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
   const size_t workers =
-      std::min<size_t>(jobs.size(), options.threads > 0 ? options.threads : hardware);
+      std::min<size_t>(plan.jobs.size(), options.threads > 0 ? options.threads : hardware);
   std::vector<std::thread> threads;
   for (size_t w = 0; w < workers; ++w)
     threads.emplace_back([&] {
-      for (size_t j = next++; j < jobs.size() && !failed; j = next++) {
+      for (size_t j = next++; j < plan.jobs.size() && !failed; j = next++) {
         try {
-          run_job(j);
+          results[j] = render_sequence(plan, plan.jobs[j], options, temp, failed, advance);
         } catch (...) {
-          std::lock_guard<std::mutex> lock(progress_mutex);
+          std::lock_guard<std::mutex> lock(mutex);
           if (!failed.exchange(true)) error = std::current_exception();
         }
       }
     });
   for (auto& thread : threads) thread.join();
-  if (failed) {
-    std::error_code ignored;
-    fs::remove_all(temp, ignored);
-    std::rethrow_exception(error);
-  }
+  if (failed) std::rethrow_exception(error);
   progress.finish();
+  return results;
+}
 
+// Writes the label arrays, rig files and meta.yaml of the rendered sequences into `temp`.
+SynthSummary write_labels(const Plan& plan, const std::vector<SequenceLabels>& results,
+                          const SynthOptions& options, const std::string& temp,
+                          const std::string& settings_yaml) {
+  SynthSummary summary;
+  std::vector<int32_t> subject_idx, action_idx, frame_idx, bboxes;
+  std::vector<float> joints;
+  std::vector<uint8_t> visible;
+  for (size_t j = 0; j < plan.jobs.size(); ++j) {
+    const auto& r = results[j];
+    const int32_t action = plan.jobs[j].spec * options.trials + plan.jobs[j].trial;
+    for (size_t f = 0; f < r.frame_idx.size(); ++f) {
+      subject_idx.push_back(plan.jobs[j].subject);
+      action_idx.push_back(action);
+    }
+    frame_idx.insert(frame_idx.end(), r.frame_idx.begin(), r.frame_idx.end());
+    joints.insert(joints.end(), r.joints.begin(), r.joints.end());
+    bboxes.insert(bboxes.end(), r.bboxes.begin(), r.bboxes.end());
+    visible.insert(visible.end(), r.visible.begin(), r.visible.end());
+    summary.images += r.images;
+    summary.hidden_joint_views += r.hidden;
+    summary.joint_views += r.in_view;
+  }
+  const int64_t rows = static_cast<int64_t>(frame_idx.size());
+  const int64_t cameras = static_cast<int64_t>(plan.camera_names.size());
+  const std::string labels = temp + "/labels/";
+  core::write_npy(labels + "subject_idx.npy", core::make_npy(subject_idx, {rows}));
+  core::write_npy(labels + "action_idx.npy", core::make_npy(action_idx, {rows}));
+  core::write_npy(labels + "frame_idx.npy", core::make_npy(frame_idx, {rows}));
+  core::write_npy(labels + "joints_3d.npy", core::make_npy(joints, {rows, joint::kCount, 3}));
+  core::write_npy(labels + "bboxes.npy", core::make_npy(bboxes, {rows, cameras, 4}));
+  core::write_npy(labels + "joints_visible.npy",
+                  core::make_npy(visible, {rows, cameras, joint::kCount}));
+  if (options.rig.per_sequence) {
+    for (const auto& job : plan.jobs)
+      geometry::write_rig_yaml(job.studio.rig,
+                               data::sequence_rig_path(temp, plan.subjects[job.subject].name,
+                                                       plan.action_of(job, options.trials)));
+  } else {
+    for (const auto& s : plan.subjects)
+      geometry::write_rig_yaml(s.studio.rig, data::subject_rig_path(temp, s.name));
+  }
+  write_meta(labels + "meta.yaml", options, plan.subjects, plan.camera_names, plan.action_names,
+             settings_yaml);
+  summary.frames = rows;
+  return summary;
+}
+
+}  // namespace
+
+SynthSummary generate_dataset(const SynthOptions& options, const std::string& out_dir,
+                              const std::string& settings_yaml) {
+  options.check();
+  const auto start = std::chrono::steady_clock::now();
+  if (out_dir.empty()) throw Error("synth: --out is empty; give the dataset folder to create");
+  if (fs::exists(out_dir))
+    throw Error("synth: '" + out_dir + "' already exists; remove it or choose another --out");
+  const Plan plan = plan_dataset(options);
+
+  // Everything is written under a temporary name and renamed when complete.
+  const std::string temp = out_dir + ".partial." + std::to_string(::getpid());
+  fs::remove_all(temp);
   try {
-    SynthSummary summary;
-    std::vector<int32_t> subject_idx, action_idx, frame_idx, bboxes;
-    std::vector<float> joints;
-    std::vector<uint8_t> visible;
-    for (size_t j = 0; j < jobs.size(); ++j) {
-      const auto& r = results[j];
-      const int32_t action = jobs[j].spec * options.trials + jobs[j].trial;
-      for (size_t f = 0; f < r.frame_idx.size(); ++f) {
-        subject_idx.push_back(jobs[j].subject);
-        action_idx.push_back(action);
-      }
-      frame_idx.insert(frame_idx.end(), r.frame_idx.begin(), r.frame_idx.end());
-      joints.insert(joints.end(), r.joints.begin(), r.joints.end());
-      bboxes.insert(bboxes.end(), r.bboxes.begin(), r.bboxes.end());
-      visible.insert(visible.end(), r.visible.begin(), r.visible.end());
-      summary.images += r.images;
-      summary.hidden_joint_views += r.hidden;
-      summary.joint_views += r.in_view;
-    }
-    const int64_t rows = static_cast<int64_t>(frame_idx.size());
-    const std::string labels = temp + "/labels/";
-    core::write_npy(labels + "subject_idx.npy", core::make_npy(subject_idx, {rows}));
-    core::write_npy(labels + "action_idx.npy", core::make_npy(action_idx, {rows}));
-    core::write_npy(labels + "frame_idx.npy", core::make_npy(frame_idx, {rows}));
-    core::write_npy(labels + "joints_3d.npy", core::make_npy(joints, {rows, joint::kCount, 3}));
-    core::write_npy(labels + "bboxes.npy", core::make_npy(bboxes, {rows, cameras, 4}));
-    core::write_npy(labels + "joints_visible.npy",
-                    core::make_npy(visible, {rows, cameras, joint::kCount}));
-    if (options.rig.per_sequence) {
-      for (const auto& job : jobs)
-        geometry::write_rig_yaml(
-            job.studio.rig,
-            data::sequence_rig_path(temp, subjects[job.subject].name,
-                                    action_names[job.spec * options.trials + job.trial]));
-    } else {
-      for (const auto& s : subjects)
-        geometry::write_rig_yaml(s.studio.rig, data::subject_rig_path(temp, s.name));
-    }
-    write_meta(labels + "meta.yaml", options, subjects, camera_names, action_names, settings_yaml);
+    core::make_directories(temp + "/labels/cameras");
+    const std::vector<SequenceLabels> results = render_all(plan, options, temp);
+    SynthSummary summary = write_labels(plan, results, options, temp, settings_yaml);
     // Durable before it is visible: one flush of everything written, then the rename.
     core::sync_filesystem(temp);
     core::rename_durably(temp, out_dir);
-    summary.frames = rows;
     summary.seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return summary;

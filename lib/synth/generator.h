@@ -45,12 +45,31 @@ struct SynthOptions {
   MotionOptions motion;
   RigOptions rig;
   RenderOptions render;
-  void validate() const;
-};
 
-/// Declares seed, threads, data.*, motion.*, rig.* and render.* under `prefix` ("" for none).
-void declare_synth_options(core::Schema& schema, const std::string& prefix = "");
-SynthOptions synth_options_from(const core::Config& config, const std::string& prefix = "");
+  /// seed, threads, data.*, motion.*, rig.* and render.* (the synth command reads them at the
+  /// top level).
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("seed", seed, "seed of every random draw");
+    b("threads", threads, "worker threads (0: all cores)");
+    b("data.train_subjects", train_subjects, "training subjects");
+    b("data.test_subjects", test_subjects, "test subjects (unseen)");
+    b("data.actions", actions, "procedural actions: walking|reaching|crouching|sitting|waving");
+    b("data.trials", trials, "trials per action and subject");
+    b("data.frames", frames, "frames per sequence");
+    b("data.fps", fps, "frame rate (Hz)");
+    b("data.train_frame_step", train_frame_step, "keep every n-th frame of training subjects");
+    b("data.test_frame_step", test_frame_step, "keep every n-th frame of test subjects");
+    b("data.bbox_margin", bbox_margin,
+      "bbox margin around projected joints (fraction of the longer side)");
+    b("data.images", images, "write images (false: labels only)");
+    b.section("motion", motion);
+    b.section("rig", rig);
+    b.section("render", render);
+  }
+  /// Throws mvpose::Error naming the key that is wrong.
+  void check() const;
+};
 
 struct SynthSummary {
   int64_t frames = 0;              ///< rows of the label arrays

@@ -6,12 +6,12 @@
 #include <cmath>
 #include <functional>
 
+#include "core/enum_names.h"
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::synth {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // A smooth random signal: a few sinusoids of slow random frequencies (0.1 to 0.8 Hz), zero mean,
 // standard deviation about `amplitude`. Frames sampled from it are correlated like video.
@@ -21,12 +21,13 @@ struct SmoothNoise {
     for (int k = 0; k < 3; ++k) {
       amplitude[k] = amp * rng.uniform(0.4, 1.0);
       frequency[k] = rng.uniform(0.1, 0.8);
-      phase[k] = rng.uniform(0.0, 2.0 * kPi);
+      phase[k] = rng.uniform(0.0, 2.0 * core::kPi);
     }
   }
   double operator()(double t) const {
     double v = 0;
-    for (int k = 0; k < 3; ++k) v += amplitude[k] * std::sin(2 * kPi * frequency[k] * t + phase[k]);
+    for (int k = 0; k < 3; ++k)
+      v += amplitude[k] * std::sin(2 * core::kPi * frequency[k] * t + phase[k]);
     return v;
   }
 };
@@ -47,7 +48,7 @@ struct KeyTrack {
     size_t k = 0;
     while (k + 2 < times.size() && times[k + 1] < t) ++k;
     const double s = std::clamp((t - times[k]) / (times[k + 1] - times[k]), 0.0, 1.0);
-    const double w = 0.5 - 0.5 * std::cos(kPi * s);
+    const double w = 0.5 - 0.5 * std::cos(core::kPi * s);
     return (1 - w) * values[k] + w * values[k + 1];
   }
 };
@@ -91,91 +92,32 @@ PoseAngles relaxed_stance(Random& rng) {
 
 }  // namespace
 
-Action parse_action(const std::string& name) {
-  if (name == "walking") return Action::kWalking;
-  if (name == "reaching") return Action::kReaching;
-  if (name == "crouching") return Action::kCrouching;
-  if (name == "sitting") return Action::kSitting;
-  if (name == "waving") return Action::kWaving;
-  throw Error("unknown action '" + name + "' (walking|reaching|crouching|sitting|waving)");
-}
-
-std::string to_string(Action action) {
-  switch (action) {
-    case Action::kWalking:
-      return "walking";
-    case Action::kReaching:
-      return "reaching";
-    case Action::kCrouching:
-      return "crouching";
-    case Action::kSitting:
-      return "sitting";
-    case Action::kWaving:
-      return "waving";
-  }
-  return "walking";
-}
-
 std::string display_name(Action action) {
-  std::string name = to_string(action);
+  std::string name = core::enum_name(action);
   name[0] = static_cast<char>(std::toupper(name[0]));
   return name;
 }
 
-void StageOptions::validate() const {
+void StageOptions::check() const {
   if (!(half_extent > 100.0))
-    throw Error("motion.half_extent must be above 100 mm (got " + std::to_string(half_extent) +
-                ")");
+    throw Error("half_extent must be above 100 mm (got " + std::to_string(half_extent) + ")");
   if (!(facing_spread_deg >= 0.0))
-    throw Error("motion.facing_spread_deg must be >= 0 (180 or more: uniform facing)");
+    throw Error("facing_spread_deg must be >= 0 (180 or more: uniform facing)");
 }
 
-void MotionOptions::validate() const {
+void MotionOptions::check() const {
   if (source != "procedural" && source != "mocap" && source != "mix")
-    throw Error("motion.source '" + source + "' is unknown (procedural|mocap|mix)");
+    throw Error("source '" + source + "' is unknown (procedural|mocap|mix)");
   if (!(bvh_unit_mm > 0) || !(amc_fps > 0))
-    throw Error("motion.bvh_unit_mm and motion.amc_fps must be positive");
+    throw Error("bvh_unit_mm and motion.amc_fps must be positive");
   if (!(scale_sd >= 0 && scale_sd < 0.3) || !(bone_sd >= 0 && bone_sd < 0.3))
-    throw Error("motion.scale_sd and motion.bone_sd must be in [0, 0.3)");
-  stage.validate();
-}
-
-void declare_motion_options(core::Schema& schema, const std::string& prefix) {
-  const MotionOptions d;
-  schema
-      .add_string(prefix + ".source", d.source, "where motion comes from",
-                  {"procedural", "mocap", "mix"})
-      .add_string(prefix + ".mocap_dir", d.mocap_dir, "folder of .bvh / .asf+.amc clips")
-      .add_float(prefix + ".bvh_unit_mm", d.bvh_unit_mm, "millimetres per BVH unit")
-      .add_float(prefix + ".amc_fps", d.amc_fps, "capture rate of AMC clips")
-      .add_float(prefix + ".scale_sd", d.scale_sd, "subject height spread (sd of scale)")
-      .add_float(prefix + ".bone_sd", d.bone_sd, "per-bone length spread (sd of factor)")
-      .add_float(prefix + ".half_extent", d.stage.half_extent,
-                 "capture volume half-extent in x and y (mm)")
-      .add_float(prefix + ".facing_deg", d.stage.facing_deg,
-                 "favoured facing direction (deg about z, 0 faces +x)")
-      .add_float(prefix + ".facing_spread_deg", d.stage.facing_spread_deg,
-                 "facing spread per sequence (sd, deg); >= 180 uniform");
-}
-
-MotionOptions motion_options_from(const core::Config& config, const std::string& prefix) {
-  MotionOptions o;
-  o.source = config.get_string(prefix + ".source");
-  o.mocap_dir = config.get_string(prefix + ".mocap_dir");
-  o.bvh_unit_mm = config.get_float(prefix + ".bvh_unit_mm");
-  o.amc_fps = config.get_float(prefix + ".amc_fps");
-  o.scale_sd = config.get_float(prefix + ".scale_sd");
-  o.bone_sd = config.get_float(prefix + ".bone_sd");
-  o.stage.half_extent = config.get_float(prefix + ".half_extent");
-  o.stage.facing_deg = config.get_float(prefix + ".facing_deg");
-  o.stage.facing_spread_deg = config.get_float(prefix + ".facing_spread_deg");
-  o.validate();
-  return o;
+    throw Error("scale_sd and motion.bone_sd must be in [0, 0.3)");
+  stage.check();
 }
 
 double draw_facing(const StageOptions& stage, Random& rng) {
-  if (stage.facing_spread_deg >= 180.0) return rng.uniform(-kPi, kPi);
-  return (stage.facing_deg + stage.facing_spread_deg * rng.normal()) * kPi / 180.0;
+  if (stage.facing_spread_deg >= 180.0) return rng.uniform(-core::kPi, core::kPi);
+  return (stage.facing_deg + stage.facing_spread_deg * rng.normal()) * core::kPi / 180.0;
 }
 
 double facing_of(const Joints& joints) {
@@ -203,7 +145,7 @@ std::vector<Joints> procedural_motion(Action action, const BodyShape& shape, int
     cadence *= max_path / (speed * duration);
     speed = max_path / duration;
   }
-  const double gait_phase = rng.uniform(0.0, 2 * kPi);
+  const double gait_phase = rng.uniform(0.0, 2 * core::kPi);
 
   const KeyTrack reach_flex(duration, 0.8, 1.8, rng,
                             [](Random& r, int k) { return k % 2 ? r.uniform(0.6, 2.4) : 0.2; });
@@ -231,9 +173,9 @@ std::vector<Joints> procedural_motion(Action action, const BodyShape& shape, int
     p.yaw = facing + turn(t);
     switch (action) {
       case Action::kWalking: {
-        const double phi = 2 * kPi * cadence * t + gait_phase;
+        const double phi = 2 * core::kPi * cadence * t + gait_phase;
         for (int s = 0; s < 2; ++s) {
-          const double q = phi + (s == 0 ? 0.0 : kPi);
+          const double q = phi + (s == 0 ? 0.0 : core::kPi);
           p.hip_flex[s] = 0.1 + 0.38 * std::sin(q);
           p.knee_flex[s] = 0.12 + 0.55 * std::pow(std::max(0.0, std::sin(q + 1.1)), 2.0);
           p.shoulder_flex[s] = -0.3 * std::sin(q);
@@ -280,7 +222,7 @@ std::vector<Joints> procedural_motion(Action action, const BodyShape& shape, int
         p.shoulder_abduct[side] = 2.2 + 0.2 * std::sin(0.7 * t);
         p.shoulder_flex[side] = 0.4;
         p.shoulder_twist[side] = -0.3;
-        p.elbow_flex[side] = 0.7 + 0.45 * std::sin(2 * kPi * wave_rate * t);
+        p.elbow_flex[side] = 0.7 + 0.45 * std::sin(2 * core::kPi * wave_rate * t);
         p.neck_turn += twist(t);
         break;
       }

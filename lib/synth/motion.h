@@ -8,9 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "core/enum_names.h"
 #include "synth/body.h"
-#include "synth/random.h"
 
 namespace mvpose::synth {
 
@@ -18,9 +17,12 @@ namespace mvpose::synth {
 using Joints = std::vector<Eigen::Vector3d>;
 
 enum class Action { kWalking, kReaching, kCrouching, kSitting, kWaving };
-/// "walking" | "reaching" | "crouching" | "sitting" | "waving"; throws mvpose::Error otherwise.
-Action parse_action(const std::string& name);
-std::string to_string(Action action);
+constexpr core::EnumName<Action> kActionNames[] = {{Action::kWalking, "walking"},
+                                                   {Action::kReaching, "reaching"},
+                                                   {Action::kCrouching, "crouching"},
+                                                   {Action::kSitting, "sitting"},
+                                                   {Action::kWaving, "waving"}};
+constexpr const auto& enum_names(Action) { return kActionNames; }
 /// Action names as they appear in action_names (capitalised: "Walking").
 std::string display_name(Action action);
 
@@ -31,9 +33,10 @@ struct StageOptions {
   /// Favoured facing direction (degrees about world z; 0 faces +x).
   double facing_deg = 90.0;
   /// Spread of the facing direction per sequence (degrees, standard deviation of a normal);
-  /// 180 or more gives uniform facing (PAPER.md, Hazards: real actors favour a direction).
+  /// 180 or more gives uniform facing. Real actors favour a direction; with uniform facing a
+  /// symmetric rig looks the same from every camera.
   double facing_spread_deg = 35.0;
-  void validate() const;
+  void check() const;
 };
 
 /// Where the motion of each sequence comes from, and the subjects' build.
@@ -51,11 +54,24 @@ struct MotionOptions {
   /// Per-bone length spread (standard deviation of the factor).
   double bone_sd = 0.04;
   StageOptions stage;
-  void validate() const;
-};
 
-void declare_motion_options(core::Schema& schema, const std::string& prefix);
-MotionOptions motion_options_from(const core::Config& config, const std::string& prefix);
+  /// The stage's fields sit directly under motion.*.
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("source", source, "where motion comes from", {"procedural", "mocap", "mix"});
+    b("mocap_dir", mocap_dir, "folder of .bvh / .asf+.amc clips");
+    b("bvh_unit_mm", bvh_unit_mm, "millimetres per BVH unit");
+    b("amc_fps", amc_fps, "capture rate of AMC clips");
+    b("scale_sd", scale_sd, "subject height spread (sd of scale)");
+    b("bone_sd", bone_sd, "per-bone length spread (sd of factor)");
+    b("half_extent", stage.half_extent, "capture volume half-extent in x and y (mm)");
+    b("facing_deg", stage.facing_deg, "favoured facing direction (deg about z, 0 faces +x)");
+    b("facing_spread_deg", stage.facing_spread_deg,
+      "facing spread per sequence (sd, deg); >= 180 uniform");
+  }
+  /// Throws mvpose::Error naming the key (relative to motion.*) that is wrong.
+  void check() const;
+};
 
 /// Draws a sequence's facing (radians) from the stage's favoured direction and spread.
 double draw_facing(const StageOptions& stage, Random& rng);

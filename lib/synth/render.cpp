@@ -7,12 +7,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::synth {
 namespace {
 
 using Eigen::Vector3d;
-constexpr double kPi = 3.14159265358979323846;
 
 // A tapered capsule (two spheres and the cone between them); a sphere when a == b.
 struct Primitive {
@@ -65,11 +65,11 @@ Eigen::Matrix3Xd capsule_points(const Primitive& p, double scale) {
   u.normalize();
   const Vector3d v = d.cross(u);
   constexpr int kRing = 16, kAlong = 4;
-  const double lat[2] = {0.45 * kPi / 2, 0.85 * kPi / 2};
+  const double lat[2] = {0.45 * core::kPi / 2, 0.85 * core::kPi / 2};
   Eigen::Matrix3Xd out(3, kRing * (kAlong + 4) + 2);
   int n = 0;
   for (int k = 0; k < kRing; ++k) {
-    const double angle = 2 * kPi * k / kRing;
+    const double angle = 2 * core::kPi * k / kRing;
     const Vector3d radial = std::cos(angle) * u + std::sin(angle) * v;
     for (int s = 0; s < kAlong; ++s) {
       const double w = static_cast<double>(s) / (kAlong - 1);
@@ -266,9 +266,10 @@ std::vector<Primitive> body_primitives(const Joints& x, const Appearance& look, 
         {ankles[s]});
   }
   if (mode == LimbColourMode::kPerLimb) {
-    // Each part its own hue: the "too easy" setting of PAPER.md, Hazards, for ablations only.
+    // Each part its own hue: colour tells left from right, far easier than real images; for
+    // ablations only.
     for (size_t i = 0; i < parts.size(); ++i) {
-      const double h = 2 * kPi * static_cast<double>(i) / static_cast<double>(parts.size());
+      const double h = 2 * core::kPi * static_cast<double>(i) / static_cast<double>(parts.size());
       parts[i].bgr = {127 + 120 * std::cos(h), 127 + 120 * std::cos(h + 2.1),
                       127 + 120 * std::cos(h + 4.2)};
       parts[i].pattern = 0;
@@ -279,47 +280,15 @@ std::vector<Primitive> body_primitives(const Joints& x, const Appearance& look, 
 
 }  // namespace
 
-void RenderOptions::validate() const {
-  parse_limb_colour_mode(limb_colour);
+void RenderOptions::check() const {
   if (!(left_right_contrast >= 0 && left_right_contrast <= 1))
-    throw Error("render.left_right_contrast must be in [0, 1]");
-  if (!(thickness > 0.2 && thickness < 4)) throw Error("render.thickness must be in (0.2, 4)");
-  if (occluders < 0 || occluders > 50) throw Error("render.occluders must be in [0, 50]");
-  if (!(clutter >= 0 && clutter <= 10)) throw Error("render.clutter must be in [0, 10]");
-  if (!(blur >= 0 && blur <= 20)) throw Error("render.blur must be in [0, 20] pixels");
-  if (!(noise >= 0 && noise <= 100)) throw Error("render.noise must be in [0, 100] grey levels");
-  if (jpeg_quality < 10 || jpeg_quality > 100)
-    throw Error("render.jpeg_quality must be in [10, 100]");
-}
-
-void declare_render_options(core::Schema& schema, const std::string& prefix) {
-  const RenderOptions d;
-  schema
-      .add_string(prefix + ".limb_colour", d.limb_colour,
-                  "clothing: per-subject clothes, left/right alike (hard); per_limb: easy",
-                  {"clothing", "per_limb"})
-      .add_float(prefix + ".left_right_contrast", d.left_right_contrast,
-                 "left/right brightness difference in clothing mode (fraction)")
-      .add_float(prefix + ".thickness", d.thickness, "limb radius multiplier")
-      .add_int(prefix + ".occluders", d.occluders, "occluding boxes/poles per sequence")
-      .add_float(prefix + ".clutter", d.clutter, "background clutter density (0 plain)")
-      .add_float(prefix + ".blur", d.blur, "Gaussian blur sigma, px at 1000 px width")
-      .add_float(prefix + ".noise", d.noise, "sensor noise sd (grey levels)")
-      .add_int(prefix + ".jpeg_quality", d.jpeg_quality, "JPEG quality");
-}
-
-RenderOptions render_options_from(const core::Config& config, const std::string& prefix) {
-  RenderOptions o;
-  o.limb_colour = config.get_string(prefix + ".limb_colour");
-  o.left_right_contrast = config.get_float(prefix + ".left_right_contrast");
-  o.thickness = config.get_float(prefix + ".thickness");
-  o.occluders = static_cast<int>(config.get_int(prefix + ".occluders"));
-  o.clutter = config.get_float(prefix + ".clutter");
-  o.blur = config.get_float(prefix + ".blur");
-  o.noise = config.get_float(prefix + ".noise");
-  o.jpeg_quality = static_cast<int>(config.get_int(prefix + ".jpeg_quality"));
-  o.validate();
-  return o;
+    throw Error("left_right_contrast must be in [0, 1]");
+  if (!(thickness > 0.2 && thickness < 4)) throw Error("thickness must be in (0.2, 4)");
+  if (occluders < 0 || occluders > 50) throw Error("occluders must be in [0, 50]");
+  if (!(clutter >= 0 && clutter <= 10)) throw Error("clutter must be in [0, 10]");
+  if (!(blur >= 0 && blur <= 20)) throw Error("blur must be in [0, 20] pixels");
+  if (!(noise >= 0 && noise <= 100)) throw Error("noise must be in [0, 100] grey levels");
+  if (jpeg_quality < 10 || jpeg_quality > 100) throw Error("jpeg_quality must be in [10, 100]");
 }
 
 std::vector<Occluder> random_occluders(const geometry::Rig& rig, int active, int count,
@@ -338,7 +307,7 @@ std::vector<Occluder> random_occluders(const geometry::Rig& rig, int active, int
     const double along = rng.uniform(0.35, 0.6) * distance;
     o.centre = Vector3d(eye.x(), eye.y(), 0) + along * towards +
                rng.uniform(-0.5, 0.5) * stage.half_extent * side;
-    o.yaw = rng.uniform(0.0, kPi);
+    o.yaw = rng.uniform(0.0, core::kPi);
     if (o.is_box) {
       o.size = Vector3d(rng.uniform(300, 900), rng.uniform(300, 900), rng.uniform(500, 1400));
     } else {
@@ -418,7 +387,8 @@ cv::Mat render_background(const geometry::Camera& camera, const RenderOptions& o
   // Marks on the floor (tape, rugs) and a few shapes over it.
   for (int i = 0; i < static_cast<int>(options.clutter * 8); ++i) {
     const Vector3d at(rng.uniform(-4000, 4000), rng.uniform(-4000, 4000), 0);
-    const double a = rng.uniform(100, 1200), b = rng.uniform(50, 800), yaw = rng.uniform(0, kPi);
+    const double a = rng.uniform(100, 1200), b = rng.uniform(50, 800),
+                 yaw = rng.uniform(0, core::kPi);
     Eigen::Matrix3Xd corners(3, 4);
     const double c = std::cos(yaw), sn = std::sin(yaw);
     const double dx[4] = {-a, a, a, -a}, dy[4] = {-b, -b, b, b};

@@ -2,26 +2,26 @@
 
 // The synthetic renderer: a body of shaded, textured capsules projected through the real camera
 // (lens distortion included, so the pipeline must undistort), painted far to near so limbs hide
-// each other, with occluding objects, a cluttered room, blur and noise. PAPER.md, Hazards: data
-// that is too easy hides every difference between fusion methods, so every knob that makes the
-// task hard is here, and the defaults are hard.
+// each other, with occluding objects, a cluttered room, blur and noise. Real images are hard
+// because left and right look alike and limbs hide each other; data that is easier hides every
+// difference between fusion methods, so every knob that makes the task hard is here, and the
+// defaults are hard.
 
 #include <array>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "core/random.h"
 #include "geometry/camera.h"
 #include "synth/body.h"
 #include "synth/motion.h"
-#include "synth/random.h"
 
 namespace mvpose::synth {
 
 struct RenderOptions {
-  /// "clothing" (per-subject clothes, left and right nearly alike) or "per_limb" (easy).
-  std::string limb_colour = "clothing";
+  /// Per-subject clothes, left and right nearly alike, or a colour per limb (easy).
+  LimbColourMode limb_colour = LimbColourMode::kClothing;
   /// Left/right brightness difference in clothing mode (fraction).
   double left_right_contrast = 0.04;
   /// Limb radius multiplier (1: an average build; larger limbs hide more).
@@ -36,11 +36,23 @@ struct RenderOptions {
   double noise = 4.0;
   /// JPEG quality of the written images.
   int jpeg_quality = 90;
-  void validate() const;
-};
 
-void declare_render_options(core::Schema& schema, const std::string& prefix);
-RenderOptions render_options_from(const core::Config& config, const std::string& prefix);
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("limb_colour", limb_colour,
+      "clothing: per-subject clothes, left/right alike (hard); per_limb: easy");
+    b("left_right_contrast", left_right_contrast,
+      "left/right brightness difference in clothing mode (fraction)");
+    b("thickness", thickness, "limb radius multiplier");
+    b("occluders", occluders, "occluding boxes/poles per sequence");
+    b("clutter", clutter, "background clutter density (0 plain)");
+    b("blur", blur, "Gaussian blur sigma, px at 1000 px width");
+    b("noise", noise, "sensor noise sd (grey levels)");
+    b("jpeg_quality", jpeg_quality, "JPEG quality");
+  }
+  /// Throws mvpose::Error naming the key (relative to render.*) that is wrong.
+  void check() const;
+};
 
 /// A static object of the scene: a vertical pole (capsule) or an upright box.
 struct Occluder {

@@ -8,106 +8,35 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::synth {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 Eigen::Vector3d polar(double azimuth_deg, double distance, double height) {
-  const double a = azimuth_deg * kPi / 180.0;
+  const double a = azimuth_deg * core::kPi / 180.0;
   return {distance * std::cos(a), distance * std::sin(a), height};
 }
 
 }  // namespace
 
-void RigOptions::validate() const {
+void RigOptions::check() const {
   if (preset != "h36m" && preset != "totalcapture" && preset != "random")
-    throw Error("rig.preset '" + preset + "' is unknown (h36m|totalcapture|random)");
+    throw Error("preset '" + preset + "' is unknown (h36m|totalcapture|random)");
   if (per_sequence && preset != "random")
-    throw Error("rig.per_sequence needs rig.preset=random (the " + preset +
+    throw Error("per_sequence needs rig.preset=random (the " + preset +
                 " preset is one fixed studio)");
   if (min_cameras < 1 || max_cameras < min_cameras)
-    throw Error("rig.min_cameras/max_cameras must satisfy 1 <= min <= max");
+    throw Error("min_cameras/max_cameras must satisfy 1 <= min <= max");
   if (!(min_height < max_height) || !(0 < min_distance && min_distance < max_distance) ||
       !(0 < min_focal && min_focal <= max_focal))
     throw Error(
-        "rig: min_height/max_height, min_distance/max_distance and min_focal/max_focal "
+        "min_height/max_height, min_distance/max_distance and min_focal/max_focal "
         "must be increasing ranges");
-  if (width < 16 || height < 16) throw Error("rig.width/height must be at least 16 pixels");
-  if (distortion < 0 || distortion > 5) throw Error("rig.distortion must be in [0, 5]");
+  if (width < 16 || height < 16) throw Error("width/height must be at least 16 pixels");
+  if (distortion < 0 || distortion > 5) throw Error("distortion must be in [0, 5]");
   if (!(image_scale > 0.0 && image_scale <= 4.0))
-    throw Error("rig.image_scale must be in (0, 4], got " + std::to_string(image_scale));
-}
-
-void declare_rig_options(core::Schema& schema, const std::string& prefix) {
-  const RigOptions d;
-  schema.add_string(prefix + ".preset", d.preset, "camera rig", {"h36m", "totalcapture", "random"})
-      .add_string(prefix + ".h36m_calibration", d.h36m_calibration,
-                  "Human3.6M camera-parameters.json (built-in values when absent)")
-      .add_bool(prefix + ".per_sequence", d.per_sequence,
-                "random rig: a new rig per sequence (labels/cameras/<subject>/<action>.yaml) "
-                "instead of per subject")
-      .add_int(prefix + ".min_cameras", d.min_cameras,
-               "random rig: fewest cameras in use (the others' views are marked missing)")
-      .add_int(prefix + ".max_cameras", d.max_cameras,
-               "random rig: cameras in every rig file (= views of every sample)")
-      .add_float(prefix + ".min_height", d.min_height, "random rig: lowest camera (mm)")
-      .add_float(prefix + ".max_height", d.max_height, "random rig: highest camera (mm)")
-      .add_float(prefix + ".min_distance", d.min_distance, "random rig: nearest camera (mm)")
-      .add_float(prefix + ".max_distance", d.max_distance, "random rig: farthest camera (mm)")
-      .add_float(prefix + ".min_focal", d.min_focal, "random rig: shortest focal (px)")
-      .add_float(prefix + ".max_focal", d.max_focal, "random rig: longest focal (px)")
-      .add_int(prefix + ".width", d.width, "random rig: image width (px)")
-      .add_int(prefix + ".height", d.height, "random rig: image height (px)")
-      .add_float(prefix + ".distortion", d.distortion,
-                 "random rig: lens distortion scale (0 none, 1 realistic)")
-      .add_float(prefix + ".image_scale", d.image_scale,
-                 "resize every camera (and its images) by this factor, intrinsics scaled");
-}
-
-RigOptions rig_options_from(const core::Config& config, const std::string& prefix) {
-  RigOptions o;
-  o.preset = config.get_string(prefix + ".preset");
-  o.h36m_calibration = config.get_string(prefix + ".h36m_calibration");
-  o.per_sequence = config.get_bool(prefix + ".per_sequence");
-  o.min_cameras = static_cast<int>(config.get_int(prefix + ".min_cameras"));
-  o.max_cameras = static_cast<int>(config.get_int(prefix + ".max_cameras"));
-  o.min_height = config.get_float(prefix + ".min_height");
-  o.max_height = config.get_float(prefix + ".max_height");
-  o.min_distance = config.get_float(prefix + ".min_distance");
-  o.max_distance = config.get_float(prefix + ".max_distance");
-  o.min_focal = config.get_float(prefix + ".min_focal");
-  o.max_focal = config.get_float(prefix + ".max_focal");
-  o.width = static_cast<int>(config.get_int(prefix + ".width"));
-  o.height = static_cast<int>(config.get_int(prefix + ".height"));
-  o.distortion = config.get_float(prefix + ".distortion");
-  o.image_scale = config.get_float(prefix + ".image_scale");
-  o.validate();
-  return o;
-}
-
-geometry::Camera look_at_camera(const std::string& name, const Eigen::Vector3d& centre,
-                                const Eigen::Vector3d& target, double roll, double focal, int width,
-                                int height) {
-  // Camera axes in the world: z forward (to the target), x right, y down (image rows).
-  const Eigen::Vector3d forward = (target - centre).normalized();
-  Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ());
-  if (right.norm() < 1e-6) right = Eigen::Vector3d::UnitX();
-  right.normalize();
-  const Eigen::Vector3d down = forward.cross(right);
-  Eigen::Matrix3d world_from_cam;
-  world_from_cam << right, down, forward;
-  const Eigen::Matrix3d rolled =
-      world_from_cam * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  geometry::Camera camera;
-  camera.name = name;
-  camera.R = rolled.transpose();
-  camera.t = -camera.R * centre;
-  camera.K << focal, 0, 0.5 * (width - 1), 0, focal, 0.5 * (height - 1), 0, 0, 1;
-  camera.width = width;
-  camera.height = height;
-  return camera;
+    throw Error("image_scale must be in (0, 4], got " + std::to_string(image_scale));
 }
 
 geometry::Rig scaled_rig(const geometry::Rig& rig, double scale) {
@@ -178,8 +107,8 @@ geometry::Rig h36m_builtin_rig() {
   };
   geometry::Rig rig;
   for (const auto& s : specs) {
-    auto camera =
-        look_at_camera(s.name, s.centre, Eigen::Vector3d(0, 0, 500), 0.0, s.focal, 1000, 1000);
+    auto camera = geometry::look_at_camera(s.name, s.centre, Eigen::Vector3d(0, 0, 500), 0.0,
+                                           s.focal, 1000, 1000);
     camera.distortion.model = geometry::DistortionModel::kOpenCV;
     camera.distortion.coefficients = {s.k1, s.k2, 0.0, 0.0, 0.0};
     rig.cameras.push_back(camera);
@@ -204,7 +133,8 @@ geometry::Rig totalcapture_rig() {
     const Spec& s = specs[i];
     const Eigen::Vector3d aim(0.15 * s.distance * std::cos(0.7 * i) * 0.5,
                               0.15 * s.distance * std::sin(1.3 * i) * 0.5, s.aim_height);
-    auto camera = look_at_camera(std::to_string(i + 1), polar(s.azimuth_deg, s.distance, s.height),
+    auto camera =
+        geometry::look_at_camera(std::to_string(i + 1), polar(s.azimuth_deg, s.distance, s.height),
                                  aim, s.roll, s.focal, 1920, 1080);
     camera.distortion.model = geometry::DistortionModel::kOpenCV;
     camera.distortion.coefficients = {s.k1, 0.4 * s.k1 * s.k1, 0.0005 * (i % 3 - 1),
@@ -229,7 +159,8 @@ geometry::Rig random_rig(const RigOptions& options, Random& rng, int* active) {
     // Farther cameras get longer lenses so the subject's size in the image stays plausible.
     const double focal = rng.uniform(options.min_focal, options.max_focal) * distance /
                          (0.5 * (options.min_distance + options.max_distance));
-    auto camera = look_at_camera(std::to_string(i + 1), polar(azimuth, distance, height), aim,
+    auto camera =
+        geometry::look_at_camera(std::to_string(i + 1), polar(azimuth, distance, height), aim,
                                  rng.normal(0, 0.03), focal, options.width, options.height);
     const double k1 = -options.distortion * rng.uniform(0.02, 0.2);
     camera.distortion.model = geometry::DistortionModel::kOpenCV;

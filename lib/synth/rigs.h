@@ -2,17 +2,18 @@
 
 // Camera rigs for the synthetic generator: the Human3.6M studio (its real calibration when the
 // shared calibration file is present), a TotalCapture-like studio whose eight cameras differ in
-// height, distance and tilt (PAPER.md, Hazards: a regular ring makes unseen cameras seen), and
-// random rigs.
+// height, distance and tilt (on a regular ring at one height, the unseen cameras would be a
+// rotated copy of the training ones), and random rigs.
 
 #include <cstdint>
 #include <string>
 
-#include "core/config.h"
+#include "core/random.h"
 #include "geometry/camera.h"
-#include "synth/random.h"
 
 namespace mvpose::synth {
+
+using core::Random;
 
 struct RigOptions {
   /// "h36m" | "totalcapture" | "random".
@@ -44,11 +45,34 @@ struct RigOptions {
   /// 1000 px studio rendered at 0.25 loses little and is ~16x cheaper to render and to decode at
   /// every training step.
   double image_scale = 1.0;
-  void validate() const;
-};
 
-void declare_rig_options(core::Schema& schema, const std::string& prefix);
-RigOptions rig_options_from(const core::Config& config, const std::string& prefix);
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("preset", preset, "camera rig", {"h36m", "totalcapture", "random"});
+    b("h36m_calibration", h36m_calibration,
+      "Human3.6M camera-parameters.json (built-in values when absent)");
+    b("per_sequence", per_sequence,
+      "random rig: a new rig per sequence (labels/cameras/<subject>/<action>.yaml) "
+      "instead of per subject");
+    b("min_cameras", min_cameras,
+      "random rig: fewest cameras in use (the others' views are marked missing)");
+    b("max_cameras", max_cameras,
+      "random rig: cameras in every rig file (= views of every sample)");
+    b("min_height", min_height, "random rig: lowest camera (mm)");
+    b("max_height", max_height, "random rig: highest camera (mm)");
+    b("min_distance", min_distance, "random rig: nearest camera (mm)");
+    b("max_distance", max_distance, "random rig: farthest camera (mm)");
+    b("min_focal", min_focal, "random rig: shortest focal (px)");
+    b("max_focal", max_focal, "random rig: longest focal (px)");
+    b("width", width, "random rig: image width (px)");
+    b("height", height, "random rig: image height (px)");
+    b("distortion", distortion, "random rig: lens distortion scale (0 none, 1 realistic)");
+    b("image_scale", image_scale,
+      "resize every camera (and its images) by this factor, intrinsics scaled");
+  }
+  /// Throws mvpose::Error naming the key (relative to rig.*) that is wrong.
+  void check() const;
+};
 
 /// Human3.6M's four cameras for real subject `subject` ("S1".."S11") from `calibration_json`
 /// (Human3.6M distortion model), 1000x1000. Throws mvpose::Error when the file is malformed.
@@ -63,10 +87,5 @@ geometry::Rig random_rig(const RigOptions& options, Random& rng, int* active);
 
 /// `rig` with every camera resized by `scale` (width and height rounded, at least 16 px).
 geometry::Rig scaled_rig(const geometry::Rig& rig, double scale);
-
-/// A camera at `centre` looking at `target` (world mm, z up) with `roll` about its axis (rad).
-geometry::Camera look_at_camera(const std::string& name, const Eigen::Vector3d& centre,
-                                const Eigen::Vector3d& target, double roll, double focal, int width,
-                                int height);
 
 }  // namespace mvpose::synth

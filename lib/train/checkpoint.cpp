@@ -14,6 +14,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "core/crc32.h"
 #include "core/error.h"
 #include "core/io.h"
 #include "models/resnet.h"
@@ -196,28 +197,7 @@ bool better(double candidate, double best, bool lower_is_better) {
   return lower_is_better ? candidate < best : candidate > best;
 }
 
-const std::array<uint32_t, 256>& crc_table() {
-  static const auto table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t n = 0; n < 256; ++n) {
-      uint32_t c = n;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[n] = c;
-    }
-    return t;
-  }();
-  return table;
-}
-
 }  // namespace
-
-uint32_t crc32(const void* data, size_t size) {
-  const auto& table = crc_table();
-  const auto* p = static_cast<const unsigned char*>(data);
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < size; ++i) c = table[(c ^ p[i]) & 0xff] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
 
 Checkpoint capture_checkpoint(const torch::nn::Module& model,
                               const torch::optim::Optimizer* optimizer) {
@@ -305,7 +285,7 @@ std::string encode_checkpoint(const Checkpoint& checkpoint) {
   file.raw(kMagic, sizeof kMagic);
   file.u32(kFormatVersion);
   file.u64(payload.str().size());
-  file.u32(crc32(payload.str().data(), payload.str().size()));
+  file.u32(core::crc32(payload.str().data(), payload.str().size()));
   file.raw(payload.str().data(), payload.str().size());
   return std::move(file.str());
 }
@@ -335,7 +315,7 @@ Checkpoint decode_checkpoint(const std::string& bytes, const std::string& origin
     throw Error(origin + ": corrupt checkpoint (" + std::to_string(present - payload_size) +
                 " bytes after the payload)" + advice);
   const char* payload = bytes.data() + kHeaderSize;
-  if (crc32(payload, payload_size) != checksum)
+  if (core::crc32(payload, payload_size) != checksum)
     throw Error(origin + ": corrupt checkpoint (CRC-32 checksum mismatch)" + advice);
 
   ByteReader in(payload, payload_size, origin);
@@ -417,8 +397,10 @@ CheckpointStore::CheckpointStore(std::string dir, CheckpointStoreOptions options
       continue;  // a corrupt step checkpoint is reported when it is resumed from, not here
     }
     if (!better(metric, best_metric_, options_.lower_is_better)) continue;
-    spdlog::warn("{} was older than {} (metric {:.4g}, better than {:.4g}): a save was interrupted; "
-                 "best.ckpt is now a copy of it", best_path(), path, metric, best_metric_);
+    spdlog::warn(
+        "{} was older than {} (metric {:.4g}, better than {:.4g}): a save was interrupted; "
+        "best.ckpt is now a copy of it",
+        best_path(), path, metric, best_metric_);
     write_bytes_atomic(best_path(), bytes);
     best_metric_ = metric;
   }

@@ -75,9 +75,6 @@ void save_checkpoint(const std::string& path, const Checkpoint& checkpoint);
 /// Reads and verifies; throws mvpose::Error naming `path` when missing, truncated or corrupt.
 Checkpoint load_checkpoint(const std::string& path);
 
-/// CRC-32 (IEEE 802.3, the polynomial of zlib and PNG).
-uint32_t crc32(const void* data, size_t size);
-
 struct CheckpointStoreOptions {
   /// Number of most recent checkpoints kept (older ones are deleted), at least 1.
   int64_t keep_last = 3;

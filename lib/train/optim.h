@@ -11,12 +11,25 @@
 #include <vector>
 
 #include "core/config.h"
+#include "core/enum_names.h"
 
 namespace mvpose::train {
 
+enum class OptimAlgorithm { kSgd, kAdam };
+constexpr core::EnumName<OptimAlgorithm> kOptimAlgorithmNames[] = {{OptimAlgorithm::kSgd, "sgd"},
+                                                                   {OptimAlgorithm::kAdam, "adam"}};
+constexpr const auto& enum_names(OptimAlgorithm) { return kOptimAlgorithmNames; }
+
+/// constant: the base rate; step: multiplied by gamma at milestones; cosine: down to min_lr.
+enum class ScheduleKind { kConstant, kStep, kCosine };
+constexpr core::EnumName<ScheduleKind> kScheduleKindNames[] = {
+    {ScheduleKind::kConstant, "constant"},
+    {ScheduleKind::kStep, "step"},
+    {ScheduleKind::kCosine, "cosine"}};
+constexpr const auto& enum_names(ScheduleKind) { return kScheduleKindNames; }
+
 struct OptimOptions {
-  /// sgd|adam.
-  std::string algorithm = "sgd";
+  OptimAlgorithm algorithm = OptimAlgorithm::kSgd;
   /// Base learning rate (the paper's 2.5e-2).
   double lr = 2.5e-2;
   /// SGD momentum (not given by the paper; 0.9 is the usual choice for ResNets).
@@ -33,13 +46,24 @@ struct OptimOptions {
   /// Gradients are rescaled to at most this global L2 norm; 0 disables clipping.
   double clip_grad_norm = 0.0;
 
-  /// Throws mvpose::Error saying which field is out of range.
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("algorithm", algorithm, "optimiser");
+    b("lr", lr, "base learning rate (paper: 2.5e-2, SGD)");
+    b("momentum", momentum, "SGD momentum");
+    b("nesterov", nesterov, "SGD with Nesterov momentum");
+    b("weight_decay", weight_decay, "L2 weight decay");
+    b("adam_beta1", adam_beta1, "Adam beta1");
+    b("adam_beta2", adam_beta2, "Adam beta2");
+    b("adam_eps", adam_eps, "Adam epsilon");
+    b("clip_grad_norm", clip_grad_norm, "clip gradients to this global L2 norm (0: off)");
+  }
+  /// Throws mvpose::Error naming the field that is out of range.
   void check() const;
 };
 
 struct ScheduleOptions {
-  /// constant|step|cosine.
-  std::string kind = "constant";
+  ScheduleKind kind = ScheduleKind::kConstant;
   /// step: epochs of the stage (0-based) from which the rate is multiplied by `gamma` once more.
   std::vector<int64_t> milestones;
   /// step: the factor applied at each milestone.
@@ -51,16 +75,17 @@ struct ScheduleOptions {
   /// keep Adam's first updates from driving BatchNorm and the heatmap logits to extremes.
   int64_t warmup_steps = 0;
 
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("kind", kind, "learning-rate schedule");
+    b("milestones", milestones,
+      "step: epochs of the stage at which the rate is multiplied by gamma");
+    b("gamma", gamma, "step: factor at each milestone");
+    b("min_lr", min_lr, "cosine: rate after the last epoch");
+    b("warmup_steps", warmup_steps, "linear warm-up over the first steps of the stage (0: none)");
+  }
   void check() const;
 };
-
-void declare_optim_options(core::Schema& schema, const std::string& prefix,
-                           const OptimOptions& defaults = {});
-OptimOptions optim_options_from(const core::Config& config, const std::string& prefix);
-
-void declare_schedule_options(core::Schema& schema, const std::string& prefix,
-                              const ScheduleOptions& defaults = {});
-ScheduleOptions schedule_options_from(const core::Config& config, const std::string& prefix);
 
 /// An optimiser over `parameters`; throws mvpose::Error on bad options.
 std::unique_ptr<torch::optim::Optimizer> make_optimizer(std::vector<torch::Tensor> parameters,
@@ -106,9 +131,9 @@ class LrScheduler {
 double clip_gradients(const std::vector<torch::Tensor>& parameters, double max_norm);
 
 enum class StageLoss { kMpjpe2d, kMpjpe3d };
-
-std::string to_string(StageLoss loss);
-StageLoss stage_loss_from_string(const std::string& name);
+constexpr core::EnumName<StageLoss> kStageLossNames[] = {{StageLoss::kMpjpe2d, "mpjpe2d"},
+                                                         {StageLoss::kMpjpe3d, "mpjpe3d"}};
+constexpr const auto& enum_names(StageLoss) { return kStageLossNames; }
 
 /// One training stage: a loss trained for some epochs with its own optimiser and schedule.
 struct Stage {
@@ -123,14 +148,20 @@ struct Stage {
   OptimOptions optim;
   ScheduleOptions schedule;
 
+  /// The keys of train.<name>.*; `name` is not one (it is the section).
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("enabled", enabled, "run this stage");
+    b("loss", loss, "mpjpe2d: 2D-MPJPE summed over views; mpjpe3d: 3D-MPJPE through the DLT");
+    b("epochs", epochs, "epochs of this stage");
+    b.section("optim", optim);
+    b.section("schedule", schedule);
+  }
   void check() const;
 };
 
 /// The paper's two stages: 20 epochs of 2D-MPJPE, then 30 of 3D-MPJPE (50 in total).
 std::vector<Stage> paper_stages();
-
-void declare_stage_options(core::Schema& schema, const std::string& prefix, const Stage& defaults);
-Stage stage_from(const core::Config& config, const std::string& prefix, const std::string& name);
 
 /// Declares `<prefix>.stage1.*` and `<prefix>.stage2.*` with paper_stages() as defaults.
 void declare_stages_options(core::Schema& schema, const std::string& prefix = "train");

@@ -9,8 +9,8 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "core/json.h"
 #include "train/checkpoint.h"
-#include "train/json.h"
 
 namespace mvpose::train {
 namespace {
@@ -87,14 +87,14 @@ std::string where(const std::string& path, size_t line_index) {
 
 std::string csv_field(const LogValue& value, const std::string& path) {
   if (const auto* i = std::get_if<int64_t>(&value)) return std::to_string(*i);
-  if (const auto* d = std::get_if<double>(&value)) return format_number(*d);
+  if (const auto* d = std::get_if<double>(&value)) return core::format_number(*d);
   const auto& text = std::get<std::string>(value);
   if (text.find_first_of(",\n\r\"") != std::string::npos)
     throw Error(path + ": the value '" + text + "' holds a comma, quote or newline");
   return text;
 }
 
-void write_json_value(JsonWriter& json, const LogValue& value) {
+void write_json_value(core::JsonWriter& json, const LogValue& value) {
   if (const auto* i = std::get_if<int64_t>(&value)) {
     json.value(*i);
   } else if (const auto* d = std::get_if<double>(&value)) {
@@ -198,7 +198,7 @@ void JsonlLog::truncate_after(int64_t step) {
 
 void JsonlLog::append(int64_t step, const std::vector<std::pair<std::string, LogValue>>& fields) {
   check_increasing(step, last_step_, path_);
-  JsonWriter json(0);
+  core::JsonWriter json(0);
   json.begin_object().key("step").value(step);
   for (const auto& [name, value] : fields) write_json_value(json.key(name), value);
   json.end_object();
@@ -268,9 +268,10 @@ RunFolder RunFolder::create(const std::string& dir, const core::Config& config,
                   "); resume it or choose another folder");
     // A run that stopped before its first checkpoint has nothing to continue from: it starts
     // again here, and its train.log goes on so that what stopped it stays readable.
-    spdlog::warn("run folder {} holds a run that stopped before its first checkpoint (see its "
-                 "train.log): starting it again",
-                 dir);
+    spdlog::warn(
+        "run folder {} holds a run that stopped before its first checkpoint (see its "
+        "train.log): starting it again",
+        dir);
     for (const char* log : logs) fs::remove(fs::path(dir) / log);
   } else {
     for (const char* log : logs)

@@ -13,15 +13,16 @@
 #include "core/device.h"
 #include "core/error.h"
 #include "core/io.h"
+#include "core/json.h"
 #include "core/logging.h"
+#include "core/options.h"
 #include "data/loader.h"
 #include "data/pipeline.h"
+#include "eval/diagnostics.h"
+#include "eval/evaluator.h"
+#include "eval/metrics.h"
 #include "models/multiview_pose.h"
 #include "train/checkpoint.h"
-#include "train/diagnostics.h"
-#include "train/evaluator.h"
-#include "train/json.h"
-#include "train/losses.h"
 #include "train/optim.h"
 #include "train/run_folder.h"
 
@@ -38,8 +39,7 @@ namespace {
 namespace fs = std::filesystem;
 
 double now_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 // The logs' columns: fixed ones, then the instruments (diagnostics.h) per module group and per
@@ -47,9 +47,9 @@ double now_seconds() {
 RunColumns run_columns(const std::vector<std::string>& groups,
                        const std::vector<std::string>& joints) {
   RunColumns columns{{"stage", "epoch", "loss", "lr", "grad_norm", "samples_per_s"},
-                     {"stage", "epoch", "train_loss", "train_mpjpe", "train_mpjpe_2d",
-                      "val_mpjpe", "val_mpjpe_root_relative", "val_mpjpe_2d", "lr",
-                      "skipped_steps", "skipped_samples", "seconds"}};
+                     {"stage", "epoch", "train_loss", "train_mpjpe", "train_mpjpe_2d", "val_mpjpe",
+                      "val_mpjpe_root_relative", "val_mpjpe_2d", "lr", "skipped_steps",
+                      "skipped_samples", "seconds"}};
   for (const auto& group : groups) columns.steps.push_back("grad_norm_" + group);
   const auto add_joint_columns = [&](std::vector<std::string>& names, const std::string& prefix) {
     names.push_back(prefix + "confidence");
@@ -64,7 +64,8 @@ RunColumns run_columns(const std::vector<std::string>& groups,
 
 // The values of run_columns()' joint columns: mean confidence, the smallest spread ratio (the
 // most collapsed joint), then per joint; NaN everywhere without statistics.
-void append_joint_values(const JointStatistics* stats, size_t joints, std::vector<LogValue>* row) {
+void append_joint_values(const eval::JointStatistics* stats, size_t joints,
+                         std::vector<LogValue>* row) {
   if (!stats || !stats->confidence.defined()) {
     row->insert(row->end(), 2 + 2 * joints, std::numeric_limits<double>::quiet_NaN());
     return;
@@ -101,35 +102,39 @@ class TrainingRun {
  public:
   TrainingRun(const core::Config& config, const std::string& run_dir,
               const LoadedCheckpoint* resume_from)
-      : config_(config), options_(trainer_options_from(config)), stages_(stages_from(config)) {
+      : config_(config),
+        options_(core::read_options<TrainerOptions>(config, "train")),
+        stages_(stages_from(config)) {
     core::set_threads(options_.threads);
     device_ = core::resolve_device(options_.device);
     torch::manual_seed(options_.seed);
-    model_ = models::MultiViewPose(models::model_options_from(config, "model"));
+    model_ = models::MultiViewPose(core::read_options<models::ModelOptions>(config, "model"));
     model_->to(device_);
 
-    const auto train_set =
-        std::shared_ptr<const data::Dataset>(data::make_dataset(data::dataset_options_from(config)));
+    const auto train_set = std::shared_ptr<const data::Dataset>(
+        data::make_dataset(core::read_options<data::DatasetOptions>(config, "data")));
     root_ = train_set->joints().root;
     joint_names_ = train_set->joints().joints;
-    for (const auto& [group, norm] : gradient_norms_by_group(model_->named_parameters().pairs()))
+    for (const auto& [group, norm] :
+         eval::gradient_norms_by_group(model_->named_parameters().pairs()))
       module_groups_.push_back(group);
-    data::PipelineOptions pipeline = data::pipeline_options_from(config);
-    pipeline.augment = config.get_bool("train.augment");
-    data::LoaderOptions loader = data::loader_options_from(config);
+    data::PipelineOptions pipeline = core::read_options<data::PipelineOptions>(config, "data");
+    pipeline.augment = options_.augment;
+    data::LoaderOptions loader = core::read_options<data::LoaderOptions>(config, "data");
     loader.seed = options_.seed;
     loader.shuffle = true;
     loader.drop_last = true;
     loader.pin_memory = device_.is_cuda();
     train_loader_ = std::make_unique<data::Loader>(train_set, data::Pipeline(pipeline), loader);
     if (train_loader_->batches_per_epoch() == 0)
-      throw Error(fmt::format("train: the training split has {} samples, fewer than one batch of "
-                              "data.batch_size = {}",
-                              train_set->size(), loader.batch_size));
+      throw Error(
+          fmt::format("train: the training split has {} samples, fewer than one batch of "
+                      "data.batch_size = {}",
+                      train_set->size(), loader.batch_size));
     spdlog::info("training split: {} samples, {} views, {} batches per epoch", train_set->size(),
                  train_set->views(), batches_per_epoch());
 
-    const ValidationOptions validation = validation_options_from(config);
+    const auto validation = core::read_options<ValidationOptions>(config, "val");
     if (!validation.subjects.empty()) {
       const auto val_set = std::shared_ptr<const data::Dataset>(
           data::make_dataset(validation_dataset_options(config)));
@@ -156,11 +161,12 @@ class TrainingRun {
 
     if (resume_from) {
       const Checkpoint& checkpoint = resume_from->checkpoint;
-      if (checkpoint.stage_index < 0 || checkpoint.stage_index >= static_cast<int64_t>(stages_.size()))
+      if (checkpoint.stage_index < 0 ||
+          checkpoint.stage_index >= static_cast<int64_t>(stages_.size()))
         throw Error(resume_from->path + ": stage " + std::to_string(checkpoint.stage_index) +
                     " is not a stage of its config");
-      position_ = {static_cast<size_t>(checkpoint.stage_index), checkpoint.epoch,
-                   checkpoint.batch, checkpoint.step};
+      position_ = {static_cast<size_t>(checkpoint.stage_index), checkpoint.epoch, checkpoint.batch,
+                   checkpoint.step};
       counters_ = checkpoint.counters;
       resumed_ = &checkpoint;
       resumed_path_ = resume_from->path;
@@ -200,10 +206,11 @@ class TrainingRun {
     summary.last_checkpoint = last_checkpoint_;
     if (std::isfinite(store_->best_metric())) summary.best_checkpoint = store_->best_path();
     summary.seconds = now_seconds() - start;
-    spdlog::info("run finished: {} steps ({} skipped), {} bad sample(s) left out, in {:.1f} s; "
-                 "last checkpoint {}",
-                 summary.steps, summary.skipped_steps, summary.skipped_samples, summary.seconds,
-                 summary.last_checkpoint);
+    spdlog::info(
+        "run finished: {} steps ({} skipped), {} bad sample(s) left out, in {:.1f} s; "
+        "last checkpoint {}",
+        summary.steps, summary.skipped_steps, summary.skipped_samples, summary.seconds,
+        summary.last_checkpoint);
     if (std::isfinite(summary.best_val_mpjpe))
       spdlog::info("best validation 3D-MPJPE {:.2f} mm: {}", summary.best_val_mpjpe,
                    summary.best_checkpoint);
@@ -214,18 +221,28 @@ class TrainingRun {
  private:
   // summary.json: the end of the run, for scripts (a run folder without it is unfinished).
   void write_summary(const TrainSummary& summary) const {
-    JsonWriter json;
+    core::JsonWriter json;
     json.begin_object()
-        .key("steps").value(summary.steps)
-        .key("skipped_steps").value(summary.skipped_steps)
-        .key("skipped_samples").value(summary.skipped_samples)
-        .key("last_val_mpjpe").value(summary.last_val_mpjpe)
-        .key("best_val_mpjpe").value(summary.best_val_mpjpe)
-        .key("last_checkpoint").value(summary.last_checkpoint)
-        .key("best_checkpoint").value(summary.best_checkpoint)
-        .key("seconds").value(summary.seconds)
-        .key("device").value(device_.str())
-        .key("threads").value(static_cast<int64_t>(at::get_num_threads()))
+        .key("steps")
+        .value(summary.steps)
+        .key("skipped_steps")
+        .value(summary.skipped_steps)
+        .key("skipped_samples")
+        .value(summary.skipped_samples)
+        .key("last_val_mpjpe")
+        .value(summary.last_val_mpjpe)
+        .key("best_val_mpjpe")
+        .value(summary.best_val_mpjpe)
+        .key("last_checkpoint")
+        .value(summary.last_checkpoint)
+        .key("best_checkpoint")
+        .value(summary.best_checkpoint)
+        .key("seconds")
+        .value(summary.seconds)
+        .key("device")
+        .value(device_.str())
+        .key("threads")
+        .value(static_cast<int64_t>(at::get_num_threads()))
         .end_object();
     core::write_file_atomic((fs::path(run_->dir()) / "summary.json").string(),
                             [&](std::ostream& out) { out << json.str() << "\n"; });
@@ -264,8 +281,8 @@ class TrainingRun {
       resumed_ = nullptr;
     }
     NonFiniteGuard guard(options_.nonfinite);
-    spdlog::info("{}: {} for {} epoch(s), {} lr {:g}", stage.name, to_string(stage.loss),
-                 stage.epochs, stage.optim.algorithm, stage.optim.lr);
+    spdlog::info("{}: {} for {} epoch(s), {} lr {:g}", stage.name, core::enum_name(stage.loss),
+                 stage.epochs, core::enum_name(stage.optim.algorithm), stage.optim.lr);
     for (int64_t epoch = position_.epoch; epoch < stage.epochs; ++epoch) {
       run_epoch_of_stage(s, epoch, *optimizer, scheduler, guard);
       position_.epoch = epoch + 1;
@@ -290,13 +307,13 @@ class TrainingRun {
     for (size_t b = static_cast<size_t>(position_.batch); b < batches; ++b) {
       if (!train_loader_->next(&batch)) break;
       scheduler.set_step(epoch, static_cast<int64_t>(b), static_cast<int64_t>(batches));
-      const data::Batch on_device = batch_to(batch, device_);
+      const data::Batch on_device = eval::batch_to(batch, device_);
       const models::ModelOutput out =
           model_->forward(on_device.images, on_device.proj, on_device.valid);
       const torch::Tensor loss =
           stage.loss == StageLoss::kMpjpe2d
-              ? mpjpe_2d_loss(out.joints_2d, on_device.joints_2d, on_device.valid)
-              : mpjpe_3d_loss(out.joints_3d, on_device.joints_3d);
+              ? eval::mpjpe_2d_loss(out.joints_2d, on_device.joints_2d, on_device.valid)
+              : eval::mpjpe_3d_loss(out.joints_3d, on_device.joints_3d);
       optimizer.zero_grad();
       loss.backward();
       const int64_t step = position_.step + 1;
@@ -304,7 +321,7 @@ class TrainingRun {
       const bool logging = options_.log_every > 0 && step % options_.log_every == 0;
       // Before clipping: what the loss asks of each module group.
       std::vector<std::pair<std::string, double>> group_norms;
-      if (logging) group_norms = gradient_norms_by_group(parameters.pairs());
+      if (logging) group_norms = eval::gradient_norms_by_group(parameters.pairs());
       double grad_norm = kNaN;
       const double loss_value = loss.item<double>();
       if (verdict == StepVerdict::kProceed) {
@@ -317,8 +334,8 @@ class TrainingRun {
         counters_[kSkippedSteps] = counter(kSkippedSteps) + 1;
         if (verdict == StepVerdict::kStop) {
           // The weights are those of the last good step: keep them, then stop.
-          const std::string path = save(s, epoch, static_cast<int64_t>(b), kNaN, &optimizer,
-                                        scheduler);
+          const std::string path =
+              save(s, epoch, static_cast<int64_t>(b), kNaN, &optimizer, scheduler);
           throw Error(guard.message() + "; the last good state is in " + path);
         }
         spdlog::warn("{}", guard.message());
@@ -332,11 +349,11 @@ class TrainingRun {
       if (logging) {
         const double now = now_seconds();
         const double samples_per_s = window_samples / std::max(1e-9, now - window_start);
-        std::vector<LogValue> row{step,         stage.name, epoch,        loss_value,
-                                  scheduler.lr(), grad_norm, samples_per_s};
+        std::vector<LogValue> row{step,           stage.name, epoch,        loss_value,
+                                  scheduler.lr(), grad_norm,  samples_per_s};
         for (const auto& [group, norm] : group_norms) row.push_back(norm);
-        const JointStatistics stats = joint_statistics(out.joints_2d, on_device.joints_2d,
-                                                       on_device.valid, out.confidence);
+        const eval::JointStatistics stats = eval::joint_statistics(
+            out.joints_2d, on_device.joints_2d, on_device.valid, out.confidence);
         append_joint_values(&stats, joint_names_.size(), &row);
         run_->log_step(row);
         window_start = now;
@@ -360,23 +377,24 @@ class TrainingRun {
 
   // A validation pass, with the training-error subset when there is one.
   struct Measurement {
-    Results val;
-    JointStatistics val_statistics;
+    eval::Results val;
+    eval::JointStatistics val_statistics;
     double train_mpjpe = kNaN, train_mpjpe_2d = kNaN;
   };
 
   Measurement measure() {
-    EvaluatorOptions evaluator;
+    eval::EvaluatorOptions evaluator;
     evaluator.device = device_;
     evaluator.root = root_;
-    evaluator.max_batches = validation_options_from(config_).max_batches;
+    evaluator.max_batches = core::read_options<ValidationOptions>(config_, "val").max_batches;
     Measurement m;
-    m.val = Evaluator(evaluator)
+    m.val = eval::Evaluator(evaluator)
                 .run(model_, *val_loader_, &m.val_statistics)
                 .summarize("validation");
     if (train_eval_loader_) {
       evaluator.max_batches = train_eval_batches_;
-      const Results train = Evaluator(evaluator).run(model_, *train_eval_loader_).summarize("train");
+      const eval::Results train =
+          eval::Evaluator(evaluator).run(model_, *train_eval_loader_).summarize("train");
       m.train_mpjpe = train.mpjpe.overall.mean;
       m.train_mpjpe_2d = train.mpjpe_2d.overall.mean;
     }
@@ -405,34 +423,34 @@ class TrainingRun {
   void end_epoch(size_t s, int64_t epoch, torch::optim::Optimizer& optimizer,
                  LrScheduler& scheduler) {
     const Stage& stage = stages_[s];
-    const double train_loss = counter(kEpochLossCount) > 0
-                                  ? counter(kEpochLossSum) / counter(kEpochLossCount)
-                                  : kNaN;
+    const double train_loss =
+        counter(kEpochLossCount) > 0 ? counter(kEpochLossSum) / counter(kEpochLossCount) : kNaN;
     counters_[kEpochLossSum] = 0.0;
     counters_[kEpochLossCount] = 0.0;
     const bool last_epoch = epoch + 1 == stage.epochs;
     const bool validating =
-        val_loader_ && (last_epoch || (options_.val_every > 0 && (epoch + 1) % options_.val_every == 0));
+        val_loader_ &&
+        (last_epoch || (options_.val_every > 0 && (epoch + 1) % options_.val_every == 0));
     Measurement m;
-    const Results& results = m.val;
+    const eval::Results& results = m.val;
     if (validating) {
       m = measure();
       counters_[kLastValMpjpe] = results.mpjpe.overall.mean;
-      spdlog::info("{} epoch {}: train loss {:.3f}, validation 3D-MPJPE {:.2f} mm (root-relative "
-                   "{:.2f}), 2D-MPJPE {:.2f} px over {} samples; training subset {:.2f} mm, "
-                   "{:.2f} px",
-                   stage.name, epoch + 1, train_loss, results.mpjpe.overall.mean,
-                   results.mpjpe_root_relative.overall.mean, results.mpjpe_2d.overall.mean,
-                   results.samples, m.train_mpjpe, m.train_mpjpe_2d);
+      spdlog::info(
+          "{} epoch {}: train loss {:.3f}, validation 3D-MPJPE {:.2f} mm (root-relative "
+          "{:.2f}), 2D-MPJPE {:.2f} px over {} samples; training subset {:.2f} mm, "
+          "{:.2f} px",
+          stage.name, epoch + 1, train_loss, results.mpjpe.overall.mean,
+          results.mpjpe_root_relative.overall.mean, results.mpjpe_2d.overall.mean, results.samples,
+          m.train_mpjpe, m.train_mpjpe_2d);
     } else {
       spdlog::info("{} epoch {}: train loss {:.3f}", stage.name, epoch + 1, train_loss);
     }
     counters_[kSeconds] = now_seconds() - seconds_at_start_;
     // A validation pass without a finite 3D error (every prediction failed) is no candidate for
     // the best checkpoint.
-    const double metric = validating && results.mpjpe.overall.count > 0
-                              ? results.mpjpe.overall.mean
-                              : kNaN;
+    const double metric =
+        validating && results.mpjpe.overall.count > 0 ? results.mpjpe.overall.mean : kNaN;
     count_skipped_samples();
     log_epoch_row(s, epoch + 1, train_loss, validating ? &m : nullptr, scheduler.lr(),
                   counter(kSeconds));
@@ -494,90 +512,38 @@ class TrainingRun {
 }  // namespace
 
 void TrainerOptions::check() const {
-  if (threads < 0) throw Error("train.threads must be >= 0 (0: all cores)");
-  if (val_every < 0) throw Error("train.val_every must be >= 0");
-  if (checkpoint_every < 0) throw Error("train.checkpoint_every must be >= 0");
-  if (keep_last < 1) throw Error("train.keep_last must be >= 1");
-  if (log_every < 0) throw Error("train.log_every must be >= 0");
-  if (max_batches < 0) throw Error("train.max_batches must be >= 0");
-  if (nonfinite.max_consecutive < 1) throw Error("train.max_nonfinite_steps must be >= 1");
+  if (threads < 0) throw Error("threads must be >= 0 (0: all cores)");
+  if (val_every < 0) throw Error("val_every must be >= 0");
+  if (checkpoint_every < 0) throw Error("checkpoint_every must be >= 0");
+  if (keep_last < 1) throw Error("keep_last must be >= 1");
+  if (log_every < 0) throw Error("log_every must be >= 0");
+  if (max_batches < 0) throw Error("max_batches must be >= 0");
+  if (nonfinite.max_consecutive < 1) throw Error("max_nonfinite_steps must be >= 1");
+}
+
+void ValidationOptions::check() const {
+  if (train_samples < 0) throw Error("train_samples must be >= 0");
+  if (stride < 1) throw Error("stride must be >= 1");
+  if (max_batches < 0) throw Error("max_batches must be >= 0");
+  require_distinct(subjects, "subjects");
+  require_distinct(cameras, "cameras");
 }
 
 core::Schema run_schema() {
   core::Schema schema;
-  data::declare_dataset_options(schema, "data");
-  data::declare_pipeline_options(schema, "data");
-  data::declare_loader_options(schema, "data");
-  const ValidationOptions v;
-  schema
-      .add_string_list("val.subjects", v.subjects,
-                       "subjects of the validation split (empty: no validation pass)")
-      .add_string_list("val.actions", v.actions, "actions or action-trials (empty: all)")
-      .add_string_list("val.cameras", v.cameras, "cameras (empty: the training cameras)")
-      .add_int("val.stride", v.stride, "every n-th frame")
-      .add_int("val.max_batches", v.max_batches, "batches per validation pass (0: all)")
-      .add_int("val.train_samples", v.train_samples,
-               "training samples evaluated with each validation pass (0: none)");
-  models::declare_model_options(schema, "model");
+  core::declare_options<data::DatasetOptions>(schema, "data");
+  core::declare_options<data::PipelineOptions>(schema, "data");
+  core::declare_options<data::LoaderOptions>(schema, "data");
+  core::declare_options<ValidationOptions>(schema, "val");
+  core::declare_options<models::ModelOptions>(schema, "model");
   declare_stages_options(schema, "train");
-  const TrainerOptions t;
-  schema.add_bool("train.augment", true,
-                  "augment training samples (data.augment.*: rotation with the camera, colour)")
-      .add_int("train.seed", static_cast<int64_t>(t.seed),
-                 "seed of the initialisation, sample order and augmentation")
-      .add_string("train.device", t.device, "auto|cpu|cuda|cuda:N")
-      .add_int("train.threads", t.threads, "LibTorch threads (0: all cores)")
-      .add_bool("train.val_at_start", t.val_at_start,
-                "validate the untrained model first (epoch 0 of metrics_epochs.csv)")
-      .add_int("train.val_every", t.val_every,
-               "validation every n epochs of a stage (0: only after its last epoch)")
-      .add_int("train.checkpoint_every", t.checkpoint_every,
-               "a checkpoint every n steps (0: only at epoch ends)")
-      .add_int("train.keep_last", t.keep_last, "step checkpoints kept (besides best.ckpt)")
-      .add_int("train.log_every", t.log_every, "a metrics_steps.csv row every n steps")
-      .add_int("train.max_batches", t.max_batches, "batches per epoch (0: the whole split)")
-      .add_int("train.max_nonfinite_steps", t.nonfinite.max_consecutive,
-               "non-finite steps in a row after which the run stops");
+  core::declare_options<TrainerOptions>(schema, "train");
   return schema;
 }
 
-TrainerOptions trainer_options_from(const core::Config& config) {
-  TrainerOptions o;
-  const int64_t seed = config.get_int("train.seed");
-  if (seed < 0) throw Error("train.seed must be >= 0");
-  o.seed = static_cast<uint64_t>(seed);
-  o.device = config.get_string("train.device");
-  o.threads = config.get_int("train.threads");
-  o.val_at_start = config.get_bool("train.val_at_start");
-  o.val_every = config.get_int("train.val_every");
-  o.checkpoint_every = config.get_int("train.checkpoint_every");
-  o.keep_last = config.get_int("train.keep_last");
-  o.log_every = config.get_int("train.log_every");
-  o.max_batches = config.get_int("train.max_batches");
-  o.nonfinite.max_consecutive = config.get_int("train.max_nonfinite_steps");
-  o.check();
-  return o;
-}
-
-ValidationOptions validation_options_from(const core::Config& config) {
-  ValidationOptions o;
-  o.subjects = config.get_string_list("val.subjects");
-  o.actions = config.get_string_list("val.actions");
-  o.cameras = config.get_string_list("val.cameras");
-  o.stride = config.get_int("val.stride");
-  o.max_batches = config.get_int("val.max_batches");
-  o.train_samples = config.get_int("val.train_samples");
-  if (o.train_samples < 0) throw Error("val.train_samples must be >= 0");
-  if (o.stride < 1) throw Error("val.stride must be >= 1");
-  if (o.max_batches < 0) throw Error("val.max_batches must be >= 0");
-  require_distinct(o.subjects, "val.subjects");
-  require_distinct(o.cameras, "val.cameras");
-  return o;
-}
-
 data::DatasetOptions validation_dataset_options(const core::Config& config) {
-  const ValidationOptions validation = validation_options_from(config);
-  data::DatasetOptions options = data::dataset_options_from(config);
+  const auto validation = core::read_options<ValidationOptions>(config, "val");
+  auto options = core::read_options<data::DatasetOptions>(config, "data");
   options.subjects = validation.subjects;
   options.actions = validation.actions;
   if (!validation.cameras.empty()) options.cameras = validation.cameras;
@@ -588,20 +554,19 @@ data::DatasetOptions validation_dataset_options(const core::Config& config) {
 namespace {
 
 // The overrides --resume accepts: they change where and how fast the run computes, not what.
-const std::vector<std::string> kResumeOverrides = {"train.device", "train.threads",
-                                                   "data.workers"};
+const std::vector<std::string> kResumeOverrides = {"train.device", "train.threads", "data.workers"};
 
 void refuse_result_changing_overrides(const std::vector<std::string>& overrides,
                                       const std::string& run) {
   for (const auto& override_text : overrides) {
-    const std::string key = override_text.substr(0, override_text.find('='));
+    const std::string key = core::Override::parse(override_text).key;
     if (std::find(kResumeOverrides.begin(), kResumeOverrides.end(), key) != kResumeOverrides.end())
       continue;
     throw Error("--resume " + run + ": " + key +
                 " would change what the run computes; --resume accepts only train.device, "
                 "train.threads and data.workers. To go on under other settings, fork the run "
-                "into a new folder: mvpose train --fork " + run + " --out NEW_FOLDER " +
-                override_text);
+                "into a new folder: mvpose train --fork " +
+                run + " --out NEW_FOLDER " + override_text);
   }
 }
 
@@ -622,8 +587,7 @@ TrainSummary logging_fatal_errors(const std::string& run_dir, Body body) {
 
 // The checkpoint a run continues from: the newest loadable one of a run folder, or a checkpoint
 // file in a run folder's checkpoints/. Sets `run_dir` to the run folder.
-LoadedCheckpoint load_continuation(const std::string& path, bool fall_back,
-                                   std::string* run_dir) {
+LoadedCheckpoint load_continuation(const std::string& path, bool fall_back, std::string* run_dir) {
   LoadedCheckpoint loaded;
   if (fs::is_directory(path)) {
     *run_dir = path;
@@ -674,7 +638,8 @@ TrainSummary resume_training(const std::string& path, bool fall_back,
 TrainSummary fork_training(const std::string& from, const std::string& run_dir, bool fall_back,
                            const std::vector<std::string>& overrides) {
   if (fs::exists(run_dir) && !(fs::is_directory(run_dir) && fs::is_empty(run_dir)))
-    throw Error("--fork: " + run_dir + " exists and is not an empty folder; a fork starts a "
+    throw Error("--fork: " + run_dir +
+                " exists and is not an empty folder; a fork starts a "
                 "new run folder");
   std::string from_dir;
   LoadedCheckpoint loaded = load_continuation(from, fall_back, &from_dir);
@@ -687,8 +652,8 @@ TrainSummary fork_training(const std::string& from, const std::string& run_dir, 
   const fs::path to = run_dir;
   core::make_directories((to / "checkpoints").string());
   try {
-    for (const char* file : {"metrics_steps.csv", "metrics_epochs.csv", "metrics.jsonl",
-                             "train.log"}) {
+    for (const char* file :
+         {"metrics_steps.csv", "metrics_epochs.csv", "metrics.jsonl", "train.log"}) {
       const fs::path source = fs::path(from_dir) / file;
       if (fs::exists(source)) fs::copy_file(source, to / file);
     }

@@ -21,6 +21,8 @@
 namespace mvpose::train {
 
 struct TrainerOptions {
+  /// Augment the training samples (data.augment.*: rotation with the camera, colour).
+  bool augment = true;
   /// Seed of the weights' initialisation, the sample order and the augmentation.
   uint64_t seed = 0;
   /// auto|cpu|cuda|cuda:N.
@@ -42,6 +44,26 @@ struct TrainerOptions {
   int64_t max_batches = 0;
   NonFiniteGuardOptions nonfinite;
 
+  /// The train.* keys besides the stages.
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("augment", augment,
+      "augment training samples (data.augment.*: rotation with the camera, colour)");
+    b("seed", seed, "seed of the initialisation, sample order and augmentation");
+    b("device", device, "auto|cpu|cuda|cuda:N");
+    b("threads", threads, "LibTorch threads (0: all cores)");
+    b("val_at_start", val_at_start,
+      "validate the untrained model first (epoch 0 of metrics_epochs.csv)");
+    b("val_every", val_every,
+      "validation every n epochs of a stage (0: only after its last epoch)");
+    b("checkpoint_every", checkpoint_every, "a checkpoint every n steps (0: only at epoch ends)");
+    b("keep_last", keep_last, "step checkpoints kept (besides best.ckpt)");
+    b("log_every", log_every, "a metrics_steps.csv row every n steps");
+    b("max_batches", max_batches, "batches per epoch (0: the whole split)");
+    b("max_nonfinite_steps", nonfinite.max_consecutive,
+      "non-finite steps in a row after which the run stops");
+  }
+  /// Throws mvpose::Error naming the key (relative to train.*) that is wrong.
   void check() const;
 };
 
@@ -61,13 +83,24 @@ struct ValidationOptions {
   /// batches) evaluated as the validation ones at every validation pass, for the training error
   /// (0: none).
   int64_t train_samples = 64;
+
+  template <typename Binder>
+  void bind(Binder& b) {
+    b("subjects", subjects, "subjects of the validation split (empty: no validation pass)");
+    b("actions", actions, "actions or action-trials (empty: all)");
+    b("cameras", cameras, "cameras (empty: the training cameras)");
+    b("stride", stride, "every n-th frame");
+    b("max_batches", max_batches, "batches per validation pass (0: all)");
+    b("train_samples", train_samples,
+      "training samples evaluated with each validation pass (0: none)");
+  }
+  /// Throws mvpose::Error naming the key (relative to val.*) that is wrong.
+  void check() const;
 };
 
 /// The whole schema of a training run: data.*, val.*, model.*, train.* (stages and trainer).
 core::Schema run_schema();
 
-TrainerOptions trainer_options_from(const core::Config& config);
-ValidationOptions validation_options_from(const core::Config& config);
 /// The dataset options of the validation split (data.* with val.* applied).
 data::DatasetOptions validation_dataset_options(const core::Config& config);
 

@@ -23,7 +23,8 @@ TEST(SynthCommand, GeneratesATinyDatasetFromAPresetWithOverrides) {
   const std::string config = std::string(MVPOSE_SOURCE_DIR) + "/configs/data/small.yaml";
   ASSERT_EQ(run("synth --config " + config + " --out " + out +
                 " data.train_subjects=[S1] data.test_subjects=[] data.actions=[waving]"
-                " data.frames=2 data.train_frame_step=1 rig.preset=random rig.width=96 rig.height=64 rig.min_focal=100"
+                " data.frames=2 data.train_frame_step=1 rig.preset=random rig.width=96 "
+                "rig.height=64 rig.min_focal=100"
                 " rig.max_focal=120 threads=2"),
             0);
   const auto joints = mvpose::core::read_npy(out + "/labels/joints_3d.npy");

@@ -130,5 +130,16 @@ TEST(Config, PrintedConfigResolvesToTheSameValues) {
   EXPECT_EQ(again.to_yaml(), config.to_yaml());
 }
 
+TEST(Override, SplitsAtTheFirstEqualsSign) {
+  const Override parsed = Override::parse("val.subjects=[S9, S11]=x");
+  EXPECT_EQ(parsed.key, "val.subjects");
+  EXPECT_EQ(parsed.value, "[S9, S11]=x");
+  EXPECT_EQ(Override::parse("train.seed=").value, "");
+  EXPECT_NE(error_of([] { Override::parse("=3"); }).find("expected key.sub=value"),
+            std::string::npos);
+  EXPECT_NE(error_of([] { Override::parse("train.seed"); }).find("'train.seed'"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace mvpose::core

@@ -65,8 +65,8 @@ TEST(WriteFileAtomic, WritesThroughSymlinksToTheirTarget) {
   const auto dir = fresh_dir("symlink");
   fs::create_directories(dir + "/results");
   write_text_atomic(dir + "/results/eval.json", "old");
-  fs::create_symlink("results/eval.json", dir + "/latest.json");        // relative link
-  fs::create_symlink(dir + "/latest.json", dir + "/chain.json");         // a link to a link
+  fs::create_symlink("results/eval.json", dir + "/latest.json");  // relative link
+  fs::create_symlink(dir + "/latest.json", dir + "/chain.json");  // a link to a link
   write_text_atomic(dir + "/chain.json", "new");
   EXPECT_TRUE(fs::is_symlink(dir + "/chain.json"));
   EXPECT_TRUE(fs::is_symlink(dir + "/latest.json"));
@@ -110,8 +110,8 @@ TEST(WriteFileAtomic, WritesDevicesAndPipesDirectly) {
 // A full disk is reported with its reason: /dev/full answers every write with ENOSPC.
 TEST(WriteFileAtomic, AFullDiskIsAnErrorWithItsReason) {
   if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this system";
-  const std::string message = mvpose::testing::error_of(
-      [] { write_text_atomic("/dev/full", std::string(1 << 20, 'x')); });
+  const std::string message =
+      mvpose::testing::error_of([] { write_text_atomic("/dev/full", std::string(1 << 20, 'x')); });
   EXPECT_NE(message.find("error while writing /dev/full: " + std::string(std::strerror(ENOSPC))),
             std::string::npos)
       << message;
@@ -149,7 +149,8 @@ TEST(RemoveStaleTemporaries, RemovesThoseOfDeadWritersOnly) {
 TEST(CsvTable, AByteOrderMarkIsNotPartOfTheFirstColumnName) {
   const auto dir = fresh_dir("bom");
   const std::string path = dir + "/observations.csv";
-  std::ofstream(path, std::ios::binary) << "\xEF\xBB\xBF" << "frame,joint\n3,7\n";
+  std::ofstream(path, std::ios::binary) << "\xEF\xBB\xBF"
+                                        << "frame,joint\n3,7\n";
   const CsvTable table = CsvTable::read(path, {"frame", "joint"});
   ASSERT_EQ(table.rows(), 1u);
   EXPECT_EQ(table.integer(0, "frame"), 3);

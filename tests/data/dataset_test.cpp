@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include "../test_support.h"
 #include "core/error.h"
+#include "core/options.h"
 
 namespace mvpose::data {
 namespace {
@@ -23,21 +25,40 @@ TEST(DatasetNames, SelectionByActionOrByTrial) {
 
 TEST(DatasetOptions, ComeFromTheConfigAndAreChecked) {
   core::Schema schema;
-  declare_dataset_options(schema, "data");
-  const auto o = dataset_options_from(
+  core::declare_options<data::DatasetOptions>(schema, "data");
+  const auto o = core::read_options<data::DatasetOptions>(
       core::Config::resolve(
           schema, "",
           {"data.root=/x", "data.format=totalcapture", "data.cameras=['1','3']", "data.stride=64"}),
       "data");
-  EXPECT_EQ(o.format, "totalcapture");
+  EXPECT_EQ(o.format, DatasetFormat::kTotalCapture);
   EXPECT_EQ(o.cameras, (std::vector<std::string>{"1", "3"}));
   EXPECT_EQ(o.stride, 64);
   EXPECT_TRUE(o.drop_damaged);
   EXPECT_FALSE(o.undistorted_images);
-  EXPECT_THROW(dataset_options_from(
+  EXPECT_THROW(core::read_options<data::DatasetOptions>(
                    core::Config::resolve(schema, "", {"data.root=/x", "data.stride=0"}), "data"),
                Error);
-  EXPECT_THROW(dataset_options_from(core::Config::resolve(schema), "data"), Error);  // no root
+  EXPECT_THROW(core::read_options<data::DatasetOptions>(core::Config::resolve(schema), "data"),
+               Error);  // no root
+}
+
+TEST(DatasetOptions, ThePlainFormatIsReadUnderItsOldNameTooAndErrorsNameTheKey) {
+  core::Schema schema;
+  core::declare_options<data::DatasetOptions>(schema, "data");
+  EXPECT_EQ(core::Config::resolve(schema).get_string("data.format"), "plain");
+  const auto old_name = core::read_options<data::DatasetOptions>(
+      core::Config::resolve(schema, "", {"data.root=/x", "data.format=h36m"}), "data");
+  EXPECT_EQ(old_name.format, DatasetFormat::kPlain);
+  const std::string stride = mvpose::testing::error_of([&] {
+    core::read_options<data::DatasetOptions>(
+        core::Config::resolve(schema, "", {"data.root=/x", "data.stride=0"}), "data");
+  });
+  EXPECT_EQ(stride, "data.stride must be >= 1, got 0");
+  EXPECT_NE(mvpose::testing::error_of([&] {
+              core::Config::resolve(schema, "", {"data.format=coco"});
+            }).find("plain|h36m|totalcapture"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/options.h"
 #include "data/fixture.h"
 
 namespace mvpose::data {
@@ -126,13 +127,14 @@ TEST(Loader, BadSampleIsAnErrorOrASkipThatIsCounted) {
 
 TEST(Loader, OptionsComeFromTheConfig) {
   core::Schema schema;
-  declare_loader_options(schema, "data");
-  const auto o = loader_options_from(
+  core::declare_options<data::LoaderOptions>(schema, "data");
+  const auto o = core::read_options<data::LoaderOptions>(
       core::Config::resolve(schema, "", {"data.workers=7", "data.skip_bad_samples=true"}), "data");
   EXPECT_EQ(o.workers, 7);
   EXPECT_TRUE(o.skip_bad_samples);
   EXPECT_EQ(o.batch_size, 8);
-  EXPECT_THROW(loader_options_from(core::Config::resolve(schema, "", {"data.workers=-1"}), "data"),
+  EXPECT_THROW(core::read_options<data::LoaderOptions>(
+                   core::Config::resolve(schema, "", {"data.workers=-1"}), "data"),
                Error);
 }
 

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/options.h"
 #include "data/fixture.h"
 #include "data/transforms.h"
 #include "dots.h"
@@ -86,7 +87,7 @@ TEST(Pipeline, ProjectionsAndImageDotsAgreeForBothDistortionModels) {
       options.crop_scale = 1.1;
       options.augment = augment;
       const Sample sample = Pipeline(options).process(one_view_sample(camera, points), 7);
-      SCOPED_TRACE(geometry::to_string(model) + (augment ? " augmented" : ""));
+      SCOPED_TRACE(core::enum_name(model) + (augment ? " augmented" : ""));
       ASSERT_EQ(sample.images.sizes(), (torch::IntArrayRef{1, 3, 160, 160}));
       ASSERT_EQ(sample.joints_2d.sizes(), (torch::IntArrayRef{1, 9, 2}));
       EXPECT_LT(max_reprojection_error(sample.proj, sample.joints_3d, sample.joints_2d), 0.5);
@@ -214,18 +215,18 @@ TEST(Pipeline, ImageOfTheWrongSizeIsAnError) {
 
 TEST(Pipeline, OptionsComeFromTheConfig) {
   core::Schema schema;
-  declare_pipeline_options(schema, "data");
+  core::declare_options<data::PipelineOptions>(schema, "data");
   const auto config = core::Config::resolve(
       schema, "", {"data.input_size=128", "data.crop_scale=1.25", "data.augment.rotation_deg=10"});
-  const auto options = pipeline_options_from(config, "data");
+  const auto options = core::read_options<data::PipelineOptions>(config, "data");
   EXPECT_EQ(options.input_size, 128);
   EXPECT_DOUBLE_EQ(options.crop_scale, 1.25);
   EXPECT_DOUBLE_EQ(options.rotation_deg, 10.0);
   EXPECT_DOUBLE_EQ(options.color_jitter, 0.3);
   EXPECT_FALSE(options.augment);
-  EXPECT_THROW(
-      pipeline_options_from(core::Config::resolve(schema, "", {"data.crop_scale=0"}), "data"),
-      Error);
+  EXPECT_THROW(core::read_options<data::PipelineOptions>(
+                   core::Config::resolve(schema, "", {"data.crop_scale=0"}), "data"),
+               Error);
 }
 
 // The four real Human3.6M frames of the mmpose fixtures: their 3D labels projected with the H36M

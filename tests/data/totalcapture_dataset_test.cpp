@@ -110,7 +110,7 @@ class TotalCaptureFiles : public ::testing::Test {
   }
   static DatasetOptions options() {
     DatasetOptions o;
-    o.format = "totalcapture";
+    o.format = DatasetFormat::kTotalCapture;
     o.root = root_;
     return o;
   }

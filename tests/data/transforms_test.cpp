@@ -91,7 +91,7 @@ TEST(ReadImage, MissingCorruptAndTruncatedFilesAreErrorsNamingTheFile) {
   const size_t scan_header = 2 + (static_cast<unsigned char>(bytes[scan + 2]) << 8) +
                              static_cast<unsigned char>(bytes[scan + 3]);
   std::string huge = bytes.substr(0, scan + scan_header) + "\xFF\xD9";  // the scan, no data
-  huge.replace(frame + 5, 4, std::string("\xF4\x27\x1F\xFF", 4));  // height 62503, width 8191
+  huge.replace(frame + 5, 4, std::string("\xF4\x27\x1F\xFF", 4));       // height 62503, width 8191
   const std::string claimed = (dir / "huge.jpg").string();
   std::ofstream(claimed, std::ios::binary) << huge;
   EXPECT_NE(error_of([&] { read_image(claimed); }).find(claimed + ": a JPEG of 8191x62503 pixels"),

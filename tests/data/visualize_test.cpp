@@ -29,7 +29,7 @@ TEST(RigLookAtPoint, IsWhereTheOpticalAxesMeet) {
     c.t = -c.R * Eigen::Vector3d(2000.0 * side, 0, 0);
     rig.cameras.push_back(c);
   }
-  EXPECT_NEAR((rig_look_at_point(rig) - Eigen::Vector3d(0, 0, 3000)).norm(), 0.0, 1e-6);
+  EXPECT_NEAR((geometry::rig_look_at_point(rig) - Eigen::Vector3d(0, 0, 3000)).norm(), 0.0, 1e-6);
 }
 
 TEST(VizSample, DrawsADatasetSampleFromTheConfig) {

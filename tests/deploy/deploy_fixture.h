@@ -9,6 +9,7 @@
 
 #include "../train/test_helpers.h"
 #include "../train/training_fixture.h"
+#include "core/options.h"
 #include "models/multiview_pose.h"
 #include "train/checkpoint.h"
 
@@ -20,7 +21,7 @@ using train::testing::tiny_training_config;
 /// Writes a checkpoint of a freshly initialised model of `config` (seeded) to `path`.
 inline void write_untrained_checkpoint(const core::Config& config, const std::string& path) {
   torch::manual_seed(3);
-  models::MultiViewPose model(models::model_options_from(config, "model"));
+  models::MultiViewPose model(core::read_options<models::ModelOptions>(config, "model"));
   train::Checkpoint checkpoint = train::capture_checkpoint(*model, nullptr);
   checkpoint.config_yaml = config.to_yaml(false);
   checkpoint.step = 7;

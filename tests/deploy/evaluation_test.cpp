@@ -136,7 +136,8 @@ std::string error_of(const EvalRequest& request) {
 
 TEST(Evaluation, FusionRefusesACameraCountOtherThanItsTrainingRig) {
   const std::string dir = fresh_dir("eval_cameras");
-  const auto dataset = data::make_dataset(train::validation_dataset_options(tiny_training_config()));
+  const auto dataset =
+      data::make_dataset(train::validation_dataset_options(tiny_training_config()));
   const auto cameras = dataset->get(0).id.cameras;
   ASSERT_EQ(cameras.size(), 3u);
   const std::vector<std::string> two = {cameras[0], cameras[2]};
@@ -145,8 +146,7 @@ TEST(Evaluation, FusionRefusesACameraCountOtherThanItsTrainingRig) {
   request.device = "cpu";
   request.progress = false;
 
-  write_untrained_checkpoint(tiny_training_config({"model.fusion=fusion"}),
-                             dir + "/fusion.ckpt");
+  write_untrained_checkpoint(tiny_training_config({"model.fusion=fusion"}), dir + "/fusion.ckpt");
   request.model = dir + "/fusion.ckpt";
   request.cameras = two;
   EXPECT_NE(error_of(request).find("fusion is built for 3 views"), std::string::npos)

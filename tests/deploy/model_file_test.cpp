@@ -77,10 +77,12 @@ TEST(ModelFile, PythonTorchLoadReadsTheExportWithTorchvisionNames) {
   const torch::Tensor expected = parameters["encoder.layer3.1.conv2.weight"].contiguous();
   ASSERT_EQ(layer3.shape, expected.sizes().vec());
   std::vector<float> values = layer3.as<float>();
-  const torch::Tensor from_python = torch::from_blob(values.data(), expected.sizes(), torch::kFloat);
+  const torch::Tensor from_python =
+      torch::from_blob(values.data(), expected.sizes(), torch::kFloat);
   EXPECT_TRUE(torch::equal(from_python, expected));
   // Every parameter and buffer is in the file (the metadata and checksum entries aside).
-  const size_t entries = model.model->named_parameters().size() + model.model->named_buffers().size();
+  const size_t entries =
+      model.model->named_parameters().size() + model.model->named_buffers().size();
   EXPECT_NE(result.output.find(std::to_string(entries)), std::string::npos) << result.output;
   fs::remove_all(dir);
 }
@@ -96,11 +98,11 @@ TEST(ModelFile, AFlippedBitInAnExportedWeightIsDetected) {
       model.model->named_parameters()["encoder.layer3.1.conv2.weight"].contiguous();
   const std::string weight_bytes(static_cast<const char*>(weight.data_ptr()),
                                  weight.numel() * weight.element_size());
-  std::string file = train::testing::read_text(dir + "/model.pt");
+  std::string file = train::testing::read_bytes(dir + "/model.pt");
   const auto at = file.find(weight_bytes.substr(0, 256));
   ASSERT_NE(at, std::string::npos) << "the weight's bytes are stored as they are";
   file[at + 101] ^= 0x40;  // an exponent bit of one float
-  train::testing::write_text(dir + "/flipped.pt", file);
+  train::testing::write_bytes(dir + "/flipped.pt", file);
   try {
     load_model(dir + "/flipped.pt");
     FAIL() << "a corrupt export loaded";
@@ -124,8 +126,7 @@ TEST(ModelFile, BadFilesAreReportedByName) {
     }
     return "(no error)";
   };
-  EXPECT_NE(error_of([&] { load_model(dir + "/absent.pt"); }).find("absent.pt"),
-            std::string::npos);
+  EXPECT_NE(error_of([&] { load_model(dir + "/absent.pt"); }).find("absent.pt"), std::string::npos);
   // Truncated export.
   fs::copy_file(dir + "/model.pt", dir + "/cut.pt");
   fs::resize_file(dir + "/cut.pt", fs::file_size(dir + "/cut.pt") / 2);
@@ -135,16 +136,18 @@ TEST(ModelFile, BadFilesAreReportedByName) {
   fs::resize_file(dir + "/cut.ckpt", fs::file_size(dir + "/cut.ckpt") - 10);
   EXPECT_NE(error_of([&] { load_model(dir + "/cut.ckpt"); }).find("cut.ckpt"), std::string::npos);
   // Exporting something that is not a checkpoint.
-  EXPECT_NE(error_of([&] { export_model(dir + "/model.pt", dir + "/again.pt"); })
-                .find("not a training checkpoint"),
+  EXPECT_NE(error_of([&] {
+              export_model(dir + "/model.pt", dir + "/again.pt");
+            }).find("not a training checkpoint"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(dir + "/again.pt"));
   // Exporting over its own checkpoint.
-  const std::string before = train::testing::read_text(dir + "/model.ckpt");
-  EXPECT_NE(error_of([&] { export_model(dir + "/model.ckpt", dir + "/model.ckpt"); })
-                .find("is the checkpoint itself"),
+  const std::string before = train::testing::read_bytes(dir + "/model.ckpt");
+  EXPECT_NE(error_of([&] {
+              export_model(dir + "/model.ckpt", dir + "/model.ckpt");
+            }).find("is the checkpoint itself"),
             std::string::npos);
-  EXPECT_EQ(train::testing::read_text(dir + "/model.ckpt"), before);
+  EXPECT_EQ(train::testing::read_bytes(dir + "/model.ckpt"), before);
   fs::remove_all(dir);
 }
 

@@ -42,8 +42,7 @@ PredictRequest request_for(const data::RawSample& raw, const std::string& dir,
 TEST(Predict, AnExportPredictsWhatEvalMeasuresOnTheSameSample) {
   const std::string dir = fresh_dir("predict_eval");
   // One validation sample: subject B, walking, the first kept frame.
-  const core::Config config =
-      tiny_training_config({"val.actions=[Walking-1]", "val.stride=100"});
+  const core::Config config = tiny_training_config({"val.actions=[Walking-1]", "val.stride=100"});
   config.save(dir + "/eval.yaml");
   write_untrained_checkpoint(config, dir + "/model.ckpt");
   export_model(dir + "/model.ckpt", dir + "/model.pt");
@@ -126,21 +125,22 @@ TEST(Predict, TheJsonEscapesNamesAndCarriesTheRigsUnit) {
 
   std::string expected;
   for (const auto& name : names) expected += (expected.empty() ? "" : ",") + hex_of(name);
-  const auto check = run_command(
-      std::string(train::testing::kPython) + " -c \"import json, sys; d = json.load(open('" +
-      request.json_out + "')); assert d['unit'] == 'm', d['unit']; "
-      "names = [v['camera'].encode().hex() for v in d['views']]; "
-      "assert names == sys.argv[1].split(','), names; "
-      "assert len(d['joints_3d']) == len(d['joints'])\" " + expected);
+  const auto check = run_command(std::string(train::testing::kPython) +
+                                 " -c \"import json, sys; d = json.load(open('" + request.json_out +
+                                 "')); assert d['unit'] == 'm', d['unit']; "
+                                 "names = [v['camera'].encode().hex() for v in d['views']]; "
+                                 "assert names == sys.argv[1].split(','), names; "
+                                 "assert len(d['joints_3d']) == len(d['joints'])\" " +
+                                 expected);
   EXPECT_EQ(check.status, 0) << check.output;
 
   // A rig that states no unit gives null, not a unit it does not know.
   rig.unit.clear();
   geometry::write_rig_yaml(rig, request.rig);
   run_predict(request);
-  const auto unstated = run_command(std::string(train::testing::kPython) +
-                                    " -c \"import json; d = json.load(open('" + request.json_out +
-                                    "')); assert d['unit'] is None, d['unit']\"");
+  const auto unstated =
+      run_command(std::string(train::testing::kPython) + " -c \"import json; d = json.load(open('" +
+                  request.json_out + "')); assert d['unit'] is None, d['unit']\"");
   EXPECT_EQ(unstated.status, 0) << unstated.output;
   fs::remove_all(dir);
 }
@@ -154,8 +154,7 @@ TEST(Predict, BadInputsExitNonZeroWithAMessage) {
   const PredictRequest request = request_for(raw, dir, dir + "/model.ckpt");
   std::string base = std::string(MVPOSE_CLI_PATH) + " predict --model " + request.model +
                      " --rig " + request.rig + " --threads 1 --device cpu";
-  const std::string images =
-      request.images[0] + " " + request.images[1] + " " + request.images[2];
+  const std::string images = request.images[0] + " " + request.images[1] + " " + request.images[2];
   fs::copy_file(dir + "/rig.yaml", dir + "/copy.yaml");
   std::ofstream(dir + "/broken.jpg") << "not a jpeg";
   struct Case {
@@ -180,8 +179,8 @@ TEST(Predict, BadInputsExitNonZeroWithAMessage) {
   for (const auto& c : cases) {
     const auto result = run_command(base + c.arguments);
     EXPECT_NE(result.status, 0) << c.arguments;
-    EXPECT_NE(result.output.find(c.message), std::string::npos)
-        << c.arguments << "\n" << result.output;
+    EXPECT_NE(result.output.find(c.message), std::string::npos) << c.arguments << "\n"
+                                                                << result.output;
   }
   const auto ok = run_command(base + " --images " + images + " --out " + dir + "/p.json");
   EXPECT_EQ(ok.status, 0) << ok.output;

@@ -17,13 +17,13 @@
 #include "data/totalcapture_dataset.h"
 #include "data/transforms.h"
 #include "deploy/model_file.h"
+#include "eval/results.h"
+#include "eval/results_reader.h"
 #include "geometry/camera.h"
 #include "geometry/triangulate_observations.h"
 #include "synth/asf_amc.h"
 #include "synth/bvh.h"
 #include "train/checkpoint.h"
-#include "train/results.h"
-#include "train/results_reader.h"
 #include "train/trainer.h"
 
 namespace mvpose::fuzzing {
@@ -125,17 +125,23 @@ ParserInput model_export() {
 }
 
 ParserInput eval_json() {
-  return {
-      "eval_json", "eval.json",
-      [](const std::string& folder) -> std::optional<std::string> {
-        train::ResultsAccumulator accumulator;
-        accumulator.add({"h36m", "S9", "Walking", 1, 0, {"c1", "c2"}}, {40.0, 30.0, {2.0, 3.0}});
-        accumulator.add({"h36m", "S9", "Sitting", 1, 4, {"c1", "c2"}}, {50.0, 35.0, {1.0, 4.0}});
-        train::write_results_json(folder + "/seed.json",
-                                  {accumulator.summarize("canonical fusion", {})});
-        return read_bytes(folder + "/seed.json");
-      },
-      [](const std::string& path) { train::read_results_json(path); }};
+  return {"eval_json", "eval.json",
+          [](const std::string& folder) -> std::optional<std::string> {
+            eval::ResultsAccumulator accumulator;
+            eval::SampleErrors walking, sitting;
+            walking.mpjpe = 40.0;
+            walking.mpjpe_root_relative = 30.0;
+            walking.mpjpe_2d = {2.0, 3.0};
+            sitting.mpjpe = 50.0;
+            sitting.mpjpe_root_relative = 35.0;
+            sitting.mpjpe_2d = {1.0, 4.0};
+            accumulator.add({"h36m", "S9", "Walking", 1, 0, {"c1", "c2"}}, walking);
+            accumulator.add({"h36m", "S9", "Sitting", 1, 4, {"c1", "c2"}}, sitting);
+            eval::write_results_json(folder + "/seed.json",
+                                     {accumulator.summarize("canonical fusion", {})});
+            return read_bytes(folder + "/seed.json");
+          },
+          [](const std::string& path) { eval::read_results_json(path); }};
 }
 
 ParserInput bvh() {

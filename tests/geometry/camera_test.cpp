@@ -117,7 +117,7 @@ TEST(CameraRealH36M, H36MDistortionReproducesLabelsAndOpenCVDoesNot) {
   ASSERT_EQ(frames.size(), 4u);
   double worst_opencv = 0.0;
   for (auto frame : frames) {
-    frame.camera.validate();
+    frame.camera.check();
     frame.camera.distortion.model = DistortionModel::kH36M;
     const auto h36m = frame.camera.project(frame.world_mm);
     EXPECT_LE((h36m - frame.labels).cwiseAbs().maxCoeff(), 0.01) << frame.camera.name;
@@ -208,29 +208,29 @@ TEST(Distortion, RemoveFindsThePreimageInsideTheTurningRadius) {
 }
 
 TEST(Distortion, ParsesModelNames) {
-  EXPECT_EQ(parse_distortion_model("opencv"), DistortionModel::kOpenCV);
-  EXPECT_EQ(parse_distortion_model("h36m"), DistortionModel::kH36M);
-  EXPECT_EQ(to_string(DistortionModel::kH36M), "h36m");
-  EXPECT_THROW(parse_distortion_model("fisheye"), Error);
+  EXPECT_EQ(core::parse_enum<DistortionModel>("opencv", "dist_model"), DistortionModel::kOpenCV);
+  EXPECT_EQ(core::parse_enum<DistortionModel>("h36m", "dist_model"), DistortionModel::kH36M);
+  EXPECT_EQ(core::enum_name(DistortionModel::kH36M), "h36m");
+  EXPECT_THROW(core::parse_enum<DistortionModel>("fisheye", "dist_model"), Error);
 }
 
 // ---- Camera basics. ----
 
 TEST(Camera, ValidateRejectsSingularKAndNonRotationR) {
   Camera camera = example_camera(DistortionModel::kOpenCV);
-  EXPECT_NO_THROW(camera.validate());
+  EXPECT_NO_THROW(camera.check());
   Camera singular = camera;
   singular.K(1, 1) = 0.0;
-  EXPECT_THROW(singular.validate(), Error);
+  EXPECT_THROW(singular.check(), Error);
   Camera scaled = camera;
   scaled.R *= 1.01;
-  EXPECT_THROW(scaled.validate(), Error);
+  EXPECT_THROW(scaled.check(), Error);
   Camera reflected = camera;
   reflected.R.row(0) *= -1.0;
-  EXPECT_THROW(reflected.validate(), Error);
+  EXPECT_THROW(reflected.check(), Error);
   Camera empty = camera;
   empty.width = 0;
-  EXPECT_THROW(empty.validate(), Error);
+  EXPECT_THROW(empty.check(), Error);
 }
 
 TEST(Camera, ProjectionMatrixAndCentreAgreeWithPinholeProjection) {
@@ -398,6 +398,30 @@ TEST(Rig, IndexOfNamesTheKnownCameras) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("'left', 'right'"), std::string::npos) << e.what();
   }
+}
+
+TEST(LookAtCamera, PutsTheTargetAtThePrincipalPoint) {
+  const auto c = look_at_camera("x", Eigen::Vector3d(3000, 1000, 2000), Eigen::Vector3d(0, 0, 1000),
+                                0.0, 1000, 640, 480);
+  c.check();
+  const Eigen::Vector3d p = c.R * Eigen::Vector3d(0, 0, 1000) + c.t;
+  EXPECT_NEAR(p.x() / p.z(), 0.0, 1e-12);
+  EXPECT_NEAR(p.y() / p.z(), 0.0, 1e-12);
+  // Up in the world is up in the image (smaller row).
+  const Eigen::Vector3d q = c.R * Eigen::Vector3d(0, 0, 1500) + c.t;
+  EXPECT_LT(q.y() / q.z(), 0.0);
+}
+
+TEST(RigLookAtPoint, IsWhereTheOpticalAxesMeet) {
+  Rig rig;
+  const Eigen::Vector3d target(200, -100, 900);
+  for (const Eigen::Vector3d& centre :
+       {Eigen::Vector3d(4000, 0, 1500), Eigen::Vector3d(0, 3500, 1200),
+        Eigen::Vector3d(-3000, -3000, 2000)})
+    rig.cameras.push_back(look_at_camera("c", centre, target, 0.3, 1000, 640, 480));
+  EXPECT_NEAR((rig_look_at_point(rig) - target).norm(), 0.0, 1e-6);
+  rig.cameras.resize(1);
+  EXPECT_THROW(rig_look_at_point(rig), Error);
 }
 
 }  // namespace

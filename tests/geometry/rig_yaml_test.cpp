@@ -138,8 +138,8 @@ TEST(RigYaml, ARotationRoundedInTheFileIsReadAsTheNearestRotation) {
     return text.str() + "]";
   };
   Eigen::Matrix3d four;
-  const auto path = write_temp("rounded4.yaml", "cameras:\n" + camera_text("a", kGoodK,
-                                                                           rounded_text(4, &four)));
+  const auto path =
+      write_temp("rounded4.yaml", "cameras:\n" + camera_text("a", kGoodK, rounded_text(4, &four)));
   const double off = (four.transpose() * four - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   ASSERT_GT(off, kRotationExactness) << "the rounded matrix must be off a rotation to test this";
   const Rig rig = read_rig_yaml(path);
@@ -147,12 +147,12 @@ TEST(RigYaml, ARotationRoundedInTheFileIsReadAsTheNearestRotation) {
   EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
   EXPECT_LT((R - exact).cwiseAbs().maxCoeff(), 1e-4);  // rounding was at most 5e-5 per entry
-  EXPECT_GT((R - four).cwiseAbs().maxCoeff(), 0.0);      // R was replaced, not kept
+  EXPECT_GT((R - four).cwiseAbs().maxCoeff(), 0.0);    // R was replaced, not kept
 
   // Two decimals leave RᵀR off by more than the tolerance: refused, with file and line.
   Eigen::Matrix3d two;
-  const auto coarse = write_temp("rounded2.yaml", "cameras:\n" + camera_text("a", kGoodK,
-                                                                            rounded_text(2, &two)));
+  const auto coarse =
+      write_temp("rounded2.yaml", "cameras:\n" + camera_text("a", kGoodK, rounded_text(2, &two)));
   ASSERT_GT((two.transpose() * two - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(),
             kRotationTolerance);
   const std::string message = error_of(coarse);
@@ -190,7 +190,7 @@ TEST(RigYaml, EachMalformedInputNamesFileAndLine) {
        2, "not a rotation"},
       {"unknown_model",
        "cameras:\n" + camera_text("a", kGoodK, kGoodR, "    dist_model: fisheye\n"), 8,
-       "unknown distortion model 'fisheye'"},
+       "dist_model: unknown value 'fisheye' (opencv|h36m)"},
       {"short_dist",
        "cameras:\n" + good + "  - name: b\n    image_size: [10, 10]\n    K: " + kGoodK +
            "\n    R: " + kGoodR + "\n    t: [0, 0, 1]\n    dist: [0.1, 0.2]\n",

@@ -9,8 +9,8 @@
 #include <sstream>
 
 #include "../test_support.h"
-#include "three_cameras.h"
 #include "core/error.h"
+#include "three_cameras.h"
 
 namespace mvpose::geometry {
 namespace {
@@ -75,8 +75,9 @@ TEST(TriangulateObservations, SolvingInSlicesGivesTheSamePoints) {
   }
   TriangulateOptions none;
   none.points_per_solve = 0;
-  EXPECT_NE(mvpose::testing::error_of([&] { triangulate_observations(rig, obs, none); })
-                .find("points_per_solve must be positive"),
+  EXPECT_NE(mvpose::testing::error_of([&] {
+              triangulate_observations(rig, obs, none);
+            }).find("points_per_solve must be positive"),
             std::string::npos);
 }
 
@@ -143,8 +144,9 @@ TEST(TriangulateObservations, AShiftThatOutweighsTheSystemIsRefused) {
   std::vector<Observation> obs = {{0, 0, 0, {500, 500}, 1.0, "a"}, {0, 0, 1, {500, 500}, 1.0, "a"}};
   TriangulateOptions options;
   options.dlt.sigma = 1e10;
-  EXPECT_NE(mvpose::testing::error_of([&] { triangulate_observations(rig, obs, options); })
-                .find("dlt.sigma must be in (0, 1)"),
+  EXPECT_NE(mvpose::testing::error_of([&] {
+              triangulate_observations(rig, obs, options);
+            }).find("dlt.sigma must be in (0, 1)"),
             std::string::npos);
 }
 

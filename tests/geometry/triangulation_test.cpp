@@ -11,6 +11,7 @@
 
 #include "core/config.h"
 #include "core/error.h"
+#include "core/options.h"
 
 namespace mvpose::geometry {
 namespace {
@@ -449,15 +450,18 @@ TEST(DltSii, BadInputIsAnErrorNamingTheShape) {
 
 TEST(DltOptions, DeclaredInSchemaAndReadBack) {
   core::Schema schema;
-  declare_dlt_options(schema, "dlt");
-  const auto defaults = dlt_options_from(core::Config::resolve(schema), "dlt");
+  core::declare_options<geometry::DltOptions>(schema, "dlt");
+  const auto defaults =
+      core::read_options<geometry::DltOptions>(core::Config::resolve(schema), "dlt");
   EXPECT_EQ(defaults.iterations, DltOptions{}.iterations);
   EXPECT_DOUBLE_EQ(defaults.sigma, DltOptions{}.sigma);
-  const auto set = dlt_options_from(
+  const auto set = core::read_options<geometry::DltOptions>(
       core::Config::resolve(schema, "", {"dlt.iterations=3", "dlt.sigma=0.01"}), "dlt");
   EXPECT_EQ(set.iterations, 3);
   EXPECT_DOUBLE_EQ(set.sigma, 0.01);
-  EXPECT_THROW(dlt_options_from(core::Config::resolve(schema, "", {"dlt.sigma=-1"}), "dlt"), Error);
+  EXPECT_THROW(core::read_options<geometry::DltOptions>(
+                   core::Config::resolve(schema, "", {"dlt.sigma=-1"}), "dlt"),
+               Error);
 }
 
 }  // namespace

@@ -1,9 +1,11 @@
 #include "models/decoder.h"
 
 #include <gtest/gtest.h>
-#include <cmath>
 #include <torch/torch.h>
 
+#include <cmath>
+
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace mvpose::models {
@@ -39,13 +41,12 @@ TEST(Decoder, InitialisationIsSmallOrLibTorchsOwn) {
   // LibTorch's default, Kaiming-uniform with a = sqrt(5): uniform in +-1/sqrt(fan_in), so the
   // standard deviation is 1/sqrt(3 fan_in); fan_in of a transposed conv weight [in, out, k, k] is
   // out·k² for the library.
-  EXPECT_NEAR(standard->deconv1->weight.std().item<double>(), 1.0 / std::sqrt(3.0 * 32 * 16),
-              2e-3);
-  EXPECT_NEAR(standard->final_layer->weight.std().item<double>(), 1.0 / std::sqrt(3.0 * 32),
-              0.02);
+  EXPECT_NEAR(standard->deconv1->weight.std().item<double>(), 1.0 / std::sqrt(3.0 * 32 * 16), 2e-3);
+  EXPECT_NEAR(standard->final_layer->weight.std().item<double>(), 1.0 / std::sqrt(3.0 * 32), 0.02);
   EXPECT_EQ(standard->final_layer->bias.abs().max().item<double>(), 0.0);
-  EXPECT_EQ(parse_decoder_init("standard"), DecoderInit::kStandard);
-  EXPECT_THROW(parse_decoder_init("xavier"), Error);
+  EXPECT_EQ(core::parse_enum<models::DecoderInit>("standard", "decoder_init"),
+            DecoderInit::kStandard);
+  EXPECT_THROW(core::parse_enum<models::DecoderInit>("xavier", "decoder_init"), Error);
 }
 
 TEST(Decoder, BadOptionsAreErrors) {

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "../test_support.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "test_cameras.h"
 
@@ -113,7 +114,7 @@ TEST(Fusion, ChannelsThatDoNotSplitIntoPointsAreAnError) {
   auto options = tiny(FusionKind::kCanonical);
   options.channels = 10;
   EXPECT_NE(error_of([&] { Fusion{options}; }).find("divisible by 3"), std::string::npos);
-  EXPECT_THROW(parse_fusion_kind("late"), Error);
+  EXPECT_THROW(core::parse_enum<models::FusionKind>("late", "fusion_kind"), Error);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 
 #include "../test_support.h"
 #include "core/error.h"
+#include "core/options.h"
 #include "test_cameras.h"
 
 namespace mvpose::models {
@@ -185,13 +186,13 @@ TEST(MultiViewPose, RunsOnCudaLikeOnCpu) {
 
 TEST(ModelOptions, ConfigRoundTripAndBadConfigsAreErrors) {
   core::Schema schema;
-  declare_model_options(schema, "model");
+  core::declare_options<models::ModelOptions>(schema, "model");
   const auto config = core::Config::resolve(
       schema, "",
       {"model.backbone.depth=18", "model.fusion=fusion", "model.channels=30",
        "model.ftl.transform=pseudo_inverse", "model.ftl.combine=mean", "model.input_size=128",
        "model.joints=16", "model.soft_argmax.beta=50"});
-  const auto options = model_options_from(config, "model");
+  const auto options = core::read_options<models::ModelOptions>(config, "model");
   EXPECT_EQ(options.backbone.depth, 18);
   EXPECT_EQ(options.fusion.kind, FusionKind::kFusion);
   EXPECT_EQ(options.fusion.channels, 30);
@@ -202,8 +203,10 @@ TEST(ModelOptions, ConfigRoundTripAndBadConfigsAreErrors) {
   EXPECT_DOUBLE_EQ(options.soft_argmax.beta, 50.0);
 
   auto from = [&](const std::vector<std::string>& overrides) {
-    return error_of(
-        [&] { model_options_from(core::Config::resolve(schema, "", overrides), "model"); });
+    return error_of([&] {
+      core::read_options<models::ModelOptions>(core::Config::resolve(schema, "", overrides),
+                                               "model");
+    });
   };
   EXPECT_NE(from({"model.backbone.depth=42"}).find("unknown ResNet depth 42"), std::string::npos);
   EXPECT_NE(from({"model.input_size=100"}).find("multiple of 32"), std::string::npos);

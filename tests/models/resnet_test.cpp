@@ -11,6 +11,7 @@
 
 #include "../test_support.h"
 #include "core/error.h"
+#include "core/tensor_file.h"
 
 namespace mvpose::models {
 namespace {
@@ -152,7 +153,7 @@ TEST(ResNet, MatchesTorchvisionForwardAfterLoadingItsWeights) {
               0);
     ResNet net(ResNetOptions{depth, 64, weights, false});
     net->eval();
-    const auto expected = read_tensor_dict(parity);
+    const auto expected = core::read_tensor_dict(parity);
     torch::NoGradGuard no_grad;
     const auto y = net->forward(expected.at("input"));
     ASSERT_EQ(y.sizes(), expected.at("output").sizes()) << arch;

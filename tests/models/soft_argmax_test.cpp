@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace mvpose::models {
@@ -56,7 +57,8 @@ TEST(SoftArgmax, AFlatHeatmapGivesTheCropCentreAndGradientsFlow) {
 
 TEST(SoftArgmax, InputNotAWholeMultipleOfTheHeatmapIsAnError) {
   EXPECT_THROW(soft_argmax(torch::zeros({1, 1, 16, 16}), 60, 64), Error);
-  EXPECT_THROW(parse_heatmap_normalisation("argmax"), Error);
+  EXPECT_THROW(core::parse_enum<models::HeatmapNormalisation>("argmax", "heatmap_normalisation"),
+               Error);
 }
 
 }  // namespace

@@ -26,12 +26,14 @@ std::string result_json(const std::string& name, double walking, double waving) 
   const std::string breakdown =
       "{\"unit\": \"mm\", \"overall\": " + stat(overall, 20) +
       ", \"per_action\": {\"Walking\": " + stat(walking, 10) + ", \"Waving\": " + stat(waving, 10) +
-      "}, \"per_subject\": {\"S9\": " + stat(overall, 20) + "}, \"per_sequence\": {\"S9/Walking\": " +
-      stat(walking, 10) + ", \"S9/Waving\": " + stat(waving, 10) + "}, \"per_split\": {\"unseen\": " +
-      stat(overall, 20) + "}, \"per_split_action\": {}, \"per_camera\": {}, \"per_joint\": {}}";
-  return "{\"results\": [{\"name\": \"" + name + "\", \"samples\": 20, \"metrics\": {\"mpjpe\": " +
-         breakdown + ", \"mpjpe_root_relative\": " + breakdown + ", \"mpjpe_2d\": " + breakdown +
-         "}}]}";
+      "}, \"per_subject\": {\"S9\": " + stat(overall, 20) +
+      "}, \"per_sequence\": {\"S9/Walking\": " + stat(walking, 10) +
+      ", \"S9/Waving\": " + stat(waving, 10) +
+      "}, \"per_split\": {\"unseen\": " + stat(overall, 20) +
+      "}, \"per_split_action\": {}, \"per_camera\": {}, \"per_joint\": {}}";
+  return "{\"results\": [{\"name\": \"" + name +
+         "\", \"samples\": 20, \"metrics\": {\"mpjpe\": " + breakdown +
+         ", \"mpjpe_root_relative\": " + breakdown + ", \"mpjpe_2d\": " + breakdown + "}}]}";
 }
 
 class SeedSummary : public ::testing::Test {
@@ -43,24 +45,24 @@ class SeedSummary : public ::testing::Test {
                               ::testing::UnitTest::GetInstance()->current_test_info()->name());
   }
   std::string write(const std::string& file, const std::string& text) {
-    testing::write_text(dir_ + "/" + file, text);
+    testing::write_bytes(dir_ + "/" + file, text);
     return dir_ + "/" + file;
   }
   testing::CommandResult summarise(const std::string& arguments) {
-    return testing::run_command(std::string(testing::kPython) + " " MVPOSE_SOURCE_DIR
-                                "/scripts/seed_summary.py " + arguments);
+    return testing::run_command(std::string(testing::kPython) +
+                                " " MVPOSE_SOURCE_DIR "/scripts/seed_summary.py " + arguments);
   }
   std::string dir_;
 };
 
 TEST_F(SeedSummary, MeansSpreadsIntervalsAndWhichDifferencesExceedTheSpread) {
   // a: seeds at 10 and 14 mm (per sequence 8/12 and 12/16); b: 30 and 31 (28/32 and 29/33).
-  const std::string a = write("a0.json", result_json("a", 8, 12)) + "," +
-                        write("a1.json", result_json("a", 12, 16));
-  const std::string b = write("b0.json", result_json("b", 28, 32)) + "," +
-                        write("b1.json", result_json("b", 29, 33));
-  const std::string train = write("t0.json", result_json("a", 4, 6)) + "," +
-                            write("t1.json", result_json("a", 6, 8));
+  const std::string a =
+      write("a0.json", result_json("a", 8, 12)) + "," + write("a1.json", result_json("a", 12, 16));
+  const std::string b =
+      write("b0.json", result_json("b", 28, 32)) + "," + write("b1.json", result_json("b", 29, 33));
+  const std::string train =
+      write("t0.json", result_json("a", 4, 6)) + "," + write("t1.json", result_json("a", 6, 8));
   const auto result = summarise("--train a=" + train + " a=" + a + " b=" + b);
   ASSERT_EQ(result.status, 0) << result.output;
   // mean 12, sample std sqrt(8) = 2.83 (23.6% of the mean); the sequences average 10 and 14 over
@@ -81,10 +83,10 @@ TEST_F(SeedSummary, MeansSpreadsIntervalsAndWhichDifferencesExceedTheSpread) {
 }
 
 TEST_F(SeedSummary, ADifferenceWithinTheSpreadIsSaidToBe) {
-  const std::string a = write("a0.json", result_json("a", 8, 12)) + "," +
-                        write("a1.json", result_json("a", 12, 16));
-  const std::string b = write("b0.json", result_json("b", 10, 12)) + "," +
-                        write("b1.json", result_json("b", 12, 14));
+  const std::string a =
+      write("a0.json", result_json("a", 8, 12)) + "," + write("a1.json", result_json("a", 12, 16));
+  const std::string b =
+      write("b0.json", result_json("b", 10, 12)) + "," + write("b1.json", result_json("b", 12, 14));
   const auto result = summarise("a=" + a + " b=" + b);
   ASSERT_EQ(result.status, 0) << result.output;
   // d = 12 - 12 = 0 against 2 sqrt(8/2 + 2/2) = 4.5.

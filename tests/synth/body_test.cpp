@@ -4,9 +4,10 @@
 
 #include <cmath>
 
+#include "core/enum_names.h"
 #include "core/error.h"
+#include "core/random.h"
 #include "data/joints.h"
-#include "synth/random.h"
 
 namespace mvpose::synth {
 namespace {
@@ -114,8 +115,9 @@ TEST(Body, RetargetKeepsDirectionsAndSetsTheSubjectsLengths) {
 TEST(Body, ClothingIsPerSubjectAndUnknownColourModeIsAnError) {
   const Appearance a = random_appearance(5, 0.04), b = random_appearance(6, 0.04);
   EXPECT_NE(a.top_bgr, b.top_bgr);
-  EXPECT_EQ(parse_limb_colour_mode("per_limb"), LimbColourMode::kPerLimb);
-  EXPECT_THROW(parse_limb_colour_mode("rainbow"), Error);
+  EXPECT_EQ(core::parse_enum<synth::LimbColourMode>("per_limb", "limb_colour_mode"),
+            LimbColourMode::kPerLimb);
+  EXPECT_THROW(core::parse_enum<synth::LimbColourMode>("rainbow", "limb_colour_mode"), Error);
 }
 
 }  // namespace

@@ -12,7 +12,7 @@
 #include "../test_support.h"
 #include "core/error.h"
 #include "core/npy.h"
-#include "data/h36m_dataset.h"
+#include "core/options.h"
 #include "data/pipeline.h"
 #include "data/plain_format.h"
 #include "geometry/camera.h"
@@ -25,7 +25,7 @@ namespace fs = std::filesystem;
 // A tiny dataset: one training and one test subject on small random rigs, two short sequences.
 core::Config tiny_config(std::vector<std::string> extra = {}) {
   core::Schema schema;
-  declare_synth_options(schema);
+  core::declare_options<synth::SynthOptions>(schema);
   std::vector<std::string> overrides = {
       "data.train_subjects=[A]", "data.test_subjects=[B]", "data.actions=[walking, crouching]",
       "data.trials=1",           "data.frames=8",          "data.test_frame_step=3",
@@ -59,7 +59,7 @@ class Generated : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     root_ = fresh_dir("main");
-    auto options = synth_options_from(tiny_config({"threads=1"}));
+    auto options = core::read_options<synth::SynthOptions>(tiny_config({"threads=1"}));
     summary_ = generate_dataset(options, root_, "seed: 0\n");
   }
   static void TearDownTestSuite() { fs::remove_all(root_); }
@@ -153,7 +153,8 @@ TEST_F(Generated, SomeJointsAreHiddenInSomeViews) {
 
 TEST_F(Generated, SameSeedGivesIdenticalFilesForAnyThreadCount) {
   const std::string other = fresh_dir("threads");
-  generate_dataset(synth_options_from(tiny_config({"threads=3"})), other, "seed: 0\n");
+  generate_dataset(core::read_options<synth::SynthOptions>(tiny_config({"threads=3"})), other,
+                   "seed: 0\n");
   const auto a = snapshot(root_), b = snapshot(other);
   ASSERT_EQ(a.size(), b.size());
   for (const auto& [path, bytes] : a) {
@@ -161,7 +162,9 @@ TEST_F(Generated, SameSeedGivesIdenticalFilesForAnyThreadCount) {
     EXPECT_TRUE(b.at(path) == bytes) << path << " differs";
   }
   const std::string reseeded = fresh_dir("seed");
-  generate_dataset(synth_options_from(tiny_config({"seed=5", "data.images=false"})), reseeded);
+  generate_dataset(
+      core::read_options<synth::SynthOptions>(tiny_config({"seed=5", "data.images=false"})),
+      reseeded);
   EXPECT_NE(read_bytes(reseeded + "/labels/joints_3d.npy"),
             read_bytes(root_ + "/labels/joints_3d.npy"));
   fs::remove_all(other);
@@ -171,10 +174,10 @@ TEST_F(Generated, SameSeedGivesIdenticalFilesForAnyThreadCount) {
 TEST(Generator, ExistingOutputAndBadMocapFolderFailWithoutLeavingFiles) {
   const std::string dir = fresh_dir("exists");
   fs::create_directories(dir);
-  auto options = synth_options_from(tiny_config({"data.images=false"}));
+  auto options = core::read_options<synth::SynthOptions>(tiny_config({"data.images=false"}));
   EXPECT_THROW(generate_dataset(options, dir), Error);
   fs::remove_all(dir);
-  auto mocap = synth_options_from(
+  auto mocap = core::read_options<synth::SynthOptions>(
       tiny_config({"motion.source=mocap", "motion.mocap_dir=/nonexistent/clips"}));
   EXPECT_THROW(generate_dataset(mocap, dir), Error);
   EXPECT_FALSE(fs::exists(dir));
@@ -183,7 +186,7 @@ TEST(Generator, ExistingOutputAndBadMocapFolderFailWithoutLeavingFiles) {
 TEST(Generator, BadConfigsAreErrorsNamingTheKey) {
   const auto message = [](std::vector<std::string> extra) {
     try {
-      synth_options_from(tiny_config(std::move(extra)));
+      core::read_options<synth::SynthOptions>(tiny_config(std::move(extra)));
     } catch (const Error& e) {
       return std::string(e.what());
     }
@@ -199,12 +202,13 @@ TEST(Generator, BadConfigsAreErrorsNamingTheKey) {
 }
 
 // rig.per_sequence: every sequence has its own random rig file, and the dataset loader and the
-// sample pipeline use it (the loader's side of the format is tested in h36m_dataset_test.cpp).
+// sample pipeline use it (the loader's side of the format is tested in plain_format_test.cpp).
 TEST(Generator, PerSequenceRigsDifferAndKeepLabelsOnTheirImages) {
   const std::string dir = fresh_dir("per_sequence");
-  generate_dataset(synth_options_from(tiny_config({"rig.per_sequence=true", "data.frames=3",
-                                                   "rig.min_cameras=2", "threads=2"})),
-                   dir);
+  generate_dataset(
+      core::read_options<synth::SynthOptions>(tiny_config(
+          {"rig.per_sequence=true", "data.frames=3", "rig.min_cameras=2", "threads=2"})),
+      dir);
   // No subject rig: every sequence has its own.
   EXPECT_FALSE(fs::exists(data::subject_rig_path(dir, "A")));
   const auto walking = geometry::read_rig_yaml(data::sequence_rig_path(dir, "A", "Walking-1"));
@@ -221,7 +225,7 @@ TEST(Generator, PerSequenceRigsDifferAndKeepLabelsOnTheirImages) {
 
   data::DatasetOptions dataset_options;
   dataset_options.root = dir;
-  const data::H36mDataset dataset(dataset_options);
+  const data::PlainDataset dataset(dataset_options);
   ASSERT_EQ(dataset.size(), 2u * 3u + 2u * 1u);
   data::PipelineOptions pipeline_options;
   pipeline_options.input_size = 64;
@@ -269,9 +273,11 @@ TEST(Generator, PerSequenceRigsDifferAndKeepLabelsOnTheirImages) {
 
 TEST(Generator, ImageScaleRendersSmallerImagesWithMatchingCamerasAndBoxes) {
   const std::string full = fresh_dir("scale_full"), half = fresh_dir("scale_half");
-  generate_dataset(synth_options_from(tiny_config({"threads=1", "data.frames=2"})), full);
   generate_dataset(
-      synth_options_from(tiny_config({"threads=1", "data.frames=2", "rig.image_scale=0.5"})), half);
+      core::read_options<synth::SynthOptions>(tiny_config({"threads=1", "data.frames=2"})), full);
+  generate_dataset(core::read_options<synth::SynthOptions>(
+                       tiny_config({"threads=1", "data.frames=2", "rig.image_scale=0.5"})),
+                   half);
   const auto rig_full = geometry::read_rig_yaml(full + "/labels/cameras/A.yaml");
   const auto rig_half = geometry::read_rig_yaml(half + "/labels/cameras/A.yaml");
   ASSERT_EQ(rig_half.cameras.size(), 3u);
@@ -279,8 +285,8 @@ TEST(Generator, ImageScaleRendersSmallerImagesWithMatchingCamerasAndBoxes) {
     EXPECT_EQ(rig_half.cameras[c].width, 80);
     EXPECT_EQ(rig_half.cameras[c].height, 60);
     EXPECT_NEAR(rig_half.cameras[c].K(0, 0), 0.5 * rig_full.cameras[c].K(0, 0), 1e-6);
-    const cv::Mat image = cv::imread(data::plain_image_path(half, "A", "Walking-1",
-                                                            rig_half.cameras[c].name, 0));
+    const cv::Mat image =
+        cv::imread(data::plain_image_path(half, "A", "Walking-1", rig_half.cameras[c].name, 0));
     ASSERT_FALSE(image.empty());
     EXPECT_EQ(image.cols, 80);
     EXPECT_EQ(image.rows, 60);
@@ -298,8 +304,9 @@ TEST(Generator, ImageScaleRendersSmallerImagesWithMatchingCamerasAndBoxes) {
 
 TEST(Generator, ASubjectIsTheSamePersonWhateverElseIsGenerated) {
   const std::string alone = fresh_dir("keyed_alone"), more = fresh_dir("keyed_more");
-  generate_dataset(synth_options_from(tiny_config({"threads=1", "data.frames=2"})), alone);
-  generate_dataset(synth_options_from(tiny_config(
+  generate_dataset(
+      core::read_options<synth::SynthOptions>(tiny_config({"threads=1", "data.frames=2"})), alone);
+  generate_dataset(core::read_options<synth::SynthOptions>(tiny_config(
                        {"threads=1", "data.frames=2", "data.train_subjects=[C, A, D]"})),
                    more);
   // B (test) and A (training) get the same build, clothes, rig, motion and images although
@@ -315,14 +322,16 @@ TEST(Generator, ASubjectIsTheSamePersonWhateverElseIsGenerated) {
     EXPECT_EQ(image(alone), image(more)) << subject;
     EXPECT_FALSE(image(alone).empty()) << subject;
   }
-  EXPECT_NE(read_bytes(more + "/labels/cameras/C.yaml"), read_bytes(more + "/labels/cameras/D.yaml"));
+  EXPECT_NE(read_bytes(more + "/labels/cameras/C.yaml"),
+            read_bytes(more + "/labels/cameras/D.yaml"));
   fs::remove_all(alone);
   fs::remove_all(more);
 }
 
 TEST(Generator, PerSequenceRigsNeedTheRandomPreset) {
   try {
-    synth_options_from(tiny_config({"rig.per_sequence=true", "rig.preset=h36m"}));
+    core::read_options<synth::SynthOptions>(
+        tiny_config({"rig.per_sequence=true", "rig.preset=h36m"}));
     FAIL() << "rig.per_sequence with rig.preset=h36m was accepted";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("rig.per_sequence needs rig.preset=random"),
@@ -335,10 +344,10 @@ TEST(Generator, MocapSourceNamesActionsAfterClips) {
   const std::string clips = std::string(MVPOSE_SHARED_DIR) + "/data/real/cmu-mocap-asfamc-02";
   if (!fs::exists(clips)) GTEST_SKIP() << "CMU ASF/AMC clip not found at " << clips;
   const std::string dir = fresh_dir("mocap");
-  const auto summary = generate_dataset(
-      synth_options_from(tiny_config({"motion.source=mix", "motion.mocap_dir=" + clips,
-                                      "data.actions=[sitting]", "data.images=false"})),
-      dir);
+  const auto summary = generate_dataset(core::read_options<synth::SynthOptions>(tiny_config(
+                                            {"motion.source=mix", "motion.mocap_dir=" + clips,
+                                             "data.actions=[sitting]", "data.images=false"})),
+                                        dir);
   const YAML::Node meta = YAML::LoadFile(dir + "/labels/meta.yaml");
   EXPECT_EQ(meta["action_names"].as<std::vector<std::string>>(),
             (std::vector<std::string>{"Sitting-1", "Mocap_02_01-1"}));

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace mvpose::synth {
@@ -24,8 +25,8 @@ TEST(Motion, FramesAreCorrelatedLikeVideo) {
       for (int j = 0; j < joint::kCount; ++j)
         largest = std::max(largest, (frames[f][j] - frames[f - 1][j]).norm());
     // At 50 Hz a hand moving at 4 m/s travels 80 mm per frame.
-    EXPECT_LT(largest, 80.0) << to_string(action);
-    EXPECT_GT(largest, 1.0) << to_string(action) << " does not move";
+    EXPECT_LT(largest, 80.0) << core::enum_name(action);
+    EXPECT_GT(largest, 1.0) << core::enum_name(action) << " does not move";
   }
 }
 
@@ -101,11 +102,11 @@ TEST(Motion, PlacementTurnsMovesAndRegroundsTheSequence) {
 }
 
 TEST(Motion, UnknownActionAndBadStageAreErrors) {
-  EXPECT_THROW(parse_action("dancing"), Error);
-  EXPECT_EQ(display_name(parse_action("sitting")), "Sitting");
+  EXPECT_THROW(core::parse_enum<synth::Action>("dancing", "action"), Error);
+  EXPECT_EQ(display_name(core::parse_enum<synth::Action>("sitting", "action")), "Sitting");
   StageOptions stage;
   stage.half_extent = 0;
-  EXPECT_THROW(stage.validate(), Error);
+  EXPECT_THROW(stage.check(), Error);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@ namespace mvpose::synth {
 namespace {
 
 using Eigen::Vector3d;
+using geometry::look_at_camera;
 
 Appearance plain_look() {
   Appearance look = random_appearance(3, 0.04);
@@ -131,11 +132,8 @@ TEST(Render, BackgroundHasClutterAndTheRightSize) {
 
 TEST(Render, BadOptionsAndInputsAreErrors) {
   RenderOptions options;
-  options.limb_colour = "rainbow";
-  EXPECT_THROW(options.validate(), Error);
-  options = RenderOptions();
   options.noise = -1;
-  EXPECT_THROW(options.validate(), Error);
+  EXPECT_THROW(options.check(), Error);
   const auto camera =
       look_at_camera("c", Vector3d(4000, 0, 900), Vector3d(0, 0, 900), 0.0, 500, 64, 64);
   Random rng(0);

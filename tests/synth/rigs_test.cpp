@@ -38,7 +38,7 @@ TEST(Rigs, H36mBuiltinRigLooksAtTheVolume) {
   const geometry::Rig rig = h36m_builtin_rig();
   ASSERT_EQ(rig.cameras.size(), 4u);
   for (const auto& c : rig.cameras) {
-    c.validate();
+    c.check();
     const Eigen::Vector3d origin = c.R * Vector3d(0, 0, 900) + c.t;
     EXPECT_GT(origin.z(), 3000.0);
     const double u = c.K(0, 0) * origin.x() / origin.z() + c.K(0, 2);
@@ -52,7 +52,7 @@ TEST(Rigs, TotalCaptureCamerasDifferInHeightDistanceAndTiltAndAreNoRing) {
   ASSERT_EQ(rig.cameras.size(), 8u);
   std::vector<double> heights, distances, tilts, azimuths;
   for (const auto& c : rig.cameras) {
-    c.validate();
+    c.check();
     EXPECT_EQ(c.width, 1920);
     EXPECT_EQ(c.height, 1080);
     EXPECT_FALSE(c.distortion.is_zero());
@@ -111,23 +111,11 @@ TEST(Rigs, RandomRigsAreDeterministicPerSeedAndVary) {
   EXPECT_EQ(ra.cameras[0].R, rb.cameras[0].R);
   EXPECT_NE(ra.cameras[0].t, rc.cameras[0].t);
   for (const auto& cam : ra.cameras) {
-    cam.validate();
+    cam.check();
     const double height = (-cam.R.transpose() * cam.t).z();
     EXPECT_GE(height, options.min_height - 1e-6);
     EXPECT_LE(height, options.max_height + 1e-6);
   }
-}
-
-TEST(Rigs, LookAtCameraPutsTheTargetAtThePrincipalPoint) {
-  const auto c =
-      look_at_camera("x", Vector3d(3000, 1000, 2000), Vector3d(0, 0, 1000), 0.0, 1000, 640, 480);
-  c.validate();
-  const Vector3d p = c.R * Vector3d(0, 0, 1000) + c.t;
-  EXPECT_NEAR(p.x() / p.z(), 0.0, 1e-12);
-  EXPECT_NEAR(p.y() / p.z(), 0.0, 1e-12);
-  // Up in the world is up in the image (smaller row).
-  const Vector3d q = c.R * Vector3d(0, 0, 1500) + c.t;
-  EXPECT_LT(q.y() / q.z(), 0.0);
 }
 
 TEST(Rigs, ScaledRigProjectsWhereTheResizedImageShowsThePoint) {
@@ -151,17 +139,17 @@ TEST(Rigs, ScaledRigProjectsWhereTheResizedImageShowsThePoint) {
   }
   EXPECT_EQ(scaled_rig(rig, 1.0).cameras[0].K, rig.cameras[0].K);
   options.image_scale = 0.0;
-  EXPECT_THROW(options.validate(), Error);
+  EXPECT_THROW(options.check(), Error);
 }
 
 TEST(Rigs, BadOptionsAreErrors) {
   RigOptions options;
   options.preset = "ring";
-  EXPECT_THROW(options.validate(), Error);
+  EXPECT_THROW(options.check(), Error);
   options = RigOptions();
   options.min_cameras = 4;
   options.max_cameras = 3;
-  EXPECT_THROW(options.validate(), Error);
+  EXPECT_THROW(options.check(), Error);
 }
 
 }  // namespace

@@ -1,9 +1,8 @@
 #include "train/checkpoint.h"
 
 #include <gtest/gtest.h>
-#include <torch/torch.h>
-
 #include <sys/wait.h>
+#include <torch/torch.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -56,12 +55,6 @@ Checkpoint trained_checkpoint(TinyNet& net, torch::optim::Optimizer& optimizer, 
   checkpoint.step = step;
   checkpoint.metric = metric;
   return checkpoint;
-}
-
-TEST(Crc32, MatchesTheStandardCheckValue) {
-  // The CRC-32 check value of the ASCII digits 1-9 (zlib.crc32(b"123456789") == 0xCBF43926).
-  EXPECT_EQ(crc32("123456789", 9), 0xCBF43926u);
-  EXPECT_EQ(crc32("", 0), 0u);
 }
 
 TEST(Checkpoint, RoundTripRestoresModelOptimiserCountersAndRandomState) {
@@ -133,9 +126,9 @@ TEST(Checkpoint, TruncationIsDetectedAndNamesTheFile) {
   TinyNet net;
   const auto path = testing::fresh_dir("checkpoint_truncated") + "/a.ckpt";
   save_checkpoint(path, capture_checkpoint(*net, nullptr));
-  const auto bytes = testing::read_text(path);
+  const auto bytes = testing::read_bytes(path);
   for (const size_t keep : {bytes.size() - 1, bytes.size() / 2, size_t{12}}) {
-    testing::write_text(path, bytes.substr(0, keep));
+    testing::write_bytes(path, bytes.substr(0, keep));
     const auto message = error_of([&] { load_checkpoint(path); });
     EXPECT_NE(message.find(path), std::string::npos) << message;
     EXPECT_NE(message.find("truncated"), std::string::npos) << message;
@@ -146,15 +139,15 @@ TEST(Checkpoint, BitFlipIsDetected) {
   TinyNet net;
   const auto path = testing::fresh_dir("checkpoint_bit_flip") + "/a.ckpt";
   save_checkpoint(path, capture_checkpoint(*net, nullptr));
-  const auto bytes = testing::read_text(path);
+  const auto bytes = testing::read_bytes(path);
   for (const size_t at : {size_t{40}, bytes.size() / 2, bytes.size() - 1}) {
     auto flipped = bytes;
     flipped[at] = static_cast<char>(flipped[at] ^ 0x10);
-    testing::write_text(path, flipped);
+    testing::write_bytes(path, flipped);
     const auto message = error_of([&] { load_checkpoint(path); });
     EXPECT_NE(message.find("checksum"), std::string::npos) << at << ": " << message;
   }
-  testing::write_text(path, "not a checkpoint at all, just text");
+  testing::write_bytes(path, "not a checkpoint at all, just text");
   EXPECT_NE(error_of([&] { load_checkpoint(path); }).find("not an mvpose checkpoint"),
             std::string::npos);
 }
@@ -180,7 +173,7 @@ TEST(Checkpoint, OptimiserOfAnotherKindIsAnError) {
   train_step(net, *optimizer, torch::randn({4, 3}));
   const Checkpoint checkpoint = capture_checkpoint(*net, optimizer.get());
   OptimOptions adam;
-  adam.algorithm = "adam";
+  adam.algorithm = OptimAlgorithm::kAdam;
   auto other = make_optimizer(net->parameters(), adam);
   EXPECT_THROW(restore_checkpoint(checkpoint, *net, other.get(), "z.ckpt"), Error);
 }
@@ -237,10 +230,10 @@ TEST(CheckpointStore, ReopeningMendsWhatAKillInsideSaveLeftBehind) {
   }
   save_checkpoint(dir + "/step_000000000030.ckpt", f.at(30, 2.0));
   const std::string stale = dir + "/best.ckpt.tmp." + std::to_string(pid_of_a_finished_process());
-  testing::write_text(stale, "half a checkpoint");
+  testing::write_bytes(stale, "half a checkpoint");
   // The parent process is alive (this process's own pid names the store's own temporaries).
   const std::string live = dir + "/best.ckpt.tmp." + std::to_string(::getppid());
-  testing::write_text(live, "a write in progress");
+  testing::write_bytes(live, "a write in progress");
   ASSERT_EQ(list_checkpoints(dir).size(), 3u);
   ASSERT_EQ(load_checkpoint(dir + "/best.ckpt").step, 20);
 
@@ -263,18 +256,18 @@ TEST(CheckpointStore, LatestGoodFallsBackPastACorruptFile) {
   store.save(trained_checkpoint(net, *optimizer, 2, 1.0));
   const auto newest = store.save(trained_checkpoint(net, *optimizer, 3, 1.0));
   // An interrupted write leaves only a temporary file, which is not a checkpoint.
-  testing::write_text(dir + "/step_000000000004.ckpt.tmp.99", "partial");
+  testing::write_bytes(dir + "/step_000000000004.ckpt.tmp.99", "partial");
   EXPECT_EQ(load_latest_good(dir).checkpoint.step, 3);
 
-  const auto bytes = testing::read_text(newest);
-  testing::write_text(newest, bytes.substr(0, bytes.size() - 100));
+  const auto bytes = testing::read_bytes(newest);
+  testing::write_bytes(newest, bytes.substr(0, bytes.size() - 100));
   const auto loaded = load_latest_good(dir, true);
   EXPECT_EQ(loaded.checkpoint.step, 2);
   ASSERT_EQ(loaded.rejected.size(), 1u);
   EXPECT_NE(loaded.rejected[0].find(newest), std::string::npos);
   EXPECT_THROW(load_latest_good(dir, false), Error);
 
-  for (const auto& path : store.checkpoints()) testing::write_text(path, "garbage");
+  for (const auto& path : store.checkpoints()) testing::write_bytes(path, "garbage");
   EXPECT_NE(error_of([&] { load_latest_good(dir); }).find("no loadable checkpoint"),
             std::string::npos);
   EXPECT_NE(error_of([&] {

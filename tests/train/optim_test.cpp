@@ -24,7 +24,7 @@ std::unique_ptr<torch::optim::Optimizer> optimizer_at(double lr) {
 
 TEST(Schedule, StepMultipliesByGammaAtEachMilestone) {
   ScheduleOptions schedule;
-  schedule.kind = "step";
+  schedule.kind = ScheduleKind::kStep;
   schedule.milestones = {2, 4};
   schedule.gamma = 0.5;
   const double expected[] = {1.0, 1.0, 0.5, 0.5, 0.25, 0.25};
@@ -34,7 +34,7 @@ TEST(Schedule, StepMultipliesByGammaAtEachMilestone) {
 
 TEST(Schedule, CosineFallsFromBaseToMinimum) {
   ScheduleOptions schedule;
-  schedule.kind = "cosine";
+  schedule.kind = ScheduleKind::kCosine;
   schedule.min_lr = 0.0;
   EXPECT_DOUBLE_EQ(scheduled_lr(schedule, 1.0, 0, 4), 1.0);
   EXPECT_NEAR(scheduled_lr(schedule, 1.0, 1, 4), (1.0 + std::sqrt(0.5)) / 2.0, 1e-15);
@@ -47,17 +47,15 @@ TEST(Schedule, CosineFallsFromBaseToMinimum) {
 TEST(Schedule, ConstantStaysAndBadOptionsAreErrors) {
   ScheduleOptions schedule;
   EXPECT_DOUBLE_EQ(scheduled_lr(schedule, 0.3, 7, 10), 0.3);
-  schedule.kind = "step";
+  schedule.kind = ScheduleKind::kStep;
   schedule.milestones = {4, 2};
-  EXPECT_THROW(schedule.check(), Error);
-  schedule.kind = "linear";
   EXPECT_THROW(schedule.check(), Error);
 }
 
 TEST(LrScheduler, SetsEveryParameterGroupAndRestores) {
   auto optimizer = optimizer_at(0.8);
   ScheduleOptions schedule;
-  schedule.kind = "step";
+  schedule.kind = ScheduleKind::kStep;
   schedule.milestones = {1};
   schedule.gamma = 0.25;
   LrScheduler scheduler(*optimizer, schedule, 0.8, 3);
@@ -74,7 +72,7 @@ TEST(LrScheduler, SetsEveryParameterGroupAndRestores) {
 TEST(LrScheduler, CosineDecaysWithinEpochsAfterALinearWarmUp) {
   auto optimizer = optimizer_at(1.0);
   ScheduleOptions schedule;
-  schedule.kind = "cosine";
+  schedule.kind = ScheduleKind::kCosine;
   schedule.min_lr = 0.0;
   schedule.warmup_steps = 4;
   const int64_t epochs = 2, batches = 10;
@@ -120,7 +118,7 @@ TEST(Optimizer, AdamFirstStepMovesByTheLearningRate) {
   auto w =
       torch::tensor({1.0, -2.0}, torch::TensorOptions().dtype(torch::kDouble).requires_grad(true));
   OptimOptions options;
-  options.algorithm = "adam";
+  options.algorithm = OptimAlgorithm::kAdam;
   options.lr = 0.01;
   options.weight_decay = 0.0;
   auto optimizer = make_optimizer({w}, options);
@@ -133,9 +131,6 @@ TEST(Optimizer, AdamFirstStepMovesByTheLearningRate) {
 TEST(Optimizer, BadOptionsAreErrors) {
   auto w = torch::ones({1}, torch::requires_grad());
   OptimOptions options;
-  options.algorithm = "rmsprop";
-  EXPECT_THROW(make_optimizer({w}, options), Error);
-  options = {};
   options.lr = -1.0;
   EXPECT_THROW(make_optimizer({w}, options), Error);
 }
@@ -167,7 +162,7 @@ TEST(Stages, PaperDefaultsFromTheSchema) {
   EXPECT_EQ(stages[1].loss, StageLoss::kMpjpe3d);
   EXPECT_EQ(stages[0].epochs + stages[1].epochs, 50);
   EXPECT_DOUBLE_EQ(stages[1].optim.lr, 2.5e-2);
-  EXPECT_EQ(stages[1].optim.algorithm, "sgd");
+  EXPECT_EQ(stages[1].optim.algorithm, OptimAlgorithm::kSgd);
 }
 
 TEST(Stages, OverridesDisableAndChangeStages) {
@@ -178,7 +173,7 @@ TEST(Stages, OverridesDisableAndChangeStages) {
   const auto stages = stages_from(config, "train");
   ASSERT_EQ(stages.size(), 1u);
   EXPECT_EQ(stages[0].name, "stage2");
-  EXPECT_EQ(stages[0].optim.algorithm, "adam");
+  EXPECT_EQ(stages[0].optim.algorithm, OptimAlgorithm::kAdam);
   EXPECT_EQ(stages[0].schedule.milestones, (std::vector<int64_t>{10, 20}));
 }
 
@@ -196,6 +191,10 @@ TEST(Stages, InvalidValuesNameTheKey) {
   EXPECT_NE(error_of({"train.stage1.enabled=false", "train.stage2.enabled=false"}).find("disabled"),
             std::string::npos);
   EXPECT_NE(error_of({"train.stage1.loss=l1"}).find("train.stage1.loss"), std::string::npos);
+  // Names outside an enum's table are refused when the config resolves, with the choices.
+  EXPECT_NE(error_of({"train.stage2.optim.algorithm=rmsprop"}).find("sgd|adam"), std::string::npos);
+  EXPECT_NE(error_of({"train.stage2.schedule.kind=linear"}).find("constant|step|cosine"),
+            std::string::npos);
 }
 
 TEST(Stages, ResolvedConfigRoundTripsThroughYaml) {

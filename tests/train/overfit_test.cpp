@@ -4,17 +4,17 @@
 // every joint's predictions follow the input rather than collapsing to one place.
 
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <filesystem>
 #include <memory>
 
+#include "core/options.h"
 #include "data/dataset.h"
 #include "data/loader.h"
+#include "eval/diagnostics.h"
+#include "eval/metrics.h"
 #include "models/multiview_pose.h"
-#include "train/diagnostics.h"
-#include "train/losses.h"
 #include "training_fixture.h"
 
 namespace mvpose::train {
@@ -27,18 +27,19 @@ data::Batch fixed_batch(int size) {
                    ("mvpose_overfit_data_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   testing::generate_tiny_dataset(
-      dir.string(), {"data.train_subjects=[A, B, C, D]", "data.test_subjects=[]",
-                     "data.actions=[walking, crouching, reaching, waving]", "data.trials=1",
-                     "data.frames=1"});
-  const core::Config config = testing::tiny_training_config({"data.root=" + dir.string(),
-                                                              "data.subjects=[A, B, C, D]"});
-  const auto dataset =
-      std::shared_ptr<const data::Dataset>(data::make_dataset(data::dataset_options_from(config)));
-  data::LoaderOptions loader_options = data::loader_options_from(config);
+      dir.string(),
+      {"data.train_subjects=[A, B, C, D]", "data.test_subjects=[]",
+       "data.actions=[walking, crouching, reaching, waving]", "data.trials=1", "data.frames=1"});
+  const core::Config config =
+      testing::tiny_training_config({"data.root=" + dir.string(), "data.subjects=[A, B, C, D]"});
+  const auto dataset = std::shared_ptr<const data::Dataset>(
+      data::make_dataset(core::read_options<data::DatasetOptions>(config, "data")));
+  data::LoaderOptions loader_options = core::read_options<data::LoaderOptions>(config, "data");
   loader_options.batch_size = size;
   loader_options.shuffle = true;  // a fixed order (epoch 0 of seed 0) that mixes subjects
   loader_options.workers = 0;
-  data::Loader loader(dataset, data::Pipeline(data::pipeline_options_from(config)),
+  data::Loader loader(dataset,
+                      data::Pipeline(core::read_options<data::PipelineOptions>(config, "data")),
                       loader_options);
   loader.start_epoch(0);
   data::Batch batch;
@@ -70,7 +71,7 @@ void expect_overfits(models::FusionKind fusion) {
   constexpr int kSteps = 150;
   for (int step = 0; step < kSteps; ++step) {
     const auto out = model->forward(batch.images, batch.proj, batch.valid);
-    const auto loss = mpjpe_2d_loss(out.joints_2d, batch.joints_2d, batch.valid);
+    const auto loss = eval::mpjpe_2d_loss(out.joints_2d, batch.joints_2d, batch.valid);
     optimiser.zero_grad();
     loss.backward();
     optimiser.step();
@@ -80,11 +81,11 @@ void expect_overfits(models::FusionKind fusion) {
   torch::NoGradGuard no_grad;
   const auto out = model->forward(batch.images, batch.proj, batch.valid);
   const double error =
-      mean_of_counted(mpjpe_2d_per_view(out.joints_2d, batch.joints_2d, batch.valid))
+      eval::mean_of_counted(eval::mpjpe_2d_per_view(out.joints_2d, batch.joints_2d, batch.valid))
           .item<double>();
   EXPECT_LT(error, 1.0) << "2D error on the batch it was trained on, 64 px crops";
-  const JointStatistics stats =
-      joint_statistics(out.joints_2d, batch.joints_2d, batch.valid, out.confidence);
+  const eval::JointStatistics stats =
+      eval::joint_statistics(out.joints_2d, batch.joints_2d, batch.valid, out.confidence);
   const auto ratio = stats.spread_ratio();
   for (int64_t j = 0; j < ratio.size(0); ++j)
     EXPECT_GT(ratio[j].item<double>(), 0.7)

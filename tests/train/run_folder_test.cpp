@@ -27,7 +27,7 @@ void log_steps(RunFolder& run, int64_t first, int64_t last) {
 }
 
 size_t count_lines(const std::string& path) {
-  const auto text = testing::read_text(path);
+  const auto text = testing::read_bytes(path);
   return std::count(text.begin(), text.end(), '\n');
 }
 
@@ -37,7 +37,7 @@ TEST(RunFolder, CreatesTheLayoutAndWritesTheResolvedConfig) {
   {
     auto run = RunFolder::create(dir, config);
     EXPECT_TRUE(fs::is_directory(run.checkpoints_dir()));
-    EXPECT_EQ(testing::read_text(run.config_path()), config.to_yaml());
+    EXPECT_EQ(testing::read_bytes(run.config_path()), config.to_yaml());
     log_steps(run, 1, 2);
     run.log_epoch({int64_t{2}, std::string("stage1"), int64_t{0}, 0.75, 41.5, 0.025});
   }
@@ -49,10 +49,10 @@ TEST(RunFolder, CreatesTheLayoutAndWritesTheResolvedConfig) {
   const auto epochs = core::CsvTable::read(dir + "/metrics_epochs.csv", {"val_mpjpe"});
   EXPECT_DOUBLE_EQ(epochs.number(0, "val_mpjpe"), 41.5);
   EXPECT_EQ(count_lines(dir + "/metrics.jsonl"), 3u);
-  EXPECT_NE(testing::read_text(dir + "/metrics.jsonl").find(R"({"step":2,"kind":"epoch")"),
+  EXPECT_NE(testing::read_bytes(dir + "/metrics.jsonl").find(R"({"step":2,"kind":"epoch")"),
             std::string::npos);
   // A run with a checkpoint is refused (resume it); list_checkpoints goes by the file name.
-  testing::write_text(dir + "/checkpoints/step_000000000002.ckpt", "a checkpoint");
+  testing::write_bytes(dir + "/checkpoints/step_000000000002.ckpt", "a checkpoint");
   EXPECT_THROW(RunFolder::create(dir, config), Error);
 }
 
@@ -71,7 +71,7 @@ TEST(RunFolder, ARunWithoutACheckpointStartsAgain) {
     EXPECT_EQ(count_lines(dir + "/metrics_steps.csv"), 1u);  // the header only
     EXPECT_EQ(count_lines(dir + "/metrics.jsonl"), 0u);
   }
-  const auto log = testing::read_text(dir + "/train.log");
+  const auto log = testing::read_bytes(dir + "/train.log");
   EXPECT_NE(log.find("first attempt"), std::string::npos) << log;
   EXPECT_NE(log.find("[error] disk full at the first checkpoint"), std::string::npos) << log;
 }
@@ -141,7 +141,7 @@ TEST(RunLogSink, MessagesGoToTheRunLogWhileTheRunIsOpen) {
     spdlog::info("inside the run {}", 17);
   }
   spdlog::info("after the run");
-  const auto log = testing::read_text(dir + "/train.log");
+  const auto log = testing::read_bytes(dir + "/train.log");
   EXPECT_NE(log.find("inside the run 17"), std::string::npos);
   EXPECT_EQ(log.find("after the run"), std::string::npos);
 }

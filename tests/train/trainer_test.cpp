@@ -8,19 +8,20 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <sstream>
 #include <filesystem>
+#include <sstream>
 #include <thread>
 
 #include "core/config.h"
 #include "core/io.h"
+#include "core/options.h"
 #include "data/dataset.h"
 #include "data/loader.h"
 #include "deploy/model_file.h"
-#include "train/checkpoint.h"
-#include "train/evaluator.h"
-#include "train/run_folder.h"
+#include "eval/evaluator.h"
 #include "test_helpers.h"
+#include "train/checkpoint.h"
+#include "train/run_folder.h"
 #include "training_fixture.h"
 
 namespace mvpose::train {
@@ -33,14 +34,16 @@ using testing::tiny_training_config;
 
 // 3D-MPJPE of a model on the training split, without augmentation.
 double training_split_mpjpe(const core::Config& config, models::MultiViewPose& model) {
-  const auto dataset =
-      std::shared_ptr<const data::Dataset>(data::make_dataset(data::dataset_options_from(config)));
-  data::LoaderOptions loader_options = data::loader_options_from(config);
+  const auto dataset = std::shared_ptr<const data::Dataset>(
+      data::make_dataset(core::read_options<data::DatasetOptions>(config, "data")));
+  data::LoaderOptions loader_options = core::read_options<data::LoaderOptions>(config, "data");
   loader_options.shuffle = false;
-  data::Loader loader(dataset, data::Pipeline(data::pipeline_options_from(config)), loader_options);
-  EvaluatorOptions options;
+  data::Loader loader(dataset,
+                      data::Pipeline(core::read_options<data::PipelineOptions>(config, "data")),
+                      loader_options);
+  eval::EvaluatorOptions options;
   options.root = dataset->joints().root;
-  return Evaluator(options).run(model, loader).summarize("m").mpjpe.overall.mean;
+  return eval::Evaluator(options).run(model, loader).summarize("m").mpjpe.overall.mean;
 }
 
 std::map<std::string, torch::Tensor> final_weights(const std::string& run) {
@@ -61,7 +64,7 @@ void expect_same_weights(const std::map<std::string, torch::Tensor>& a,
 // The epoch rows without the wall-clock column ("seconds").
 std::vector<std::string> epoch_rows(const std::string& run) {
   std::vector<std::string> rows;
-  std::istringstream in(testing::read_text(run + "/metrics_epochs.csv"));
+  std::istringstream in(testing::read_bytes(run + "/metrics_epochs.csv"));
   size_t seconds_column = std::string::npos;
   for (std::string line; std::getline(in, line);) {
     std::vector<std::string> cells;
@@ -83,7 +86,7 @@ TEST(Trainer, LossFallsAndATinyModelOverfitsItsTrainingSet) {
   const core::Config config = tiny_training_config(
       {"train.stage1.epochs=12", "train.stage2.epochs=8", "train.val_every=0"});
   torch::manual_seed(0);
-  models::MultiViewPose untrained(models::model_options_from(config, "model"));
+  models::MultiViewPose untrained(core::read_options<models::ModelOptions>(config, "model"));
   const double before = training_split_mpjpe(config, untrained);
 
   const TrainSummary summary = train(config, run);
@@ -111,17 +114,16 @@ TEST(Trainer, LossFallsAndATinyModelOverfitsItsTrainingSet) {
 TEST(Trainer, CountsTheBadSamplesItSkips) {
   const std::string dir = fresh_dir("skipped_samples");
   fs::remove_all(dir);
-  testing::generate_tiny_dataset(dir + "/data", {"data.train_subjects=[A]", "data.test_subjects=[B]",
-                                                 "data.actions=[walking]", "data.trials=1",
-                                                 "data.frames=8"});
+  testing::generate_tiny_dataset(
+      dir + "/data", {"data.train_subjects=[A]", "data.test_subjects=[B]", "data.actions=[walking]",
+                      "data.trials=1", "data.frames=8"});
   const core::Config config =
       tiny_training_config({"data.root=" + dir + "/data", "data.skip_bad_samples=true",
                             "train.stage1.epochs=2", "train.stage2.enabled=false"});
-  const auto dataset = data::make_dataset(data::dataset_options_from(config));
+  const auto dataset = data::make_dataset(core::read_options<data::DatasetOptions>(config, "data"));
   ASSERT_EQ(dataset->size(), 8u);
   // Two frames of the training split made undecodable: each epoch leaves both out.
-  for (size_t i : {1, 5})
-    testing::write_text(dataset->get(i).views[0].image_path, "not an image");
+  for (size_t i : {1, 5}) testing::write_bytes(dataset->get(i).views[0].image_path, "not an image");
   const TrainSummary summary = train(config, dir + "/run");
   EXPECT_EQ(summary.skipped_samples, 4);
   const auto epochs = core::CsvTable::read(dir + "/run/metrics_epochs.csv", {"skipped_samples"});
@@ -129,7 +131,7 @@ TEST(Trainer, CountsTheBadSamplesItSkips) {
   EXPECT_EQ(epochs.number(0, "skipped_samples"), 0.0);
   EXPECT_EQ(epochs.number(1, "skipped_samples"), 2.0);
   EXPECT_EQ(epochs.number(2, "skipped_samples"), 4.0);
-  EXPECT_NE(testing::read_text(dir + "/run/summary.json").find("\"skipped_samples\": 4"),
+  EXPECT_NE(testing::read_bytes(dir + "/run/summary.json").find("\"skipped_samples\": 4"),
             std::string::npos);
   fs::remove_all(dir);
 }
@@ -159,16 +161,16 @@ TEST(Trainer, LogsTheTrainingSubsetErrorAndTheInstruments) {
   EXPECT_LE(epochs.number(2, "val_spread_ratio_min"), epochs.number(2, "val_spread_ratio_Pelvis"));
 
   // Every logged step has a gradient norm per module group and per-joint columns.
-  const auto steps = core::CsvTable::read(
-      run + "/metrics_steps.csv",
-      {"grad_norm", "grad_norm_encoder", "grad_norm_fusion", "grad_norm_decoder",
-       "confidence_RWrist", "spread_ratio_RWrist"});
+  const auto steps =
+      core::CsvTable::read(run + "/metrics_steps.csv",
+                           {"grad_norm", "grad_norm_encoder", "grad_norm_fusion",
+                            "grad_norm_decoder", "confidence_RWrist", "spread_ratio_RWrist"});
   ASSERT_GT(steps.rows(), 0u);
   for (size_t row = 0; row < steps.rows(); ++row) {
     const double total = steps.number(row, "grad_norm");
-    const double groups = std::hypot(steps.number(row, "grad_norm_encoder"),
-                                     steps.number(row, "grad_norm_fusion"),
-                                     steps.number(row, "grad_norm_decoder"));
+    const double groups =
+        std::hypot(steps.number(row, "grad_norm_encoder"), steps.number(row, "grad_norm_fusion"),
+                   steps.number(row, "grad_norm_decoder"));
     EXPECT_NEAR(groups, total, 1e-4 * total) << "the groups' norms make up the whole";
     EXPECT_TRUE(std::isfinite(steps.number(row, "spread_ratio_RWrist")));
   }
@@ -213,8 +215,8 @@ TEST_F(TrainCommand, AKilledRunResumesToTheSameWeightsAsAnUninterruptedOne) {
   bool checkpoint_seen = false;
   for (int i = 0; i < 60000 && !checkpoint_seen; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    checkpoint_seen = fs::exists(killed + "/checkpoints") &&
-                      !list_checkpoints(killed + "/checkpoints").empty();
+    checkpoint_seen =
+        fs::exists(killed + "/checkpoints") && !list_checkpoints(killed + "/checkpoints").empty();
   }
   ::kill(child, SIGKILL);
   int status = 0;
@@ -317,7 +319,7 @@ TEST_F(TrainCommand, AFatalErrorIsWrittenToTrainLog) {
   fs::create_directories(dir + "/run/checkpoints/best.ckpt");
   const auto failed = run_command(cli() + " train --config " + config + " --out " + dir + "/run");
   ASSERT_NE(failed.status, 0) << failed.output;
-  const auto log = testing::read_text(dir + "/run/train.log");
+  const auto log = testing::read_bytes(dir + "/run/train.log");
   EXPECT_NE(log.find("[error] cannot write " + dir + "/run/checkpoints/best.ckpt: it is a folder"),
             std::string::npos)
       << log;
@@ -357,8 +359,8 @@ TEST_F(TrainCommand, BadArgumentsAndConfigsExitNonZeroWithAMessage) {
   for (const auto& c : cases) {
     const auto result = run_command(cli() + " " + c.arguments);
     EXPECT_NE(result.status, 0) << c.arguments;
-    EXPECT_NE(result.output.find(c.message), std::string::npos)
-        << c.arguments << "\n" << result.output;
+    EXPECT_NE(result.output.find(c.message), std::string::npos) << c.arguments << "\n"
+                                                                << result.output;
   }
   fs::remove_all(dir);
 }

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/config.h"
+#include "core/options.h"
 #include "synth/generator.h"
 #include "train/trainer.h"
 
@@ -21,14 +22,13 @@ namespace mvpose::train::testing {
 /// rig) into `dir`; `extra` overrides (subjects, actions, frames) come last.
 inline void generate_tiny_dataset(const std::string& dir, const std::vector<std::string>& extra) {
   core::Schema schema;
-  synth::declare_synth_options(schema);
-  std::vector<std::string> overrides = {"threads=1",         "rig.preset=random",
-                                        "rig.width=160",     "rig.height=120",
-                                        "rig.min_focal=150", "rig.max_focal=200",
-                                        "rig.min_cameras=3", "rig.max_cameras=3"};
+  core::declare_options<synth::SynthOptions>(schema);
+  std::vector<std::string> overrides = {
+      "threads=1",         "rig.preset=random", "rig.width=160",     "rig.height=120",
+      "rig.min_focal=150", "rig.max_focal=200", "rig.min_cameras=3", "rig.max_cameras=3"};
   overrides.insert(overrides.end(), extra.begin(), extra.end());
   const core::Config config = core::Config::resolve(schema, "", overrides);
-  synth::generate_dataset(synth::synth_options_from(config), dir);
+  synth::generate_dataset(core::read_options<synth::SynthOptions>(config), dir);
 }
 
 inline const std::string& tiny_dataset_root() {
@@ -36,10 +36,9 @@ inline const std::string& tiny_dataset_root() {
     const auto dir = std::filesystem::temp_directory_path() /
                      ("mvpose_tiny_training_data_" + std::to_string(::getpid()));
     std::filesystem::remove_all(dir);
-    generate_tiny_dataset(dir.string(),
-                          {"data.train_subjects=[A]", "data.test_subjects=[B]",
-                           "data.actions=[walking, crouching]", "data.trials=1", "data.frames=8",
-                           "data.test_frame_step=2"});
+    generate_tiny_dataset(dir.string(), {"data.train_subjects=[A]", "data.test_subjects=[B]",
+                                         "data.actions=[walking, crouching]", "data.trials=1",
+                                         "data.frames=8", "data.test_frame_step=2"});
     static const std::string removed_at_exit = dir.string();
     std::atexit([] { std::filesystem::remove_all(removed_at_exit); });
     return dir.string();

@@ -1,0 +1,89 @@
+#include "eval/evaluator.h"
+
+#include <fmt/format.h>
+
+#include "core/logging.h"
+
+namespace mvpose::eval {
+
+BatchErrors batch_errors(const torch::Tensor& joints_3d, const torch::Tensor& joints_2d,
+                         const data::Batch& batch, int64_t root) {
+  const auto device = batch.joints_3d.device();
+  const torch::Tensor predicted_3d = joints_3d.detach().to(device, torch::kFloat);
+  const torch::Tensor predicted_2d = joints_2d.detach().to(device, torch::kFloat);
+  BatchErrors errors;
+  errors.mpjpe = mpjpe_3d_per_sample(predicted_3d, batch.joints_3d);
+  errors.mpjpe_root_relative =
+      mpjpe_3d_root_relative_per_sample(predicted_3d, batch.joints_3d, root);
+  errors.mpjpe_2d = mpjpe_2d_per_view(predicted_2d, batch.joints_2d, batch.valid);
+  errors.joint_errors_2d = (predicted_2d - batch.joints_2d).norm(2, -1);
+  const torch::Tensor& visibility = batch.joints_visible;
+  if (visibility.defined() && visibility.ne(data::kJointVisibilityUnknown).any().item<bool>()) {
+    errors.mpjpe_2d_visible = mpjpe_2d_per_view(predicted_2d, batch.joints_2d, batch.valid,
+                                                visibility.eq(data::kJointVisible));
+    errors.mpjpe_2d_hidden = mpjpe_2d_per_view(predicted_2d, batch.joints_2d, batch.valid,
+                                               visibility.eq(data::kJointHidden));
+  }
+  return errors;
+}
+
+data::Batch batch_to(const data::Batch& batch, torch::Device device) {
+  if (batch.images.device() == device) return batch;
+  const bool non_blocking = device.is_cuda();
+  data::Batch moved;
+  moved.images = batch.images.to(device, non_blocking);
+  moved.K = batch.K.to(device, non_blocking);
+  moved.R = batch.R.to(device, non_blocking);
+  moved.t = batch.t.to(device, non_blocking);
+  moved.proj = batch.proj.to(device, non_blocking);
+  moved.joints_2d = batch.joints_2d.to(device, non_blocking);
+  moved.joints_3d = batch.joints_3d.to(device, non_blocking);
+  moved.valid = batch.valid.to(device, non_blocking);
+  moved.joints_visible = batch.joints_visible.to(device, non_blocking);
+  moved.ids = batch.ids;
+  return moved;
+}
+
+ResultsAccumulator Evaluator::run(models::MultiViewPose& model, data::Loader& loader,
+                                  JointStatistics* statistics) const {
+  const bool was_training = model->is_training();
+  model->eval();
+  torch::NoGradGuard no_grad;
+  ResultsAccumulator results;
+  loader.start_epoch(0);
+  size_t total = loader.batches_per_epoch();
+  if (options_.max_batches > 0) total = std::min(total, static_cast<size_t>(options_.max_batches));
+  std::unique_ptr<core::Progress> progress;
+  if (options_.progress) progress = std::make_unique<core::Progress>("eval", total);
+  std::vector<torch::Tensor> predicted, target, valid, confidence;
+  data::Batch batch;
+  for (size_t b = 0; b < total && loader.next(&batch); ++b) {
+    const data::Batch on_device = batch_to(batch, options_.device);
+    const models::ModelOutput out =
+        model->forward(on_device.images, on_device.proj, on_device.valid);
+    const BatchErrors errors =
+        batch_errors(out.joints_3d.cpu(), out.joints_2d.cpu(), batch, options_.root);
+    results.add_batch(batch.ids, errors.mpjpe, errors.mpjpe_root_relative, errors.mpjpe_2d,
+                      errors.mpjpe_2d_visible, errors.mpjpe_2d_hidden);
+    results.add_joint_errors(errors.joint_errors_2d,
+                             batch.valid.unsqueeze(-1).expand_as(errors.joint_errors_2d),
+                             batch.joints_visible, options_.joint_names);
+    if (statistics) {
+      predicted.push_back(out.joints_2d.cpu());
+      target.push_back(batch.joints_2d);
+      valid.push_back(batch.valid);
+      confidence.push_back(out.confidence.cpu());
+    }
+    if (progress)
+      progress->advance(1,
+                        fmt::format("3D {:.1f} mm", mean_of_counted(errors.mpjpe).item<double>()));
+  }
+  if (progress) progress->finish();
+  if (statistics && !predicted.empty())
+    *statistics = joint_statistics(torch::cat(predicted), torch::cat(target), torch::cat(valid),
+                                   torch::cat(confidence));
+  model->train(was_training);
+  return results;
+}
+
+}  // namespace mvpose::eval

@@ -1,0 +1,62 @@
+#pragma once
+
+// Pose errors, used both as training losses and as evaluation metrics (Remelli et al. 2020, §4).
+//   2D-MPJPE: mean Euclidean distance of predicted to true 2D joints, crop pixels (stage 1).
+//   3D-MPJPE: mean Euclidean distance of predicted to true 3D joints, world millimetres, with no
+//             rigid alignment (stage 2 and the paper's reported metric).
+//   Root-relative 3D-MPJPE: both poses translated so that their root joints coincide.
+// Masks say which views and joints count. A masked entry never influences a result, even when it
+// holds NaN; a non-finite prediction at a counted entry makes the result non-finite, so that a
+// failure is reported rather than averaged away.
+
+#include <torch/types.h>
+
+namespace mvpose::eval {
+
+/// Errors with the entries they were computed from.
+struct PoseErrors {
+  /// Mean joint error per entry; 0 where `counted` is false.
+  torch::Tensor mean;
+  /// Whether the entry had at least one valid joint (bool, the shape of `mean`).
+  torch::Tensor counted;
+};
+
+// predicted, target: [B, V, J, 2] crop pixels
+// view_valid:        [B, V] bool or 0/1 (a missing view counts nowhere)
+// joint_valid:       [B, V, J] bool or 0/1; undefined = every joint
+// returns:           mean over the valid joints of each view, [B, V] pixels
+PoseErrors mpjpe_2d_per_view(const torch::Tensor& predicted, const torch::Tensor& target,
+                             const torch::Tensor& view_valid,
+                             const torch::Tensor& joint_valid = {});
+
+// predicted, target: [B, J, 3] world millimetres
+// joint_valid:       [B, J] bool or 0/1; undefined = every joint
+// returns:           mean over the valid joints of each sample, [B] millimetres
+PoseErrors mpjpe_3d_per_sample(const torch::Tensor& predicted, const torch::Tensor& target,
+                               const torch::Tensor& joint_valid = {});
+
+// As mpjpe_3d_per_sample after translating each pose so that joint `root` is at the origin.
+// A sample whose root joint is invalid is not counted (there is no reference to align to).
+PoseErrors mpjpe_3d_root_relative_per_sample(const torch::Tensor& predicted,
+                                             const torch::Tensor& target, int64_t root,
+                                             const torch::Tensor& joint_valid = {});
+
+// Stage-1 loss, scalar. The paper sums the 2D-MPJPE over views: per view, the mean distance over
+// its valid joints; summed over the valid views of a sample; averaged over the samples that have
+// at least one valid view (0 when none has). Its scale grows with the number of views, as the
+// paper's learning rate assumes (4 views on both datasets).
+torch::Tensor mpjpe_2d_loss(const torch::Tensor& predicted, const torch::Tensor& target,
+                            const torch::Tensor& view_valid, const torch::Tensor& joint_valid = {});
+
+// Stage-2 loss, scalar: mpjpe_3d_per_sample averaged over the counted samples (0 when none is).
+torch::Tensor mpjpe_3d_loss(const torch::Tensor& predicted, const torch::Tensor& target,
+                            const torch::Tensor& joint_valid = {});
+
+// poses: [..., J, D] -> [..., J, D] with joint `root` at the origin.
+torch::Tensor root_relative(const torch::Tensor& poses, int64_t root);
+
+// Mean of the counted entries of `errors.mean` (a sample weight of one each), scalar; 0 when
+// nothing is counted.
+torch::Tensor mean_of_counted(const PoseErrors& errors);
+
+}  // namespace mvpose::eval

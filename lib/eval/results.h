@@ -1,0 +1,168 @@
+#pragma once
+
+// Evaluation results shaped like the paper's tables: per-sample errors are accumulated with the
+// sample's ids, then summarised per action, per subject, seen vs unseen subjects, per camera, and
+// overall; written as JSON and as markdown tables (several named results merged into one table,
+// one row per method, as in Tables 1-3 of Remelli et al. 2020).
+//
+// Means are over samples (frames) for 3D errors and over (sample, view) pairs for 2D errors; the
+// trials of an action are one action. A non-finite error (a failed prediction) is never part of a
+// mean: it is counted apart, in `non_finite`, shown in JSON and flagged in markdown.
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "core/enum_names.h"
+#include "data/sample_id.h"
+#include "eval/metrics.h"
+
+namespace mvpose::eval {
+
+/// The errors of one sample; std::nullopt where nothing was measured (an invalid view).
+struct SampleErrors {
+  /// 3D-MPJPE, world millimetres.
+  std::optional<double> mpjpe;
+  /// Root-relative 3D-MPJPE, millimetres.
+  std::optional<double> mpjpe_root_relative;
+  /// 2D-MPJPE of each view, crop pixels (empty when not measured).
+  std::vector<std::optional<double>> mpjpe_2d;
+  /// The same over the joints seen in each view, and over those hidden in it (by a nearer surface
+  /// or outside the image); std::nullopt for a view without such joints, empty when the dataset
+  /// has no visibility labels.
+  std::vector<std::optional<double>> mpjpe_2d_visible, mpjpe_2d_hidden;
+};
+
+struct ErrorStat {
+  /// Mean of the finite errors (NaN when there is none).
+  double mean = 0.0;
+  /// Number of finite errors in the mean.
+  int64_t count = 0;
+  /// Number of non-finite errors left out of the mean.
+  int64_t non_finite = 0;
+};
+
+/// One metric broken down by group.
+struct MetricBreakdown {
+  ErrorStat overall;
+  std::map<std::string, ErrorStat> per_action;
+  std::map<std::string, ErrorStat> per_subject;
+  /// "<subject>/<action>" -> stat: one entry per sequence, the unit a bootstrap over the test set
+  /// resamples (frames of one sequence are not independent).
+  std::map<std::string, ErrorStat> per_sequence;
+  /// "seen" and "unseen" (subjects), when a set of seen subjects was given.
+  std::map<std::string, ErrorStat> per_split;
+  /// split -> action -> stat, for the TotalCapture tables.
+  std::map<std::string, std::map<std::string, ErrorStat>> per_split_action;
+  /// Camera name -> stat (2D errors only, one entry per view).
+  std::map<std::string, ErrorStat> per_camera;
+  /// Joint name -> stat (2D errors only): that joint's error over every view it was measured in
+  /// (for the visible / hidden metrics: every view that sees / hides it). Comparing one joint
+  /// seen and hidden keeps apart what the overall means mix: which joints tend to be hidden.
+  std::map<std::string, ErrorStat> per_joint;
+};
+
+/// A summary of one method's evaluation.
+struct Results {
+  /// The method's name, the row title in merged tables ("canonical fusion").
+  std::string name;
+  int64_t samples = 0;
+  MetricBreakdown mpjpe;
+  MetricBreakdown mpjpe_root_relative;
+  MetricBreakdown mpjpe_2d;
+  /// 2D-MPJPE over the joints seen in a view and over those hidden in it (their counts are 0
+  /// when the dataset has no visibility labels).
+  MetricBreakdown mpjpe_2d_visible, mpjpe_2d_hidden;
+};
+
+class ResultsAccumulator {
+ public:
+  void add(const data::SampleId& info, const SampleErrors& errors);
+
+  // A batch of B samples, from losses.h (an undefined `mean` skips that metric):
+  // mpjpe, root_relative: [B]; mpjpe_2d and its visible / hidden parts: [B, V];
+  // infos.size() == B, cameras.size() == V.
+  void add_batch(const std::vector<data::SampleId>& infos, const PoseErrors& mpjpe,
+                 const PoseErrors& root_relative, const PoseErrors& mpjpe_2d,
+                 const PoseErrors& mpjpe_2d_visible = {}, const PoseErrors& mpjpe_2d_hidden = {});
+
+  // Per-joint 2D errors of a batch: errors [B, V, J] px, measured [B, V, J] bool (valid views),
+  // visibility [B, V, J] int8 (data::kJointVisible, ...; undefined: not known). `joint_names`
+  // names the J joints ("joint <j>" where it is shorter).
+  void add_joint_errors(const torch::Tensor& errors, const torch::Tensor& measured,
+                        const torch::Tensor& visibility,
+                        const std::vector<std::string>& joint_names);
+
+  size_t size() const { return samples_.size(); }
+
+  /// The summary; subjects in `seen_subjects` form the "seen" split, the others "unseen" (no
+  /// split when the set is empty).
+  Results summarize(const std::string& name, const std::set<std::string>& seen_subjects = {}) const;
+
+ private:
+  std::vector<std::pair<data::SampleId, SampleErrors>> samples_;
+  /// Running sums of add_joint_errors, per joint name: every measured view, and those that see /
+  /// hide the joint.
+  struct JointTotals {
+    double sum = 0.0;
+    int64_t count = 0, non_finite = 0;
+  };
+  std::map<std::string, JointTotals> joint_all_, joint_visible_, joint_hidden_;
+};
+
+/// Results as a JSON object; several as {"results": [...]}. Read by any JSON parser.
+std::string results_to_json(const Results& results);
+std::string results_to_json(const std::vector<Results>& results);
+/// Writes results_to_json atomically.
+void write_results_json(const std::string& path, const std::vector<Results>& results);
+
+enum class TableLayout {
+  /// Table 1 (Human3.6M): one column per action, then Mean.
+  kActions,
+  /// Tables 2-3 (TotalCapture): actions of seen subjects, actions of unseen subjects, then Mean.
+  kSplitActions,
+  /// Seen mean, unseen mean, Mean.
+  kSplits,
+  /// 2D error per camera, then Mean.
+  kCameras,
+  /// 2D error per joint (sorted by name), then Mean.
+  kJoints,
+};
+
+constexpr core::EnumName<TableLayout> kTableLayoutNames[] = {
+    {TableLayout::kActions, "actions"},
+    {TableLayout::kSplitActions, "split_actions"},
+    {TableLayout::kSplits, "splits"},
+    {TableLayout::kCameras, "cameras"},
+    {TableLayout::kJoints, "joints"}};
+constexpr const auto& enum_names(TableLayout) { return kTableLayoutNames; }
+
+/// A metric of a results file; its name is its key in the file's JSON.
+enum class TableMetric { kMpjpe, kMpjpeRootRelative, kMpjpe2d, kMpjpe2dVisible, kMpjpe2dHidden };
+constexpr core::EnumName<TableMetric> kTableMetricNames[] = {
+    {TableMetric::kMpjpe, "mpjpe"},
+    {TableMetric::kMpjpeRootRelative, "mpjpe_root_relative"},
+    {TableMetric::kMpjpe2d, "mpjpe_2d"},
+    {TableMetric::kMpjpe2dVisible, "mpjpe_2d_visible"},
+    {TableMetric::kMpjpe2dHidden, "mpjpe_2d_hidden"}};
+constexpr const auto& enum_names(TableMetric) { return kTableMetricNames; }
+
+struct MarkdownOptions {
+  TableLayout layout = TableLayout::kActions;
+  TableMetric metric = TableMetric::kMpjpe;
+  /// Column order (actions or cameras); empty: every one found in the results, sorted.
+  std::vector<std::string> columns;
+  /// Digits after the decimal point.
+  int decimals = 1;
+  /// Methods as columns and groups as rows instead (for narrow pages).
+  bool transpose = false;
+};
+
+/// One markdown table of several named results, one row per method. A cell whose group had
+/// non-finite errors is marked with `*` and explained under the table; a missing group is "-".
+std::string results_markdown(const std::vector<Results>& results, const MarkdownOptions& options);
+
+}  // namespace mvpose::eval
