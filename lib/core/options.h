@@ -55,14 +55,22 @@ void check_options(const Options& options, const std::string& prefix) {
   }
 }
 
-/// Declares every bound field in a Schema, its current value as the default.
-class SchemaBinder {
+/// Binds each field to its key under a prefix: declares it in a Schema (the field's value is the
+/// default) or fills it from a resolved Config. An options struct's `bind` is written once for
+/// both.
+class OptionBinder {
  public:
-  SchemaBinder(Schema& schema, std::string prefix) : schema_(schema), prefix_(std::move(prefix)) {}
+  /// Declares the fields it is given in `schema`.
+  OptionBinder(Schema& schema, std::string prefix) : schema_(&schema), prefix_(std::move(prefix)) {}
+  /// Reads the fields it is given from `config`.
+  OptionBinder(const Config& config, std::string prefix)
+      : config_(&config), prefix_(std::move(prefix)) {}
 
   void operator()(const std::string& key, bool& value, const std::string& doc);
+  /// Reading throws mvpose::Error naming the key when the value does not fit an int.
   void operator()(const std::string& key, int& value, const std::string& doc);
   void operator()(const std::string& key, int64_t& value, const std::string& doc);
+  /// Reading throws mvpose::Error naming the key for a negative value.
   void operator()(const std::string& key, uint64_t& value, const std::string& doc);
   void operator()(const std::string& key, double& value, const std::string& doc);
   /// `choices` (empty: any string) are checked when the config is resolved.
@@ -71,57 +79,41 @@ class SchemaBinder {
   void operator()(const std::string& key, std::vector<int64_t>& value, const std::string& doc);
   void operator()(const std::string& key, std::vector<double>& value, const std::string& doc);
   void operator()(const std::string& key, std::vector<std::string>& value, const std::string& doc);
+  /// An enum is a string option whose choices are its names.
   template <typename E, typename = std::enable_if_t<HasEnumNames<E>::value>>
   void operator()(const std::string& key, E& value, const std::string& doc) {
-    schema_.add_string(option_path(prefix_, key), enum_name(value), doc, enum_choices<E>());
-  }
-
-  template <typename Section>
-  void section(const std::string& key, Section& section) {
-    SchemaBinder inner(schema_, option_path(prefix_, key));
-    section.bind(inner);
-  }
-
- private:
-  Schema& schema_;
-  std::string prefix_;
-};
-
-/// Fills every bound field from a resolved Config.
-class ConfigReader {
- public:
-  ConfigReader(const Config& config, std::string prefix)
-      : config_(config), prefix_(std::move(prefix)) {}
-
-  void operator()(const std::string& key, bool& value, const std::string& doc);
-  /// Throws mvpose::Error naming the key when the value does not fit an int.
-  void operator()(const std::string& key, int& value, const std::string& doc);
-  void operator()(const std::string& key, int64_t& value, const std::string& doc);
-  /// Throws mvpose::Error naming the key for a negative value.
-  void operator()(const std::string& key, uint64_t& value, const std::string& doc);
-  void operator()(const std::string& key, double& value, const std::string& doc);
-  void operator()(const std::string& key, std::string& value, const std::string& doc,
-                  const std::vector<std::string>& choices = {});
-  void operator()(const std::string& key, std::vector<int64_t>& value, const std::string& doc);
-  void operator()(const std::string& key, std::vector<double>& value, const std::string& doc);
-  void operator()(const std::string& key, std::vector<std::string>& value, const std::string& doc);
-  template <typename E, typename = std::enable_if_t<HasEnumNames<E>::value>>
-  void operator()(const std::string& key, E& value, const std::string& /*doc*/) {
     const std::string path = option_path(prefix_, key);
-    value = parse_enum<E>(config_.get_string(path), path);
+    if (schema_)
+      schema_->add_string(path, enum_name(value), doc, enum_choices<E>());
+    else
+      value = parse_enum<E>(config_->get_string(path), path);
   }
 
-  /// Reads a nested struct and runs its check() with the nested prefix, so that its errors name
-  /// the full key.
+  /// A nested options struct under `key`; read, it is checked with the nested prefix, so that
+  /// its errors name the full key.
   template <typename Section>
   void section(const std::string& key, Section& section) {
-    ConfigReader inner(config_, option_path(prefix_, key));
+    OptionBinder inner = *this;
+    inner.prefix_ = option_path(prefix_, key);
     section.bind(inner);
-    check_options(section, inner.prefix_);
+    if (config_) check_options(section, inner.prefix_);
   }
 
  private:
-  const Config& config_;
+  // Declares `value` with `declare` or reads it with `read`, under prefix.key.
+  template <typename T, typename Declared, typename Read>
+  void bind_value(const std::string& key, T& value, const std::string& doc,
+                  Schema& (Schema::*declare)(const std::string&, Declared, const std::string&),
+                  Read (Config::*read)(const std::string&) const) {
+    const std::string path = option_path(prefix_, key);
+    if (schema_)
+      (schema_->*declare)(path, value, doc);
+    else
+      value = (config_->*read)(path);
+  }
+
+  Schema* schema_ = nullptr;
+  const Config* config_ = nullptr;
   std::string prefix_;
 };
 
@@ -129,7 +121,7 @@ class ConfigReader {
 /// values as the defaults.
 template <typename Options>
 void declare_options(Schema& schema, const std::string& prefix = "", Options defaults = Options{}) {
-  SchemaBinder binder(schema, prefix);
+  OptionBinder binder(schema, prefix);
   defaults.bind(binder);
 }
 
@@ -138,8 +130,8 @@ void declare_options(Schema& schema, const std::string& prefix = "", Options def
 template <typename Options>
 Options read_options(const Config& config, const std::string& prefix = "",
                      Options options = Options{}) {
-  ConfigReader reader(config, prefix);
-  options.bind(reader);
+  OptionBinder binder(config, prefix);
+  options.bind(binder);
   check_options(options, prefix);
   return options;
 }

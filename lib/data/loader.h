@@ -15,7 +15,6 @@
 #include <thread>
 #include <vector>
 
-#include "core/config.h"
 #include "data/dataset.h"
 #include "data/pipeline.h"
 #include "data/sample.h"

@@ -11,7 +11,6 @@
 #include <cstdint>
 #include <string>
 
-#include "core/config.h"
 #include "data/sample.h"
 
 namespace mvpose::data {

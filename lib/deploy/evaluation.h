@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "core/config_fwd.h"
 #include "deploy/model_file.h"
 #include "eval/results.h"
 

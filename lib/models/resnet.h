@@ -18,8 +18,6 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
-
 namespace mvpose::models {
 
 struct ResNetOptions {

@@ -11,7 +11,6 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
 #include "synth/motion.h"
 #include "synth/render.h"
 #include "synth/rigs.h"

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "core/config_fwd.h"
 #include "core/enum_names.h"
 
 namespace mvpose::train {

@@ -7,6 +7,7 @@
 #include <limits>
 #include <sstream>
 
+#include "core/config.h"
 #include "core/error.h"
 #include "core/io.h"
 #include "core/json.h"

@@ -22,7 +22,7 @@
 #include <variant>
 #include <vector>
 
-#include "core/config.h"
+#include "core/config_fwd.h"
 
 namespace mvpose::train {
 

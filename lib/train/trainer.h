@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "core/config.h"
+#include "core/config_fwd.h"
 #include "data/dataset.h"
 #include "train/nonfinite_guard.h"
 

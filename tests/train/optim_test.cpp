@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "core/config.h"
 #include "core/error.h"
 #include "test_helpers.h"
 

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "core/config.h"
 #include "core/error.h"
 #include "core/io.h"
 #include "test_helpers.h"
