@@ -13,8 +13,8 @@
 #include "commands.h"
 #include "core/device.h"
 #include "core/error.h"
-#include "core/options.h"
 #include "models/multiview_pose.h"
+#include "train/trainer.h"
 
 namespace mvpose::apps {
 namespace {
@@ -43,16 +43,16 @@ std::vector<torch::Device> devices_of(const std::string& spec) {
 }
 
 void run(const BenchModelArgs& args) {
-  core::Schema schema;
-  core::declare_options<models::ModelOptions>(schema, "model");
+  // A training config's model, at the paper's 256 px unless the config or --size says otherwise.
+  core::Schema schema = train::run_schema();
   auto resolved = resolve_config(schema, args.config);
   if (!resolved) return;
   core::Config& config = *resolved;
   if (args.depth > 0) config.set("model.backbone.depth", std::to_string(args.depth), "--depth");
-  if (args.size > 0) config.set("model.input_size", std::to_string(args.size), "--size");
+  if (args.size > 0) config.set("data.input_size", std::to_string(args.size), "--size");
   config.set("model.views", std::to_string(args.bench.views), "--views");
   core::set_threads(args.threads);
-  auto options = core::read_options<models::ModelOptions>(config, "model");
+  auto options = train::model_options(config);
 
   std::printf(
       "ResNet-%ld encoder, %ld px crops, %ld views per frame, throughput batch %ld, "
@@ -96,7 +96,7 @@ void setup_bench_model(CLI::App& bench) {
   command->add_option("--variants", args->variants, "all|baseline|fusion|canonical")
       ->capture_default_str();
   command->add_option("--depth", args->depth, "override model.backbone.depth (e.g. 18)");
-  command->add_option("--size", args->size, "override model.input_size (e.g. 128)");
+  command->add_option("--size", args->size, "override data.input_size, the crop side (e.g. 128)");
   command->add_option("--views", args->bench.views, "views per frame")->capture_default_str();
   command->add_option("--batch", args->bench.batch, "frames per batch for the throughput")
       ->capture_default_str();

@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # The learning-curve study of experiments/learning_curves/: validation 3D-MPJPE on the unseen
 # subjects against training wall-clock time on this machine, for configurations that each differ
-# from the demo's (configs/train/demo.yaml) in one thing. Writes
+# in one thing from the study's base (experiments/learning_curves/demo64.yaml, the demo's former
+# configuration at 64 px). Writes
 # experiments/learning_curves/curves.png and table.md (nothing in them is typed by hand).
 #
 #   scripts/learning_curves.sh [run names...]      (default: all, in the order below)
 #
 # Every run validates after each epoch, so its metrics_epochs.csv is its curve (`seconds` since the
 # run started, validation passes included). Variants that cost more per step get fewer epochs, so
-# that every run takes about the demo's time: the table compares them at a matched budget.
+# that every run takes about the base's time: the table compares them at a matched budget. The run
+# `demo` is the demo's current configuration (configs/train/demo.yaml) as overrides of the base.
 # Finished runs (summary.json) are kept, unfinished ones resume from their last checkpoint; remove
 # experiments/work/learning_curves/<name> to train one again. Run nothing else on the machine
 # meanwhile: the x axis is wall-clock time.
@@ -22,10 +24,10 @@ work=experiments/work/learning_curves
 out=experiments/learning_curves
 mkdir -p "$work" "$out"
 
-demo=configs/train/demo.yaml
-# name -> overrides of the demo config (one change each, with its epochs where the cost differs).
+base=experiments/learning_curves/demo64.yaml
+# name -> overrides of the base (one change each, with its epochs where the cost differs).
 declare -A runs=(
-  [demo]=""
+  [demo64]=""
   [beta100]="model.soft_argmax.beta=100"
   [old_decoder]="model.decoder.kernel=3 model.decoder.init=small"
   [kernel3]="model.decoder.kernel=3"
@@ -36,9 +38,11 @@ declare -A runs=(
   [no_rotation]="data.augment.rotation_deg=0"
   [width64]="model.backbone.width=64 train.max_batches=375 train.stage1.epochs=2 train.stage2.epochs=1"
   [input96]="data.input_size=96 model.input_size=96 train.max_batches=450 train.stage1.epochs=2 train.stage2.epochs=1"
+  [input96_long]="data.input_size=96 train.stage1.epochs=3"
+  [demo]="data.input_size=96 train.max_batches=450 train.stage1.epochs=3"
 )
-order=(demo old_model kernel3 subjects8 subjects40 beta100 old_decoder constant_lr no_rotation
-       width64 input96)
+order=(demo64 old_model kernel3 subjects8 subjects40 beta100 old_decoder constant_lr no_rotation
+       width64 input96 input96_long demo)
 selected=("${@:-${order[@]}}")
 
 [ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
@@ -46,7 +50,7 @@ selected=("${@:-${order[@]}}")
 for name in "${selected[@]}"; do
   [[ -v "runs[$name]" ]] || { echo "unknown run '$name' (known: ${order[*]})" >&2; exit 2; }
   # shellcheck disable=SC2086
-  train_run "$work/$name" "$demo" train.val_every=1 ${runs[$name]}
+  train_run "$work/$name" "$base" train.val_every=1 ${runs[$name]}
 done
 
 curves=()
@@ -59,7 +63,7 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1)"
 {
   echo
   echo "Written by \`scripts/learning_curves.sh\` on $(date -u +%Y-%m-%d), $machine, 2 threads."
-  echo "Overrides of \`$demo\` per run:"
+  echo "Overrides of \`$base\` per run:"
   for name in "${order[@]}"; do echo "- $name: \`${runs[$name]:-none}\`"; done
 } >> "$out/table.md"
 echo "wrote $out/curves.png and $out/table.md"

@@ -177,9 +177,13 @@ started=$(date +%s)
 # Every invocation's time, finished or not, so the set's whole time survives re-invocations that
 # keep its runs.
 invocations="$work/invocations.tsv"
+# Columns: start time, experiments, seconds, outcome, commit (with "+changes" when the work tree
+# differed from it); rows written before the commit was recorded have four.
+commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
 log_invocation() {
-  printf '%s\t%s\t%s\t%s\n' "$(date -u +%Y-%m-%dT%H:%MZ)" "${selected[*]}" \
-    "$(( $(date +%s) - started ))" "$1" >> "$invocations"
+  printf '%s\t%s\t%s\t%s\t%s\n' "$(date -u +%Y-%m-%dT%H:%MZ)" "${selected[*]}" \
+    "$(( $(date +%s) - started ))" "$1" "$commit" >> "$invocations"
 }
 trap 'status=$?; [ "$status" = 0 ] || log_invocation "stopped (exit $status)"' EXIT
 if want 1 || want 4; then synth "$data_1" "$work/data/$data_dir_1"; fi
@@ -278,7 +282,8 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "Written by \`scripts/run_experiments.sh $variant ${selected[*]}\` on $(date -u +%Y-%m-%d)"
   echo "($machine). Its invocations took $total_minutes minutes in all, this one"
   echo "$(( (finished - started) / 60 )) (runs finished by an earlier one are kept, not trained again;"
-  echo "\`$invocations\` lists each; each run's own time is below)."
+  echo "\`$invocations\` lists each; each run's own time is below). Commits of the invocations, with"
+  echo "their experiments: $(awk -F'\t' '{c = (NF >= 5 ? $5 : "not recorded"); k = c " (" $2 ")"; if (!(k in seen)) {seen[k]; printf "%s%s", (n++ ? ", " : ""), k}}' "$invocations")."
   echo "Seeds ${seeds[*]} (train.seed: weights, sample order, augmentation; the data is one draw)."
   echo "Synthetic data from \`$data_tc\`; training settings in \`$config_tc\` (variant overrides:"
   echo "${size[*]:-none}). 3D errors in mm (world frame, no alignment), 2D in ${crop_px} px crops;"

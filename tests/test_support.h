@@ -50,6 +50,12 @@ inline std::string empty_temp_dir(const std::string& suite, const std::string& n
   return dir.string();
 }
 
+/// An empty folder <system temp>/mvpose_test/<name>, for the tests of train, deploy and scripts,
+/// whose folder names are unique among them.
+inline std::string fresh_dir(const std::string& name) {
+  return empty_temp_dir("mvpose_test", name);
+}
+
 struct CommandResult {
   int status = -1;
   std::string output;

@@ -1,12 +1,13 @@
 # The README demo: canonical fusion with DLT fine-tuning on the small synthetic preset
 #   mvpose synth --config configs/data/small.yaml --out data/small
-# A narrow ResNet-18 from random initialisation (no downloads) at 64 px, 80 training subjects
-# (8000 frames, 4 views), validated on 12 unseen subjects (600 frames). The settings
-# come from the learning-curve study (experiments/learning_curves/): soft-argmax with beta = 1
-# (beta = 100 makes heatmaps one-hot within the first steps and joints stop following the image),
-# an aligned kernel-4 decoder with LibTorch's initialisation, Adam with a short warm-up and cosine
-# decay. 5 epochs of 2D-MPJPE and 1 of 3D-MPJPE (3,000 steps) fit the demo's 15 minutes on 2
-# cores; the fifth 2D epoch gained 0.4 mm, so more steps would buy little at this size.
+# A narrow ResNet-18 from random initialisation (no downloads) at 96 px, 80 training subjects
+# (8000 frames, 4 views), validated on 12 unseen subjects (600 frames). The settings come from
+# the learning-curve study (experiments/learning_curves/): soft-argmax with beta = 1 (beta = 100
+# makes heatmaps one-hot within the first steps and joints stop following the image), an aligned
+# kernel-4 decoder with LibTorch's initialisation, Adam with a short warm-up and cosine decay, and
+# 96 px crops, which reached a lower error in 9 minutes than 64 px crops in 13. 3 epochs of
+# 2D-MPJPE and 1 of 3D-MPJPE of 450 batches each (1,800 steps) fit the demo's 15 minutes on 2
+# cores; full epochs (2,000 steps) took 15 min 42 s.
 data:
   root: data/small
   format: plain
@@ -15,7 +16,7 @@ data:
              T31, T32, T33, T34, T35, T36, T37, T38, T39, T40, T41, T42, T43, T44, T45, T46, T47,
              T48, T49, T50, T51, T52, T53, T54, T55, T56, T57, T58, T59, T60, T61, T62, T63, T64,
              T65, T66, T67, T68, T69, T70, T71, T72, T73, T74, T75]
-  input_size: 64
+  input_size: 96
   crop_scale: 1.0
   batch_size: 16
   workers: 1
@@ -25,9 +26,7 @@ data:
 val:
   subjects: [S9, S11, S2, S3, S4, S10, S12, S13, S14, S15, S16, S17]
 model:
-  input_size: 64
   fusion: canonical
-  views: 4
   channels: 150
   backbone:
     depth: 18
@@ -44,9 +43,10 @@ train:
   device: auto
   val_every: 1
   log_every: 10
+  max_batches: 450
   stage1:
     loss: mpjpe2d
-    epochs: 5
+    epochs: 3
     optim:
       algorithm: adam
       lr: 1.0e-3

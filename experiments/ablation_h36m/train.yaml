@@ -14,8 +14,6 @@ data:
 val:
   subjects: [S9, S11]
 model:
-  input_size: 128
-  views: 4
   channels: 150
   backbone:
     depth: 18

@@ -26,8 +26,6 @@ val:
   subjects: [S4, S5, S6, S7, S8, S9]
   actions: [Walking-2, Reaching-2, Waving-2]
 model:
-  input_size: 64
-  views: 4
   channels: 150
   backbone:
     depth: 18

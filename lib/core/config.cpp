@@ -132,6 +132,20 @@ Schema& Schema::add_string_list(const std::string& path, const std::vector<std::
   return add({path, ValueType::kStringList, node, doc, {}});
 }
 
+Schema& Schema::add_alias(const std::string& old_path, const std::string& path) {
+  if (!find(path))
+    throw Error("config schema: alias '" + old_path + "' names '" + path + "', not declared");
+  if (find(old_path) || aliases_.count(old_path))
+    throw Error("config schema: alias '" + old_path + "' is already a key");
+  aliases_[old_path] = path;
+  return *this;
+}
+
+const OptionSpec* Schema::find_alias(const std::string& old_path) const {
+  auto it = aliases_.find(old_path);
+  return it == aliases_.end() ? nullptr : find(it->second);
+}
+
 const OptionSpec* Schema::find(const std::string& path) const {
   auto it = index_.find(path);
   return it == index_.end() ? nullptr : &options_[it->second];
@@ -141,6 +155,8 @@ bool Schema::is_section(const std::string& path) const {
   const std::string prefix = path + ".";
   for (const auto& option : options_)
     if (option.path.compare(0, prefix.size(), prefix) == 0) return true;
+  for (const auto& [old_path, path] : aliases_)
+    if (old_path.compare(0, prefix.size(), prefix) == 0) return true;
   return false;
 }
 
@@ -175,6 +191,7 @@ Config Config::from_yaml_text(const Schema& schema, const std::string& text,
   }
   if (!tree.IsNull() && !tree.IsMap()) throw Error(origin + ": the saved config is not a mapping");
   Config config = resolve(schema);
+  ++config.source_;
   if (!tree.IsNull()) config.merge_tree(tree, "", origin);
   config.apply_overrides(overrides);
   return config;
@@ -225,6 +242,7 @@ void Config::merge_file(const std::string& file, int depth) {
     }
   }
   try {
+    ++source_;
     merge_tree(tree, "", file);
   } catch (const YAML::Exception& e) {
     // A shape the checks above did not foresee: still an error naming the file and line.
@@ -245,8 +263,8 @@ void Config::merge_tree(const YAML::Node& tree, const std::string& prefix,
     const std::string key = entry.first.as<std::string>();
     if (prefix.empty() && key == "_base_") continue;
     const std::string path = prefix.empty() ? key : prefix + "." + key;
-    if (schema_.find(path)) {
-      assign(path, entry.second, where(file, entry.first));
+    if (schema_.find(path) || schema_.find_alias(path)) {
+      assign_named(path, entry.second, where(file, entry.first));
     } else if (schema_.is_section(path)) {
       if (!entry.second.IsMap())
         throw Error(where(file, entry.first) + "'" + path + "' is a section; expected a mapping");
@@ -260,7 +278,7 @@ void Config::merge_tree(const YAML::Node& tree, const std::string& prefix,
 
 void Config::set(const std::string& path, const std::string& yaml_value,
                  const std::string& origin) {
-  if (!schema_.find(path))
+  if (!schema_.find(path) && !schema_.find_alias(path))
     throw Error(origin + ": unknown key '" + path + "' (did you mean '" + schema_.nearest(path) +
                 "'?)");
   YAML::Node node;
@@ -270,7 +288,23 @@ void Config::set(const std::string& path, const std::string& yaml_value,
     throw Error(origin + ": cannot parse value '" + yaml_value + "': " + e.msg);
   }
   if (node.IsNull()) node = YAML::Node(yaml_value);  // an empty string stays a string
-  assign(path, node, origin + ": ");
+  ++source_;
+  assign_named(path, node, origin + ": ");
+}
+
+void Config::assign_named(const std::string& key, const YAML::Node& node,
+                          const std::string& origin) {
+  const OptionSpec* alias_of = schema_.find_alias(key);
+  const std::string path = alias_of ? alias_of->path : key;
+  const auto given = given_.find(path);
+  if (given != given_.end() && given->second.source == source_ && given->second.key != key &&
+      YAML::Dump(values_.at(path)) != YAML::Dump(node))
+    throw Error(origin + "key '" + key + "' is '" + YAML::Dump(node) + "' but " +
+                given->second.origin + "key '" + given->second.key + "' is '" +
+                YAML::Dump(values_.at(path)) + "'; '" + (alias_of ? key : given->second.key) +
+                "' is an old name of '" + path + "': give one of them");
+  assign(path, node, origin);
+  given_[path] = {key, origin, source_};
 }
 
 void Config::assign(const std::string& path, const YAML::Node& node, const std::string& origin) {

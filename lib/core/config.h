@@ -44,7 +44,14 @@ class Schema {
   Schema& add_string_list(const std::string& path, const std::vector<std::string>& value,
                           const std::string& doc);
 
+  /// An old name of the declared option `path`, still read wherever a key is (a user's config, a
+  /// saved run's config, an override) and never written: a value given under it is the option's.
+  /// One file or override giving both names different values is an error.
+  Schema& add_alias(const std::string& old_path, const std::string& path);
+
   const OptionSpec* find(const std::string& path) const;
+  /// The option that `old_path` is an old name of, or nullptr.
+  const OptionSpec* find_alias(const std::string& old_path) const;
   /// True when `path` is a declared option or a prefix (section) of one.
   bool is_section(const std::string& path) const;
   /// The declared path closest to `path` by edit distance (for "did you mean").
@@ -55,6 +62,7 @@ class Schema {
   Schema& add(OptionSpec spec);
   std::vector<OptionSpec> options_;
   std::map<std::string, size_t> index_;
+  std::map<std::string, std::string> aliases_;  // old name -> option path
 };
 
 /// A command-line override "key.sub=value" split into its key and its value (YAML text); throws
@@ -101,12 +109,24 @@ class Config {
   explicit Config(Schema schema) : schema_(std::move(schema)) {}
   const YAML::Node& value(const std::string& path, ValueType expected) const;
   void assign(const std::string& path, const YAML::Node& node, const std::string& origin);
+  // assign() under the name `key` (the option's path or an old name of it), refusing a value
+  // that disagrees with the other name's in the same source.
+  void assign_named(const std::string& key, const YAML::Node& node, const std::string& origin);
   void apply_overrides(const std::vector<std::string>& overrides);
   void merge_file(const std::string& file, int depth);
   void merge_tree(const YAML::Node& tree, const std::string& prefix, const std::string& file);
 
+  // A value given for an option that has an old name: under which name, from where.
+  struct Given {
+    std::string key;
+    std::string origin;
+    int source;
+  };
+
   Schema schema_;
   std::map<std::string, YAML::Node> values_;
+  std::map<std::string, Given> given_;  // by option path, the last time it was given
+  int source_ = 0;                      // the file, saved text or override being read
 };
 
 }  // namespace mvpose::core

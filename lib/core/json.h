@@ -46,7 +46,8 @@ class JsonWriter {
 /// `number` with the fewest of 15 or 17 significant digits that read back as the same double.
 std::string format_number(double number);
 
-/// `text` as a quoted JSON string, with control characters, quotes and backslashes escaped.
+/// `text` as a quoted JSON string, with control characters (DEL included), quotes and
+/// backslashes escaped: also a YAML double-quoted scalar that reads back as `text`.
 std::string json_quote(const std::string& text);
 
 }  // namespace mvpose::core

@@ -38,18 +38,25 @@ void OptionBinder::operator()(const std::string& key, std::vector<std::string>& 
 // The fields whose config value needs a range check or carries choices.
 
 void OptionBinder::operator()(const std::string& key, int& value, const std::string& doc) {
-  int64_t wide = value;
-  (*this)(key, wide, doc);
+  const std::string path = option_path(prefix_, key);
+  if (schema_) {
+    schema_->add_int(path, value, doc);
+    return;
+  }
+  const int64_t wide = config_->get_int(path);
   if (wide < std::numeric_limits<int>::min() || wide > std::numeric_limits<int>::max())
-    throw Error(option_path(prefix_, key) + " must fit in 32 bits, got " + std::to_string(wide));
+    throw Error(path + " must fit in 32 bits, got " + std::to_string(wide));
   value = static_cast<int>(wide);
 }
 
 void OptionBinder::operator()(const std::string& key, uint64_t& value, const std::string& doc) {
-  int64_t wide = static_cast<int64_t>(value);
-  (*this)(key, wide, doc);
-  if (wide < 0)
-    throw Error(option_path(prefix_, key) + " must be >= 0, got " + std::to_string(wide));
+  const std::string path = option_path(prefix_, key);
+  if (schema_) {
+    schema_->add_int(path, static_cast<int64_t>(value), doc);
+    return;
+  }
+  const int64_t wide = config_->get_int(path);
+  if (wide < 0) throw Error(path + " must be >= 0, got " + std::to_string(wide));
   value = static_cast<uint64_t>(wide);
 }
 

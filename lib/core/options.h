@@ -67,7 +67,8 @@ class OptionBinder {
       : config_(&config), prefix_(std::move(prefix)) {}
 
   void operator()(const std::string& key, bool& value, const std::string& doc);
-  /// Reading throws mvpose::Error naming the key when the value does not fit an int.
+  /// Reading throws mvpose::Error naming the key when the value does not fit an int (a default,
+  /// being the field's own value, always fits).
   void operator()(const std::string& key, int& value, const std::string& doc);
   void operator()(const std::string& key, int64_t& value, const std::string& doc);
   /// Reading throws mvpose::Error naming the key for a negative value.
@@ -89,14 +90,14 @@ class OptionBinder {
       value = parse_enum<E>(config_->get_string(path), path);
   }
 
-  /// A nested options struct under `key`; read, it is checked with the nested prefix, so that
-  /// its errors name the full key.
+  /// A nested options struct under `key`. Its check() is the enclosing struct's to run, as
+  /// check_options(section, key), so that a struct built in code is checked the same way and its
+  /// errors name the full key.
   template <typename Section>
   void section(const std::string& key, Section& section) {
     OptionBinder inner = *this;
     inner.prefix_ = option_path(prefix_, key);
     section.bind(inner);
-    if (config_) check_options(section, inner.prefix_);
   }
 
  private:

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <initializer_list>
+#include <utility>
 #include <vector>
 
 namespace mvpose::core {
@@ -56,5 +57,15 @@ class Random {
 
 /// SplitMix64's output for the state `x`: a fixed, portable mixing of 64 bits.
 inline uint64_t splitmix64(uint64_t x) { return Random(x).next(); }
+
+/// Fisher-Yates with SplitMix64 steps from `state`: the same order on every platform
+/// (std::shuffle's algorithm is implementation-defined).
+template <typename T>
+void shuffle(std::vector<T>& items, uint64_t state) {
+  for (size_t i = items.size(); i > 1; --i) {
+    state = splitmix64(state);
+    std::swap(items[i - 1], items[state % i]);
+  }
+}
 
 }  // namespace mvpose::core

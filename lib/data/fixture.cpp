@@ -3,10 +3,10 @@
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
-#include <random>
 
 #include "core/io.h"
 #include "core/math.h"
+#include "core/random.h"
 #include "data/joints.h"
 #include "data/transforms.h"
 
@@ -74,12 +74,13 @@ PlainLabels write_fixture_dataset(const std::string& root, const FixtureOptions&
   labels.action_names = {"Directions-1"};
   for (const auto& camera : rig.cameras) labels.camera_names.push_back(camera.name);
   labels.rigs["S1"] = rig;
-  std::mt19937_64 rng(options.seed);
-  std::uniform_real_distribution<double> horizontal(-350.0, 350.0), vertical(100.0, 1700.0);
+  core::Random random(options.seed);
   for (int f = 0; f < options.frames; ++f) {
     Eigen::Matrix3Xd joints_3d(3, joints);
-    for (int j = 0; j < joints; ++j)
-      joints_3d.col(j) << horizontal(rng), horizontal(rng), vertical(rng);
+    for (int j = 0; j < joints; ++j) {
+      const double x = random.uniform(-350.0, 350.0), y = random.uniform(-350.0, 350.0);
+      joints_3d.col(j) << x, y, random.uniform(100.0, 1700.0);
+    }
     labels.subject_idx.push_back(0);
     labels.action_idx.push_back(0);
     labels.frame_idx.push_back(f);

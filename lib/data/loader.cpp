@@ -19,11 +19,7 @@ std::vector<size_t> epoch_order(size_t n, uint64_t seed, int epoch, bool shuffle
   std::vector<size_t> order(n);
   std::iota(order.begin(), order.end(), size_t{0});
   if (!shuffle) return order;
-  uint64_t state = mix(seed ^ mix(static_cast<uint64_t>(epoch) + 0x5151ull));
-  for (size_t i = n; i > 1; --i) {  // Fisher-Yates
-    state = mix(state);
-    std::swap(order[i - 1], order[state % i]);
-  }
+  core::shuffle(order, mix(seed ^ mix(static_cast<uint64_t>(epoch) + 0x5151ull)));
   return order;
 }
 

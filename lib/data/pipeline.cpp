@@ -1,7 +1,6 @@
 #include "data/pipeline.h"
 
 #include <cmath>
-#include <random>
 
 #include "core/error.h"
 #include "core/math.h"
@@ -48,8 +47,6 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
   const int views = static_cast<int>(raw.views.size());
   const int joints = static_cast<int>(raw.joints_3d.cols());
   if (views == 0) throw Error(raw.id.to_string() + ": sample has no views");
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> angle_deg(-options_.rotation_deg, options_.rotation_deg);
 
   Sample sample;
   sample.id = raw.id;
@@ -66,10 +63,13 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
 
   for (int v = 0; v < views; ++v) {
     const RawView& view = raw.views[v];
-    // Draw the augmentation for every view, used or not, so one view's validity never changes
-    // another view's draw.
-    const double angle = options_.augment ? angle_deg(rng) * core::kPi / 180.0 : 0.0;
-    std::mt19937_64 view_rng(rng());
+    // Each view draws from a stream of its own (core::Random: the same draws with every standard
+    // library), so one view's validity or jitter never changes another view's draw.
+    core::Random view_random = core::Random::keyed(seed, {static_cast<uint64_t>(v)});
+    const double angle =
+        options_.augment
+            ? view_random.uniform(-options_.rotation_deg, options_.rotation_deg) * core::kPi / 180.0
+            : 0.0;
     const bool valid = view.valid && !view.box.empty();
     const Box box = valid ? view.box : fallback_box(view.camera, raw.joints_3d);
     const geometry::Camera crop = crop_camera(view.camera, box, options_.crop_scale, size, angle);
@@ -82,7 +82,7 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
                     " but camera '" + view.camera.name + "' is calibrated for " +
                     std::to_string(view.camera.width) + "x" + std::to_string(view.camera.height));
       cv::Mat rgb = to_rgb_float(warp_image(image, view.camera, crop));
-      if (options_.augment) color_jitter(&rgb, options_.color_jitter, &view_rng);
+      if (options_.augment) color_jitter(&rgb, options_.color_jitter, &view_random);
       sample.images[v] = to_normalised_tensor(rgb, options_.mean, options_.std);
     }
     sample.valid[v] = valid;

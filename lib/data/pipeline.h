@@ -34,7 +34,8 @@ struct PipelineOptions {
   /// key: the command decides whether it trains.
   template <typename Binder>
   void bind(Binder& b) {
-    b("input_size", input_size, "crop side in pixels");
+    b("input_size", input_size,
+      "crop side in pixels, the model's input too (a multiple of 32; formerly model.input_size)");
     b("crop_scale", crop_scale, "crop side = max box side * crop_scale");
     b("augment.rotation_deg", rotation_deg,
       "training: in-plane rotation up to +-this many degrees (camera rolls with it)");

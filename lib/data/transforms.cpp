@@ -149,10 +149,11 @@ cv::Mat read_image(const std::string& path) {
   return image;
 }
 
-void color_jitter(cv::Mat* rgb, double strength, std::mt19937_64* rng) {
+void color_jitter(cv::Mat* rgb, double strength, core::Random* random) {
   if (strength <= 0.0) return;
-  std::uniform_real_distribution<double> factor(1.0 - strength, 1.0 + strength);
-  const double brightness = factor(*rng), contrast = factor(*rng), saturation = factor(*rng);
+  const double brightness = random->uniform(1.0 - strength, 1.0 + strength);
+  const double contrast = random->uniform(1.0 - strength, 1.0 + strength);
+  const double saturation = random->uniform(1.0 - strength, 1.0 + strength);
   *rgb *= brightness;
   cv::Mat gray;
   cv::cvtColor(*rgb, gray, cv::COLOR_RGB2GRAY);

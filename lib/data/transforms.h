@@ -5,9 +5,9 @@
 
 #include <array>
 #include <opencv2/core.hpp>
-#include <random>
 #include <string>
 
+#include "core/random.h"
 #include "data/sample.h"
 #include "geometry/camera.h"
 
@@ -38,7 +38,7 @@ cv::Mat read_image(const std::string& path);
 
 /// Random brightness, contrast and saturation, each a factor in [1 - strength, 1 + strength]
 /// (torchvision's ColorJitter). `rgb`: H x W float RGB in [0, 1], changed in place and clamped.
-void color_jitter(cv::Mat* rgb, double strength, std::mt19937_64* rng);
+void color_jitter(cv::Mat* rgb, double strength, core::Random* random);
 
 /// 8-bit BGR (OpenCV's order) -> float RGB in [0, 1].
 cv::Mat to_rgb_float(const cv::Mat& bgr);

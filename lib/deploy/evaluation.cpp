@@ -18,28 +18,13 @@
 namespace mvpose::deploy {
 namespace {
 
-std::string kind_name(models::FusionKind kind) {
-  switch (kind) {
-    case models::FusionKind::kBaseline:
-      return "baseline";
-    case models::FusionKind::kFusion:
-      return "fusion";
-    case models::FusionKind::kCanonical:
-      return "canonical fusion";
-  }
-  return "model";
-}
-
 // The cameras a model can be evaluated on. Fusion (and canonical fusion that concatenates views)
 // is built for its number of views: another count is refused. Fusion on the same count of other
 // cameras runs, with a warning: its weights are tied to the training cameras' positions.
 void check_cameras(const LoadedModel& model, const std::vector<std::string>& cameras, int views) {
   const models::FusionOptions& fusion = model.model->options().fusion;
-  const bool tied = fusion.kind == models::FusionKind::kFusion ||
-                    (fusion.kind == models::FusionKind::kCanonical &&
-                     fusion.combine == models::ViewCombine::kConcat);
-  if (tied && views != fusion.views)
-    throw Error(model.path + ": " + kind_name(fusion.kind) + " is built for " +
+  if (fusion.tied_to_views() && views != fusion.views)
+    throw Error(model.path + ": model.fusion=" + core::enum_name(fusion.kind) + " is built for " +
                 std::to_string(fusion.views) + " views (its training rig); the evaluation split " +
                 "has " + std::to_string(views) + ". Evaluate it on " +
                 std::to_string(fusion.views) + " cameras" +
@@ -139,7 +124,8 @@ EvalReport evaluate_model(const EvalRequest& request) {
   const std::set<std::string> seen(trained_subjects.begin(), trained_subjects.end());
   EvalReport report;
   report.results = accumulated.summarize(
-      request.name.empty() ? kind_name(model.model->options().fusion.kind) : request.name, seen);
+      request.name.empty() ? models::paper_name(model.model->options().fusion.kind) : request.name,
+      seen);
   report.markdown = results_tables({report.results});
   if (!request.json_out.empty()) eval::write_results_json(request.json_out, {report.results});
   if (!request.markdown_out.empty())

@@ -5,11 +5,11 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <opencv2/imgproc.hpp>
-#include <random>
 
 #include "core/device.h"
 #include "core/error.h"
 #include "core/math.h"
+#include "core/random.h"
 #include "data/dataset.h"
 #include "data/pipeline.h"
 #include "data/transforms.h"
@@ -64,8 +64,7 @@ Eigen::Matrix3Xd joints_of(const torch::Tensor& joints_3d) {  // [J, 3]
 std::vector<size_t> random_indices(size_t size, size_t count, uint64_t seed) {
   std::vector<size_t> all(size);
   for (size_t i = 0; i < size; ++i) all[i] = i;
-  std::mt19937_64 rng(seed);
-  std::shuffle(all.begin(), all.end(), rng);
+  core::shuffle(all, seed);
   all.resize(std::min(size, count));
   return all;
 }

@@ -152,7 +152,7 @@ uint32_t export_checksum(const std::map<std::string, torch::Tensor>& entries) {
 models::MultiViewPose model_with_weights(const core::Config& config,
                                          const std::map<std::string, torch::Tensor>& weights,
                                          const std::string& origin) {
-  models::ModelOptions options = core::read_options<models::ModelOptions>(config, "model");
+  models::ModelOptions options = train::model_options(config);
   options.backbone.weights.clear();
   models::MultiViewPose model(options);
   models::load_state_dict(*model, weights, origin);

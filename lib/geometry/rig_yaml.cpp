@@ -3,7 +3,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <cstdio>
 #include <iomanip>
 #include <limits>
 #include <set>
@@ -12,6 +11,7 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/io.h"
+#include "core/json.h"
 #include "core/yaml_keys.h"
 #include "geometry/camera.h"
 
@@ -140,25 +140,6 @@ class RigParser {
   std::string path_;
 };
 
-// A YAML double-quoted scalar: quotes and backslashes escaped, control characters as \xNN (a
-// raw line break inside quotes would be folded to a space when read back).
-std::string quoted(const std::string& text) {
-  std::string out = "\"";
-  for (const char c : text) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
-      char escape[8];
-      std::snprintf(escape, sizeof escape, "\\x%02x", static_cast<unsigned char>(c));
-      out += escape;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
-
 template <typename Matrix>
 void write_row(std::ostream& out, const Matrix& row) {
   out << "[";
@@ -184,10 +165,12 @@ void write_rig_yaml(const Rig& rig, const std::string& path) {
   for (const auto& camera : rig.cameras) camera.check();
   core::write_file_atomic(path, [&](std::ostream& out) {
     out << std::setprecision(std::numeric_limits<double>::max_digits10);
-    if (!rig.unit.empty()) out << "unit: " << quoted(rig.unit) << "\n";
+    // Names as YAML double-quoted scalars, which JSON strings are: control characters escaped
+    // (a raw line break inside quotes would be folded to a space when read back).
+    if (!rig.unit.empty()) out << "unit: " << core::json_quote(rig.unit) << "\n";
     out << "cameras:\n";
     for (const auto& camera : rig.cameras) {
-      out << "  - name: " << quoted(camera.name) << "\n";
+      out << "  - name: " << core::json_quote(camera.name) << "\n";
       out << "    image_size: [" << camera.width << ", " << camera.height << "]\n";
       for (const auto& [key, m] : {std::pair{"K", &camera.K}, std::pair{"R", &camera.R}}) {
         out << "    " << key << ": [";

@@ -34,6 +34,10 @@ constexpr core::EnumName<FusionKind> kFusionKindNames[] = {{FusionKind::kBaselin
                                                            {FusionKind::kFusion, "fusion"},
                                                            {FusionKind::kCanonical, "canonical"}};
 constexpr const auto& enum_names(FusionKind) { return kFusionKindNames; }
+/// The method as the paper's tables name it ("canonical fusion" for canonical).
+inline std::string paper_name(FusionKind kind) {
+  return kind == FusionKind::kCanonical ? "canonical fusion" : std::string(core::enum_name(kind));
+}
 constexpr core::EnumName<ViewCombine> kViewCombineNames[] = {{ViewCombine::kConcat, "concat"},
                                                              {ViewCombine::kMean, "mean"}};
 constexpr const auto& enum_names(ViewCombine) { return kViewCombineNames; }
@@ -52,6 +56,11 @@ struct FusionOptions {
   /// Canonical only: the feature transform layers.
   FtlOptions ftl;
 
+  /// True when the weights fix the number of views: fusion, and canonical with kConcat.
+  bool tied_to_views() const {
+    return kind == FusionKind::kFusion ||
+           (kind == FusionKind::kCanonical && combine == ViewCombine::kConcat);
+  }
   /// Throws mvpose::Error naming the key (relative to model.*) that is wrong.
   void check() const;
 };

@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include "core/error.h"
+#include "core/options.h"
 
 namespace mvpose::models {
 namespace {
@@ -12,17 +13,19 @@ constexpr int64_t kEncoderStride = 32;
 
 }  // namespace
 
-void ModelOptions::check() const {
-  backbone.check();
+void check_input_size(int64_t input_size, const std::string& key) {
   if (input_size < kEncoderStride || input_size % kEncoderStride != 0)
-    throw Error(
-        "input_size: must be a positive multiple of 32 (the encoder's output "
-        "stride), got " +
-        std::to_string(input_size));
+    throw Error(key + ": must be a positive multiple of 32 (the encoder's output stride), got " +
+                std::to_string(input_size));
+}
+
+void ModelOptions::check() const {
+  core::check_options(backbone, "backbone");
+  check_input_size(input_size, "input_size");
   if (joints < 1) throw Error("joints: must be positive, got " + std::to_string(joints));
   if (soft_argmax.beta <= 0)
     throw Error("soft_argmax.beta: must be positive, got " + std::to_string(soft_argmax.beta));
-  dlt.check();
+  core::check_options(dlt, "dlt");
   fusion.check();
   decoder.check();
   if (fusion.kind == FusionKind::kCanonical) {
@@ -60,7 +63,7 @@ ModelOutput MultiViewPoseImpl::forward(const torch::Tensor& images, const torch:
   const int64_t b = images.size(0), v = images.size(1), h = images.size(3), w = images.size(4);
   if (h % kEncoderStride != 0 || w % kEncoderStride != 0)
     throw Error("MultiViewPose: image size " + std::to_string(h) + "x" + std::to_string(w) +
-                " is not a multiple of 32 (the encoder's output stride); crop to model.input_size");
+                " is not a multiple of 32 (the encoder's output stride); crop to data.input_size");
   if (proj.sizes() != torch::IntArrayRef({b, v, 3, 4}) ||
       valid.sizes() != torch::IntArrayRef({b, v}))
     throw Error("MultiViewPose: proj must be [B, V, 3, 4] and valid [B, V] for images " +

@@ -29,6 +29,7 @@ struct ModelOptions {
   /// Number of joints K.
   int64_t joints = 17;
   /// Side of the square input crops in pixels (a multiple of 32: the encoder's output stride).
+  /// Not a model.* key: a run's crops are data.input_size (train::model_options).
   int64_t input_size = 256;
   /// Weight each view's two DLT rows by the heatmap confidence as well as the validity mask.
   bool heatmap_confidence = false;
@@ -45,7 +46,8 @@ struct ModelOptions {
     b("fusion", fusion.kind, "fusion module: baseline|fusion|canonical");
     b("channels", fusion.channels, "fusion code width C (paper: 300)");
     b("views", fusion.views,
-      "views the fusion module is built for (fusion; canonical with ftl.combine=concat)");
+      "views the fusion module is built for (fusion; canonical with ftl.combine=concat); "
+      "0 in a training config: the training split's");
     b("ftl.layout", fusion.ftl.layout,
       "FTL points: per_position (channel triplets per cell) | flattened");
     b("ftl.transform", fusion.ftl.transform,
@@ -60,7 +62,6 @@ struct ModelOptions {
     b("decoder.init", decoder.init,
       "decoder weights: small (normal, std 1e-3) | standard (LibTorch's)");
     b("joints", joints, "number of joints K");
-    b("input_size", input_size, "input crop side in pixels (multiple of 32)");
     b("soft_argmax.normalisation", soft_argmax.normalisation,
       "heatmap to distribution: softmax (of beta x heatmap) | relu");
     b("soft_argmax.beta", soft_argmax.beta, "softmax multiplier beta");
@@ -72,6 +73,10 @@ struct ModelOptions {
   /// Throws mvpose::Error naming the key (relative to model.*) that is wrong.
   void check() const;
 };
+
+/// Throws mvpose::Error("<key>: must be a positive multiple of 32 ...") unless `input_size` is a
+/// crop side the encoder takes whole.
+void check_input_size(int64_t input_size, const std::string& key);
 
 struct ModelOutput {
   torch::Tensor heatmaps;    ///< [B, V, K, h, w] raw heatmaps, h = H / 4

@@ -139,8 +139,22 @@ void truncate_lines(const std::string& path, bool header, int64_t step, StepOf s
 
 }  // namespace
 
+void StepLog::truncate_after(int64_t step) {
+  out_.close();
+  truncate_lines(path_, header_, step, step_of_, &last_step_);
+  out_ = open_append(path_);
+}
+
+void StepLog::append_line(int64_t step, const std::string& line) {
+  check_increasing(step, last_step_, path_);
+  out_ << line << '\n';
+  out_.flush();
+  if (!out_) throw Error("error while writing " + path_);
+  last_step_ = step;
+}
+
 CsvLog::CsvLog(std::string path, std::vector<std::string> columns)
-    : path_(std::move(path)), columns_(std::move(columns)) {
+    : StepLog(std::move(path), true, csv_step), columns_(std::move(columns)) {
   if (columns_.empty() || columns_.front() != "step")
     throw Error(path_ + ": the first column of a metrics log must be 'step'");
   std::string header;
@@ -156,57 +170,26 @@ CsvLog::CsvLog(std::string path, std::vector<std::string> columns)
   truncate_after(std::numeric_limits<int64_t>::max());
 }
 
-void CsvLog::reopen() {
-  out_.close();
-  out_ = open_append(path_);
-}
-
-void CsvLog::truncate_after(int64_t step) {
-  out_.close();
-  truncate_lines(path_, true, step, csv_step, &last_step_);
-  reopen();
-}
-
 void CsvLog::append(const std::vector<LogValue>& row) {
   if (row.size() != columns_.size())
     throw Error(path_ + ": a row of " + std::to_string(row.size()) + " values for " +
                 std::to_string(columns_.size()) + " columns");
-  const int64_t step = row_step(row, path_);
-  check_increasing(step, last_step_, path_);
   std::string line;
   for (const auto& value : row) line += (line.empty() ? "" : ",") + csv_field(value, path_);
-  out_ << line << '\n';
-  out_.flush();
-  if (!out_) throw Error("error while writing " + path_);
-  last_step_ = step;
+  append_line(row_step(row, path_), line);
 }
 
-JsonlLog::JsonlLog(std::string path) : path_(std::move(path)) {
+JsonlLog::JsonlLog(std::string path) : StepLog(std::move(path), false, jsonl_step) {
   if (!fs::exists(path_)) rewrite(path_, {});
   truncate_after(std::numeric_limits<int64_t>::max());
 }
 
-void JsonlLog::reopen() {
-  out_.close();
-  out_ = open_append(path_);
-}
-
-void JsonlLog::truncate_after(int64_t step) {
-  out_.close();
-  truncate_lines(path_, false, step, jsonl_step, &last_step_);
-  reopen();
-}
-
 void JsonlLog::append(int64_t step, const std::vector<std::pair<std::string, LogValue>>& fields) {
-  check_increasing(step, last_step_, path_);
   core::JsonWriter json(0);
   json.begin_object().key("step").value(step);
   for (const auto& [name, value] : fields) write_json_value(json.key(name), value);
   json.end_object();
-  out_ << json.str() << '\n';
-  out_.flush();
-  if (!out_) throw Error("error while writing " + path_);
-  last_step_ = step;
+  append_line(step, json.str());
 }
 
 void append_error_to_run_log(const std::string& dir, const std::string& message) {

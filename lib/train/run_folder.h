@@ -28,8 +28,36 @@ namespace mvpose::train {
 
 using LogValue = std::variant<int64_t, double, std::string>;
 
+/// What both logs are: an append-only file of rows in step order, flushed row by row, cut back to
+/// a step when a run resumes.
+class StepLog {
+ public:
+  /// Drops the rows whose step is greater than `step`.
+  void truncate_after(int64_t step);
+  /// The step of the last row; -1 when there is none.
+  int64_t last_step() const { return last_step_; }
+  const std::string& path() const { return path_; }
+
+ protected:
+  // Reads a row's step; `where` names the file and line in its errors.
+  using StepOf = int64_t (*)(const std::string& line, const std::string& where);
+  // `header`: the first line of the file is a header, not a row.
+  StepLog(std::string path, bool header, StepOf step_of)
+      : path_(std::move(path)), header_(header), step_of_(step_of) {}
+  // Appends `line` as the row of `step` (not below the last one) and flushes it.
+  void append_line(int64_t step, const std::string& line);
+
+  std::string path_;
+
+ private:
+  bool header_;
+  StepOf step_of_;
+  std::ofstream out_;
+  int64_t last_step_ = -1;
+};
+
 /// An append-only CSV with a fixed header whose first column is the step.
-class CsvLog {
+class CsvLog : public StepLog {
  public:
   /// Creates `path` with `columns` as header, or reopens it: an existing file must have the same
   /// header. A partial last line (from a crash) is dropped.
@@ -37,35 +65,17 @@ class CsvLog {
   /// Appends one row (values in column order, the first an int64 step not below the last one)
   /// and flushes it.
   void append(const std::vector<LogValue>& row);
-  /// Drops the rows whose step is greater than `step`.
-  void truncate_after(int64_t step);
-  /// The step of the last row; -1 when there is none.
-  int64_t last_step() const { return last_step_; }
-  const std::string& path() const { return path_; }
 
  private:
-  void reopen();
-  std::string path_;
   std::vector<std::string> columns_;
-  std::ofstream out_;
-  int64_t last_step_ = -1;
 };
 
 /// An append-only JSON Lines file: one object per line, its first key "step".
-class JsonlLog {
+class JsonlLog : public StepLog {
  public:
   explicit JsonlLog(std::string path);
   /// Appends {"step": step, fields...} and flushes it.
   void append(int64_t step, const std::vector<std::pair<std::string, LogValue>>& fields);
-  void truncate_after(int64_t step);
-  int64_t last_step() const { return last_step_; }
-  const std::string& path() const { return path_; }
-
- private:
-  void reopen();
-  std::string path_;
-  std::ofstream out_;
-  int64_t last_step_ = -1;
 };
 
 /// Adds a file sink to spdlog's default logger for as long as it lives (appending, flushed at

@@ -98,6 +98,23 @@ struct Position {
   int64_t step = 0;
 };
 
+// model.views 0 (the run schema's default) becomes the training split's number of views, in the
+// config the run saves, so that its checkpoints rebuild the same network. A count given must be
+// the split's for the fusion modules built for a fixed number of views.
+void resolve_views(core::Config* config, int64_t split_views) {
+  const int64_t given = config->get_int("model.views");
+  if (given == 0) {
+    config->set("model.views", std::to_string(split_views), "the training split's views");
+    return;
+  }
+  const auto options = model_options(*config);
+  if (given != split_views && options.fusion.tied_to_views())
+    throw Error(
+        fmt::format("model.views is {} but the training split has {} views (data.cameras); leave "
+                    "model.views at 0 to build the model for the split's",
+                    given, split_views));
+}
+
 class TrainingRun {
  public:
   TrainingRun(const core::Config& config, const std::string& run_dir,
@@ -107,12 +124,12 @@ class TrainingRun {
         stages_(stages_from(config)) {
     core::set_threads(options_.threads);
     device_ = core::resolve_device(options_.device);
-    torch::manual_seed(options_.seed);
-    model_ = models::MultiViewPose(core::read_options<models::ModelOptions>(config, "model"));
-    model_->to(device_);
-
     const auto train_set = std::shared_ptr<const data::Dataset>(
         data::make_dataset(core::read_options<data::DatasetOptions>(config, "data")));
+    resolve_views(&config_, train_set->views());
+    torch::manual_seed(options_.seed);
+    model_ = models::MultiViewPose(model_options(config_));
+    model_->to(device_);
     root_ = train_set->joints().root;
     joint_names_ = train_set->joints().joints;
     for (const auto& [group, norm] :
@@ -173,12 +190,12 @@ class TrainingRun {
       run_ = std::make_unique<RunFolder>(RunFolder::resume(run_dir, checkpoint.step, columns()));
       // The run goes on with the saved config and any overrides (a second stage switched on, a
       // solver swapped): config.yaml says what the run from here computes.
-      config.save(run_->config_path());
+      config_.save(run_->config_path());
       spdlog::info("resuming {} from {}: stage {} epoch {} batch {} step {}", run_dir,
                    resume_from->path, checkpoint.stage, checkpoint.epoch, checkpoint.batch,
                    checkpoint.step);
     } else {
-      run_ = std::make_unique<RunFolder>(RunFolder::create(run_dir, config, columns()));
+      run_ = std::make_unique<RunFolder>(RunFolder::create(run_dir, config_, columns()));
       spdlog::info("new run in {} on {}, {} thread(s)", run_dir, device_.str(),
                    at::get_num_threads());
     }
@@ -529,13 +546,24 @@ void ValidationOptions::check() const {
   require_distinct(cameras, "cameras");
 }
 
+models::ModelOptions model_options(const core::Config& config) {
+  models::ModelOptions options;
+  options.input_size = config.get_int("data.input_size");
+  models::check_input_size(options.input_size, "data.input_size");
+  return core::read_options<models::ModelOptions>(config, "model", options);
+}
+
 core::Schema run_schema() {
   core::Schema schema;
   core::declare_options<data::DatasetOptions>(schema, "data");
   core::declare_options<data::PipelineOptions>(schema, "data");
   core::declare_options<data::LoaderOptions>(schema, "data");
   core::declare_options<ValidationOptions>(schema, "val");
-  core::declare_options<models::ModelOptions>(schema, "model");
+  models::ModelOptions model;
+  model.fusion.views = 0;  // the training split's (resolve_views)
+  core::declare_options(schema, "model", model);
+  // One crop side for the pipeline and the model: model.input_size, its key before, must agree.
+  schema.add_alias("model.input_size", "data.input_size");
   declare_stages_options(schema, "train");
   core::declare_options<TrainerOptions>(schema, "train");
   return schema;

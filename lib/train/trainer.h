@@ -16,6 +16,7 @@
 
 #include "core/config_fwd.h"
 #include "data/dataset.h"
+#include "models/multiview_pose.h"
 #include "train/nonfinite_guard.h"
 
 namespace mvpose::train {
@@ -100,6 +101,10 @@ struct ValidationOptions {
 
 /// The whole schema of a training run: data.*, val.*, model.*, train.* (stages and trainer).
 core::Schema run_schema();
+
+/// The network of a run_schema() config: model.* with data.input_size as its crop side. Throws
+/// mvpose::Error naming the key that is wrong (model.views must have been resolved: not 0).
+models::ModelOptions model_options(const core::Config& config);
 
 /// The dataset options of the validation split (data.* with val.* applied).
 data::DatasetOptions validation_dataset_options(const core::Config& config);

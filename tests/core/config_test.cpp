@@ -130,6 +130,48 @@ TEST(Config, PrintedConfigResolvesToTheSameValues) {
   EXPECT_EQ(again.to_yaml(), config.to_yaml());
 }
 
+// train.rate is an old name of train.lr: read wherever a key is, never written; one source giving
+// both names different values is refused with both places named.
+Schema schema_with_alias() {
+  Schema schema = example_schema();
+  schema.add_alias("train.rate", "train.lr");
+  return schema;
+}
+
+TEST(Config, AnOldNameSetsItsOptionFromAFileTextOrOverride) {
+  const auto file = write_temp("old.yaml", "train:\n  rate: 0.125\n");
+  EXPECT_DOUBLE_EQ(Config::resolve(schema_with_alias(), file).get_float("train.lr"), 0.125);
+  EXPECT_DOUBLE_EQ(
+      Config::resolve(schema_with_alias(), "", {"train.rate=0.25"}).get_float("train.lr"), 0.25);
+  const auto saved = Config::from_yaml_text(schema_with_alias(), "train:\n  rate: 0.5\n", "saved");
+  EXPECT_DOUBLE_EQ(saved.get_float("train.lr"), 0.5);
+  EXPECT_EQ(saved.to_yaml(false).find("rate:"), std::string::npos)
+      << "an old name is never written";
+  EXPECT_NE(saved.to_yaml(false).find("lr: 0.5"), std::string::npos);
+  // Both names agreeing in one file is fine; a later source overrides either.
+  const auto both = write_temp("both.yaml", "train:\n  rate: 0.125\n  lr: 0.125\n");
+  EXPECT_DOUBLE_EQ(
+      Config::resolve(schema_with_alias(), both, {"train.lr=0.75"}).get_float("train.lr"), 0.75);
+  write_temp("old_base.yaml", "train:\n  rate: 0.125\n");
+  const auto child = write_temp("new_child.yaml", "_base_: old_base.yaml\ntrain:\n  lr: 0.5\n");
+  EXPECT_DOUBLE_EQ(Config::resolve(schema_with_alias(), child).get_float("train.lr"), 0.5);
+}
+
+TEST(Config, TwoNamesOfOneOptionDisagreeingInOneSourceAreAnError) {
+  const auto file = write_temp("disagree.yaml", "train:\n  lr: 0.125\n  rate: 0.5\n");
+  const std::string message = error_of([&] { Config::resolve(schema_with_alias(), file); });
+  EXPECT_NE(message.find(file + ":3: key 'train.rate' is '0.5'"), std::string::npos) << message;
+  EXPECT_NE(message.find(file + ":2: key 'train.lr' is '0.125'"), std::string::npos) << message;
+  EXPECT_NE(message.find("'train.rate' is an old name of 'train.lr'"), std::string::npos)
+      << message;
+  EXPECT_NE(error_of([] {
+              Config::from_yaml_text(schema_with_alias(), "train: {rate: 1, lr: 2}", "saved");
+            }).find("old name"),
+            std::string::npos);
+  EXPECT_THROW(schema_with_alias().add_alias("train.rate", "train.epochs"), Error);
+  EXPECT_THROW(Schema().add_alias("a", "missing"), Error);
+}
+
 TEST(Override, SplitsAtTheFirstEqualsSign) {
   const Override parsed = Override::parse("val.subjects=[S9, S11]=x");
   EXPECT_EQ(parsed.key, "val.subjects");

@@ -29,8 +29,10 @@ struct Inner {
     b("shape", shape, "a shape");
   }
   void check() const {
+    ++checks;
     if (!(scale > 0)) throw Error("scale must be positive");
   }
+  static inline int checks = 0;
 };
 
 struct Outer {
@@ -62,6 +64,7 @@ struct Outer {
   }
   void check() const {
     if (small < 0) throw Error("small must be >= 0");
+    check_options(inner, "inner");
   }
 };
 
@@ -130,6 +133,16 @@ TEST(Options, ChecksAndRangesNameTheFullKey) {
             "top.small must fit in 32 bits, got 8589934592");
   EXPECT_NE(error_with("top.inner.shape=triangle").find("circle|square"), std::string::npos);
   EXPECT_NE(error_with("top.mode=medium").find("fast|slow"), std::string::npos);
+}
+
+TEST(Options, ASectionIsCheckedOnceByItsEnclosingStruct) {
+  const Config config = Config::resolve(outer_schema());
+  Inner::checks = 0;
+  read_options<Outer>(config, "top");
+  EXPECT_EQ(Inner::checks, 1);
+  Inner::checks = 0;
+  Outer{}.check();  // built in code: the same checks
+  EXPECT_EQ(Inner::checks, 1);
 }
 
 TEST(Options, CheckOptionsPrefixesTheSectionAndAnEmptyPrefixNothing) {

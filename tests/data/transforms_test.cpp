@@ -34,7 +34,7 @@ TEST(ColorJitter, IsSeededBoundedAndOffAtZeroStrength) {
   cv::Mat base(8, 8, CV_32FC3);
   cv::randu(base, 0.0, 1.0);
   cv::Mat a = base.clone(), b = base.clone(), c = base.clone(), off = base.clone();
-  std::mt19937_64 r1(3), r2(3), r3(4), r4(3);
+  core::Random r1(3), r2(3), r3(4), r4(3);
   color_jitter(&a, 0.4, &r1);
   color_jitter(&b, 0.4, &r2);
   color_jitter(&c, 0.4, &r3);
@@ -46,6 +46,14 @@ TEST(ColorJitter, IsSeededBoundedAndOffAtZeroStrength) {
   cv::minMaxLoc(a.reshape(1), &lo, &hi);
   EXPECT_GE(lo, 0.0);
   EXPECT_LE(hi, 1.0);
+
+  // On a uniform grey image contrast and saturation change nothing, so the result is the grey
+  // level times the first draw, the brightness factor in [1 - 0.4, 1 + 0.4].
+  cv::Mat grey(4, 4, CV_32FC3, cv::Scalar::all(0.5));
+  core::Random draws(3);
+  color_jitter(&grey, 0.4, &draws);
+  const double brightness = 0.6 + 0.8 * core::Random(3).uniform();
+  EXPECT_NEAR(grey.at<cv::Vec3f>(2, 1)[1], 0.5 * brightness, 1e-6);
 }
 
 TEST(ReadImage, MissingCorruptAndTruncatedFilesAreErrorsNamingTheFile) {

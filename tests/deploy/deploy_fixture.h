@@ -7,25 +7,21 @@
 #include <string>
 #include <vector>
 
-#include "../train/test_helpers.h"
 #include "../train/training_fixture.h"
 #include "core/options.h"
 #include "models/multiview_pose.h"
 #include "train/checkpoint.h"
 
-namespace mvpose::deploy::testing {
-
-using train::testing::fresh_dir;
-using train::testing::tiny_training_config;
+namespace mvpose::testing {
 
 /// Writes a checkpoint of a freshly initialised model of `config` (seeded) to `path`.
 inline void write_untrained_checkpoint(const core::Config& config, const std::string& path) {
   torch::manual_seed(3);
-  models::MultiViewPose model(core::read_options<models::ModelOptions>(config, "model"));
+  models::MultiViewPose model(train::model_options(config));
   train::Checkpoint checkpoint = train::capture_checkpoint(*model, nullptr);
   checkpoint.config_yaml = config.to_yaml(false);
   checkpoint.step = 7;
   train::save_checkpoint(path, checkpoint);
 }
 
-}  // namespace mvpose::deploy::testing
+}  // namespace mvpose::testing

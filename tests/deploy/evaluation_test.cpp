@@ -16,9 +16,7 @@ namespace mvpose::deploy {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::fresh_dir;
-using testing::tiny_training_config;
-using testing::write_untrained_checkpoint;
+using namespace mvpose::testing;  // NOLINT: the fixtures and helpers of every deploy test
 
 // Mean joint distance by plain loops, for comparison with the library's tensor code.
 double mean_distance(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b) {

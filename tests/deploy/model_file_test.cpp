@@ -13,12 +13,7 @@ namespace mvpose::deploy {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::fresh_dir;
-using testing::tiny_training_config;
-using testing::write_untrained_checkpoint;
-using train::testing::kPython;
-using train::testing::python_available;
-using train::testing::run_command;
+using namespace mvpose::testing;  // NOLINT: the fixtures and helpers of every deploy test
 
 TEST(ModelFile, AnExportLoadsBackToTheCheckpointsModel) {
   const std::string dir = fresh_dir("export_roundtrip");
@@ -98,11 +93,11 @@ TEST(ModelFile, AFlippedBitInAnExportedWeightIsDetected) {
       model.model->named_parameters()["encoder.layer3.1.conv2.weight"].contiguous();
   const std::string weight_bytes(static_cast<const char*>(weight.data_ptr()),
                                  weight.numel() * weight.element_size());
-  std::string file = train::testing::read_bytes(dir + "/model.pt");
+  std::string file = read_bytes(dir + "/model.pt");
   const auto at = file.find(weight_bytes.substr(0, 256));
   ASSERT_NE(at, std::string::npos) << "the weight's bytes are stored as they are";
   file[at + 101] ^= 0x40;  // an exponent bit of one float
-  train::testing::write_bytes(dir + "/flipped.pt", file);
+  write_bytes(dir + "/flipped.pt", file);
   try {
     load_model(dir + "/flipped.pt");
     FAIL() << "a corrupt export loaded";
@@ -142,12 +137,12 @@ TEST(ModelFile, BadFilesAreReportedByName) {
             std::string::npos);
   EXPECT_FALSE(fs::exists(dir + "/again.pt"));
   // Exporting over its own checkpoint.
-  const std::string before = train::testing::read_bytes(dir + "/model.ckpt");
+  const std::string before = read_bytes(dir + "/model.ckpt");
   EXPECT_NE(error_of([&] {
               export_model(dir + "/model.ckpt", dir + "/model.ckpt");
             }).find("is the checkpoint itself"),
             std::string::npos);
-  EXPECT_EQ(train::testing::read_bytes(dir + "/model.ckpt"), before);
+  EXPECT_EQ(read_bytes(dir + "/model.ckpt"), before);
   fs::remove_all(dir);
 }
 

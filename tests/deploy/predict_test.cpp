@@ -14,10 +14,7 @@ namespace mvpose::deploy {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::fresh_dir;
-using testing::tiny_training_config;
-using testing::write_untrained_checkpoint;
-using train::testing::run_command;
+using namespace mvpose::testing;  // NOLINT: the fixtures and helpers of every deploy test
 
 // The request that predicts dataset sample `raw` from its own files: its cameras as a rig file,
 // its images and boxes.
@@ -108,7 +105,7 @@ std::string hex_of(const std::string& text) {
 // The JSON is valid whatever the camera names hold, and carries the rig's unit; Python's json
 // module reads it and compares the names byte for byte.
 TEST(Predict, TheJsonEscapesNamesAndCarriesTheRigsUnit) {
-  if (!train::testing::python_available()) GTEST_SKIP() << "no " << train::testing::kPython;
+  if (!python_available()) GTEST_SKIP() << "no " << kPython;
   const std::string dir = fresh_dir("predict_json");
   const core::Config config = tiny_training_config();
   write_untrained_checkpoint(config, dir + "/model.ckpt");
@@ -125,7 +122,7 @@ TEST(Predict, TheJsonEscapesNamesAndCarriesTheRigsUnit) {
 
   std::string expected;
   for (const auto& name : names) expected += (expected.empty() ? "" : ",") + hex_of(name);
-  const auto check = run_command(std::string(train::testing::kPython) +
+  const auto check = run_command(std::string(kPython) +
                                  " -c \"import json, sys; d = json.load(open('" + request.json_out +
                                  "')); assert d['unit'] == 'm', d['unit']; "
                                  "names = [v['camera'].encode().hex() for v in d['views']]; "
@@ -139,7 +136,7 @@ TEST(Predict, TheJsonEscapesNamesAndCarriesTheRigsUnit) {
   geometry::write_rig_yaml(rig, request.rig);
   run_predict(request);
   const auto unstated =
-      run_command(std::string(train::testing::kPython) + " -c \"import json; d = json.load(open('" +
+      run_command(std::string(kPython) + " -c \"import json; d = json.load(open('" +
                   request.json_out + "')); assert d['unit'] is None, d['unit']\"");
   EXPECT_EQ(unstated.status, 0) << unstated.output;
   fs::remove_all(dir);

@@ -116,8 +116,8 @@ ParserInput checkpoint() {
 ParserInput model_export() {
   return {"export", "model.pt",
           [](const std::string& folder) -> std::optional<std::string> {
-            const core::Config config = deploy::testing::tiny_training_config();
-            deploy::testing::write_untrained_checkpoint(config, folder + "/model.ckpt");
+            const core::Config config = mvpose::testing::tiny_training_config();
+            mvpose::testing::write_untrained_checkpoint(config, folder + "/model.ckpt");
             deploy::export_model(folder + "/model.ckpt", folder + "/seed.pt");
             return read_bytes(folder + "/seed.pt");
           },

@@ -144,6 +144,23 @@ TEST(DltSii, ExactWithoutNoiseInFloat32AndFloat64) {
   }
 }
 
+// N box points seen by the H36M-like rig with Gaussian pixel noise of `noise_px`.
+struct NoisyViews {
+  torch::Tensor proj;   // [4, 3, 4]
+  torch::Tensor world;  // [N, 3]
+  torch::Tensor uv;     // [N, 4, 2]
+  torch::Tensor p;      // [N, 4, 3, 4]
+};
+NoisyViews noisy_views(int64_t n, uint64_t point_seed, double noise_px, uint64_t noise_seed) {
+  NoisyViews views;
+  views.proj = to_tensor(h36m_like_rig());
+  views.world = box_points(n, point_seed);
+  torch::manual_seed(noise_seed);
+  views.uv = project(views.world, views.proj) + noise_px * torch::randn({n, 4, 2}, torch::kDouble);
+  views.p = expand_rig(views.proj, n);
+  return views;
+}
+
 TEST(DltSii, MatchesFloat64SvdUnderNoiseInFloat32) {
   // The criterion: T = 2 in float32 is within 1% of the 3D error the float64 SVD itself makes.
   const auto proj = to_tensor(h36m_like_rig());
@@ -170,12 +187,7 @@ TEST(DltSii, MatchesFloat64SvdUnderNoiseInFloat32) {
 
 TEST(DltSii, OneIterationIsWorseThanTwoAtHighNoise) {
   // Algorithm 1 converges geometrically: T = 1 leaves a visible gap at 70 px, T = 3 closes it.
-  const auto proj = to_tensor(h36m_like_rig());
-  const int64_t n = 300;
-  const auto world = box_points(n, 3);
-  torch::manual_seed(4);
-  const auto uv = project(world, proj) + 70 * torch::randn({n, 4, 2}, torch::kDouble);
-  const auto p = expand_rig(proj, n);
+  const auto [proj, world, uv, p] = noisy_views(300, 3, 70.0, 4);
   const auto svd = dlt_svd(uv, p);
   DltOptions options;
   double previous = std::numeric_limits<double>::infinity();
@@ -241,12 +253,8 @@ TEST(DltSii, BatchedOverLeadingDimsEqualsFlat) {
 }
 
 TEST(DltSii, ZeroConfidenceEqualsDroppingTheView) {
-  const auto proj = to_tensor(h36m_like_rig());
   const int64_t n = 40;
-  const auto world = box_points(n, 9);
-  torch::manual_seed(10);
-  const auto uv = project(world, proj) + 15 * torch::randn({n, 4, 2}, torch::kDouble);
-  auto p = expand_rig(proj, n);
+  auto [proj, world, uv, p] = noisy_views(n, 9, 15.0, 10);
   auto conf = torch::rand({n, 4}, torch::kDouble) + 0.5;
   // Point i drops view i % 4; the dropped view holds garbage that must not matter.
   const auto index = torch::arange(n);
@@ -276,11 +284,7 @@ TEST(DltSii, ZeroConfidenceEqualsDroppingTheView) {
 
 TEST(DltSii, ConfidencesScaleInvariantPerPoint) {
   // A common factor on one point's confidences does not change its solution (null vector).
-  const auto proj = to_tensor(h36m_like_rig());
-  const auto world = box_points(20, 11);
-  torch::manual_seed(12);
-  const auto uv = project(world, proj) + 10 * torch::randn({20, 4, 2}, torch::kDouble);
-  const auto p = expand_rig(proj, 20);
+  const auto [proj, world, uv, p] = noisy_views(20, 11, 10.0, 12);
   const auto conf = torch::rand({20, 4}, torch::kDouble) + 0.1;
   const auto a = dlt_svd(uv, p, conf);
   const auto b = dlt_svd(uv, p, conf * 0.01);

@@ -187,18 +187,19 @@ TEST(MultiViewPose, RunsOnCudaLikeOnCpu) {
 TEST(ModelOptions, ConfigRoundTripAndBadConfigsAreErrors) {
   core::Schema schema;
   core::declare_options<models::ModelOptions>(schema, "model");
-  const auto config = core::Config::resolve(
-      schema, "",
-      {"model.backbone.depth=18", "model.fusion=fusion", "model.channels=30",
-       "model.ftl.transform=pseudo_inverse", "model.ftl.combine=mean", "model.input_size=128",
-       "model.joints=16", "model.soft_argmax.beta=50"});
+  const auto config =
+      core::Config::resolve(schema, "",
+                            {"model.backbone.depth=18", "model.fusion=fusion", "model.channels=30",
+                             "model.ftl.transform=pseudo_inverse", "model.ftl.combine=mean",
+                             "model.joints=16", "model.soft_argmax.beta=50"});
   const auto options = core::read_options<models::ModelOptions>(config, "model");
   EXPECT_EQ(options.backbone.depth, 18);
   EXPECT_EQ(options.fusion.kind, FusionKind::kFusion);
   EXPECT_EQ(options.fusion.channels, 30);
   EXPECT_EQ(options.fusion.ftl.transform, FtlTransform::kPseudoInverse);
   EXPECT_EQ(options.fusion.combine, ViewCombine::kMean);
-  EXPECT_EQ(options.input_size, 128);
+  EXPECT_EQ(core::Schema(schema).find("model.input_size"), nullptr)
+      << "a run's crop side is data.input_size (train::model_options)";
   EXPECT_EQ(options.joints, 16);
   EXPECT_DOUBLE_EQ(options.soft_argmax.beta, 50.0);
 
@@ -209,7 +210,11 @@ TEST(ModelOptions, ConfigRoundTripAndBadConfigsAreErrors) {
     });
   };
   EXPECT_NE(from({"model.backbone.depth=42"}).find("unknown ResNet depth 42"), std::string::npos);
-  EXPECT_NE(from({"model.input_size=100"}).find("multiple of 32"), std::string::npos);
+  ModelOptions odd_size;
+  odd_size.input_size = 100;
+  EXPECT_NE(
+      error_of([&] { odd_size.check(); }).find("input_size: must be a positive multiple of 32"),
+      std::string::npos);
   EXPECT_NE(from({"model.channels=100"}).find("divisible by 3"), std::string::npos);
   EXPECT_NE(from({"model.decoder.kernel=5"}).find("model.decoder.kernel"), std::string::npos);
   EXPECT_THROW(core::Config::resolve(schema, "", {"model.fusion=late"}), Error);

@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "../train/test_helpers.h"
+#include "../test_support.h"
 
 namespace mvpose::train {
 namespace {

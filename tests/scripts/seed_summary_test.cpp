@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "../train/test_helpers.h"
+#include "../test_support.h"
 
 namespace mvpose::train {
 namespace {

@@ -10,7 +10,6 @@
 
 #include "../test_support.h"
 #include "core/error.h"
-#include "test_helpers.h"
 
 namespace mvpose::train {
 namespace {

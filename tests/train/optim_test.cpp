@@ -5,9 +5,9 @@
 
 #include <cmath>
 
+#include "../test_support.h"
 #include "core/config.h"
 #include "core/error.h"
-#include "test_helpers.h"
 
 namespace mvpose::train {
 namespace {

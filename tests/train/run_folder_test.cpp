@@ -6,10 +6,10 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "../test_support.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/io.h"
-#include "test_helpers.h"
 
 namespace mvpose::train {
 namespace {

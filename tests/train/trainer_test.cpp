@@ -12,6 +12,7 @@
 #include <sstream>
 #include <thread>
 
+#include "../test_support.h"
 #include "core/config.h"
 #include "core/io.h"
 #include "core/options.h"
@@ -19,7 +20,6 @@
 #include "data/loader.h"
 #include "deploy/model_file.h"
 #include "eval/evaluator.h"
-#include "test_helpers.h"
 #include "train/checkpoint.h"
 #include "train/run_folder.h"
 #include "training_fixture.h"
@@ -141,8 +141,10 @@ TEST(Trainer, LogsTheTrainingSubsetErrorAndTheInstruments) {
   fs::remove_all(run);
   const core::Config config =
       tiny_training_config({"train.stage1.epochs=2", "train.stage2.enabled=false",
-                            "train.val_every=1", "val.train_samples=100"});
+                            "train.val_every=1", "val.train_samples=100", "model.views=0"});
   const TrainSummary summary = train(config, run);
+  // model.views 0: the training split's 3 views, in the config the run saved.
+  EXPECT_EQ(core::Config::resolve(run_schema(), run + "/config.yaml").get_int("model.views"), 3);
 
   // With more val.train_samples than the 16 training samples, the logged training error is the
   // evaluation of the final weights on the whole training split, computed here on its own.
@@ -344,6 +346,8 @@ TEST_F(TrainCommand, BadArgumentsAndConfigsExitNonZeroWithAMessage) {
        "val.cameras lists '1' twice"},
       {"train --config " + config + " --out " + dir + "/r3 data.cameras=[a,b,a]",
        "data.cameras lists 'a' twice"},
+      {"train --config " + config + " --out " + dir + "/r5 model.views=4",
+       "model.views is 4 but the training split has 3 views"},
       {"train --resume " + dir + "/no_run", "no_run"},
       {"train --resume " + dir + " --config " + config, "--resume"},
       // --resume continues a run as it was: settings that change results need --fork.

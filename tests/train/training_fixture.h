@@ -11,12 +11,13 @@
 #include <string>
 #include <vector>
 
+#include "../test_support.h"
 #include "core/config.h"
 #include "core/options.h"
 #include "synth/generator.h"
 #include "train/trainer.h"
 
-namespace mvpose::train::testing {
+namespace mvpose::testing {
 
 /// Generates a synthetic dataset at the tiny runs' size (three cameras of 160x120 on a random
 /// rig) into `dir`; `extra` overrides (subjects, actions, frames) come last.
@@ -56,7 +57,6 @@ inline core::Config tiny_training_config(const std::vector<std::string>& extra =
       "data.batch_size=4",
       "data.workers=1",
       "data.prefetch=2",
-      "model.input_size=64",
       "model.backbone.depth=18",
       "model.backbone.width=16",
       "model.views=3",
@@ -73,7 +73,7 @@ inline core::Config tiny_training_config(const std::vector<std::string>& extra =
       "train.stage2.optim.lr=5e-4",
   };
   overrides.insert(overrides.end(), extra.begin(), extra.end());
-  return core::Config::resolve(run_schema(), "", overrides);
+  return core::Config::resolve(train::run_schema(), "", overrides);
 }
 
-}  // namespace mvpose::train::testing
+}  // namespace mvpose::testing
