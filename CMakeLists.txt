@@ -80,6 +80,10 @@ foreach(layer IN LISTS MVPOSE_LAYERS)
     target_precompile_headers(mvpose_${layer} REUSE_FROM mvpose_core)
   endif()
 endforeach()
+# The fused DLT-SII kernel is plain arithmetic: without errno, the compiler vectorises its square
+# roots across a pack of points; it includes no LibTorch, so it needs no precompiled header.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel.cpp PROPERTIES
+  COMPILE_OPTIONS -fno-math-errno SKIP_PRECOMPILE_HEADERS ON)
 target_include_directories(mvpose_core PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 # LibTorch's headers are not ours: include them as system headers so -Wextra speaks only of our code.
 target_include_directories(mvpose_core SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})

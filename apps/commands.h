@@ -21,6 +21,7 @@ void setup_viz_model(CLI::App& viz);
 void setup_bench_model(CLI::App& bench);
 void setup_bench_dlt(CLI::App& bench);
 void setup_bench_data(CLI::App& bench);
+void setup_bench_train(CLI::App& bench);
 
 /// Adds every command to `app`.
 void setup_commands(CLI::App& app);

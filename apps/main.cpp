@@ -35,6 +35,7 @@ void setup_commands(CLI::App& app) {
   setup_viz_model(viz);
   CLI::App& bench = group("bench", "Benchmarks: speed and accuracy, written as CSV");
   setup_bench_model(bench);
+  setup_bench_train(bench);
   setup_bench_dlt(bench);
   setup_bench_data(bench);
 }

@@ -11,4 +11,4 @@ set(MVPOSE_LAYER_USES_eval core geometry data models)
 set(MVPOSE_LAYER_USES_train core geometry data models eval)
 set(MVPOSE_LAYER_USES_deploy core geometry data models eval train)
 # Benchmarks measure the layers they name and nothing depends on them.
-set(MVPOSE_LAYER_USES_bench core geometry data models)
+set(MVPOSE_LAYER_USES_bench core geometry data models eval)

@@ -41,10 +41,18 @@ def column(rows, name, cast=float):
 def timing_panel(ax, rows, device):
     rows = sorted((r for r in rows if r["device"] == device), key=lambda r: int(r["batch"]))
     batch = column(rows, "batch", int)
+    fused = device == "cpu"
     styles = [("svd_forward_s", "SVD forward", "C0", "-"),
-              ("sii_forward_s", "SII forward", "C3", "-"),
+              ("sii_forward_s", "SII fused forward" if fused else "SII forward", "C3", "-"),
               ("svd_forward_backward_s", "SVD forward+backward", "C0", "--"),
-              ("sii_forward_backward_s", "SII forward+backward", "C3", "--")]
+              ("sii_forward_backward_s",
+               "SII fused forward+backward" if fused else "SII forward+backward", "C3", "--")]
+    if fused and "sii_composite_forward_s" in rows[0]:
+        styles += [("sii_composite_forward_s", "SII tensor ops forward", "C1", "-"),
+                   ("sii_composite_forward_backward_s", "SII tensor ops forward+backward", "C1",
+                    "--"),
+                   ("floor_forward_backward_s", "arithmetic floor, forward+backward", "0.5",
+                    ":")]
     for key, label, colour, line in styles:
         ax.loglog(batch, column(rows, key), line, color=colour, marker="o", ms=3, label=label)
     last = rows[-1]

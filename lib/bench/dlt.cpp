@@ -1,5 +1,6 @@
 #include "bench/dlt.h"
 
+#include <ATen/Parallel.h>
 #include <torch/cuda.h>
 #include <torch/torch.h>
 
@@ -11,12 +12,14 @@
 #include <functional>
 #include <sstream>
 
+#include "bench/measure.h"
 #include "core/device.h"
 #include "core/error.h"
 #include "core/io.h"
 #include "core/logging.h"
 #include "core/math.h"
 #include "geometry/camera.h"
+#include "geometry/dlt_sii_kernel.h"
 #include "geometry/triangulation.h"
 
 namespace mvpose::bench {
@@ -57,29 +60,6 @@ torch::Tensor subject_points(int64_t n) {
   auto world = torch::rand({n, 3}, torch::kDouble) * 2000 - 1000;
   world.select(1, 2).add_(1000);
   return world;
-}
-
-double now_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-// Median wall time of `run` after `warmup` untimed calls; CUDA work is synchronised around each.
-double median_seconds(const std::function<void()>& run, int64_t warmup, int64_t repeats,
-                      bool cuda) {
-  const auto sync = [cuda] {
-    if (cuda) torch::cuda::synchronize();
-  };
-  for (int64_t i = 0; i < warmup; ++i) run();
-  sync();
-  std::vector<double> seconds;
-  for (int64_t i = 0; i < repeats; ++i) {
-    const double start = now_seconds();
-    run();
-    sync();
-    seconds.push_back(now_seconds() - start);
-  }
-  std::sort(seconds.begin(), seconds.end());
-  return seconds[seconds.size() / 2];
 }
 
 std::string number(double value) {
@@ -157,8 +137,34 @@ void noise_panels(const DltBenchmarkOptions& options, DltBenchmarkResult* result
   result->fit_r2 = total > 0 ? 1 - residual / total : 0;
 }
 
+// Multiply-adds per second of the fused kernel's SIMD packs on every LibTorch thread at once
+// (the best of three runs of about 0.1 s).
+double cpu_operations_per_second() {
+  const int64_t threads = at::get_num_threads();
+  const int64_t rounds = 4000000;
+  double best = 0;
+  std::vector<float> sink(threads);
+  for (int run = 0; run < 3; ++run) {
+    const double start = now_seconds();
+    at::parallel_for(0, threads, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t task = begin; task < end; ++task)
+        sink[task] = geometry::kernel::multiply_add_probe(rounds);
+    });
+    const double seconds = now_seconds() - start;
+    best = std::max(best, threads * rounds * geometry::kernel::kProbeOperationsPerRound / seconds);
+  }
+  return best;
+}
+
 void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::Device>& devices,
                   DltBenchmarkResult* result) {
+  // The timed calls: no confidences, gradients to the points alone.
+  const auto flops = geometry::kernel::dlt_sii_flops(4, geometry::DltOptions{}.iterations,
+                                                     /*confidences=*/false,
+                                                     /*camera_gradients=*/false);
+  result->operations_forward = flops.forward;
+  result->operations_backward = flops.backward;
+  result->cpu_operations_per_second = cpu_operations_per_second();
   std::vector<int64_t> batches;
   for (int64_t b = 1; b <= options.max_batch; b *= 10) batches.push_back(b);
   const auto rig = h36m_like_projections();
@@ -187,6 +193,14 @@ void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::D
       row.svd_forward_backward = time([&] { backward(geometry::dlt_svd(uv_grad, proj)); });
       row.sii_forward_backward = time([&] { backward(geometry::dlt_sii(uv_grad, proj)); });
       row.svd_only_forward = time([&] { at::linalg_svd(a, /*full_matrices=*/false); });
+      row.sii_composite_forward = time([&] { geometry::dlt_sii_composite(uv, proj); });
+      row.sii_composite_forward_backward =
+          time([&] { backward(geometry::dlt_sii_composite(uv_grad, proj)); });
+      if (!cuda) {
+        const double per_point = static_cast<double>(batch) / result->cpu_operations_per_second;
+        row.floor_forward = flops.forward * per_point;
+        row.floor_forward_backward = (flops.forward + flops.backward) * per_point;
+      }
       result->timing.push_back(row);
       progress.advance(1, row.device + " batch " + std::to_string(batch));
     }
@@ -214,13 +228,17 @@ void write_csvs(const DltBenchmarkOptions& options, DltBenchmarkResult* result) 
   });
   core::write_file_atomic(result->files[2], [&](std::ostream& os) {
     os << "device,batch,svd_forward_s,sii_forward_s,forward_ratio,svd_forward_backward_s,"
-          "sii_forward_backward_s,forward_backward_ratio,svd_only_forward_s\n";
+          "sii_forward_backward_s,forward_backward_ratio,svd_only_forward_s,"
+          "sii_composite_forward_s,sii_composite_forward_backward_s,floor_forward_s,"
+          "floor_forward_backward_s\n";
     for (const auto& row : result->timing)
       os << row.device << ',' << row.batch << ',' << number(row.svd_forward) << ','
          << number(row.sii_forward) << ',' << number(row.svd_forward / row.sii_forward) << ','
          << number(row.svd_forward_backward) << ',' << number(row.sii_forward_backward) << ','
          << number(row.svd_forward_backward / row.sii_forward_backward) << ','
-         << number(row.svd_only_forward) << '\n';
+         << number(row.svd_only_forward) << ',' << number(row.sii_composite_forward) << ','
+         << number(row.sii_composite_forward_backward) << ',' << number(row.floor_forward) << ','
+         << number(row.floor_forward_backward) << '\n';
   });
 }
 
@@ -262,16 +280,29 @@ std::string format_dlt_benchmark(const DltBenchmarkResult& result) {
                   row.mpjpe_2d_px, row.svd_mm, row.sii_mm[0], row.sii_mm[1], row.sii_mm[2]);
     os << line;
   }
-  os << "(c) median time per call (ms) and SVD/SII ratio, threads " << at::get_num_threads() << "\n"
-     << "    device     batch   svd_fwd   sii_fwd  ratio    svd_fb    sii_fb  ratio  svd_only\n";
+  os << "(c) median time per call (ms) and SVD/SII ratio, threads " << at::get_num_threads()
+     << "; sii = fused on CPU, composite elsewhere (sii_comp)\n"
+     << "    device     batch   svd_fwd   sii_fwd  ratio    svd_fb    sii_fb  ratio  svd_only"
+        "  comp_fwd   comp_fb  floor_fb\n";
   for (const auto& row : result.timing) {
-    std::snprintf(line, sizeof line, "    %-6s %9lld %9.3f %9.3f %6.1f %9.3f %9.3f %6.1f %9.3f\n",
+    std::snprintf(line, sizeof line,
+                  "    %-6s %9lld %9.3f %9.3f %6.1f %9.3f %9.3f %6.1f %9.3f %9.3f %9.3f %9.3f\n",
                   row.device.c_str(), static_cast<long long>(row.batch), 1e3 * row.svd_forward,
                   1e3 * row.sii_forward, row.svd_forward / row.sii_forward,
                   1e3 * row.svd_forward_backward, 1e3 * row.sii_forward_backward,
-                  row.svd_forward_backward / row.sii_forward_backward, 1e3 * row.svd_only_forward);
+                  row.svd_forward_backward / row.sii_forward_backward, 1e3 * row.svd_only_forward,
+                  1e3 * row.sii_composite_forward, 1e3 * row.sii_composite_forward_backward,
+                  1e3 * row.floor_forward_backward);
     os << line;
   }
+  std::snprintf(
+      line, sizeof line,
+      "    floor: %lld operations forward, %lld for the reverse pass (its solve included) "
+      "per point (4 views, T = 2), at %.3g multiply-adds/s measured on the CPU's "
+      "threads\n",
+      static_cast<long long>(result.operations_forward),
+      static_cast<long long>(result.operations_backward), result.cpu_operations_per_second);
+  os << line;
   return os.str();
 }
 

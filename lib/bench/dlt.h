@@ -48,7 +48,8 @@ struct DltNoiseRow {
   std::vector<double> sii_mm;  ///< mean 3D error of DLT-SII (float32) for T = 1, 2, 3
 };
 
-/// One batch size of panel (c): median seconds per call.
+/// One batch size of panel (c): median seconds per call. `sii` is what dlt_sii runs on the
+/// device (the fused operator on CPU, the composite one elsewhere).
 struct DltTimingRow {
   std::string device;
   int64_t batch = 0;
@@ -57,11 +58,23 @@ struct DltTimingRow {
   double svd_forward_backward = 0;
   double sii_forward_backward = 0;
   double svd_only_forward = 0;  ///< at::linalg_svd alone on the prebuilt [N, 8, 4] matrix
+  double sii_composite_forward = 0;
+  double sii_composite_forward_backward = 0;
+  /// The fused kernel's operations (counted from its code) at the CPU's measured multiply-add
+  /// rate over all threads: no implementation of this arithmetic on this build runs faster. 0 on
+  /// other devices.
+  double floor_forward = 0;
+  double floor_forward_backward = 0;
 };
 
 struct DltBenchmarkResult {
   std::vector<DltNoiseRow> noise;
   std::vector<DltTimingRow> timing;
+  /// The CPU's multiply-add rate measured for the floors (operations per second, all threads),
+  /// and the fused kernel's operations per point (4 views, T = 2).
+  double cpu_operations_per_second = 0;
+  int64_t operations_forward = 0;
+  int64_t operations_backward = 0;
   /// Least-squares line σ_min = intercept + slope · noise over panel (a), and its R².
   double fit_slope = 0;
   double fit_intercept = 0;

@@ -2,53 +2,13 @@
 
 #include <torch/torch.h>
 
-#include <algorithm>
-#include <chrono>
-#include <cmath>
 #include <functional>
 #include <vector>
 
+#include "bench/measure.h"
 #include "core/error.h"
-#include "core/math.h"
 
 namespace mvpose::bench {
-namespace {
-
-// Median wall time of `repeats` calls after one warm-up. `run` returns a tensor that is copied to
-// the host, so that asynchronous (CUDA) work is inside the timing.
-double median_seconds(int64_t repeats, const std::function<torch::Tensor()>& run) {
-  run().to(torch::kCPU);
-  std::vector<double> times;
-  for (int64_t i = 0; i < repeats; ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    run().to(torch::kCPU);
-    times.push_back(
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  }
-  std::sort(times.begin(), times.end());
-  return times[times.size() / 2];
-}
-
-// [B, V, 3, 4]: V cameras on a ring of radius 4 m looking at the origin, f = 1.2 x size.
-torch::Tensor ring_cameras(int64_t batch, int64_t views, int64_t size,
-                           const torch::TensorOptions& options) {
-  const double f = 1.2 * size, c = size / 2.0 - 0.5, radius = 4000.0;
-  auto k = torch::tensor({f, 0.0, c, 0.0, f, c, 0.0, 0.0, 1.0}, torch::kFloat64).view({3, 3});
-  std::vector<torch::Tensor> cameras;
-  for (int64_t v = 0; v < views; ++v) {
-    const double a = 2.0 * core::kPi * v / views;
-    // Rows of cam_from_world: x to the right, y down (world z up), z towards the origin.
-    auto r = torch::tensor(
-                 {-std::sin(a), std::cos(a), 0.0, 0.0, 0.0, -1.0, -std::cos(a), -std::sin(a), 0.0},
-                 torch::kFloat64)
-                 .view({3, 3});
-    auto t = torch::tensor({0.0, 0.0, radius}, torch::kFloat64).view({3, 1});
-    cameras.push_back(torch::matmul(k, torch::cat({r, t}, 1)));
-  }
-  return torch::stack(cameras).unsqueeze(0).expand({batch, views, 3, 4}).to(options);
-}
-
-}  // namespace
 
 ModelBenchResult benchmark_model(const models::ModelOptions& options, const torch::Device& device,
                                  const ModelBenchOptions& bench) {
@@ -73,15 +33,15 @@ ModelBenchResult benchmark_model(const models::ModelOptions& options, const torc
                   ring_cameras(batch, bench.views, size, float_options),
                   torch::ones({batch, bench.views}, float_options.dtype(torch::kBool))};
   };
+  const bool cuda = device.is_cuda();
   const Inputs frame = inputs(1);
-  result.frame_seconds = median_seconds(bench.repeats, [&] {
-    return model->forward(frame.images, frame.proj, frame.valid).joints_3d;
-  });
+  result.frame_seconds = median_seconds(
+      [&] { model->forward(frame.images, frame.proj, frame.valid); }, 1, bench.repeats, cuda);
   result.encoder_seconds =
-      median_seconds(bench.repeats, [&] { return model->encoder->forward(frame.images[0]); });
+      median_seconds([&] { model->encoder->forward(frame.images[0]); }, 1, bench.repeats, cuda);
   const Inputs many = inputs(bench.batch);
-  result.batch_seconds = median_seconds(
-      bench.repeats, [&] { return model->forward(many.images, many.proj, many.valid).joints_3d; });
+  result.batch_seconds = median_seconds([&] { model->forward(many.images, many.proj, many.valid); },
+                                        1, bench.repeats, cuda);
   return result;
 }
 

@@ -36,28 +36,6 @@ double sqrt_epsilon(torch::ScalarType type) {
                                 : std::sqrt(std::numeric_limits<float>::epsilon());
 }
 
-void check_inputs(const torch::Tensor& points, const torch::Tensor& projections,
-                  const torch::Tensor& confidences) {
-  if (!points.defined() || !projections.defined())
-    throw Error("dlt: points and projections must be defined tensors");
-  if (points.scalar_type() != torch::kFloat && points.scalar_type() != torch::kDouble)
-    throw Error("dlt: points must be float32 or float64, got " +
-                std::string(c10::toString(points.scalar_type())));
-  if (points.dim() < 2 || points.size(-1) != 2 || points.size(-2) < 1)
-    throw Error("dlt: points must be [..., V, 2] with V >= 1, got " + c10::str(points.sizes()));
-  if (projections.dim() != points.dim() + 1 || projections.size(-1) != 4 ||
-      projections.size(-2) != 3 ||
-      projections.sizes().slice(0, points.dim() - 1) != points.sizes().slice(0, points.dim() - 1))
-    throw Error("dlt: projections must be [..., V, 3, 4] matching points " +
-                c10::str(points.sizes()) + ", got " + c10::str(projections.sizes()));
-  if (confidences.defined() && confidences.sizes() != points.sizes().slice(0, points.dim() - 1))
-    throw Error("dlt: confidences must be [..., V] matching points " + c10::str(points.sizes()) +
-                ", got " + c10::str(confidences.sizes()));
-  if (projections.device() != points.device() ||
-      (confidences.defined() && confidences.device() != points.device()))
-    throw Error("dlt: points, projections and confidences must be on the same device");
-}
-
 // Structure of arrays: every scalar of the problem (an entry of P, a coordinate, an entry of a
 // row of A) is one contiguous [V, N] slab (views outer, points inner), or [N] per point. All the
 // arithmetic is then elementwise over long contiguous vectors and reductions over views run
@@ -119,7 +97,7 @@ struct Prepared {
 
 Prepared prepare(const torch::Tensor& points, const torch::Tensor& projections,
                  const torch::Tensor& confidences, bool condition) {
-  check_inputs(points, projections, confidences);
+  check_dlt_inputs(points, projections, confidences);
   const auto type = points.scalar_type();
   const int64_t views = points.size(-2);
   const int64_t n = points.numel() / (2 * views);
@@ -255,6 +233,28 @@ torch::Tensor to_world(const Prepared& prepared, const Vec4& x, const torch::Ten
 
 }  // namespace
 
+void check_dlt_inputs(const torch::Tensor& points, const torch::Tensor& projections,
+                      const torch::Tensor& confidences) {
+  if (!points.defined() || !projections.defined())
+    throw Error("dlt: points and projections must be defined tensors");
+  if (points.scalar_type() != torch::kFloat && points.scalar_type() != torch::kDouble)
+    throw Error("dlt: points must be float32 or float64, got " +
+                std::string(c10::toString(points.scalar_type())));
+  if (points.dim() < 2 || points.size(-1) != 2 || points.size(-2) < 1)
+    throw Error("dlt: points must be [..., V, 2] with V >= 1, got " + c10::str(points.sizes()));
+  if (projections.dim() != points.dim() + 1 || projections.size(-1) != 4 ||
+      projections.size(-2) != 3 ||
+      projections.sizes().slice(0, points.dim() - 1) != points.sizes().slice(0, points.dim() - 1))
+    throw Error("dlt: projections must be [..., V, 3, 4] matching points " +
+                c10::str(points.sizes()) + ", got " + c10::str(projections.sizes()));
+  if (confidences.defined() && confidences.sizes() != points.sizes().slice(0, points.dim() - 1))
+    throw Error("dlt: confidences must be [..., V] matching points " + c10::str(points.sizes()) +
+                ", got " + c10::str(confidences.sizes()));
+  if (projections.device() != points.device() ||
+      (confidences.defined() && confidences.device() != points.device()))
+    throw Error("dlt: points, projections and confidences must be on the same device");
+}
+
 void DltOptions::check() const {
   if (iterations < 1 || iterations > 100)
     throw Error("iterations must be in [1, 100], got " + std::to_string(iterations));
@@ -278,6 +278,13 @@ DltSystem build_dlt_system(const torch::Tensor& points, const torch::Tensor& pro
 
 torch::Tensor dlt_sii(const torch::Tensor& points, const torch::Tensor& projections,
                       const torch::Tensor& confidences, const DltOptions& options) {
+  return points.defined() && points.device().is_cpu()
+             ? dlt_sii_fused(points, projections, confidences, options)
+             : dlt_sii_composite(points, projections, confidences, options);
+}
+
+torch::Tensor dlt_sii_composite(const torch::Tensor& points, const torch::Tensor& projections,
+                                const torch::Tensor& confidences, const DltOptions& options) {
   options.check();
   const auto prepared = prepare(points, projections, confidences, options.condition);
   // The 10 distinct entries of AᵀA + σI, [N] each, summed over views across slabs. Points that

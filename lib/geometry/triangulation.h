@@ -2,10 +2,16 @@
 
 // Differentiable linear triangulation (DLT), batched over any leading dimensions.
 //   dlt_sii: the paper's Algorithm 1, Shifted Inverse Iterations on AᵀA (Remelli et al. 2020,
-//            §3.3), with the 4x4 shifted system solved in closed form (Cholesky on [N] tensors).
-//   dlt_svd: the reference, the last right singular vector of A (at::linalg_svd).
-// Both solve the same conditioned system (see the .cpp), are autograd-friendly with respect to
-// points, projection matrices and confidences, device-agnostic (CPU and CUDA) and deterministic.
+//            §3.3), with the 4x4 shifted system solved in closed form. Two implementations of
+//            the same arithmetic:
+//              dlt_sii_fused      one operator on CPU: a kernel over points (SIMD packs, threads)
+//                                 and a hand-derived backward (dlt_sii_kernel.h);
+//              dlt_sii_composite  tensor operations (Cholesky on [N] slabs), any device; the
+//                                 reference the fused one is tested against.
+//            dlt_sii calls the fused one on CPU and the composite one elsewhere.
+//   dlt_svd: the last right singular vector of A (at::linalg_svd).
+// All solve the same conditioned system (see triangulation.cpp), are differentiable with respect
+// to points, projection matrices and confidences, and deterministic.
 //
 // A point gets NaN (and contributes exactly zero to every gradient) when it cannot be
 // triangulated: fewer than two views with a positive confidence, a used view whose camera is
@@ -55,11 +61,20 @@ struct DltOptions {
 // returns:     [..., 3] world points, NaN where the point cannot be triangulated (see above)
 torch::Tensor dlt_sii(const torch::Tensor& points, const torch::Tensor& projections,
                       const torch::Tensor& confidences = {}, const DltOptions& options = {});
+torch::Tensor dlt_sii_fused(const torch::Tensor& points, const torch::Tensor& projections,
+                            const torch::Tensor& confidences = {}, const DltOptions& options = {});
+torch::Tensor dlt_sii_composite(const torch::Tensor& points, const torch::Tensor& projections,
+                                const torch::Tensor& confidences = {},
+                                const DltOptions& options = {});
 torch::Tensor dlt_svd(const torch::Tensor& points, const torch::Tensor& projections,
                       const torch::Tensor& confidences = {}, const DltOptions& options = {});
 /// dlt_sii or dlt_svd.
 torch::Tensor dlt(DltMethod method, const torch::Tensor& points, const torch::Tensor& projections,
                   const torch::Tensor& confidences = {}, const DltOptions& options = {});
+
+/// Throws mvpose::Error unless the tensors have the shapes, dtypes and device above.
+void check_dlt_inputs(const torch::Tensor& points, const torch::Tensor& projections,
+                      const torch::Tensor& confidences);
 
 /// The DLT design matrix, conditioned as dlt_sii and dlt_svd use it (N = all leading dims).
 struct DltSystem {

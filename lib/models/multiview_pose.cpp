@@ -44,20 +44,23 @@ MultiViewPoseImpl::MultiViewPoseImpl(ModelOptions options) : options_(std::move(
   decoder = register_module("decoder", Decoder(options_.decoder));
 }
 
-void MultiViewPoseImpl::decode_features(const torch::Tensor& features, ModelOutput* out) {
+void MultiViewPoseImpl::decode_features(const torch::Tensor& features, ModelOutput* out,
+                                        const PartMarker& mark) {
   const int64_t b = features.size(0), v = features.size(1);
   const auto heatmaps =
       decoder(features.reshape({b * v, features.size(2), features.size(3), features.size(4)}));
+  if (mark) mark("decoder");
   const int64_t size = features.size(3) * kEncoderStride;
   const auto result =
       soft_argmax(heatmaps, size, features.size(4) * kEncoderStride, options_.soft_argmax);
+  if (mark) mark("soft_argmax");
   out->heatmaps = heatmaps.view({b, v, heatmaps.size(1), heatmaps.size(2), heatmaps.size(3)});
   out->joints_2d = result.joints.view({b, v, -1, 2});
   out->confidence = result.confidence.view({b, v, -1});
 }
 
 ModelOutput MultiViewPoseImpl::forward(const torch::Tensor& images, const torch::Tensor& proj,
-                                       const torch::Tensor& valid) {
+                                       const torch::Tensor& valid, const PartMarker& mark) {
   if (images.dim() != 5 || images.size(2) != 3)
     throw Error("MultiViewPose: images must be [B, V, 3, H, W], got " + c10::str(images.sizes()));
   const int64_t b = images.size(0), v = images.size(1), h = images.size(3), w = images.size(4);
@@ -70,11 +73,13 @@ ModelOutput MultiViewPoseImpl::forward(const torch::Tensor& images, const torch:
                 c10::str(images.sizes()) + ", got " + c10::str(proj.sizes()) + " and " +
                 c10::str(valid.sizes()));
   const auto features = encoder(images.reshape({b * v, 3, h, w}));
+  if (mark) mark("encoder");
   const auto fused = fusion(
       features.view({b, v, features.size(1), features.size(2), features.size(3)}), proj, valid);
+  if (mark) mark("fusion");
   ModelOutput out;
   out.p3d = fused.p3d;
-  decode_features(fused.features, &out);
+  decode_features(fused.features, &out, mark);
 
   // DLT per joint: points [B, K, V, 2], cameras [B, K, V, 3, 4], weights [B, K, V].
   const int64_t k = out.joints_2d.size(2);
@@ -83,6 +88,7 @@ ModelOutput MultiViewPoseImpl::forward(const torch::Tensor& images, const torch:
   const auto points = out.joints_2d.permute({0, 2, 1, 3});
   const auto cameras = proj.to(points.scalar_type()).unsqueeze(1).expand({b, k, v, 3, 4});
   out.joints_3d = geometry::dlt(options_.triangulation, points, cameras, weight, options_.dlt);
+  if (mark) mark("dlt");
   return out;
 }
 

@@ -7,6 +7,7 @@
 #include <torch/nn/pimpl.h>
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "geometry/triangulation.h"
@@ -86,13 +87,17 @@ struct ModelOutput {
   torch::Tensor p3d;         ///< [B, Cw, H / 32, W / 32] canonical only (undefined otherwise)
 };
 
+/// Called at the end of each part of a forward pass with the part's name (encoder, fusion,
+/// decoder, soft_argmax, dlt): how `mvpose bench train` times the parts.
+using PartMarker = std::function<void(const char* part)>;
+
 class MultiViewPoseImpl : public torch::nn::Module {
  public:
   explicit MultiViewPoseImpl(ModelOptions options = {});
   // images: [B, V, 3, H, W] ImageNet-normalised; proj: [B, V, 3, 4] P = K [R | t] in crop pixels
   // of these images; valid: [B, V] bool (false: the view is missing and ignored).
   ModelOutput forward(const torch::Tensor& images, const torch::Tensor& proj,
-                      const torch::Tensor& valid);
+                      const torch::Tensor& valid, const PartMarker& mark = {});
   /// Canonical only: p3d [B, Cw, h, w] seen by cameras proj [B, V', 3, 4] (any cameras, crop
   /// pixels of H = 32h crops) -> joints_2d [B, V', K, 2] in those crops.
   torch::Tensor decode(const torch::Tensor& p3d, const torch::Tensor& proj);
@@ -107,7 +112,8 @@ class MultiViewPoseImpl : public torch::nn::Module {
  private:
   // features: [B, V, F, h, w] -> out's heatmaps [B, V, K, 8h, 8w], joints_2d [B, V, K, 2] and
   // confidence [B, V, K]
-  void decode_features(const torch::Tensor& features, ModelOutput* out);
+  void decode_features(const torch::Tensor& features, ModelOutput* out,
+                       const PartMarker& mark = {});
   ModelOptions options_;
 };
 TORCH_MODULE(MultiViewPose);

@@ -51,15 +51,25 @@ TEST(BenchDlt, CommandWritesThreePanelsAndSigmaMinIsLinearInNoise) {
   ASSERT_EQ(accuracy.rows(), 8u);
   EXPECT_GT(accuracy.number(7, "svd_mm"), accuracy.number(1, "svd_mm"));
 
-  const auto timing =
-      core::CsvTable::read((out / "timing.csv").string(),
-                           {"device", "batch", "svd_forward_s", "sii_forward_s", "forward_ratio",
-                            "svd_forward_backward_s", "sii_forward_backward_s",
-                            "forward_backward_ratio", "svd_only_forward_s"});
+  const auto timing = core::CsvTable::read(
+      (out / "timing.csv").string(),
+      {"device", "batch", "svd_forward_s", "sii_forward_s", "forward_ratio",
+       "svd_forward_backward_s", "sii_forward_backward_s", "forward_backward_ratio",
+       "svd_only_forward_s", "sii_composite_forward_s", "sii_composite_forward_backward_s",
+       "floor_forward_s", "floor_forward_backward_s"});
   ASSERT_EQ(timing.rows(), 3u);  // cpu: 1, 10, 100
   EXPECT_EQ(timing.text(0, "device"), "cpu");
   EXPECT_EQ(timing.integer(2, "batch"), 100);
-  for (size_t i = 0; i < timing.rows(); ++i) EXPECT_GT(timing.number(i, "sii_forward_s"), 0);
+  for (size_t i = 0; i < timing.rows(); ++i) {
+    EXPECT_GT(timing.number(i, "sii_forward_s"), 0);
+    EXPECT_GT(timing.number(i, "sii_composite_forward_backward_s"), 0);
+    // The floor is the counted operations at the measured rate: positive, proportional to the
+    // batch, and below what any implementation takes.
+    EXPECT_GT(timing.number(i, "floor_forward_backward_s"), timing.number(i, "floor_forward_s"));
+    EXPECT_LT(timing.number(i, "floor_forward_backward_s"),
+              timing.number(i, "sii_forward_backward_s"));
+  }
+  EXPECT_NEAR(timing.number(2, "floor_forward_s") / timing.number(1, "floor_forward_s"), 10, 1e-6);
 }
 
 TEST(BenchDlt, OptionsOutOfRangeAreErrors) {

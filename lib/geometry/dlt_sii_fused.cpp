@@ -1,0 +1,125 @@
+// DLT-SII as one operator on CPU: a forward kernel over points and a reverse pass derived by
+// hand (geometry/dlt_sii_kernel.h), instead of the two dozen tensor operations per iteration of
+// the composite version and the graph autograd records for them.
+
+#include <ATen/Parallel.h>
+#include <torch/torch.h>
+
+#include "core/error.h"
+#include "geometry/dlt_sii_kernel.h"
+#include "geometry/triangulation.h"
+
+namespace mvpose::geometry {
+namespace {
+
+// Points per task: a training batch (about a hundred points) is solved on the calling thread,
+// where handing it to others costs more than it saves.
+constexpr int64_t kPointsPerTask = 512;
+
+template <typename T>
+kernel::DltProblem<T> problem_of(const torch::Tensor& points, const torch::Tensor& projections,
+                                 const torch::Tensor& confidences, int64_t iterations, double sigma,
+                                 bool condition) {
+  kernel::DltProblem<T> problem;
+  problem.points = points.data_ptr<T>();
+  problem.projections = projections.data_ptr<T>();
+  problem.confidences = confidences.defined() ? confidences.data_ptr<T>() : nullptr;
+  problem.views = points.size(1);
+  problem.iterations = iterations;
+  problem.sigma = sigma;
+  problem.condition = condition;
+  return problem;
+}
+
+// points [N, V, 2], projections [N, V, 3, 4], confidences [N, V] or undefined, contiguous and
+// of one floating type -> world [N, 3].
+class FusedDltSii : public torch::autograd::Function<FusedDltSii> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* context,
+                               const torch::Tensor& points, const torch::Tensor& projections,
+                               const c10::optional<torch::Tensor>& confidences, int64_t iterations,
+                               double sigma, bool condition) {
+    const auto weights = confidences.value_or(torch::Tensor());
+    auto world = torch::empty({points.size(0), 3}, points.options());
+    AT_DISPATCH_FLOATING_TYPES(points.scalar_type(), "dlt_sii_fused", [&] {
+      const auto problem =
+          problem_of<scalar_t>(points, projections, weights, iterations, sigma, condition);
+      auto* out = world.data_ptr<scalar_t>();
+      at::parallel_for(0, points.size(0), kPointsPerTask, [&](int64_t begin, int64_t end) {
+        kernel::dlt_sii_forward(problem, begin, end, out);
+      });
+    });
+    if (weights.defined())
+      context->save_for_backward({points, projections, weights});
+    else
+      context->save_for_backward({points, projections});
+    context->saved_data["iterations"] = iterations;
+    context->saved_data["sigma"] = sigma;
+    context->saved_data["condition"] = condition;
+    return world;
+  }
+
+  // The reverse pass solves each point again (cheaper than keeping its intermediates) and
+  // applies the hand-derived adjoints; nothing of it is recorded, so it is differentiable once.
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* context,
+                                               torch::autograd::tensor_list grad_outputs) {
+    const auto saved = context->get_saved_variables();
+    const auto& points = saved[0];
+    const auto& projections = saved[1];
+    const auto weights = saved.size() > 2 ? saved[2] : torch::Tensor();
+    const auto grad_world = grad_outputs[0].contiguous().to(points.scalar_type());
+    // Only the gradients autograd will use (a training step's cameras and masks need none).
+    auto grad_points = context->needs_input_grad(0) ? torch::empty_like(points) : torch::Tensor();
+    auto grad_projections =
+        context->needs_input_grad(1) ? torch::empty_like(projections) : torch::Tensor();
+    auto grad_weights = weights.defined() && context->needs_input_grad(2)
+                            ? torch::empty_like(weights)
+                            : torch::Tensor();
+    const auto iterations = context->saved_data["iterations"].toInt();
+    const auto sigma = context->saved_data["sigma"].toDouble();
+    const auto condition = context->saved_data["condition"].toBool();
+    AT_DISPATCH_FLOATING_TYPES(points.scalar_type(), "dlt_sii_fused_backward", [&] {
+      const auto problem =
+          problem_of<scalar_t>(points, projections, weights, iterations, sigma, condition);
+      const auto pointer = [](torch::Tensor& t) {
+        return t.defined() ? t.data_ptr<scalar_t>() : nullptr;
+      };
+      const kernel::DltGradients<scalar_t> gradients{
+          pointer(grad_points), pointer(grad_projections), pointer(grad_weights)};
+      const auto* upstream = grad_world.data_ptr<scalar_t>();
+      at::parallel_for(0, points.size(0), kPointsPerTask, [&](int64_t begin, int64_t end) {
+        kernel::dlt_sii_backward(problem, upstream, begin, end, gradients);
+      });
+    });
+    return {grad_points,     grad_projections, grad_weights,
+            torch::Tensor(), torch::Tensor(),  torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+torch::Tensor dlt_sii_fused(const torch::Tensor& points, const torch::Tensor& projections,
+                            const torch::Tensor& confidences, const DltOptions& options) {
+  options.check();
+  check_dlt_inputs(points, projections, confidences);
+  if (!points.device().is_cpu())
+    throw Error("dlt_sii_fused: runs on CPU only, got points on " + points.device().str() +
+                " (dlt_sii uses the composite version there)");
+  const auto type = points.scalar_type();
+  const int64_t views = points.size(-2);
+  const int64_t n = points.numel() / (2 * views);
+  // The casts and reshapes are ordinary tensor operations: autograd takes the gradients back
+  // through them to the caller's dtypes and shapes.
+  const auto flat_points = points.reshape({n, views, 2}).contiguous();
+  const auto flat_projections = projections.to(type).reshape({n, views, 3, 4}).contiguous();
+  c10::optional<torch::Tensor> flat_confidences;
+  if (confidences.defined())
+    flat_confidences = confidences.to(type).reshape({n, views}).contiguous();
+  const auto world = FusedDltSii::apply(flat_points, flat_projections, flat_confidences,
+                                        options.iterations, options.sigma, options.condition);
+  std::vector<int64_t> shape(points.sizes().begin(), points.sizes().end() - 2);
+  shape.push_back(3);
+  return world.reshape(shape);
+}
+
+}  // namespace mvpose::geometry
