@@ -48,6 +48,10 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
+# Other tools' calibration files (`mvpose rig import`, lib/data/rig_import.cpp): anipose writes
+# TOML, CMU Panoptic JSON; Debian's parsers rather than hand-written ones.
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 # libjpeg itself (the one OpenCV decodes with): its warnings about corrupt data become errors.
 find_package(JPEG REQUIRED)
 
@@ -84,6 +88,10 @@ endforeach()
 # roots across a pack of points; it includes no LibTorch, so it needs no precompiled header.
 set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel.cpp PROPERTIES
   COMPILE_OPTIONS -fno-math-errno SKIP_PRECOMPILE_HEADERS ON)
+# The calibration importers include no LibTorch either: they compile faster without its header.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/data/rig_import.cpp PROPERTIES
+  SKIP_PRECOMPILE_HEADERS ON)
+target_link_libraries(mvpose_data PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 target_include_directories(mvpose_core PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 # LibTorch's headers are not ours: include them as system headers so -Wextra speaks only of our code.
 target_include_directories(mvpose_core SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})

@@ -2,13 +2,14 @@
 
 // Every subcommand of `mvpose`, one setup function each (apps/<name>.cpp), called by main() in
 // the order `mvpose help` lists them. A setup function adds its CLI11 subcommand under the app or
-// under its group's parent (`prepare`, `viz`, `bench`), which main() creates.
+// under its group's parent (`rig`, `prepare`, `viz`, `bench`), which main() creates.
 
 #include <CLI/CLI.hpp>
 
 namespace mvpose::apps {
 
 void setup_triangulate(CLI::App& app);
+void setup_rig(CLI::App& rig);
 void setup_synth(CLI::App& app);
 void setup_prepare_totalcapture(CLI::App& prepare);
 void setup_train(CLI::App& app);

@@ -22,6 +22,8 @@ void setup_commands(CLI::App& app) {
     return *parent;
   };
   setup_triangulate(app);
+  CLI::App& rig = group("rig", "Import other tools' calibrations as rig files, and show a rig");
+  setup_rig(rig);
   setup_synth(app);
   CLI::App& prepare = group("prepare", "Prepare a dataset for mvpose's loaders");
   setup_prepare_totalcapture(prepare);

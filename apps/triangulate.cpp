@@ -21,6 +21,7 @@ struct TriangulateArgs {
   std::string out;
   std::string method = "sii";
   geometry::DltOptions dlt;
+  double ransac_px = 0;
 };
 
 void run_triangulate(const TriangulateArgs& args) {
@@ -29,8 +30,9 @@ void run_triangulate(const TriangulateArgs& args) {
   geometry::TriangulateOptions options;
   options.method = core::parse_enum<geometry::DltMethod>(args.method, "--method");
   options.dlt = args.dlt;
+  options.ransac_threshold_px = args.ransac_px;
   const auto points = geometry::triangulate_observations(rig, observations, options);
-  geometry::write_points_csv(args.out, points);
+  geometry::write_points_csv(args.out, points, rig);
   spdlog::info("triangulated {} points from {} observations in {} cameras -> {}", points.size(),
                observations.size(), rig.cameras.size(), args.out);
 }
@@ -45,8 +47,10 @@ void setup_triangulate(CLI::App& app) {
   command->footer(
       "Input: CSV with header frame,joint,camera,u,v[,confidence]; u, v are distorted pixels,\n"
       "camera is a name in the rig, confidence 0 leaves a view out (default 1).\n"
-      "Output: CSV frame,joint,x,y,z,views sorted by frame then joint, in the rig's world units;\n"
-      "points seen in fewer than 2 views are written as nan.");
+      "Output: CSV frame,joint,x,y,z,views,reprojection_px,cameras sorted by frame then joint, in\n"
+      "the rig's world units; reprojection_px is the mean distance between the used views'\n"
+      "observations and the point reprojected with distortion, cameras the views used (joined\n"
+      "by ';'); points seen in fewer than 2 views are written as nan.");
   command->add_option("--cameras", args->cameras, "Rig calibration YAML")
       ->required()
       ->check(CLI::ExistingFile);
@@ -62,6 +66,12 @@ void setup_triangulate(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--sigma", args->dlt.sigma, "Shift added to the conditioned AᵀA (sii)")
       ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  command
+      ->add_option("--ransac", args->ransac_px,
+                   "RANSAC over views: threshold in pixels (0: off); points seen in 3 or more "
+                   "views keep the largest set of views that agree within it")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   command->callback([args] { run_triangulate(*args); });
 }

@@ -91,11 +91,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The S9 trials whose 3D labels are broken, which learnable-triangulation's evaluation leaves out.
-bool is_damaged(const std::string& subject, const std::string& action) {
-  return subject == "S9" &&
-         (action == "Greeting-2" || action == "SittingDown-2" || action == "Waiting-1");
-}
+// The S9 trials whose 3D labels are broken, which learnable-triangulation's evaluation leaves out,
+// in its labels' names: what data.drop_damaged drops when meta.yaml names no damaged_trials.
+const std::vector<std::string> kLearnableTriangulationDamaged = {
+    "S9/Greeting-2", "S9/SittingDown-2", "S9/Waiting-1"};
 
 std::vector<std::string> string_list(const YAML::Node& meta, const std::string& key,
                                      const std::string& path) {
@@ -162,6 +161,28 @@ PlainDataset::PlainDataset(const DatasetOptions& options)
     subject_names_ = string_list(meta, "subject_names", meta_path);
     camera_names_ = string_list(meta, "camera_names", meta_path);
     action_names_ = string_list(meta, "action_names", meta_path);
+    // Other converters name sequences otherwise (mmpose's by video file), so a dataset may say
+    // which of its sequences are damaged; an empty list says none are.
+    std::vector<std::string> damaged = kLearnableTriangulationDamaged;
+    if (const YAML::Node listed = meta["damaged_trials"]) {
+      if (!listed.IsSequence())
+        throw Error("'damaged_trials' must be a list of <subject>/<action> (may be empty)");
+      damaged = listed.as<std::vector<std::string>>();
+    }
+    for (const auto& trial : damaged) {
+      const auto slash = trial.find('/');
+      if (slash == std::string::npos ||
+          std::find(subject_names_.begin(), subject_names_.end(), trial.substr(0, slash)) ==
+              subject_names_.end() ||
+          std::find(action_names_.begin(), action_names_.end(), trial.substr(slash + 1)) ==
+              action_names_.end()) {
+        if (meta["damaged_trials"])
+          throw Error("damaged_trials: '" + trial +
+                      "' is not <subject>/<action> of subject_names and action_names");
+        continue;  // the default list names sequences this dataset may not have
+      }
+      damaged_trials_.insert(trial);
+    }
   } catch (const YAML::Exception& e) {
     throw Error(meta_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   } catch (const Error& e) {
@@ -212,7 +233,8 @@ PlainDataset::PlainDataset(const DatasetOptions& options)
     const int s = subject_idx_[f], a = action_idx_[f];
     if (!subject_used[s] || !action_used[a]) continue;
     if (frame_idx_[f] % options.stride != 0) continue;
-    if (options.drop_damaged && is_damaged(subject_names_[s], action_names_[a])) continue;
+    if (options.drop_damaged && damaged_trials_.count(subject_names_[s] + "/" + action_names_[a]))
+      continue;
     rows_.push_back(f);
     if (!sequence_rig_.count({s, a}))
       sequence_rig_.emplace(std::pair{s, a}, load_rig(s, a, selected_cameras));

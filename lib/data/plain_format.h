@@ -5,6 +5,7 @@
 // synthetic generator, benchmarks and tests do), PlainDataset reads it.
 
 #include <map>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -81,6 +82,7 @@ class PlainDataset : public Dataset {
   std::string labels_dir_;
   const JointSet* joint_set_ = nullptr;
   std::vector<std::string> subject_names_, camera_names_, action_names_;
+  std::set<std::string> damaged_trials_;  // "<subject>/<action>" left out by data.drop_damaged
   std::vector<geometry::Rig> rigs_;
   std::map<int, size_t> subject_rig_;                   // subject index -> rigs_ index
   std::map<std::pair<int, int>, size_t> sequence_rig_;  // (subject, action) -> rigs_ index

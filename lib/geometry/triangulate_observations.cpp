@@ -67,6 +67,121 @@ void warn_about_shared_centres(const Rig& rig) {
     }
 }
 
+// A CSV field: quoted (RFC 4180) when it holds a comma, a quote or a line break.
+std::string csv_field(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (const char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+
+// The observed (distorted) pixel of each (point, view) that has one, row-major [n * views]; NaN
+// where the view did not observe the point.
+std::vector<Eigen::Vector2d> observed_pixels(const std::vector<const Observation*>& seen, int64_t n,
+                                             int64_t views) {
+  std::vector<Eigen::Vector2d> pixels(static_cast<size_t>(n * views),
+                                      Eigen::Vector2d::Constant(std::nan("")));
+  for (size_t k = 0; k < seen.size(); ++k)
+    if (seen[k]) pixels[k] = seen[k]->pixel;
+  return pixels;
+}
+
+// [R, V]: the distance in pixels between the observed pixel of (row, view) and the row's world
+// point reprojected through the view's camera with its distortion, where `evaluate` [R, V] is
+// true; NaN elsewhere. `point_of_row` maps a row to the point whose observations it uses
+// (identity when empty).
+Eigen::MatrixXd reprojection_errors(const Rig& rig, const std::vector<Eigen::Vector2d>& observed,
+                                    const torch::Tensor& world, const torch::Tensor& evaluate,
+                                    const std::vector<int64_t>& point_of_row = {}) {
+  const int64_t rows = world.size(0), views = static_cast<int64_t>(rig.cameras.size());
+  Eigen::MatrixXd errors = Eigen::MatrixXd::Constant(rows, views, std::nan(""));
+  const auto x = world.accessor<double, 2>();
+  const auto e = evaluate.accessor<bool, 2>();
+  for (int64_t v = 0; v < views; ++v) {
+    std::vector<int64_t> chosen;
+    for (int64_t r = 0; r < rows; ++r)
+      if (e[r][v]) chosen.push_back(r);
+    Eigen::Matrix3Xd points(3, static_cast<Eigen::Index>(chosen.size()));
+    for (size_t k = 0; k < chosen.size(); ++k)
+      points.col(static_cast<Eigen::Index>(k)) << x[chosen[k]][0], x[chosen[k]][1], x[chosen[k]][2];
+    const Eigen::Matrix2Xd pixels = rig.cameras[static_cast<size_t>(v)].project(points);
+    for (size_t k = 0; k < chosen.size(); ++k) {
+      const int64_t r = chosen[k], i = point_of_row.empty() ? r : point_of_row[r];
+      errors(r, v) =
+          (pixels.col(static_cast<Eigen::Index>(k)) - observed[static_cast<size_t>(i * views + v)])
+              .norm();
+    }
+  }
+  return errors;
+}
+
+// RANSAC over views, exhaustive since a point has few views: for every point seen in 3 or more
+// views, each pair of its views is a hypothesis, triangulated by `solve`; its inliers are the
+// views whose reprojection error is below `threshold` pixels. The hypothesis with the most
+// inliers wins (on a tie, the smaller sum of their errors). Returns [n, V] bool: the views kept
+// (every view of a point with fewer than 3, or whose hypotheses all failed).
+template <typename Solve>
+torch::Tensor ransac_views(const Rig& rig, const std::vector<Eigen::Vector2d>& observed,
+                           const torch::Tensor& points, const torch::Tensor& confidences,
+                           double threshold, const Solve& solve) {
+  const int64_t n = points.size(0), views = points.size(1);
+  const auto has = confidences > 0;
+  const auto h = has.accessor<bool, 2>();
+  std::vector<int64_t> point_of_row;
+  std::vector<std::pair<int64_t, int64_t>> pair_of_row;
+  for (int64_t i = 0; i < n; ++i) {
+    std::vector<int64_t> own;
+    for (int64_t v = 0; v < views; ++v)
+      if (h[i][v]) own.push_back(v);
+    if (own.size() < 3) continue;
+    for (size_t a = 0; a < own.size(); ++a)
+      for (size_t b = a + 1; b < own.size(); ++b) {
+        point_of_row.push_back(i);
+        pair_of_row.emplace_back(own[a], own[b]);
+      }
+  }
+  torch::Tensor kept = has.clone();
+  if (point_of_row.empty()) return kept;
+  const int64_t rows = static_cast<int64_t>(point_of_row.size());
+  const auto index = torch::tensor(point_of_row, torch::kInt64);
+  const torch::Tensor row_points = points.index_select(0, index);
+  torch::Tensor row_weights = torch::zeros({rows, views}, torch::kFloat64);
+  {
+    auto weight = row_weights.accessor<double, 2>();
+    const auto c = confidences.accessor<double, 2>();
+    for (int64_t r = 0; r < rows; ++r)
+      for (const int64_t v : {pair_of_row[r].first, pair_of_row[r].second})
+        weight[r][v] = c[point_of_row[r]][v];
+  }
+  const torch::Tensor hypotheses = solve(row_points, row_weights);
+  const Eigen::MatrixXd errors =
+      reprojection_errors(rig, observed, hypotheses, has.index_select(0, index), point_of_row);
+
+  std::vector<int> best_inliers(static_cast<size_t>(n), -1);
+  std::vector<double> best_error(static_cast<size_t>(n), 0.0);
+  std::vector<int64_t> best_row(static_cast<size_t>(n), -1);
+  for (int64_t r = 0; r < rows; ++r) {
+    int inliers = 0;
+    double error = 0;
+    for (int64_t v = 0; v < views; ++v)
+      if (errors(r, v) < threshold) ++inliers, error += errors(r, v);  // NaN is never an inlier
+    const auto i = static_cast<size_t>(point_of_row[r]);
+    if (inliers >= 2 &&
+        (inliers > best_inliers[i] || (inliers == best_inliers[i] && error < best_error[i]))) {
+      best_inliers[i] = inliers;
+      best_error[i] = error;
+      best_row[i] = r;
+    }
+  }
+  auto k = kept.accessor<bool, 2>();
+  for (int64_t i = 0; i < n; ++i) {
+    const int64_t r = best_row[static_cast<size_t>(i)];
+    if (r < 0) continue;
+    for (int64_t v = 0; v < views; ++v) k[i][v] = errors(r, v) < threshold;
+  }
+  return kept;
+}
+
 }  // namespace
 
 std::vector<TriangulatedPoint> triangulate_observations(
@@ -116,20 +231,36 @@ std::vector<TriangulatedPoint> triangulate_observations(
   if (options.points_per_solve < 1)
     throw Error("points_per_solve must be positive, got " +
                 std::to_string(options.points_per_solve));
+  if (!(options.ransac_threshold_px >= 0))
+    throw Error("the RANSAC threshold must be >= 0 pixels (0: no RANSAC)");
   const auto projections = projection_tensor(rig.cameras).unsqueeze(0);
-  torch::Tensor world = torch::empty({n, 3}, torch::kFloat64);
-  for (int64_t begin = 0; begin < n; begin += options.points_per_solve) {
-    const int64_t count = std::min(options.points_per_solve, n - begin);
-    const auto chunk_points = points.narrow(0, begin, count);
-    const auto chunk_confidences = confidences.narrow(0, begin, count);
-    const auto chunk_projections = projections.expand({count, views, 3, 4});
-    world.narrow(0, begin, count)
-        .copy_(
-            dlt(options.method, chunk_points, chunk_projections, chunk_confidences, options.dlt));
+  // Every row of `rows_points` / `rows_weights` ([R, V, 2] / [R, V]) solved, in chunks.
+  const auto solve = [&](const torch::Tensor& rows_points, const torch::Tensor& rows_weights) {
+    const int64_t rows = rows_points.size(0);
+    torch::Tensor world = torch::empty({rows, 3}, torch::kFloat64);
+    for (int64_t begin = 0; begin < rows; begin += options.points_per_solve) {
+      const int64_t count = std::min(options.points_per_solve, rows - begin);
+      world.narrow(0, begin, count)
+          .copy_(dlt(options.method, rows_points.narrow(0, begin, count),
+                     projections.expand({count, views, 3, 4}), rows_weights.narrow(0, begin, count),
+                     options.dlt));
+    }
+    return world;
+  };
+  torch::Tensor world = solve(points, confidences);
+  if (options.ransac_threshold_px > 0) {
+    const auto kept = ransac_views(rig, observed_pixels(seen, n, views), points, confidences,
+                                   options.ransac_threshold_px, solve);
+    confidences = confidences * kept.to(torch::kFloat64);
+    world = solve(points, confidences);
   }
-  const auto view_counts = (confidences > 0).sum(1).to(torch::kInt64);
+  const auto used = confidences > 0;
+  const auto view_counts = used.sum(1).to(torch::kInt64);
   auto x = world.accessor<double, 2>();
   auto counts = view_counts.accessor<int64_t, 1>();
+  auto use = used.accessor<bool, 2>();
+  const Eigen::MatrixXd errors =
+      reprojection_errors(rig, observed_pixels(seen, n, views), world, used);
 
   std::vector<TriangulatedPoint> out;
   out.reserve(slots.size());
@@ -140,11 +271,17 @@ std::vector<TriangulatedPoint> triangulate_observations(
     point.frame = key.first;
     point.joint = key.second;
     point.views = static_cast<int>(counts[i]);
+    for (int64_t v = 0; v < views; ++v)
+      if (use[i][v]) point.cameras.push_back(static_cast<size_t>(v));
     if (point.views >= 2) {
       point.world = Eigen::Vector3d(x[i][0], x[i][1], x[i][2]);
       if (!point.world.allFinite()) {
         point.world.setConstant(std::numeric_limits<double>::quiet_NaN());
         if (failed++ == 0) first_failed = fmt::format("frame {}, joint {}", key.first, key.second);
+      } else {
+        double sum = 0;
+        for (const size_t v : point.cameras) sum += errors(i, static_cast<int64_t>(v));
+        point.reprojection_px = sum / static_cast<double>(point.cameras.size());
       }
     } else {
       point.world.setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -164,13 +301,17 @@ std::vector<TriangulatedPoint> triangulate_observations(
   return out;
 }
 
-void write_points_csv(const std::string& path, const std::vector<TriangulatedPoint>& points) {
+void write_points_csv(const std::string& path, const std::vector<TriangulatedPoint>& points,
+                      const Rig& rig) {
   core::write_file_atomic(path, [&](std::ostream& out) {
-    out << "frame,joint,x,y,z,views\n";
+    out << "frame,joint,x,y,z,views,reprojection_px,cameras\n";
     // fmt's shortest round-trip form: exact in float64, and `nan` for missing points.
-    for (const auto& p : points)
-      out << fmt::format("{},{},{},{},{},{}\n", p.frame, p.joint, p.world.x(), p.world.y(),
-                         p.world.z(), p.views);
+    for (const auto& p : points) {
+      std::string names;
+      for (const size_t c : p.cameras) names += (names.empty() ? "" : ";") + rig.cameras[c].name;
+      out << fmt::format("{},{},{},{},{},{},{},{}\n", p.frame, p.joint, p.world.x(), p.world.y(),
+                         p.world.z(), p.views, p.reprojection_px, csv_field(names));
+    }
   });
 }
 

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <utility>
@@ -27,6 +28,11 @@ struct TriangulateOptions {
   /// observations at once took hundreds of MB). Each point's solution is its own, so the result
   /// does not depend on it.
   int64_t points_per_solve = 1 << 12;
+  /// RANSAC over views (0: off): for a point seen in 3 or more views, every pair of its views is
+  /// triangulated, the views that reproject within this many pixels of their observation are
+  /// the pair's inliers, and the point is triangulated again from the largest set of inliers
+  /// (on a tie, the one with the smaller sum of errors). Its other views are left out.
+  double ransac_threshold_px = 0;
 };
 
 /// Where an observation comes from, for error messages: a file and line, the file's name shared
@@ -61,7 +67,11 @@ struct TriangulatedPoint {
   int64_t frame = 0;
   int64_t joint = 0;
   Eigen::Vector3d world = Eigen::Vector3d::Zero();  ///< rig world units; NaN if views < 2
-  int views = 0;                                    ///< views with positive confidence
+  int views = 0;  ///< views used: positive confidence (and, with RANSAC, inliers)
+  /// Mean distance in pixels between the used views' observations and the point reprojected
+  /// with their cameras' distortion; NaN when the point is.
+  double reprojection_px = std::numeric_limits<double>::quiet_NaN();
+  std::vector<size_t> cameras;  ///< the views used, as indices into Rig::cameras
 };
 
 /// Reads `frame,joint,camera,u,v[,confidence]` (header line required). Errors name file and line:
@@ -74,7 +84,9 @@ std::vector<TriangulatedPoint> triangulate_observations(
     const Rig& rig, const std::vector<Observation>& observations,
     const TriangulateOptions& options = {});
 
-/// Writes `frame,joint,x,y,z,views` atomically (NaN coordinates written as `nan`).
-void write_points_csv(const std::string& path, const std::vector<TriangulatedPoint>& points);
+/// Writes `frame,joint,x,y,z,views,reprojection_px,cameras` atomically (NaN written as `nan`;
+/// `cameras` the names of the views used, joined by ';', quoted as CSV needs).
+void write_points_csv(const std::string& path, const std::vector<TriangulatedPoint>& points,
+                      const Rig& rig);
 
 }  // namespace mvpose::geometry

@@ -100,19 +100,18 @@ struct Position {
 
 // model.views 0 (the run schema's default) becomes the training split's number of views, in the
 // config the run saves, so that its checkpoints rebuild the same network. A count given must be
-// the split's for the fusion modules built for a fixed number of views.
-void resolve_views(core::Config* config, int64_t split_views) {
-  const int64_t given = config->get_int("model.views");
-  if (given == 0) {
+// the split's for the fusion modules built for a fixed number of views. Returns the network's
+// options as the run builds it.
+models::ModelOptions resolve_views(core::Config* config, int64_t split_views) {
+  if (config->get_int("model.views") == 0)
     config->set("model.views", std::to_string(split_views), "the training split's views");
-    return;
-  }
   const auto options = model_options(*config);
-  if (given != split_views && options.fusion.tied_to_views())
+  if (options.fusion.views != split_views && options.fusion.tied_to_views())
     throw Error(
         fmt::format("model.views is {} but the training split has {} views (data.cameras); leave "
                     "model.views at 0 to build the model for the split's",
-                    given, split_views));
+                    options.fusion.views, split_views));
+  return options;
 }
 
 class TrainingRun {
@@ -120,24 +119,24 @@ class TrainingRun {
   TrainingRun(const core::Config& config, const std::string& run_dir,
               const LoadedCheckpoint* resume_from)
       : config_(config),
-        options_(core::read_options<TrainerOptions>(config, "train")),
-        stages_(stages_from(config)) {
+        options_(core::read_options<TrainerOptions>(config_, "train")),
+        stages_(stages_from(config_)) {
     core::set_threads(options_.threads);
     device_ = core::resolve_device(options_.device);
     const auto train_set = std::shared_ptr<const data::Dataset>(
-        data::make_dataset(core::read_options<data::DatasetOptions>(config, "data")));
-    resolve_views(&config_, train_set->views());
+        data::make_dataset(core::read_options<data::DatasetOptions>(config_, "data")));
+    const models::ModelOptions model = resolve_views(&config_, train_set->views());
     torch::manual_seed(options_.seed);
-    model_ = models::MultiViewPose(model_options(config_));
+    model_ = models::MultiViewPose(model);
     model_->to(device_);
     root_ = train_set->joints().root;
     joint_names_ = train_set->joints().joints;
     for (const auto& [group, norm] :
          eval::gradient_norms_by_group(model_->named_parameters().pairs()))
       module_groups_.push_back(group);
-    data::PipelineOptions pipeline = core::read_options<data::PipelineOptions>(config, "data");
+    data::PipelineOptions pipeline = core::read_options<data::PipelineOptions>(config_, "data");
     pipeline.augment = options_.augment;
-    data::LoaderOptions loader = core::read_options<data::LoaderOptions>(config, "data");
+    data::LoaderOptions loader = core::read_options<data::LoaderOptions>(config_, "data");
     loader.seed = options_.seed;
     loader.shuffle = true;
     loader.drop_last = true;
@@ -151,10 +150,10 @@ class TrainingRun {
     spdlog::info("training split: {} samples, {} views, {} batches per epoch", train_set->size(),
                  train_set->views(), batches_per_epoch());
 
-    const auto validation = core::read_options<ValidationOptions>(config, "val");
+    const auto validation = core::read_options<ValidationOptions>(config_, "val");
     if (!validation.subjects.empty()) {
       const auto val_set = std::shared_ptr<const data::Dataset>(
-          data::make_dataset(validation_dataset_options(config)));
+          data::make_dataset(validation_dataset_options(config_)));
       pipeline.augment = false;
       loader.shuffle = false;
       loader.drop_last = false;

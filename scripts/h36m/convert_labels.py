@@ -17,6 +17,8 @@ import sys
 
 import numpy as np
 
+import plain_format  # this folder's writer of the plain format
+
 # Image sizes of the four Human3.6M cameras (width, height); the labels file does not store them.
 IMAGE_SIZES = {
     "54138969": (1000, 1002),
@@ -32,47 +34,10 @@ def fail(message):
     sys.exit(1)
 
 
-def atomic_write_bytes(path, data):
-    tmp = path + ".tmp"
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def atomic_save_npy(path, array):
-    tmp = path + ".tmp.npy"
-    np.save(tmp, np.ascontiguousarray(array))
-    os.replace(tmp, path)
-
-
-def number(x):
-    return repr(float(x))
-
-
-def matrix(m):
-    return "[" + ", ".join("[" + ", ".join(number(v) for v in row) + "]" for row in m) + "]"
-
-
-def quoted_list(names):
-    return "[" + ", ".join('"' + str(n) + '"' for n in names) + "]"
-
-
-def rig_yaml(camera_names, records):
-    lines = ["cameras:"]
-    for name, cam in zip(camera_names, records):
-        width, height = IMAGE_SIZES.get(str(name), DEFAULT_SIZE)
-        lines += [
-            '  - name: "%s"' % name,
-            "    image_size: [%d, %d]" % (width, height),
-            "    K: " + matrix(np.asarray(cam["K"], dtype=np.float64).reshape(3, 3)),
-            "    R: " + matrix(np.asarray(cam["R"], dtype=np.float64).reshape(3, 3)),
-            "    t: [" + ", ".join(number(v) for v in np.asarray(cam["t"]).reshape(3)) + "]",
-            "    dist: [" + ", ".join(number(v) for v in np.asarray(cam["dist"]).reshape(5)) + "]",
-            "    dist_model: h36m",
-        ]
-    return "\n".join(lines) + "\n"
+def rig(camera_names, records):
+    return [dict(name=str(name), size=IMAGE_SIZES.get(str(name), DEFAULT_SIZE), K=cam["K"],
+                 R=cam["R"], t=cam["t"], dist=cam["dist"])
+            for name, cam in zip(camera_names, records)]
 
 
 def main(argv):
@@ -105,28 +70,11 @@ def main(argv):
         bad = int(np.nonzero(~np.isfinite(keypoints).reshape(len(keypoints), -1).all(1))[0][0])
         fail("%s: table row %d has non-finite keypoints" % (src, bad))
 
-    labels_dir = os.path.join(out, "labels")
-    os.makedirs(os.path.join(labels_dir, "cameras"), exist_ok=True)
-    meta = (
-        "joint_set: h36m17\n"
-        "world_unit: mm\n"
-        "subject_names: " + quoted_list(subjects) + "\n"
-        "camera_names: " + quoted_list(cameras) + "\n"
-        "action_names: " + quoted_list(actions) + "\n"
-        "source: " + os.path.basename(src) + "\n"
-    )
-    atomic_write_bytes(os.path.join(labels_dir, "meta.yaml"), meta.encode())
-    for s, subject in enumerate(subjects):
-        atomic_write_bytes(os.path.join(labels_dir, "cameras", subject + ".yaml"),
-                           rig_yaml(cameras, records[s]).encode())
-    atomic_save_npy(os.path.join(labels_dir, "subject_idx.npy"),
-                    np.asarray(table["subject_idx"], dtype="<i4"))
-    atomic_save_npy(os.path.join(labels_dir, "action_idx.npy"),
-                    np.asarray(table["action_idx"], dtype="<i4"))
-    atomic_save_npy(os.path.join(labels_dir, "frame_idx.npy"),
-                    np.asarray(table["frame_idx"], dtype="<i4"))
-    atomic_save_npy(os.path.join(labels_dir, "joints_3d.npy"), keypoints.astype("<f4"))
-    atomic_save_npy(os.path.join(labels_dir, "bboxes.npy"), bboxes.astype("<i2"))
+    labels_dir = plain_format.write_labels(
+        out, subjects, cameras, actions, [rig(cameras, records[s]) for s in range(len(subjects))],
+        dict(subject_idx=table["subject_idx"], action_idx=table["action_idx"],
+             frame_idx=table["frame_idx"], joints_3d=keypoints, bboxes=bboxes),
+        extra_meta="source: " + os.path.basename(src) + "\n")
     print("wrote %d frames, %d subjects, %d cameras, %d actions to %s"
           % (len(table), len(subjects), len(cameras), len(actions), labels_dir))
 

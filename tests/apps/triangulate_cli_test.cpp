@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -180,9 +181,10 @@ TEST_F(TriangulateCli, RecoversExactPointsSortedWithViewCountsAndNaNForOneView) 
     ASSERT_EQ(result.exit_code, 0) << result.log;
     const auto rows = read_csv(out());
     ASSERT_EQ(rows.size(), 1u + 15u);
-    EXPECT_EQ(rows[0], (std::vector<std::string>{"frame", "joint", "x", "y", "z", "views"}));
+    EXPECT_EQ(rows[0], (std::vector<std::string>{"frame", "joint", "x", "y", "z", "views",
+                                                 "reprojection_px", "cameras"}));
     for (size_t r = 1; r < rows.size(); ++r) {
-      ASSERT_EQ(rows[r].size(), 6u);
+      ASSERT_EQ(rows[r].size(), 8u);
       const int frame = std::stoi(rows[r][0]), joint = std::stoi(rows[r][1]);
       EXPECT_EQ(frame, static_cast<int>((r - 1) / 5));
       EXPECT_EQ(joint, static_cast<int>((r - 1) % 5));
@@ -194,6 +196,8 @@ TEST_F(TriangulateCli, RecoversExactPointsSortedWithViewCountsAndNaNForOneView) 
         continue;
       }
       EXPECT_EQ(views, frame == 2 && joint == 4 ? 2 : 4);
+      EXPECT_EQ(std::count(rows[r][7].begin(), rows[r][7].end(), ';'), views - 1) << rows[r][7];
+      EXPECT_LT(std::stod(rows[r][6]), 1e-3) << "reprojection of exact data";
       EXPECT_LT((x - true_point(frame, joint)).norm(), 1e-3)
           << method << " frame " << frame << " joint " << joint << ": " << x.transpose();
     }

@@ -1,8 +1,8 @@
 #include "data/visualize.h"
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
+#include <Eigen/Geometry>
 #include <cstdlib>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "data/fixture.h"
+#include "data/rig_import.h"
 #include "dots.h"
 #include "geometry/triangulate_observations.h"
 
@@ -73,31 +74,6 @@ TEST(RawSampleAroundPoint, CropsAreCentredOnThePointUnderStrongDistortion) {
   }
 }
 
-// The five Panoptic HD cameras of the demo frames, in mm, from the dome's calibration file
-// (OpenCV distortion, t in cm).
-geometry::Rig panoptic_rig(const std::string& demo, const std::vector<std::string>& names) {
-  const YAML::Node calibration = YAML::LoadFile(demo + "/camera_parameters.json");
-  geometry::Rig rig;
-  for (const auto& name : names)
-    for (const auto& c : calibration["cameras"]) {
-      if (c["name"].as<std::string>() != name) continue;
-      geometry::Camera camera;
-      camera.name = name;
-      for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
-          camera.K(i, j) = c["K"][i][j].as<double>();
-          camera.R(i, j) = c["R"][i][j].as<double>();
-        }
-        camera.t(i) = c["t"][i][0].as<double>() * 10.0;  // cm -> mm
-      }
-      for (int k = 0; k < 5; ++k) camera.distortion.coefficients[k] = c["distCoef"][k].as<double>();
-      camera.width = c["resolution"][0].as<int>();
-      camera.height = c["resolution"][1].as<int>();
-      rig.cameras.push_back(camera);
-    }
-  return rig;
-}
-
 // Five real synchronised Panoptic HD views (frame 00004500), no ground truth shipped. The pelvis
 // of the man in the dark T-shirt and khaki shorts (the one seen in all five views), picked by eye
 // in each raw (distorted) 1920x1080 image at the centre of the hips below the waistband:
@@ -116,7 +92,8 @@ TEST(VizSample, CropsRealPanopticViewsAroundATriangulatedPelvis) {
   const std::vector<std::string> names{"00_03", "00_06", "00_12", "00_13", "00_23"};
   const std::vector<Eigen::Vector2d> pelvis{
       {414, 861}, {1333, 641}, {635, 664}, {785, 292}, {1265, 892}};
-  const geometry::Rig rig = panoptic_rig(demo, names);
+  // The five HD cameras of the demo frames, in mm, from the dome's calibration file.
+  const geometry::Rig rig = import_panoptic(demo + "/camera_parameters.json", names);
   ASSERT_EQ(rig.cameras.size(), names.size());
   std::vector<std::string> images;
   std::vector<geometry::Observation> observations;

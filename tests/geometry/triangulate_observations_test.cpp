@@ -185,16 +185,75 @@ TEST(TriangulateObservations, CsvRoundTripAndReaderErrors) {
   p.joint = 2;
   p.world = Eigen::Vector3d(0.1, -2.5, 1.0 / 3.0);
   p.views = 3;
+  p.reprojection_px = 0.25;
+  p.cameras = {0, 2};
   TriangulatedPoint missing;
   missing.world.setConstant(std::nan(""));
   missing.views = 1;
-  write_points_csv(out_path, {p, missing});
+  missing.cameras = {1};
+  Rig named = rig;
+  named.cameras[2].name = "c,2";  // a name CSV must quote
+  write_points_csv(out_path, {p, missing}, named);
   std::ifstream in(out_path);
   std::stringstream text;
   text << in.rdbuf();
   EXPECT_EQ(text.str(),
-            "frame,joint,x,y,z,views\n1,2,0.1,-2.5,0.3333333333333333,3\n"
-            "0,0,nan,nan,nan,1\n");
+            "frame,joint,x,y,z,views,reprojection_px,cameras\n"
+            "1,2,0.1,-2.5,0.3333333333333333,3,0.25,\"c0;c,2\"\n"
+            "0,0,nan,nan,nan,1,nan,c1\n");
+}
+
+// Five cameras on a 3 m circle looking at the origin, pinhole.
+Rig five_cameras() {
+  Rig rig;
+  for (int c = 0; c < 5; ++c) {
+    const double azimuth = 2.0 * 3.14159265358979 * c / 5.0;
+    rig.cameras.push_back(look_at_camera(
+        "v" + std::to_string(c),
+        Eigen::Vector3d(3000 * std::cos(azimuth), 3000 * std::sin(azimuth), 1200.0 + 100.0 * c),
+        Eigen::Vector3d::Zero(), 0.0, 1100.0, 1000, 800));
+  }
+  return rig;
+}
+
+// u = K (R X + t) / z, written out here.
+Eigen::Vector2d pixel_of(const Camera& c, const Eigen::Vector3d& world) {
+  const Eigen::Vector3d x = c.K * (c.R * world + c.t);
+  return x.head<2>() / x.z();
+}
+
+TEST(TriangulateObservations, RansacLeavesOutTheViewThatDisagreesAndReportsReprojection) {
+  const Rig rig = five_cameras();
+  const Eigen::Vector3d a(120, -80, 300), b(-40, 60, 900);
+  std::vector<Observation> obs;
+  for (size_t v = 0; v < 5; ++v) {
+    // View 3 of point a is a wrong detection, 80 px off.
+    const Eigen::Vector2d offset = v == 3 ? Eigen::Vector2d(80, -30) : Eigen::Vector2d::Zero();
+    obs.push_back({0, 0, v, pixel_of(rig.cameras[v], a) + offset, 1.0, "a"});
+    if (v < 2) obs.push_back({0, 1, v, pixel_of(rig.cameras[v], b), 1.0, "b"});  // 2 views only
+  }
+  TriangulateOptions options;
+  options.dlt.iterations = 8;
+  const auto all_views = triangulate_observations(rig, obs, options);
+  ASSERT_EQ(all_views.size(), 2u);
+  EXPECT_EQ(all_views[0].views, 5);
+  EXPECT_GT((all_views[0].world - a).norm(), 5.0);  // the wrong view pulls the point away
+  EXPECT_GT(all_views[0].reprojection_px, 5.0);
+  EXPECT_EQ(all_views[0].cameras, (std::vector<size_t>{0, 1, 2, 3, 4}));
+  EXPECT_LT(all_views[1].reprojection_px, 1e-6);  // exact data: it reprojects onto its pixels
+
+  options.ransac_threshold_px = 4.0;
+  const auto ransac = triangulate_observations(rig, obs, options);
+  EXPECT_EQ(ransac[0].views, 4);
+  EXPECT_EQ(ransac[0].cameras, (std::vector<size_t>{0, 1, 2, 4}));
+  EXPECT_LT((ransac[0].world - a).norm(), 1e-6);
+  EXPECT_LT(ransac[0].reprojection_px, 1e-6);
+  // A point of two views has no hypothesis to test: both are kept.
+  EXPECT_EQ(ransac[1].views, 2);
+  EXPECT_LT((ransac[1].world - b).norm(), 1e-6);
+
+  options.ransac_threshold_px = -1;
+  EXPECT_THROW(triangulate_observations(rig, obs, options), Error);
 }
 
 }  // namespace

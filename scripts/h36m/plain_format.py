@@ -1,0 +1,85 @@
+"""Writing mvpose's plain dataset format (data/README.md) from Python: the labels folder's
+meta.yaml, rig files and .npy arrays. Shared by the Human3.6M converters of this folder; numpy
+only.
+
+Every file is written beside its final name and renamed into place, so an interrupted converter
+leaves either the old file or the new one, never half of one.
+"""
+
+import os
+
+import numpy as np
+
+
+def atomic_write_bytes(path, data):
+    tmp = path + ".tmp"
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def atomic_save_npy(path, array):
+    tmp = path + ".tmp.npy"
+    np.save(tmp, np.ascontiguousarray(array))
+    os.replace(tmp, path)
+
+
+def number(x):
+    return repr(float(x))
+
+
+def matrix(m):
+    return "[" + ", ".join("[" + ", ".join(number(v) for v in row) + "]" for row in m) + "]"
+
+
+def quoted_list(names):
+    return "[" + ", ".join('"' + str(n) + '"' for n in names) + "]"
+
+
+def rig_yaml(cameras):
+    """A rig file (geometry::read_rig_yaml) of `cameras`: dicts with name, size (width, height),
+    K (3x3), R (3x3 cam_from_world), t (3, millimetres) and dist ([k1, k2, p1, p2, k3] of
+    Human3.6M's own distortion formula)."""
+    lines = ["cameras:"]
+    for cam in cameras:
+        width, height = cam["size"]
+        lines += [
+            '  - name: "%s"' % cam["name"],
+            "    image_size: [%d, %d]" % (width, height),
+            "    K: " + matrix(np.asarray(cam["K"], dtype=np.float64).reshape(3, 3)),
+            "    R: " + matrix(np.asarray(cam["R"], dtype=np.float64).reshape(3, 3)),
+            "    t: [" + ", ".join(number(v) for v in np.asarray(cam["t"]).reshape(3)) + "]",
+            "    dist: [" + ", ".join(number(v) for v in np.asarray(cam["dist"]).reshape(5)) + "]",
+            "    dist_model: h36m",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def write_labels(out, subjects, cameras, actions, rigs, table, extra_meta=""):
+    """Writes <out>/labels/: meta.yaml (joint set h36m17, world millimetres), one rig file per
+    subject (`rigs[s]`: the camera dicts of rig_yaml, in `cameras` order) and the arrays of
+    `table` (subject_idx, action_idx, frame_idx [F], joints_3d [F, 17, 3] in h36m17 order,
+    bboxes [F, C, 4] top, left, bottom, right). `extra_meta` is appended to meta.yaml as is."""
+    labels_dir = os.path.join(out, "labels")
+    os.makedirs(os.path.join(labels_dir, "cameras"), exist_ok=True)
+    meta = (
+        "joint_set: h36m17\n"
+        "world_unit: mm\n"
+        "subject_names: " + quoted_list(subjects) + "\n"
+        "camera_names: " + quoted_list(cameras) + "\n"
+        "action_names: " + quoted_list(actions) + "\n" + extra_meta
+    )
+    atomic_write_bytes(os.path.join(labels_dir, "meta.yaml"), meta.encode())
+    for subject, rig in zip(subjects, rigs):
+        atomic_write_bytes(os.path.join(labels_dir, "cameras", subject + ".yaml"),
+                           rig_yaml(rig).encode())
+    for key, dtype in (("subject_idx", "<i4"), ("action_idx", "<i4"), ("frame_idx", "<i4"),
+                       ("joints_3d", "<f4")):
+        atomic_save_npy(os.path.join(labels_dir, key + ".npy"),
+                        np.asarray(table[key]).astype(dtype))
+    boxes = np.asarray(table["bboxes"])
+    box_type = "<i2" if boxes.size == 0 or np.abs(boxes).max() < 2 ** 15 else "<i4"
+    atomic_save_npy(os.path.join(labels_dir, "bboxes.npy"), boxes.astype(box_type))
+    return labels_dir

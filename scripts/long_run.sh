@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The long run of experiments/long_run/: canonical fusion at the demo's settings for about 2 hours
+# of this machine, validated on the unseen subjects after every epoch. Writes
+# experiments/long_run/curve.png and table.md from the run's metrics_epochs.csv (nothing in them
+# is typed by hand).
+#
+#   scripts/long_run.sh [run_folder]     (default: experiments/work/long_run/canonical)
+#
+# Resumable: an interrupted run continues from its last checkpoint when the script is started
+# again; a finished one (summary.json) is kept and only its figure and table are written again.
+# Run nothing else on the machine meanwhile: the x axis is wall-clock time.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mvpose=build/mvpose
+# shellcheck source=lib/runs.sh
+source scripts/lib/runs.sh
+python=/usr/bin/python3
+run="${1:-experiments/work/long_run/canonical}"
+config=experiments/long_run/train.yaml
+out=experiments/long_run
+mkdir -p "$(dirname "$run")" "$out"
+
+[ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
+train_run "$run" "$config"
+
+machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1)"
+"$python" scripts/plot_learning_curves.py --png "$out/curve.png" --table "$out/table.md" \
+  --training --rows --title "Canonical fusion, 2 hours ($machine)" "canonical=$run"
+commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
+{
+  echo
+  echo "Written by \`scripts/long_run.sh\` on $(date -u +%Y-%m-%d) at commit $commit, $machine,"
+  echo "2 threads; config \`$config\` (the demo's, \`configs/train/demo.yaml\`, trained longer)."
+} >> "$out/table.md"
+echo "wrote $out/curve.png and $out/table.md"
