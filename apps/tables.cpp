@@ -33,7 +33,9 @@ void setup_tables(CLI::App& app) {
       ->capture_default_str();
   command
       ->add_option("--metric", args->metric,
-                   "mpjpe | mpjpe_root_relative | mpjpe_2d | mpjpe_2d_visible | mpjpe_2d_hidden")
+                   "the metric: a key of the results files' metrics (README, \"Training, "
+                   "evaluation\")")
+      ->check(CLI::IsMember(core::enum_choices<eval::TableMetric>()))
       ->capture_default_str();
   command->add_option("--decimals", args->decimals, "digits after the decimal point")
       ->capture_default_str();

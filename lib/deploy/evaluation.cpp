@@ -61,6 +61,15 @@ std::string results_tables(const std::vector<eval::Results>& results) {
           TableMetric::kMpjpe);
   table("Root-relative 3D-MPJPE (mm, pelvis-aligned) per action", TableLayout::kActions,
         TableMetric::kMpjpeRootRelative);
+  table("P-MPJPE (mm, after a similarity transform) per action", TableLayout::kActions,
+        TableMetric::kMpjpeProcrustes);
+  table("N-MPJPE (mm, root-relative, after scaling) per action", TableLayout::kActions,
+        TableMetric::kMpjpeScaled);
+  table("PCK3D at 150 mm (%, root-relative) per action", TableLayout::kActions,
+        TableMetric::kPck3d);
+  table("AUC of PCK3D over 0-150 mm (%, root-relative) per action", TableLayout::kActions,
+        TableMetric::kAuc3d);
+  table("3D-MPJPE (mm) per joint", TableLayout::kJoints, TableMetric::kMpjpe);
   table("2D-MPJPE (crop pixels) per camera", TableLayout::kCameras, TableMetric::kMpjpe2d);
   bool visibility = false;
   for (const auto& r : results) visibility = visibility || r.mpjpe_2d_hidden.overall.count > 0;
@@ -135,6 +144,10 @@ EvalReport evaluate_model(const EvalRequest& request) {
                report.results.samples, report.results.mpjpe.overall.mean,
                report.results.mpjpe_root_relative.overall.mean,
                report.results.mpjpe_2d.overall.mean);
+  spdlog::info("P-MPJPE {:.2f} mm, N-MPJPE {:.2f} mm, PCK3D@150mm {:.1f}%, AUC {:.1f}%",
+               report.results.mpjpe_procrustes.overall.mean,
+               report.results.mpjpe_scaled.overall.mean, report.results.pck3d.overall.mean,
+               report.results.auc3d.overall.mean);
   if (report.results.mpjpe_2d_hidden.overall.count > 0)
     spdlog::info("2D-MPJPE over the joints seen in a view {:.2f} px, over those hidden {:.2f} px",
                  report.results.mpjpe_2d_visible.overall.mean,

@@ -16,7 +16,12 @@ BatchErrors batch_errors(const torch::Tensor& joints_3d, const torch::Tensor& jo
   errors.mpjpe_root_relative =
       mpjpe_3d_root_relative_per_sample(predicted_3d, batch.joints_3d, root);
   errors.mpjpe_2d = mpjpe_2d_per_view(predicted_2d, batch.joints_2d, batch.valid);
+  errors.mpjpe_procrustes = mpjpe_procrustes_per_sample(predicted_3d, batch.joints_3d);
+  errors.mpjpe_scaled = mpjpe_scaled_per_sample(predicted_3d, batch.joints_3d, root);
+  errors.pck3d = pck3d_per_sample(predicted_3d, batch.joints_3d, root);
+  errors.auc3d = auc3d_per_sample(predicted_3d, batch.joints_3d, root);
   errors.joint_errors_2d = (predicted_2d - batch.joints_2d).norm(2, -1);
+  errors.joint_errors_3d = (predicted_3d - batch.joints_3d).norm(2, -1);
   const torch::Tensor& visibility = batch.joints_visible;
   if (visibility.defined() && visibility.ne(data::kJointVisibilityUnknown).any().item<bool>()) {
     errors.mpjpe_2d_visible = mpjpe_2d_per_view(predicted_2d, batch.joints_2d, batch.valid,
@@ -63,11 +68,7 @@ ResultsAccumulator Evaluator::run(models::MultiViewPose& model, data::Loader& lo
         model->forward(on_device.images, on_device.proj, on_device.valid);
     const BatchErrors errors =
         batch_errors(out.joints_3d.cpu(), out.joints_2d.cpu(), batch, options_.root);
-    results.add_batch(batch.ids, errors.mpjpe, errors.mpjpe_root_relative, errors.mpjpe_2d,
-                      errors.mpjpe_2d_visible, errors.mpjpe_2d_hidden);
-    results.add_joint_errors(errors.joint_errors_2d,
-                             batch.valid.unsqueeze(-1).expand_as(errors.joint_errors_2d),
-                             batch.joints_visible, options_.joint_names);
+    results.add_batch(batch.ids, errors, batch.valid, batch.joints_visible, options_.joint_names);
     if (statistics) {
       predicted.push_back(out.joints_2d.cpu());
       target.push_back(batch.joints_2d);

@@ -19,17 +19,6 @@
 namespace mvpose::eval {
 
 /// The errors of one batch of predictions against its labels.
-struct BatchErrors {
-  PoseErrors mpjpe;                ///< [B] world mm
-  PoseErrors mpjpe_root_relative;  ///< [B] mm
-  PoseErrors mpjpe_2d;             ///< [B, V] crop pixels
-  /// [B, V] over the joints seen in each view / hidden in it; undefined when the batch has no
-  /// visibility labels.
-  PoseErrors mpjpe_2d_visible, mpjpe_2d_hidden;
-  /// [B, V, J] crop pixels: each joint's 2D error in each view (invalid views included).
-  torch::Tensor joint_errors_2d;
-};
-
 // joints_3d: [B, J, 3] predicted; joints_2d: [B, V, J, 2] predicted (any device); the labels and
 // validity come from `batch`; `root`: root joint of the joint set.
 BatchErrors batch_errors(const torch::Tensor& joints_3d, const torch::Tensor& joints_2d,

@@ -2,6 +2,11 @@
 
 #include <torch/torch.h>
 
+#include <Eigen/Dense>
+#include <cmath>
+#include <functional>
+#include <limits>
+
 #include "core/error.h"
 
 namespace mvpose::eval {
@@ -89,6 +94,103 @@ torch::Tensor mpjpe_2d_loss(const torch::Tensor& predicted, const torch::Tensor&
 torch::Tensor mpjpe_3d_loss(const torch::Tensor& predicted, const torch::Tensor& target,
                             const torch::Tensor& joint_valid) {
   return mean_of_counted(mpjpe_3d_per_sample(predicted, target, joint_valid));
+}
+
+namespace {
+
+using PoseMatrix = Eigen::Matrix<double, 3, Eigen::Dynamic>;
+
+// `per_pose(predicted, target)` of each sample, [B] float64 on the CPU; NaN where a pose is not
+// finite (its error cannot be measured, and is reported as a failure).
+PoseErrors per_pose(const torch::Tensor& predicted, const torch::Tensor& target, const char* what,
+                    const std::function<double(const PoseMatrix&, const PoseMatrix&)>& metric) {
+  check_same(predicted, target, 3, 3, what);
+  const auto p = predicted.detach().to(torch::kCPU, torch::kDouble).contiguous();
+  const auto t = target.detach().to(torch::kCPU, torch::kDouble).contiguous();
+  const int64_t samples = p.size(0), joints = p.size(1);
+  auto mean = torch::empty({samples}, torch::kDouble);
+  for (int64_t b = 0; b < samples; ++b) {
+    const Eigen::Map<const PoseMatrix> pose(p.data_ptr<double>() + b * joints * 3, 3, joints);
+    const Eigen::Map<const PoseMatrix> truth(t.data_ptr<double>() + b * joints * 3, 3, joints);
+    mean[b] = pose.allFinite() && truth.allFinite() && joints > 0
+                  ? metric(pose, truth)
+                  : std::numeric_limits<double>::quiet_NaN();
+  }
+  return {mean, torch::full({samples}, joints > 0, torch::kBool)};
+}
+
+double mean_distance(const PoseMatrix& a, const PoseMatrix& b) {
+  return (a - b).colwise().norm().mean();
+}
+
+PoseMatrix relative_to(const PoseMatrix& pose, int64_t root) {
+  return pose.colwise() - pose.col(root);
+}
+
+void check_root(const torch::Tensor& predicted, int64_t root, const char* what) {
+  if (predicted.dim() == 3 && (root < 0 || root >= predicted.size(1)))
+    throw Error(std::string(what) + ": root joint " + std::to_string(root) + " is not one of " +
+                std::to_string(predicted.size(1)));
+}
+
+double pck(const PoseMatrix& predicted, const PoseMatrix& target, double threshold) {
+  const Eigen::ArrayXd distance = (predicted - target).colwise().norm().transpose().array();
+  return 100.0 * (distance <= threshold).cast<double>().mean();
+}
+
+}  // namespace
+
+PoseErrors mpjpe_procrustes_per_sample(const torch::Tensor& predicted,
+                                       const torch::Tensor& target) {
+  return per_pose(predicted, target, "P-MPJPE", [](const PoseMatrix& p, const PoseMatrix& t) {
+    // Umeyama (1991): the rotation from the SVD of the centred cross-covariance, a reflection
+    // turned into the nearest rotation, the scale from the singular values.
+    const Eigen::Vector3d p_mean = p.rowwise().mean(), t_mean = t.rowwise().mean();
+    const PoseMatrix pc = p.colwise() - p_mean, tc = t.colwise() - t_mean;
+    const double spread = pc.squaredNorm();
+    if (!(spread > 0)) return mean_distance(p.colwise() - p_mean + t_mean, t);
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(tc * pc.transpose(),
+                                                Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Vector3d sign(1, 1, 1);
+    if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) sign.z() = -1;
+    const Eigen::Matrix3d rotation = svd.matrixU() * sign.asDiagonal() * svd.matrixV().transpose();
+    const double scale = svd.singularValues().dot(sign) / spread;
+    const PoseMatrix aligned = ((scale * rotation) * pc).colwise() + t_mean;
+    return mean_distance(aligned, t);
+  });
+}
+
+PoseErrors mpjpe_scaled_per_sample(const torch::Tensor& predicted, const torch::Tensor& target,
+                                   int64_t root) {
+  check_root(predicted, root, "N-MPJPE");
+  return per_pose(predicted, target, "N-MPJPE", [root](const PoseMatrix& p, const PoseMatrix& t) {
+    const PoseMatrix pr = relative_to(p, root), tr = relative_to(t, root);
+    const double norm = pr.squaredNorm();
+    const double scale = norm > 0 ? (pr.array() * tr.array()).sum() / norm : 1.0;
+    return mean_distance(scale * pr, tr);
+  });
+}
+
+PoseErrors pck3d_per_sample(const torch::Tensor& predicted, const torch::Tensor& target,
+                            int64_t root, double threshold_mm) {
+  check_root(predicted, root, "PCK3D");
+  return per_pose(predicted, target, "PCK3D", [=](const PoseMatrix& p, const PoseMatrix& t) {
+    return pck(relative_to(p, root), relative_to(t, root), threshold_mm);
+  });
+}
+
+PoseErrors auc3d_per_sample(const torch::Tensor& predicted, const torch::Tensor& target,
+                            int64_t root, double max_mm, double step_mm) {
+  check_root(predicted, root, "AUC");
+  if (!(step_mm > 0) || !(max_mm >= 0)) throw Error("AUC: the thresholds must be 0 to max by step");
+  return per_pose(predicted, target, "AUC", [=](const PoseMatrix& p, const PoseMatrix& t) {
+    const PoseMatrix pr = relative_to(p, root), tr = relative_to(t, root);
+    double sum = 0;
+    int thresholds = 0;
+    for (double threshold = 0; threshold <= max_mm + 1e-9; threshold += step_mm, ++thresholds)
+      sum += pck(pr, tr, threshold);
+    return sum / thresholds;
+  });
 }
 
 }  // namespace mvpose::eval

@@ -41,6 +41,25 @@ PoseErrors mpjpe_3d_root_relative_per_sample(const torch::Tensor& predicted,
                                              const torch::Tensor& target, int64_t root,
                                              const torch::Tensor& joint_valid = {});
 
+// The field's other 3D metrics, for evaluation (no gradient), computed per sample in float64
+// over every joint; a sample with a non-finite prediction gets NaN. predicted, target: [B, J, 3]
+// world millimetres; each returns [B].
+//   P-MPJPE: MPJPE after aligning the prediction to the target by the similarity transform
+//            (rotation, translation, uniform scale) that minimises the squared error (Procrustes,
+//            reflections excluded), mm.
+//   N-MPJPE: MPJPE of the root-relative poses after scaling the prediction by the factor that
+//            minimises the squared error, <p, t> / <p, p> (Rhodin et al. 2018), mm.
+//   PCK3D:   percentage of joints within `threshold_mm` of the target, root-relative (both poses
+//            translated so that joint `root` is at the origin, as MPI-INF-3DHP's protocol).
+//   AUC:     mean of PCK3D over the thresholds 0, 5, ..., `max_mm` (31 of them for 150 mm), %.
+PoseErrors mpjpe_procrustes_per_sample(const torch::Tensor& predicted, const torch::Tensor& target);
+PoseErrors mpjpe_scaled_per_sample(const torch::Tensor& predicted, const torch::Tensor& target,
+                                   int64_t root);
+PoseErrors pck3d_per_sample(const torch::Tensor& predicted, const torch::Tensor& target,
+                            int64_t root, double threshold_mm = 150.0);
+PoseErrors auc3d_per_sample(const torch::Tensor& predicted, const torch::Tensor& target,
+                            int64_t root, double max_mm = 150.0, double step_mm = 5.0);
+
 // Stage-1 loss, scalar. The paper sums the 2D-MPJPE over views: per view, the mean distance over
 // its valid joints; summed over the valid views of a sample; averaged over the samples that have
 // at least one valid view (0 when none has). Its scale grows with the number of views, as the

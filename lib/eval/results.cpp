@@ -124,28 +124,15 @@ void write_breakdown(core::JsonWriter& json, const MetricBreakdown& breakdown, c
 void write_results(core::JsonWriter& json, const Results& results) {
   json.begin_object().key("name").value(results.name).key("samples").value(results.samples);
   json.key("metrics").begin_object();
-  write_breakdown(json.key("mpjpe"), results.mpjpe, "mm");
-  write_breakdown(json.key("mpjpe_root_relative"), results.mpjpe_root_relative, "mm");
-  write_breakdown(json.key("mpjpe_2d"), results.mpjpe_2d, "px");
-  write_breakdown(json.key("mpjpe_2d_visible"), results.mpjpe_2d_visible, "px");
-  write_breakdown(json.key("mpjpe_2d_hidden"), results.mpjpe_2d_hidden, "px");
+  for (const ResultsMetric& m : results_metrics())
+    write_breakdown(json.key(core::enum_name(m.metric)), results.*m.member, m.unit);
   json.end_object().end_object();
 }
 
 const MetricBreakdown& metric_of(const Results& results, TableMetric metric) {
-  switch (metric) {
-    case TableMetric::kMpjpeRootRelative:
-      return results.mpjpe_root_relative;
-    case TableMetric::kMpjpe2d:
-      return results.mpjpe_2d;
-    case TableMetric::kMpjpe2dVisible:
-      return results.mpjpe_2d_visible;
-    case TableMetric::kMpjpe2dHidden:
-      return results.mpjpe_2d_hidden;
-    case TableMetric::kMpjpe:
-      break;
-  }
-  return results.mpjpe;
+  for (const ResultsMetric& m : results_metrics())
+    if (m.metric == metric) return results.*m.member;
+  throw Error("results: metric " + core::enum_name(metric) + " has no place in Results");
 }
 
 /// A table column: its title and where each method's value comes from.
@@ -279,6 +266,50 @@ void ResultsAccumulator::add_batch(const std::vector<data::SampleId>& infos,
   }
 }
 
+void ResultsAccumulator::add_batch(const std::vector<data::SampleId>& infos,
+                                   const BatchErrors& errors, const torch::Tensor& view_valid,
+                                   const torch::Tensor& visibility,
+                                   const std::vector<std::string>& joint_names) {
+  const size_t first = samples_.size();
+  add_batch(infos, errors.mpjpe, errors.mpjpe_root_relative, errors.mpjpe_2d,
+            errors.mpjpe_2d_visible, errors.mpjpe_2d_hidden);
+  const auto batch = static_cast<int64_t>(infos.size());
+  const std::pair<const PoseErrors&, std::optional<double> SampleErrors::*> extras[] = {
+      {errors.mpjpe_procrustes, &SampleErrors::mpjpe_procrustes},
+      {errors.mpjpe_scaled, &SampleErrors::mpjpe_scaled},
+      {errors.pck3d, &SampleErrors::pck3d},
+      {errors.auc3d, &SampleErrors::auc3d}};
+  for (const auto& [metric, member] : extras) {
+    const auto values = values_of(metric, batch, "a 3D metric");
+    for (size_t b = 0; b < values.size(); ++b) samples_[first + b].second.*member = values[b];
+  }
+  if (errors.joint_errors_2d.defined())
+    add_joint_errors(errors.joint_errors_2d,
+                     view_valid.to(torch::kBool).unsqueeze(-1).expand_as(errors.joint_errors_2d),
+                     visibility, joint_names);
+  if (errors.joint_errors_3d.defined()) {
+    const auto values =
+        errors.joint_errors_3d.detach().to(torch::kCPU, torch::kDouble).contiguous();
+    if (values.dim() != 2 || values.size(0) != batch)
+      throw Error("results: per-joint 3D errors must be [B, J] with B = " + std::to_string(batch) +
+                  ", got " + c10::str(values.sizes()));
+    const int64_t joints = values.size(1);
+    for (int64_t i = 0; i < values.numel(); ++i) {
+      const int64_t j = i % joints;
+      JointTotals& totals =
+          joint_3d_[j < static_cast<int64_t>(joint_names.size()) ? joint_names[j]
+                                                                 : "joint " + std::to_string(j)];
+      const double value = values.data_ptr<double>()[i];
+      if (std::isfinite(value)) {
+        totals.sum += value;
+        ++totals.count;
+      } else {
+        ++totals.non_finite;
+      }
+    }
+  }
+}
+
 void ResultsAccumulator::add_joint_errors(const torch::Tensor& errors,
                                           const torch::Tensor& measured,
                                           const torch::Tensor& visibility,
@@ -318,12 +349,20 @@ void ResultsAccumulator::add_joint_errors(const torch::Tensor& errors,
 
 Results ResultsAccumulator::summarize(const std::string& name,
                                       const std::set<std::string>& seen_subjects) const {
-  BreakdownSums absolute, relative, image, image_visible, image_hidden;
+  BreakdownSums absolute, relative, image, image_visible, image_hidden, procrustes, scaled, pck,
+      auc;
   for (const auto& [info, errors] : samples_) {
     const std::string split =
         seen_subjects.empty() ? "" : (seen_subjects.count(info.subject) ? kSeen : kUnseen);
-    if (errors.mpjpe) absolute.add(*errors.mpjpe, info, split);
-    if (errors.mpjpe_root_relative) relative.add(*errors.mpjpe_root_relative, info, split);
+    const std::pair<const std::optional<double>&, BreakdownSums&> per_sample[] = {
+        {errors.mpjpe, absolute},
+        {errors.mpjpe_root_relative, relative},
+        {errors.mpjpe_procrustes, procrustes},
+        {errors.mpjpe_scaled, scaled},
+        {errors.pck3d, pck},
+        {errors.auc3d, auc}};
+    for (const auto& [value, sums] : per_sample)
+      if (value) sums.add(*value, info, split);
     auto add_views = [&, &info = info](const std::vector<std::optional<double>>& values,
                                        BreakdownSums& sums) {
       for (size_t v = 0; v < values.size(); ++v) {
@@ -346,6 +385,10 @@ Results ResultsAccumulator::summarize(const std::string& name,
   results.mpjpe_2d = image.breakdown();
   results.mpjpe_2d_visible = image_visible.breakdown();
   results.mpjpe_2d_hidden = image_hidden.breakdown();
+  results.mpjpe_procrustes = procrustes.breakdown();
+  results.mpjpe_scaled = scaled.breakdown();
+  results.pck3d = pck.breakdown();
+  results.auc3d = auc.breakdown();
   auto per_joint = [](const std::map<std::string, JointTotals>& totals) {
     std::map<std::string, ErrorStat> stats;
     for (const auto& [name, t] : totals)
@@ -358,10 +401,25 @@ Results ResultsAccumulator::summarize(const std::string& name,
         "{}: {} of {} sample(s) have a non-finite 3D prediction: {}", name, overall.non_finite,
         overall.count + overall.non_finite,
         overall.count > 0 ? "the 3D errors leave them out" : "no 3D error can be measured (NaN)");
+  results.mpjpe.per_joint = per_joint(joint_3d_);
   results.mpjpe_2d.per_joint = per_joint(joint_all_);
   results.mpjpe_2d_visible.per_joint = per_joint(joint_visible_);
   results.mpjpe_2d_hidden.per_joint = per_joint(joint_hidden_);
   return results;
+}
+
+const std::vector<ResultsMetric>& results_metrics() {
+  static const std::vector<ResultsMetric> metrics = {
+      {TableMetric::kMpjpe, &Results::mpjpe, "mm", false},
+      {TableMetric::kMpjpeRootRelative, &Results::mpjpe_root_relative, "mm", false},
+      {TableMetric::kMpjpe2d, &Results::mpjpe_2d, "px", false},
+      {TableMetric::kMpjpe2dVisible, &Results::mpjpe_2d_visible, "px", true},
+      {TableMetric::kMpjpe2dHidden, &Results::mpjpe_2d_hidden, "px", true},
+      {TableMetric::kMpjpeProcrustes, &Results::mpjpe_procrustes, "mm", true},
+      {TableMetric::kMpjpeScaled, &Results::mpjpe_scaled, "mm", true},
+      {TableMetric::kPck3d, &Results::pck3d, "%", true},
+      {TableMetric::kAuc3d, &Results::auc3d, "%", true}};
+  return metrics;
 }
 
 std::string results_to_json(const Results& results) {

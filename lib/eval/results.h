@@ -34,6 +34,25 @@ struct SampleErrors {
   /// or outside the image); std::nullopt for a view without such joints, empty when the dataset
   /// has no visibility labels.
   std::vector<std::optional<double>> mpjpe_2d_visible, mpjpe_2d_hidden;
+  /// P-MPJPE and N-MPJPE (mm), PCK3D at 150 mm and its AUC over 0-150 mm (%), metrics.h.
+  std::optional<double> mpjpe_procrustes, mpjpe_scaled, pck3d, auc3d;
+};
+
+/// The errors of a batch of B samples over V views and J joints (metrics.h); an undefined
+/// `mean` leaves that metric out.
+struct BatchErrors {
+  PoseErrors mpjpe;                ///< [B] world mm
+  PoseErrors mpjpe_root_relative;  ///< [B] mm
+  PoseErrors mpjpe_2d;             ///< [B, V] crop pixels
+  /// [B, V] over the joints seen in each view / hidden in it; undefined when the batch has no
+  /// visibility labels.
+  PoseErrors mpjpe_2d_visible, mpjpe_2d_hidden;
+  /// [B] P-MPJPE, N-MPJPE (mm), PCK3D at 150 mm and AUC (%).
+  PoseErrors mpjpe_procrustes, mpjpe_scaled, pck3d, auc3d;
+  /// [B, V, J] crop pixels: each joint's 2D error in each view (invalid views included).
+  torch::Tensor joint_errors_2d;
+  /// [B, J] world mm: each joint's 3D error.
+  torch::Tensor joint_errors_3d;
 };
 
 struct ErrorStat {
@@ -76,6 +95,9 @@ struct Results {
   /// 2D-MPJPE over the joints seen in a view and over those hidden in it (their counts are 0
   /// when the dataset has no visibility labels).
   MetricBreakdown mpjpe_2d_visible, mpjpe_2d_hidden;
+  /// P-MPJPE, N-MPJPE (mm), PCK3D at 150 mm and AUC over 0-150 mm (%): metrics.h. Absent from
+  /// results files written before they existed (their counts are then 0).
+  MetricBreakdown mpjpe_procrustes, mpjpe_scaled, pck3d, auc3d;
 };
 
 class ResultsAccumulator {
@@ -88,6 +110,12 @@ class ResultsAccumulator {
   void add_batch(const std::vector<data::SampleId>& infos, const PoseErrors& mpjpe,
                  const PoseErrors& root_relative, const PoseErrors& mpjpe_2d,
                  const PoseErrors& mpjpe_2d_visible = {}, const PoseErrors& mpjpe_2d_hidden = {});
+
+  /// Every metric of `errors` (add_batch above, add_joint_errors below with the batch's
+  /// validity and visibility, and the per-joint 3D errors into mpjpe.per_joint).
+  void add_batch(const std::vector<data::SampleId>& infos, const BatchErrors& errors,
+                 const torch::Tensor& view_valid, const torch::Tensor& visibility,
+                 const std::vector<std::string>& joint_names);
 
   // Per-joint 2D errors of a batch: errors [B, V, J] px, measured [B, V, J] bool (valid views),
   // visibility [B, V, J] int8 (data::kJointVisible, ...; undefined: not known). `joint_names`
@@ -111,6 +139,7 @@ class ResultsAccumulator {
     int64_t count = 0, non_finite = 0;
   };
   std::map<std::string, JointTotals> joint_all_, joint_visible_, joint_hidden_;
+  std::map<std::string, JointTotals> joint_3d_;  ///< per-joint 3D errors (add_batch)
 };
 
 /// Results as a JSON object; several as {"results": [...]}. Read by any JSON parser.
@@ -141,14 +170,39 @@ constexpr core::EnumName<TableLayout> kTableLayoutNames[] = {
 constexpr const auto& enum_names(TableLayout) { return kTableLayoutNames; }
 
 /// A metric of a results file; its name is its key in the file's JSON.
-enum class TableMetric { kMpjpe, kMpjpeRootRelative, kMpjpe2d, kMpjpe2dVisible, kMpjpe2dHidden };
+enum class TableMetric {
+  kMpjpe,
+  kMpjpeRootRelative,
+  kMpjpe2d,
+  kMpjpe2dVisible,
+  kMpjpe2dHidden,
+  kMpjpeProcrustes,
+  kMpjpeScaled,
+  kPck3d,
+  kAuc3d
+};
 constexpr core::EnumName<TableMetric> kTableMetricNames[] = {
     {TableMetric::kMpjpe, "mpjpe"},
     {TableMetric::kMpjpeRootRelative, "mpjpe_root_relative"},
     {TableMetric::kMpjpe2d, "mpjpe_2d"},
     {TableMetric::kMpjpe2dVisible, "mpjpe_2d_visible"},
-    {TableMetric::kMpjpe2dHidden, "mpjpe_2d_hidden"}};
+    {TableMetric::kMpjpe2dHidden, "mpjpe_2d_hidden"},
+    {TableMetric::kMpjpeProcrustes, "mpjpe_procrustes"},
+    {TableMetric::kMpjpeScaled, "mpjpe_scaled"},
+    {TableMetric::kPck3d, "pck3d_150"},
+    {TableMetric::kAuc3d, "auc3d"}};
 constexpr const auto& enum_names(TableMetric) { return kTableMetricNames; }
+
+/// Each metric of Results once: its table name, where it is, its unit, and whether a results file
+/// may lack it (metrics added after the format was first written). The writer, the reader and the
+/// tables all go through this list.
+struct ResultsMetric {
+  TableMetric metric;
+  MetricBreakdown Results::*member;
+  const char* unit;
+  bool optional;
+};
+const std::vector<ResultsMetric>& results_metrics();
 
 struct MarkdownOptions {
   TableLayout layout = TableLayout::kActions;

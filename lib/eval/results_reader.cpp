@@ -55,20 +55,6 @@ MetricBreakdown breakdown_from(const YAML::Node& node, const std::string& where)
   return b;
 }
 
-// Where each metric of a result file goes; the visibility breakdowns are absent from older files.
-struct MetricMember {
-  TableMetric metric;
-  MetricBreakdown Results::*member;
-  bool optional;
-};
-const MetricMember kMetricMembers[] = {
-    {TableMetric::kMpjpe, &Results::mpjpe, false},
-    {TableMetric::kMpjpeRootRelative, &Results::mpjpe_root_relative, false},
-    {TableMetric::kMpjpe2d, &Results::mpjpe_2d, false},
-    {TableMetric::kMpjpe2dVisible, &Results::mpjpe_2d_visible, true},
-    {TableMetric::kMpjpe2dHidden, &Results::mpjpe_2d_hidden, true},
-};
-
 }  // namespace
 
 std::vector<Results> read_results_json(const std::string& path) {
@@ -93,7 +79,7 @@ std::vector<Results> read_results_json(const std::string& path) {
       r.name = child(item, "name", where).as<std::string>();
       r.samples = child(item, "samples", where).as<int64_t>();
       const YAML::Node metrics = child(item, "metrics", where);
-      for (const MetricMember& m : kMetricMembers) {
+      for (const ResultsMetric& m : results_metrics()) {
         const std::string key = core::enum_name(m.metric);
         if (m.optional && !metrics[key]) continue;
         r.*m.member = breakdown_from(child(metrics, key, where), where + "." + key);

@@ -4,7 +4,11 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <limits>
+#include <string>
 
 #include "core/error.h"
 
@@ -152,6 +156,105 @@ TEST(Mpjpe3d, NaNPredictionMakesTheSampleNonFinite) {
   EXPECT_TRUE(std::isnan(errors.mean[1].item<double>()));
   EXPECT_TRUE(errors.counted[1].item<bool>());
   EXPECT_TRUE(std::isnan(mpjpe_3d_loss(predicted, target).item<double>()));
+}
+
+// The field's 3D metrics against an independent float64 numpy implementation, written here in
+// the form VideoPose3D's evaluation uses (Procrustes with unit-normalised poses and the
+// reflection fixed on V; N-MPJPE's least-squares scale; PCK and its AUC over 0, 5, ..., 150 mm):
+// five samples of 17 joints, the prediction exact, moved by a similarity transform and noise,
+// noisy, mirrored, and non-finite.
+const char* kNumpyMetrics = R"PY(
+import sys
+import numpy as np
+poses = np.loadtxt(sys.argv[1]).reshape(2, -1, 17, 3)
+root = int(sys.argv[2])
+for pred, target in zip(poses[0], poses[1]):
+    if not (np.isfinite(pred).all() and np.isfinite(target).all()):
+        print("nan nan nan nan")
+        continue
+    muX, muY = target.mean(0), pred.mean(0)
+    X0, Y0 = target - muX, pred - muY
+    normX, normY = np.sqrt((X0 ** 2).sum()), np.sqrt((Y0 ** 2).sum())
+    X0, Y0 = X0 / normX, Y0 / normY
+    U, s, Vt = np.linalg.svd(X0.T @ Y0)
+    V = Vt.T
+    R = V @ U.T
+    if np.linalg.det(R) < 0:
+        V[:, -1] *= -1
+        s[-1] *= -1
+        R = V @ U.T
+    a = s.sum() * normX / normY
+    aligned = a * pred @ R + (muX - a * muY @ R)
+    p_mpjpe = np.linalg.norm(aligned - target, axis=1).mean()
+    pr, tr = pred - pred[root], target - target[root]
+    n_mpjpe = np.linalg.norm((pr * tr).sum() / (pr * pr).sum() * pr - tr, axis=1).mean()
+    d = np.linalg.norm(pr - tr, axis=1)
+    pck = 100.0 * (d <= 150).mean()
+    auc = np.mean([100.0 * (d <= t).mean() for t in np.arange(0, 151, 5)])
+    print(repr(p_mpjpe), repr(n_mpjpe), repr(pck), repr(auc))
+)PY";
+
+TEST(Mpjpe3d, ProcrustesScaledPckAndAucMatchANumpyImplementation) {
+  if (std::system("/usr/bin/python3 -c 'import numpy' > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "/usr/bin/python3 with numpy not found";
+  torch::manual_seed(7);
+  const int64_t samples = 5, joints = 17, root = 6;
+  const auto target = torch::rand({samples, joints, 3}, torch::kDouble) * 1000.0 - 500.0 +
+                      torch::tensor({1000.0, 2000.0, 900.0}, torch::kDouble);
+  auto predicted = target.clone();
+  // 1: rotated 30 degrees about an oblique axis, scaled by 1.1, moved, plus 10 mm of noise.
+  const double c = std::cos(0.5236), s = std::sin(0.5236);
+  const auto rotation =
+      torch::tensor({c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0}, torch::kDouble).reshape({3, 3});
+  predicted[1] = 1.1 * torch::matmul(target[1], rotation.t()) + 300.0 +
+                 10.0 * torch::randn({joints, 3}, torch::kDouble);
+  predicted[2] = target[2] + 80.0 * torch::randn({joints, 3}, torch::kDouble);
+  // 3: mirrored through x (Procrustes must not undo a reflection), plus noise.
+  predicted[3] = target[3] * torch::tensor({-1.0, 1.0, 1.0}, torch::kDouble) +
+                 5.0 * torch::randn({joints, 3}, torch::kDouble);
+  predicted[4][3][1] = kNaN;
+
+  const auto dir = std::filesystem::temp_directory_path() / "mvpose_metrics_numpy";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream poses(dir / "poses.txt");
+    poses.precision(17);
+    for (const auto& tensor : {predicted, target}) {
+      const auto flat = tensor.contiguous();
+      for (int64_t i = 0; i < flat.numel(); ++i) poses << flat.data_ptr<double>()[i] << "\n";
+    }
+    std::ofstream(dir / "metrics.py") << kNumpyMetrics;
+  }
+  const std::string command = "/usr/bin/python3 " + (dir / "metrics.py").string() + " " +
+                              (dir / "poses.txt").string() + " " + std::to_string(root) + " > " +
+                              (dir / "expected.txt").string();
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  std::ifstream expected_file(dir / "expected.txt");
+  const PoseErrors computed[] = {mpjpe_procrustes_per_sample(predicted, target),
+                                 mpjpe_scaled_per_sample(predicted, target, root),
+                                 pck3d_per_sample(predicted, target, root),
+                                 auc3d_per_sample(predicted, target, root)};
+  const char* names[] = {"P-MPJPE", "N-MPJPE", "PCK3D", "AUC"};
+  for (int64_t b = 0; b < samples; ++b)
+    for (int m = 0; m < 4; ++m) {
+      std::string text;
+      ASSERT_TRUE(expected_file >> text) << "numpy gave fewer values";
+      const double expected = std::stod(text);
+      const double value = computed[m].mean[b].item<double>();
+      SCOPED_TRACE(std::string(names[m]) + ", sample " + std::to_string(b));
+      if (std::isnan(expected)) {
+        EXPECT_TRUE(std::isnan(value)) << value;
+      } else {
+        EXPECT_NEAR(value, expected, 1e-9 * std::max(1.0, std::abs(expected)));
+      }
+    }
+  // What the cases mean: exact and similarity-moved predictions are aligned away, a reflection
+  // is not.
+  EXPECT_LT(computed[0].mean[0].item<double>(), 1e-9);
+  EXPECT_LT(computed[0].mean[1].item<double>(), 20.0);
+  EXPECT_GT(computed[0].mean[3].item<double>(), 100.0);
+  EXPECT_DOUBLE_EQ(computed[2].mean[0].item<double>(), 100.0);
+  EXPECT_DOUBLE_EQ(computed[3].mean[0].item<double>(), 100.0);
 }
 
 }  // namespace

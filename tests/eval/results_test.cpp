@@ -207,6 +207,57 @@ TEST(Results, TwoDimensionalErrorsOverSeenAndHiddenJoints) {
   EXPECT_DOUBLE_EQ(from_batch.mpjpe_2d_hidden.overall.mean, 25.0 / 3.0);
 }
 
+// A batch's P-MPJPE, N-MPJPE, PCK3D, AUC and per-joint 3D errors reach the summary, its JSON and
+// the tables read back from it.
+TEST(Results, TheFieldsMetricsAndPerJoint3dErrorsGoThroughJson) {
+  ResultsAccumulator accumulator;
+  BatchErrors errors;
+  const auto both = torch::ones({2}, torch::kBool);
+  auto values = [&](double a, double b) {
+    return PoseErrors{torch::tensor({a, b}, torch::kDouble), both};
+  };
+  errors.mpjpe = values(10, 20);
+  errors.mpjpe_root_relative = values(8, 9);
+  errors.mpjpe_2d = {torch::tensor({{1.0}, {3.0}}, torch::kDouble),
+                     torch::ones({2, 1}, torch::kBool)};
+  errors.mpjpe_procrustes = values(5, 7);
+  errors.mpjpe_scaled = values(6, 8);
+  errors.pck3d = values(90, 100);
+  errors.auc3d = values(50, 60);
+  errors.joint_errors_2d = torch::tensor({{{1.0, 1.0}}, {{3.0, 3.0}}}, torch::kDouble);
+  errors.joint_errors_3d = torch::tensor({{1.0, 3.0}, {5.0, 7.0}}, torch::kDouble);
+  accumulator.add_batch({info("S1", "Walking", 0), info("S1", "Walking", 1)}, errors,
+                        torch::ones({2, 1}, torch::kBool), {}, {"Pelvis", "Head"});
+  const Results results = accumulator.summarize("canonical fusion");
+  EXPECT_DOUBLE_EQ(results.mpjpe_procrustes.overall.mean, 6.0);
+  EXPECT_DOUBLE_EQ(results.mpjpe_scaled.overall.mean, 7.0);
+  EXPECT_DOUBLE_EQ(results.pck3d.overall.mean, 95.0);
+  EXPECT_DOUBLE_EQ(results.auc3d.per_action.at("Walking").mean, 55.0);
+  EXPECT_DOUBLE_EQ(results.mpjpe.per_joint.at("Pelvis").mean, 3.0);
+  EXPECT_DOUBLE_EQ(results.mpjpe.per_joint.at("Head").mean, 5.0);
+  EXPECT_DOUBLE_EQ(results.mpjpe_2d.per_joint.at("Head").mean, 2.0);
+
+  const std::string path =
+      testing::empty_temp_dir("mvpose_eval_test", "field_metrics") + "/results.json";
+  write_results_json(path, {results});
+  const auto read = read_results_json(path);
+  ASSERT_EQ(read.size(), 1u);
+  EXPECT_DOUBLE_EQ(read[0].mpjpe_procrustes.overall.mean, 6.0);
+  EXPECT_DOUBLE_EQ(read[0].pck3d.overall.mean, 95.0);
+  EXPECT_DOUBLE_EQ(read[0].mpjpe.per_joint.at("Head").mean, 5.0);
+  for (const auto metric : {TableMetric::kMpjpeProcrustes, TableMetric::kMpjpeScaled,
+                            TableMetric::kPck3d, TableMetric::kAuc3d}) {
+    MarkdownOptions options;
+    options.metric = metric;
+    EXPECT_EQ(results_markdown(read, options), results_markdown({results}, options));
+  }
+  MarkdownOptions joints;
+  joints.layout = TableLayout::kJoints;
+  joints.metric = TableMetric::kMpjpe;
+  EXPECT_NE(results_markdown(read, joints).find("Head"), std::string::npos);
+  EXPECT_EQ(core::parse_enum<TableMetric>("pck3d_150", "--metric"), TableMetric::kPck3d);
+}
+
 TEST(Results, JsonReadBackDrawsTheSameTables) {
   const std::string path =
       testing::empty_temp_dir("mvpose_eval_test", "results_roundtrip") + "/results.json";

@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <set>
+#include <sstream>
+#include <vector>
 
 #include "../test_support.h"
 #include "core/error.h"
@@ -161,6 +164,51 @@ TEST(ResNet, MatchesTorchvisionForwardAfterLoadingItsWeights) {
     // The comparison is not trivially passed by a near-zero output.
     EXPECT_GT(expected.at("output").abs().max().item<double>(), 0.1) << arch;
   }
+}
+
+// README's command for exporting ImageNet weights, run as written but for its two paths: the
+// ImageNet file in a user's torchvision cache is replaced by a torchvision state dict of the same
+// architecture saved here (random weights, the same names and shapes), the output by a
+// temporary file. The exported file must load into the encoder.
+TEST(ResNet, TheReadmeExportCommandRunsAsWritten) {
+  if (!python_with_torchvision())
+    GTEST_SKIP() << "/usr/bin/python3 with torch and torchvision not found";
+  std::ifstream readme(std::string(MVPOSE_SOURCE_DIR) + "/README.md");
+  std::string line, command;
+  while (std::getline(readme, line))
+    if (line.find("/usr/bin/python3 scripts/export_torchvision_weights.py") != std::string::npos)
+      command = line;
+  ASSERT_FALSE(command.empty()) << "README.md documents no export command";
+  std::istringstream words(command);
+  std::vector<std::string> tokens;
+  for (std::string word; words >> word;) tokens.push_back(word);
+  const auto value_of = [&](const std::string& flag) -> std::string& {
+    const auto at = std::find(tokens.begin(), tokens.end(), flag);
+    if (at == tokens.end() || at + 1 == tokens.end()) {
+      static std::string none;
+      ADD_FAILURE() << "README's command has no " << flag << ": " << command;
+      return none;
+    }
+    return *(at + 1);
+  };
+  const std::string arch = value_of("--arch");
+  ASSERT_EQ(arch.rfind("resnet", 0), 0u) << command;
+  const auto cache = (temp_dir() / "imagenet_stand_in.pth").string();
+  const auto out = (temp_dir() / "readme_export.pt").string();
+  ASSERT_EQ(std::system(("/usr/bin/python3 -c 'import sys, torch, torchvision; "
+                         "torch.save(getattr(torchvision.models, sys.argv[1])(weights=None)"
+                         ".state_dict(), sys.argv[2])' " +
+                         arch + " " + cache)
+                            .c_str()),
+            0);
+  value_of("--state-dict") = cache;
+  value_of("--out") = out;
+  std::string rewritten = "cd " + std::string(MVPOSE_SOURCE_DIR) + " &&";
+  for (const auto& token : tokens) rewritten += " " + token;
+  ASSERT_EQ(std::system((rewritten + " > /dev/null").c_str()), 0) << rewritten;
+  ResNet net(ResNetOptions{std::stoi(arch.substr(6)), 64, out, false});
+  const auto saved = core::read_tensor_dict(out);
+  EXPECT_TRUE(torch::equal(net->conv1->weight, saved.at("conv1.weight")));
 }
 
 TEST(ResNet, LoadingNamesTheFirstMissingUnexpectedOrMismatchedEntry) {

@@ -369,5 +369,42 @@ TEST_F(TrainCommand, BadArgumentsAndConfigsExitNonZeroWithAMessage) {
   fs::remove_all(dir);
 }
 
+// Every training config shipped in configs/train and experiments/ (all but the data*.yaml synth
+// configs) resolves against the run schema (no unknown key, no wrong type), and the
+// paper-settings ones refuse, naming the file they miss, when their dataset is absent, before a
+// run folder is made.
+TEST_F(TrainCommand, ShippedConfigsResolveAndThePaperOnesRefuseWithoutTheirData) {
+  const std::string dir = fresh_dir("shipped_configs");
+  std::vector<std::string> configs;
+  for (const char* folder : {"configs/train", "experiments"})
+    for (const auto& entry :
+         fs::recursive_directory_iterator(std::string(MVPOSE_SOURCE_DIR) + "/" + folder)) {
+      // The data*.yaml files of experiments/ are synth configs.
+      const std::string name = entry.path().filename().string();
+      if (entry.path().extension() == ".yaml" && name.rfind("data", 0) != 0)
+        configs.push_back(entry.path().string());
+    }
+  EXPECT_GE(configs.size(), 10u);
+  for (const auto& config : configs) {
+    const auto result =
+        run_command(cli() + " train --config " + config + " --out " + dir + "/r --print-config");
+    EXPECT_EQ(result.status, 0) << config << "\n" << result.output;
+  }
+  const struct {
+    std::string config, missing;
+  } paper[] = {{"h36m_paper.yaml", "/labels/meta.yaml: missing"},
+               {"totalcapture_paper.yaml", "/calibration.cal: cannot open"}};
+  for (const auto& [config, missing] : paper) {
+    const auto result =
+        run_command(cli() + " train --config " + MVPOSE_SOURCE_DIR + "/configs/train/" + config +
+                    " --out " + dir + "/paper train.device=cpu data.root=" + dir + "/absent");
+    EXPECT_NE(result.status, 0) << config;
+    EXPECT_NE(result.output.find(dir + "/absent" + missing), std::string::npos) << config << "\n"
+                                                                                << result.output;
+    EXPECT_FALSE(fs::exists(dir + "/paper")) << config;
+  }
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace mvpose::train
