@@ -231,9 +231,14 @@ geometry::Rig import_opencv_intri_extri(const std::string& intri_path,
       coefficients.assign(values.begin<double>(), values.end<double>());
     }
     camera.distortion.coefficients = opencv_coefficients(coefficients, where);
-    const cv::FileNode height = intri["H_" + name], width = intri["W_" + name];
-    camera.width = width.isInt() ? static_cast<int>(width) : image_size.first;
-    camera.height = height.isInt() ? static_cast<int>(height) : image_size.second;
+    // H_ / W_ as whole numbers, written as integers or reals; else --image-size.
+    const auto size_of = [](const cv::FileNode& node, int fallback) {
+      if (node.isInt()) return static_cast<int>(node);
+      if (node.isReal()) return static_cast<int>(std::lround(static_cast<double>(node)));
+      return fallback;
+    };
+    camera.width = size_of(intri["W_" + name], image_size.first);
+    camera.height = size_of(intri["H_" + name], image_size.second);
     if (camera.width <= 0 || camera.height <= 0)
       throw Error(where + ": no image size (H_" + name + ", W_" + name +
                   " in intri.yml); give it with --image-size WIDTHxHEIGHT");

@@ -127,8 +127,47 @@ torch::Tensor ransac_views(const Rig& rig, const std::vector<Eigen::Vector2d>& o
   const int64_t n = points.size(0), views = points.size(1);
   const auto has = confidences > 0;
   const auto h = has.accessor<bool, 2>();
+  const auto c = confidences.accessor<double, 2>();
+  torch::Tensor kept = has.clone();
+  auto k = kept.accessor<bool, 2>();
+  // Hypotheses are gathered point by point and solved in chunks of about kRowsPerChunk, so that
+  // memory stays bounded however many views and points there are (31 views give 465 pairs).
+  constexpr size_t kRowsPerChunk = 1 << 14;
   std::vector<int64_t> point_of_row;
   std::vector<std::pair<int64_t, int64_t>> pair_of_row;
+  const auto decide = [&] {
+    if (point_of_row.empty()) return;
+    const int64_t rows = static_cast<int64_t>(point_of_row.size());
+    const auto index = torch::tensor(point_of_row, torch::kInt64);
+    torch::Tensor row_weights = torch::zeros({rows, views}, torch::kFloat64);
+    auto weight = row_weights.accessor<double, 2>();
+    for (int64_t r = 0; r < rows; ++r)
+      for (const int64_t v : {pair_of_row[r].first, pair_of_row[r].second})
+        weight[r][v] = c[point_of_row[r]][v];
+    const torch::Tensor hypotheses = solve(points.index_select(0, index), row_weights);
+    const Eigen::MatrixXd errors =
+        reprojection_errors(rig, observed, hypotheses, has.index_select(0, index), point_of_row);
+    // Per point of the chunk: the row with the most inliers (then the smallest inlier error).
+    std::map<int64_t, std::pair<int, double>> best_score;
+    std::map<int64_t, int64_t> best_row;
+    for (int64_t r = 0; r < rows; ++r) {
+      int inliers = 0;
+      double error = 0;
+      for (int64_t v = 0; v < views; ++v)
+        if (errors(r, v) < threshold) ++inliers, error += errors(r, v);  // NaN is never one
+      const int64_t i = point_of_row[r];
+      const auto score = best_score.find(i);
+      if (inliers >= 2 && (score == best_score.end() || inliers > score->second.first ||
+                           (inliers == score->second.first && error < score->second.second))) {
+        best_score[i] = {inliers, error};
+        best_row[i] = r;
+      }
+    }
+    for (const auto& [i, r] : best_row)
+      for (int64_t v = 0; v < views; ++v) k[i][v] = errors(r, v) < threshold;
+    point_of_row.clear();
+    pair_of_row.clear();
+  };
   for (int64_t i = 0; i < n; ++i) {
     std::vector<int64_t> own;
     for (int64_t v = 0; v < views; ++v)
@@ -139,46 +178,9 @@ torch::Tensor ransac_views(const Rig& rig, const std::vector<Eigen::Vector2d>& o
         point_of_row.push_back(i);
         pair_of_row.emplace_back(own[a], own[b]);
       }
+    if (point_of_row.size() >= kRowsPerChunk) decide();
   }
-  torch::Tensor kept = has.clone();
-  if (point_of_row.empty()) return kept;
-  const int64_t rows = static_cast<int64_t>(point_of_row.size());
-  const auto index = torch::tensor(point_of_row, torch::kInt64);
-  const torch::Tensor row_points = points.index_select(0, index);
-  torch::Tensor row_weights = torch::zeros({rows, views}, torch::kFloat64);
-  {
-    auto weight = row_weights.accessor<double, 2>();
-    const auto c = confidences.accessor<double, 2>();
-    for (int64_t r = 0; r < rows; ++r)
-      for (const int64_t v : {pair_of_row[r].first, pair_of_row[r].second})
-        weight[r][v] = c[point_of_row[r]][v];
-  }
-  const torch::Tensor hypotheses = solve(row_points, row_weights);
-  const Eigen::MatrixXd errors =
-      reprojection_errors(rig, observed, hypotheses, has.index_select(0, index), point_of_row);
-
-  std::vector<int> best_inliers(static_cast<size_t>(n), -1);
-  std::vector<double> best_error(static_cast<size_t>(n), 0.0);
-  std::vector<int64_t> best_row(static_cast<size_t>(n), -1);
-  for (int64_t r = 0; r < rows; ++r) {
-    int inliers = 0;
-    double error = 0;
-    for (int64_t v = 0; v < views; ++v)
-      if (errors(r, v) < threshold) ++inliers, error += errors(r, v);  // NaN is never an inlier
-    const auto i = static_cast<size_t>(point_of_row[r]);
-    if (inliers >= 2 &&
-        (inliers > best_inliers[i] || (inliers == best_inliers[i] && error < best_error[i]))) {
-      best_inliers[i] = inliers;
-      best_error[i] = error;
-      best_row[i] = r;
-    }
-  }
-  auto k = kept.accessor<bool, 2>();
-  for (int64_t i = 0; i < n; ++i) {
-    const int64_t r = best_row[static_cast<size_t>(i)];
-    if (r < 0) continue;
-    for (int64_t v = 0; v < views; ++v) k[i][v] = errors(r, v) < threshold;
-  }
+  decide();
   return kept;
 }
 

@@ -191,9 +191,14 @@ void write_intri_extri(const std::string& dir, const std::vector<SourceCamera>& 
     const auto& camera = cameras[c];
     intri << "K_" + camera.name << cv::Mat(camera.K);
     intri << "dist_" + camera.name << cv::Mat(camera.dist).reshape(1, 1);
-    if (sizes && c < 2) {
+    // Camera 0 has its size as integers, camera 1 as reals (both occur), camera 2 none.
+    if (sizes && c == 0) {
       intri << "H_" + camera.name << camera.height;
       intri << "W_" + camera.name << camera.width;
+    }
+    if (sizes && c == 1) {
+      intri << "H_" + camera.name << static_cast<double>(camera.height);
+      intri << "W_" + camera.name << static_cast<double>(camera.width);
     }
     cv::Mat rotation;
     cv::Rodrigues(camera.rvec, rotation);

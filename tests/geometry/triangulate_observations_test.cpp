@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -254,6 +255,38 @@ TEST(TriangulateObservations, RansacLeavesOutTheViewThatDisagreesAndReportsRepro
 
   options.ransac_threshold_px = -1;
   EXPECT_THROW(triangulate_observations(rig, obs, options), Error);
+}
+
+// Enough points that their hypotheses (10 pairs each) are solved in more than one chunk: every
+// point still loses its own wrong view, whichever it is.
+TEST(TriangulateObservations, RansacOverManyPointsDropsEachPointsWrongView) {
+  const Rig rig = five_cameras();
+  const int points = 2000;
+  std::vector<Observation> obs;
+  std::vector<Eigen::Vector3d> truth;
+  for (int p = 0; p < points; ++p) {
+    truth.emplace_back(300.0 * std::sin(0.1 * p), 300.0 * std::cos(0.37 * p), 500.0 + (p % 7) * 60);
+    for (size_t v = 0; v < 5; ++v) {
+      const bool wrong = static_cast<int>(v) == p % 5;
+      obs.push_back({p, 0, v,
+                     pixel_of(rig.cameras[v], truth.back()) +
+                         (wrong ? Eigen::Vector2d(60, 45) : Eigen::Vector2d::Zero()),
+                     1.0, "p"});
+    }
+  }
+  TriangulateOptions options;
+  options.dlt.iterations = 8;
+  options.ransac_threshold_px = 4.0;
+  const auto solved = triangulate_observations(rig, obs, options);
+  ASSERT_EQ(solved.size(), static_cast<size_t>(points));
+  for (int p = 0; p < points; ++p) {
+    ASSERT_EQ(solved[p].views, 4) << "point " << p;
+    EXPECT_EQ(
+        std::count(solved[p].cameras.begin(), solved[p].cameras.end(), static_cast<size_t>(p % 5)),
+        0)
+        << "point " << p;
+    EXPECT_LT((solved[p].world - truth[p]).norm(), 1e-6) << "point " << p;
+  }
 }
 
 }  // namespace
