@@ -119,7 +119,8 @@ if(MVPOSE_BUILD_TESTS)
   include(GoogleTest)
   file(GLOB_RECURSE MVPOSE_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*.cpp)
   add_executable(mvpose_tests ${MVPOSE_TEST_SOURCES})
-  target_link_libraries(mvpose_tests PRIVATE mvpose GTest::gtest GTest::gtest_main)
+  target_link_libraries(mvpose_tests PRIVATE mvpose GTest::gtest GTest::gtest_main
+    nlohmann_json::nlohmann_json)
   target_compile_options(mvpose_tests PRIVATE ${MVPOSE_WARNINGS})
   target_precompile_headers(mvpose_tests REUSE_FROM mvpose_core)
   # Tests that run the CLI or the Python scripts find them through these.
