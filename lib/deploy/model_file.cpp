@@ -154,6 +154,7 @@ models::MultiViewPose model_with_weights(const core::Config& config,
                                          const std::string& origin) {
   models::ModelOptions options = train::model_options(config);
   options.backbone.weights.clear();
+  options.pretrained_decoder = false;
   models::MultiViewPose model(options);
   models::load_state_dict(*model, weights, origin);
   model->eval();

@@ -26,6 +26,10 @@ void ModelOptions::check() const {
   if (soft_argmax.beta <= 0)
     throw Error("soft_argmax.beta: must be positive, got " + std::to_string(soft_argmax.beta));
   core::check_options(dlt, "dlt");
+  if (pretrained_decoder && backbone.weights.empty())
+    throw Error(
+        "decoder.pretrained: needs backbone.weights (a pose_resnet file with deconv_layers and "
+        "final_layer)");
   fusion.check();
   decoder.check();
   if (fusion.kind == FusionKind::kCanonical) {
@@ -36,12 +40,19 @@ void ModelOptions::check() const {
 
 MultiViewPoseImpl::MultiViewPoseImpl(ModelOptions options) : options_(std::move(options)) {
   options_.check();
-  encoder = register_module("encoder", ResNet(options_.backbone));
+  // The weights file is read once the whole network exists: a pose_resnet file also holds the
+  // decoder's.
+  ResNetOptions encoder_options = options_.backbone;
+  encoder_options.weights.clear();
+  encoder = register_module("encoder", ResNet(encoder_options));
   options_.fusion.feature_channels = encoder->out_channels();
   options_.decoder.in_channels = encoder->out_channels();
   options_.decoder.joints = options_.joints;
   fusion = register_module("fusion", Fusion(options_.fusion));
   decoder = register_module("decoder", Decoder(options_.decoder));
+  if (!options_.backbone.weights.empty()) {
+    pretrained_ = load_pretrained(*this, options_.backbone.weights, options_.pretrained_decoder);
+  }
 }
 
 void MultiViewPoseImpl::decode_features(const torch::Tensor& features, ModelOutput* out,

@@ -8,11 +8,13 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "geometry/triangulation.h"
 #include "models/decoder.h"
 #include "models/fusion.h"
+#include "models/pretrained.h"
 #include "models/resnet.h"
 #include "models/soft_argmax.h"
 
@@ -27,6 +29,9 @@ struct ModelOptions {
   DecoderOptions decoder;
   /// Turning heatmaps into 2D joints.
   SoftArgmaxOptions soft_argmax;
+  /// Take the decoder's weights from model.backbone.weights too (a pose_resnet file: its
+  /// deconv_layers and final_layer; models/pretrained.h).
+  bool pretrained_decoder = false;
   /// Number of joints K.
   int64_t joints = 17;
   /// Side of the square input crops in pixels (a multiple of 32: the encoder's output stride).
@@ -62,6 +67,8 @@ struct ModelOptions {
     b("decoder.kernel", decoder.kernel, "transposed conv kernel: 3|4");
     b("decoder.init", decoder.init,
       "decoder weights: small (normal, std 1e-3) | standard (LibTorch's)");
+    b("decoder.pretrained", pretrained_decoder,
+      "decoder weights from model.backbone.weights too (a pose_resnet file)");
     b("joints", joints, "number of joints K");
     b("soft_argmax.normalisation", soft_argmax.normalisation,
       "heatmap to distribution: softmax (of beta x heatmap) | relu");
@@ -104,6 +111,8 @@ class MultiViewPoseImpl : public torch::nn::Module {
   /// Multiply-accumulates of all convolutions for one set of `views` size x size crops.
   int64_t macs(int64_t views, int64_t size) const;
   const ModelOptions& options() const { return options_; }
+  /// Where the tensors of model.backbone.weights went; empty when it names no file.
+  const std::optional<PretrainedReport>& pretrained() const { return pretrained_; }
 
   ResNet encoder{nullptr};
   Fusion fusion{nullptr};
@@ -115,6 +124,7 @@ class MultiViewPoseImpl : public torch::nn::Module {
   void decode_features(const torch::Tensor& features, ModelOutput* out,
                        const PartMarker& mark = {});
   ModelOptions options_;
+  std::optional<PretrainedReport> pretrained_;
 };
 TORCH_MODULE(MultiViewPose);
 

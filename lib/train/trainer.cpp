@@ -128,6 +128,7 @@ class TrainingRun {
     const models::ModelOptions model = resolve_views(&config_, train_set->views());
     torch::manual_seed(options_.seed);
     model_ = models::MultiViewPose(model);
+    if (model_->pretrained()) spdlog::info("pretrained {}", model_->pretrained()->summary());
     model_->to(device_);
     root_ = train_set->joints().root;
     joint_names_ = train_set->joints().joints;
@@ -195,6 +196,9 @@ class TrainingRun {
                    checkpoint.step);
     } else {
       run_ = std::make_unique<RunFolder>(RunFolder::create(run_dir, config_, columns()));
+      if (model_->pretrained())
+        core::write_file_atomic((fs::path(run_->dir()) / "pretrained_weights.txt").string(),
+                                [&](std::ostream& out) { out << model_->pretrained()->listing(); });
       spdlog::info("new run in {} on {}, {} thread(s)", run_dir, device_.str(),
                    at::get_num_threads());
     }

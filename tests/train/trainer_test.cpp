@@ -136,6 +136,32 @@ TEST(Trainer, CountsTheBadSamplesItSkips) {
   fs::remove_all(dir);
 }
 
+// A run started from pretrained weights says in its folder where every tensor of the file went.
+TEST(Trainer, WritesWhereThePretrainedTensorsWentIntoTheRunFolder) {
+  if (!testing::python_available()) GTEST_SKIP() << testing::kPython << " not found";
+  const std::string dir = fresh_dir("pretrained_run");
+  const std::string weights = dir + "/resnet18.pt";
+  const auto exported = testing::run_command(std::string(testing::kPython) +
+                                             " " MVPOSE_SOURCE_DIR
+                                             "/scripts/export_torchvision_weights.py --arch "
+                                             "resnet18 --out " +
+                                             weights);
+  if (exported.status != 0) GTEST_SKIP() << "torchvision unavailable: " << exported.output;
+  const core::Config config = tiny_training_config(
+      {"model.backbone.width=64", "model.backbone.weights=" + weights, "train.stage1.epochs=1",
+       "train.max_batches=1", "train.stage2.enabled=false", "val.subjects=[]",
+       "val.train_samples=0"});
+  train(config, dir + "/run");
+  const std::string listing = testing::read_bytes(dir + "/run/pretrained_weights.txt");
+  EXPECT_NE(listing.find("torchvision weights, 120 tensors used (0 renamed), 0 left out"),
+            std::string::npos)
+      << listing.substr(0, 400);
+  EXPECT_NE(listing.find("used      layer4.1.conv2.weight -> encoder.layer4.1.conv2.weight"),
+            std::string::npos);
+  EXPECT_NE(listing.find("missing   decoder.final_layer.weight"), std::string::npos);
+  fs::remove_all(dir);
+}
+
 TEST(Trainer, LogsTheTrainingSubsetErrorAndTheInstruments) {
   const std::string run = fresh_dir("instruments");
   fs::remove_all(run);
