@@ -17,6 +17,9 @@ struct TablesArgs {
   std::string metric = "mpjpe";
   int decimals = 1;
   bool transpose = false;
+  double interval = 0.0;
+  int64_t resamples = 2000;
+  uint64_t seed = 1;
 };
 
 }  // namespace
@@ -29,7 +32,10 @@ void setup_tables(CLI::App& app) {
   command
       ->add_option(
           "--layout", args->layout,
-          "actions | split_actions (seen then unseen subjects) | splits | cameras | joints")
+          "actions | split_actions (seen then unseen subjects) | splits | cameras | joints | "
+          "paper_h36m (the paper's Table 3: its 15 actions, abbreviated, in its order) | "
+          "paper_totalcapture (Tables 1-2: Walking, Freestyle, Acting of seen, then unseen "
+          "subjects)")
       ->capture_default_str();
   command
       ->add_option("--metric", args->metric,
@@ -40,12 +46,25 @@ void setup_tables(CLI::App& app) {
   command->add_option("--decimals", args->decimals, "digits after the decimal point")
       ->capture_default_str();
   command->add_flag("--transpose", args->transpose, "methods as columns, groups as rows");
+  command
+      ->add_option("--interval", args->interval,
+                   "after each mean, its bootstrap interval over sequences (subject x action) at "
+                   "this level in percent, e.g. 95; 0: none")
+      ->check(CLI::Range(0.0, 99.9))
+      ->capture_default_str();
+  command->add_option("--resamples", args->resamples, "bootstrap resamples of each interval")
+      ->check(CLI::Range(int64_t{10}, int64_t{1000000}))
+      ->capture_default_str();
+  command->add_option("--seed", args->seed, "seed of the bootstrap draws")->capture_default_str();
   command->callback([args] {
     eval::MarkdownOptions options;
     options.layout = core::parse_enum<eval::TableLayout>(args->layout, "--layout");
     options.metric = core::parse_enum<eval::TableMetric>(args->metric, "--metric");
     options.decimals = args->decimals;
     options.transpose = args->transpose;
+    options.interval = args->interval / 100.0;
+    options.resamples = args->resamples;
+    options.seed = args->seed;
     std::vector<eval::Results> results;
     for (const auto& file : args->files)
       for (auto& r : eval::read_results_json(file)) results.push_back(std::move(r));

@@ -1,8 +1,11 @@
 #include "eval/results.h"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -11,6 +14,7 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "core/json.h"
+#include "eval/bootstrap.h"
 
 namespace mvpose::eval {
 namespace {
@@ -19,54 +23,58 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const char* const kSeen = "seen";
 const char* const kUnseen = "unseen";
 
-struct Sum {
-  double sum = 0.0;
-  int64_t count = 0;
-  int64_t non_finite = 0;
+using Sum = ErrorSum;
 
-  void add(double value) {
-    if (std::isfinite(value)) {
-      sum += value;
-      ++count;
-    } else {
-      ++non_finite;
-    }
-  }
-  // No finite error: the mean is undefined (NaN, null in JSON), never a perfect 0.
-  ErrorStat stat() const { return {count ? sum / count : kNaN, count, non_finite}; }
-};
+// The unit of the tables' bootstrap: one subject performing one action (its trials together).
+std::string sequence_key(const data::SampleId& info) { return info.subject + "/" + info.action; }
+
+using NestedSums = std::map<std::string, std::map<std::string, Sum>>;
+
+std::map<std::string, ErrorStat> stats_of(const std::map<std::string, Sum>& sums) {
+  std::map<std::string, ErrorStat> out;
+  for (const auto& [key, sum] : sums) out[key] = sum.stat();
+  return out;
+}
+
+MetricBreakdown::SequenceGroups stats_of(const NestedSums& sums) {
+  MetricBreakdown::SequenceGroups out;
+  for (const auto& [key, group] : sums) out[key] = stats_of(group);
+  return out;
+}
 
 struct BreakdownSums {
   Sum overall;
   std::map<std::string, Sum> per_action, per_subject, per_sequence, per_split, per_camera;
-  std::map<std::string, std::map<std::string, Sum>> per_split_action;
+  NestedSums per_split_action, per_split_sequence, per_camera_sequence;
 
   void add(double value, const data::SampleId& info, const std::string& split) {
     overall.add(value);
     per_action[info.action].add(value);
     per_subject[info.subject].add(value);
-    per_sequence[info.subject + "/" + info.action].add(value);
+    per_sequence[sequence_key(info)].add(value);
     if (!split.empty()) {
       per_split[split].add(value);
       per_split_action[split][info.action].add(value);
+      per_split_sequence[split][sequence_key(info)].add(value);
     }
   }
 
+  void add_camera(double value, const data::SampleId& info, const std::string& camera) {
+    per_camera[camera].add(value);
+    per_camera_sequence[camera][sequence_key(info)].add(value);
+  }
+
   MetricBreakdown breakdown() const {
-    auto stats = [](const std::map<std::string, Sum>& sums) {
-      std::map<std::string, ErrorStat> out;
-      for (const auto& [key, sum] : sums) out[key] = sum.stat();
-      return out;
-    };
     MetricBreakdown result;
     result.overall = overall.stat();
-    result.per_action = stats(per_action);
-    result.per_subject = stats(per_subject);
-    result.per_sequence = stats(per_sequence);
-    result.per_split = stats(per_split);
-    result.per_camera = stats(per_camera);
-    for (const auto& [split, actions] : per_split_action)
-      result.per_split_action[split] = stats(actions);
+    result.per_action = stats_of(per_action);
+    result.per_subject = stats_of(per_subject);
+    result.per_sequence = stats_of(per_sequence);
+    result.per_split = stats_of(per_split);
+    result.per_camera = stats_of(per_camera);
+    result.per_split_action = stats_of(per_split_action);
+    result.per_split_sequence = stats_of(per_split_sequence);
+    result.per_camera_sequence = stats_of(per_camera_sequence);
     return result;
   }
 };
@@ -106,6 +114,13 @@ void write_group(core::JsonWriter& json, const std::string& name,
   json.end_object();
 }
 
+void write_nested_group(core::JsonWriter& json, const std::string& name,
+                        const MetricBreakdown::SequenceGroups& groups) {
+  json.key(name).begin_object();
+  for (const auto& [key, group] : groups) write_group(json, key, group);
+  json.end_object();
+}
+
 void write_breakdown(core::JsonWriter& json, const MetricBreakdown& breakdown, const char* unit) {
   json.begin_object().key("unit").value(unit);
   write_stat(json.key("overall"), breakdown.overall);
@@ -113,11 +128,12 @@ void write_breakdown(core::JsonWriter& json, const MetricBreakdown& breakdown, c
   write_group(json, "per_subject", breakdown.per_subject);
   write_group(json, "per_sequence", breakdown.per_sequence);
   write_group(json, "per_split", breakdown.per_split);
-  json.key("per_split_action").begin_object();
-  for (const auto& [split, actions] : breakdown.per_split_action) write_group(json, split, actions);
-  json.end_object();
+  write_nested_group(json, "per_split_action", breakdown.per_split_action);
   write_group(json, "per_camera", breakdown.per_camera);
   write_group(json, "per_joint", breakdown.per_joint);
+  write_nested_group(json, "per_split_sequence", breakdown.per_split_sequence);
+  write_nested_group(json, "per_camera_sequence", breakdown.per_camera_sequence);
+  write_nested_group(json, "per_joint_sequence", breakdown.per_joint_sequence);
   json.end_object();
 }
 
@@ -135,17 +151,121 @@ const MetricBreakdown& metric_of(const Results& results, TableMetric metric) {
   throw Error("results: metric " + core::enum_name(metric) + " has no place in Results");
 }
 
-/// A table column: its title and where each method's value comes from.
+/// A table column: its title, where each method's value comes from, and the sequences behind
+/// that value (what its bootstrap interval resamples).
 struct Column {
   std::string title;
   std::function<std::optional<ErrorStat>(const MetricBreakdown&)> value;
+  std::function<std::vector<ErrorStat>(const MetricBreakdown&)> sequences;
 };
+
+using KeyFilter = std::function<bool(const std::string&)>;
 
 std::optional<ErrorStat> lookup(const std::map<std::string, ErrorStat>& group,
                                 const std::string& key) {
   const auto it = group.find(key);
   if (it == group.end()) return std::nullopt;
   return it->second;
+}
+
+const std::map<std::string, ErrorStat>& inner(const MetricBreakdown::SequenceGroups& groups,
+                                              const std::string& key) {
+  static const std::map<std::string, ErrorStat> none;
+  const auto it = groups.find(key);
+  return it == groups.end() ? none : it->second;
+}
+
+// The stats of `group` whose keys pass `keep`, as one (the mean over all their errors);
+// std::nullopt when no key passes.
+std::optional<ErrorStat> merged(const std::map<std::string, ErrorStat>& group,
+                                const KeyFilter& keep) {
+  ErrorSum total;
+  bool any = false;
+  for (const auto& [key, stat] : group) {
+    if (!keep(key)) continue;
+    any = true;
+    total.add(ErrorSum{stat.count ? stat.mean * static_cast<double>(stat.count) : 0.0, stat.count,
+                       stat.non_finite});
+  }
+  if (!any) return std::nullopt;
+  return total.stat();
+}
+
+std::vector<ErrorStat> values_where(const std::map<std::string, ErrorStat>& group,
+                                    const KeyFilter& keep) {
+  std::vector<ErrorStat> values;
+  for (const auto& [key, stat] : group)
+    if (keep(key)) values.push_back(stat);
+  return values;
+}
+
+// "<subject>/<action>" -> the action (subjects are folder names: no '/').
+std::string action_of_sequence(const std::string& sequence) {
+  return sequence.substr(sequence.find('/') + 1);
+}
+
+const KeyFilter kEveryKey = [](const std::string&) { return true; };
+
+// A column of the actions that pass `actions`, over every subject or over one split's.
+Column action_column(const std::string& title, const std::string& split, const KeyFilter& actions) {
+  return {title,
+          [split, actions](const MetricBreakdown& b) {
+            return merged(split.empty() ? b.per_action : inner(b.per_split_action, split), actions);
+          },
+          [split, actions](const MetricBreakdown& b) {
+            return values_where(
+                split.empty() ? b.per_sequence : inner(b.per_split_sequence, split),
+                [&](const std::string& sequence) { return actions(action_of_sequence(sequence)); });
+          }};
+}
+
+// An action name as the datasets' variants all spell it: lower case, letters only, no trial
+// number ("TakingPhoto 1" -> "takingphoto", "walking2" -> "walking").
+std::string plain_action(const std::string& action) {
+  std::string plain;
+  for (const char c : action)
+    if (std::isalpha(static_cast<unsigned char>(c)))
+      plain += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return plain;
+}
+
+struct PaperColumn {
+  const char* title;
+  std::vector<std::string> actions;  ///< plain_action names it gathers
+};
+
+// Table 3 of Remelli et al. 2020: Human3.6M's 15 actions, with the names the dataset's subjects
+// and tools use for each.
+const std::vector<PaperColumn>& paper_h36m_columns() {
+  static const std::vector<PaperColumn> columns = {{"Dir.", {"directions", "direction"}},
+                                                   {"Disc.", {"discussion"}},
+                                                   {"Eat", {"eating"}},
+                                                   {"Greet", {"greeting"}},
+                                                   {"Phone", {"phoning", "phone"}},
+                                                   {"Photo", {"photo", "takingphoto"}},
+                                                   {"Pose", {"posing"}},
+                                                   {"Purch.", {"purchases"}},
+                                                   {"Sit", {"sitting"}},
+                                                   {"SitD.", {"sittingdown"}},
+                                                   {"Smoke", {"smoking"}},
+                                                   {"Wait", {"waiting"}},
+                                                   {"WalkD.", {"walkdog", "walkingdog"}},
+                                                   {"Walk", {"walking"}},
+                                                   {"WalkT.", {"walktogether", "walkingtogether"}}};
+  return columns;
+}
+
+// Tables 1 and 2: TotalCapture's three test actions (Walking2, Freestyle3, Acting3).
+const std::vector<PaperColumn>& paper_totalcapture_columns() {
+  static const std::vector<PaperColumn> columns = {
+      {"Walking", {"walking"}}, {"Freestyle", {"freestyle"}}, {"Acting", {"acting"}}};
+  return columns;
+}
+
+KeyFilter gathers(const PaperColumn& column) {
+  return [names = column.actions](const std::string& action) {
+    return std::find(names.begin(), names.end(), plain_action(action)) != names.end();
+  };
 }
 
 std::vector<std::string> keys_or(
@@ -157,58 +277,96 @@ std::vector<std::string> keys_or(
   return {keys.begin(), keys.end()};
 }
 
-std::vector<Column> columns_for(const std::vector<Results>& results,
-                                const MarkdownOptions& options) {
+void keys_of(const std::map<std::string, ErrorStat>& group, std::set<std::string>& keys) {
+  for (const auto& item : group) keys.insert(item.first);
+}
+
+// The paper layout's columns, and the actions in the results that none of them gathers.
+std::vector<Column> paper_columns(const std::vector<PaperColumn>& paper,
+                                  const std::vector<std::string>& splits,
+                                  const std::vector<Results>& results, TableMetric metric,
+                                  std::set<std::string>* left_out) {
   std::vector<Column> columns;
-  auto keys_of = [](const std::map<std::string, ErrorStat>& group, std::set<std::string>& keys) {
-    for (const auto& item : group) keys.insert(item.first);
-  };
+  for (const auto& split : splits)
+    for (const auto& column : paper)
+      columns.push_back(action_column(split.empty() ? column.title : split + " " + column.title,
+                                      split, gathers(column)));
+  for (const auto& r : results)
+    for (const auto& item : metric_of(r, metric).per_action) {
+      bool gathered = false;
+      for (const auto& column : paper) gathered = gathered || gathers(column)(item.first);
+      if (!gathered) left_out->insert(item.first);
+    }
+  return columns;
+}
+
+std::vector<Column> columns_for(const std::vector<Results>& results, const MarkdownOptions& options,
+                                std::set<std::string>* left_out) {
+  std::vector<Column> columns;
   using Group = std::map<std::string, ErrorStat> MetricBreakdown::*;
-  // One column per key of a group (per action, camera or joint), in the given or sorted order.
-  auto group_columns = [&](Group group) {
+  using Sequences = MetricBreakdown::SequenceGroups MetricBreakdown::*;
+  // One column per key of a group (camera or joint), in the given or sorted order.
+  auto keyed_columns = [&](Group group, Sequences sequences) {
     for (const auto& key :
          keys_or(options.columns, results, options.metric,
                  [&](const MetricBreakdown&b, std::set<std::string>&k) { keys_of(b.*group, k); }))
-      columns.push_back(
-          {key, [group, key](const MetricBreakdown& b) { return lookup(b.*group, key); }});
+      columns.push_back({key,
+                         [group, key](const MetricBreakdown& b) { return lookup(b.*group, key); },
+                         [sequences, key](const MetricBreakdown& b) {
+                           return values_where(inner(b.*sequences, key), kEveryKey);
+                         }});
+  };
+  auto actions_of =
+      [&](const std::function<void(const MetricBreakdown&, std::set<std::string>&)>& collect) {
+        return keys_or(options.columns, results, options.metric, collect);
+      };
+  auto is = [](const std::string& action) {
+    return KeyFilter([action](const std::string& key) { return key == action; });
   };
   switch (options.layout) {
     case TableLayout::kActions:
-      group_columns(&MetricBreakdown::per_action);
+      for (const auto& action : actions_of(
+               [](const MetricBreakdown&b, std::set<std::string>&k) { keys_of(b.per_action, k); }))
+        columns.push_back(action_column(action, "", is(action)));
       break;
     case TableLayout::kSplitActions: {
-      const auto actions = keys_or(options.columns, results, options.metric,
-                                   [&](const MetricBreakdown& b, std::set<std::string>& k) {
-                                     for (const auto& split : b.per_split_action)
-                                       keys_of(split.second, k);
-                                   });
+      const auto actions = actions_of([](const MetricBreakdown& b, std::set<std::string>& k) {
+        for (const auto& split : b.per_split_action) keys_of(split.second, k);
+      });
       for (const std::string split : {kSeen, kUnseen})
         for (const auto& action : actions)
-          columns.push_back({split + " " + action, [split, action](const MetricBreakdown& b) {
-                               const auto it = b.per_split_action.find(split);
-                               if (it == b.per_split_action.end())
-                                 return std::optional<ErrorStat>();
-                               return lookup(it->second, action);
-                             }});
+          columns.push_back(action_column(split + " " + action, split, is(action)));
       break;
     }
     case TableLayout::kSplits:
       for (const std::string split : {kSeen, kUnseen})
-        columns.push_back(
-            {split, [split](const MetricBreakdown& b) { return lookup(b.per_split, split); }});
+        columns.push_back({split,
+                           [split](const MetricBreakdown& b) { return lookup(b.per_split, split); },
+                           [split](const MetricBreakdown& b) {
+                             return values_where(inner(b.per_split_sequence, split), kEveryKey);
+                           }});
       break;
     case TableLayout::kCameras:
-      group_columns(&MetricBreakdown::per_camera);
+      keyed_columns(&MetricBreakdown::per_camera, &MetricBreakdown::per_camera_sequence);
       break;
     case TableLayout::kJoints:
-      group_columns(&MetricBreakdown::per_joint);
+      keyed_columns(&MetricBreakdown::per_joint, &MetricBreakdown::per_joint_sequence);
+      break;
+    case TableLayout::kPaperHuman36m:
+      columns = paper_columns(paper_h36m_columns(), {""}, results, options.metric, left_out);
+      break;
+    case TableLayout::kPaperTotalCapture:
+      columns = paper_columns(paper_totalcapture_columns(), {kSeen, kUnseen}, results,
+                              options.metric, left_out);
       break;
   }
-  columns.push_back({"Mean", [](const MetricBreakdown& b) {
-                       return b.overall.count + b.overall.non_finite > 0
-                                  ? std::optional<ErrorStat>(b.overall)
-                                  : std::nullopt;
-                     }});
+  columns.push_back(
+      {"Mean",
+       [](const MetricBreakdown& b) {
+         return b.overall.count + b.overall.non_finite > 0 ? std::optional<ErrorStat>(b.overall)
+                                                           : std::nullopt;
+       },
+       [](const MetricBreakdown& b) { return values_where(b.per_sequence, kEveryKey); }});
   return columns;
 }
 
@@ -284,7 +442,7 @@ void ResultsAccumulator::add_batch(const std::vector<data::SampleId>& infos,
     for (size_t b = 0; b < values.size(); ++b) samples_[first + b].second.*member = values[b];
   }
   if (errors.joint_errors_2d.defined())
-    add_joint_errors(errors.joint_errors_2d,
+    add_joint_errors(infos, errors.joint_errors_2d,
                      view_valid.to(torch::kBool).unsqueeze(-1).expand_as(errors.joint_errors_2d),
                      visibility, joint_names);
   if (errors.joint_errors_3d.defined()) {
@@ -296,29 +454,45 @@ void ResultsAccumulator::add_batch(const std::vector<data::SampleId>& infos,
     const int64_t joints = values.size(1);
     for (int64_t i = 0; i < values.numel(); ++i) {
       const int64_t j = i % joints;
-      JointTotals& totals =
-          joint_3d_[j < static_cast<int64_t>(joint_names.size()) ? joint_names[j]
-                                                                 : "joint " + std::to_string(j)];
-      const double value = values.data_ptr<double>()[i];
-      if (std::isfinite(value)) {
-        totals.sum += value;
-        ++totals.count;
-      } else {
-        ++totals.non_finite;
-      }
+      const std::string name = j < static_cast<int64_t>(joint_names.size())
+                                   ? joint_names[j]
+                                   : "joint " + std::to_string(j);
+      joint_3d_[name][sequence_key(infos[i / joints])].add(values.data_ptr<double>()[i]);
     }
   }
 }
 
-void ResultsAccumulator::add_joint_errors(const torch::Tensor& errors,
+void ErrorSum::add(double value) {
+  if (std::isfinite(value)) {
+    sum += value;
+    ++count;
+  } else {
+    ++non_finite;
+  }
+}
+
+void ErrorSum::add(const ErrorSum& other) {
+  sum += other.sum;
+  count += other.count;
+  non_finite += other.non_finite;
+}
+
+ErrorStat ErrorSum::stat() const { return {count ? sum / count : kNaN, count, non_finite}; }
+
+void ResultsAccumulator::add_joint_errors(const std::vector<data::SampleId>& infos,
+                                          const torch::Tensor& errors,
                                           const torch::Tensor& measured,
                                           const torch::Tensor& visibility,
                                           const std::vector<std::string>& joint_names) {
   if (errors.dim() != 3 || measured.sizes() != errors.sizes() ||
-      (visibility.defined() && visibility.sizes() != errors.sizes()))
-    throw Error("results: per-joint errors, their mask and visibility must all be [B, V, J], got " +
-                c10::str(errors.sizes()) + ", " + c10::str(measured.sizes()) +
-                (visibility.defined() ? ", " + c10::str(visibility.sizes()) : ""));
+      (visibility.defined() && visibility.sizes() != errors.sizes()) ||
+      errors.size(0) != static_cast<int64_t>(infos.size()))
+    throw Error(
+        "results: per-joint errors, their mask and visibility must all be [B, V, J] with "
+        "B = " +
+        std::to_string(infos.size()) + " samples, got " + c10::str(errors.sizes()) + ", " +
+        c10::str(measured.sizes()) +
+        (visibility.defined() ? ", " + c10::str(visibility.sizes()) : ""));
   const auto values = errors.detach().to(torch::kCPU, torch::kDouble).contiguous();
   const auto mask = measured.to(torch::kCPU, torch::kBool).contiguous();
   const auto seen = visibility.defined() ? visibility.to(torch::kCPU, torch::kChar).contiguous()
@@ -328,22 +502,16 @@ void ResultsAccumulator::add_joint_errors(const torch::Tensor& errors,
   for (int64_t j = 0; j < joints; ++j)
     names[j] = j < static_cast<int64_t>(joint_names.size()) ? joint_names[j]
                                                             : "joint " + std::to_string(j);
-  auto add = [](JointTotals& totals, double value) {
-    if (std::isfinite(value)) {
-      totals.sum += value;
-      ++totals.count;
-    } else {
-      ++totals.non_finite;
-    }
-  };
+  const int64_t per_sample = errors.size(1) * joints;
   for (int64_t i = 0; i < entries; ++i) {
     if (!mask.data_ptr<bool>()[i]) continue;
     const std::string& name = names[i % joints];
+    const std::string sequence = sequence_key(infos[i / per_sample]);
     const double value = values.data_ptr<double>()[i];
-    add(joint_all_[name], value);
+    joint_all_[name][sequence].add(value);
     const int8_t visible = seen.data_ptr<int8_t>()[i];
-    if (visible == 1) add(joint_visible_[name], value);
-    if (visible == 0) add(joint_hidden_[name], value);
+    if (visible == 1) joint_visible_[name][sequence].add(value);
+    if (visible == 0) joint_hidden_[name][sequence].add(value);
   }
 }
 
@@ -368,9 +536,8 @@ Results ResultsAccumulator::summarize(const std::string& name,
       for (size_t v = 0; v < values.size(); ++v) {
         if (!values[v]) continue;
         sums.add(*values[v], info, split);
-        const std::string camera =
-            v < info.cameras.size() ? info.cameras[v] : "view" + std::to_string(v);
-        sums.per_camera[camera].add(*values[v]);
+        sums.add_camera(*values[v], info,
+                        v < info.cameras.size() ? info.cameras[v] : "view" + std::to_string(v));
       }
     };
     add_views(errors.mpjpe_2d, image);
@@ -389,11 +556,16 @@ Results ResultsAccumulator::summarize(const std::string& name,
   results.mpjpe_scaled = scaled.breakdown();
   results.pck3d = pck.breakdown();
   results.auc3d = auc.breakdown();
-  auto per_joint = [](const std::map<std::string, JointTotals>& totals) {
-    std::map<std::string, ErrorStat> stats;
-    for (const auto& [name, t] : totals)
-      stats[name] = {t.count ? t.sum / t.count : kNaN, t.count, t.non_finite};
-    return stats;
+  // Each joint's stat over all its sequences, and per sequence.
+  auto per_joint = [](const JointSequenceTotals& totals, MetricBreakdown* breakdown) {
+    for (const auto& [name, sequences] : totals) {
+      Sum joint;
+      for (const auto& [sequence, sum] : sequences) {
+        joint.add(sum);
+        breakdown->per_joint_sequence[name][sequence] = sum.stat();
+      }
+      breakdown->per_joint[name] = joint.stat();
+    }
   };
   const ErrorStat& overall = results.mpjpe.overall;
   if (overall.non_finite > 0)
@@ -401,10 +573,10 @@ Results ResultsAccumulator::summarize(const std::string& name,
         "{}: {} of {} sample(s) have a non-finite 3D prediction: {}", name, overall.non_finite,
         overall.count + overall.non_finite,
         overall.count > 0 ? "the 3D errors leave them out" : "no 3D error can be measured (NaN)");
-  results.mpjpe.per_joint = per_joint(joint_3d_);
-  results.mpjpe_2d.per_joint = per_joint(joint_all_);
-  results.mpjpe_2d_visible.per_joint = per_joint(joint_visible_);
-  results.mpjpe_2d_hidden.per_joint = per_joint(joint_hidden_);
+  per_joint(joint_3d_, &results.mpjpe);
+  per_joint(joint_all_, &results.mpjpe_2d);
+  per_joint(joint_visible_, &results.mpjpe_2d_visible);
+  per_joint(joint_hidden_, &results.mpjpe_2d_hidden);
   return results;
 }
 
@@ -443,29 +615,44 @@ void write_results_json(const std::string& path, const std::vector<Results>& res
 
 std::string results_markdown(const std::vector<Results>& results, const MarkdownOptions& options) {
   if (results.empty()) throw Error("results table: no results to tabulate");
-  if (options.layout == TableLayout::kSplitActions || options.layout == TableLayout::kSplits)
+  if (options.layout == TableLayout::kSplitActions || options.layout == TableLayout::kSplits ||
+      options.layout == TableLayout::kPaperTotalCapture)
     for (const auto& r : results)
       if (metric_of(r, options.metric).per_split.empty())
         throw Error("results table: '" + r.name +
                     "' has no seen/unseen split; summarise it with "
                     "the set of seen (training) subjects");
-  const auto columns = columns_for(results, options);
-  bool flagged = false;
+  std::set<std::string> left_out;
+  const auto columns = columns_for(results, options, &left_out);
+  bool flagged = false, without_interval = false;
+  auto number = [&](double value) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.*f", options.decimals, value);
+    return std::string(text);
+  };
   std::vector<std::vector<std::string>> grid;  // grid[method][column]
   for (const auto& r : results) {
+    const MetricBreakdown& breakdown = metric_of(r, options.metric);
     std::vector<std::string> cells;
     for (const auto& column : columns) {
-      const auto stat = column.value(metric_of(r, options.metric));
+      const auto stat = column.value(breakdown);
       if (!stat || stat->count == 0) {
         cells.push_back(stat && stat->non_finite ? "n/a*" : "-");
         flagged = flagged || (stat && stat->non_finite);
         continue;
       }
-      char text[32];
-      std::snprintf(text, sizeof text, "%.*f%s", options.decimals, stat->mean,
-                    stat->non_finite ? "*" : "");
+      std::string cell = number(stat->mean) + (stat->non_finite ? "*" : "");
       flagged = flagged || stat->non_finite;
-      cells.push_back(text);
+      if (options.interval > 0) {
+        const auto interval = bootstrap_interval(column.sequences(breakdown), options.interval,
+                                                 options.resamples, options.seed);
+        if (interval) {
+          cell += " [" + number(interval->low) + ", " + number(interval->high) + "]";
+        } else {
+          without_interval = true;
+        }
+      }
+      cells.push_back(cell);
     }
     grid.push_back(std::move(cells));
   }
@@ -491,10 +678,27 @@ std::string results_markdown(const std::vector<Results>& results, const Markdown
       out += table_row(row);
     }
   }
+  std::string notes;
   if (flagged)
-    out +=
-        "\n\\* some predictions in this group were non-finite; they are left out of the mean "
+    notes +=
+        "\\* some predictions in this group were non-finite; they are left out of the mean "
         "and counted in `non_finite` in the JSON results.\n";
+  if (options.interval > 0)
+    notes += fmt::format(
+        "[low, high]: {:g}% bootstrap interval of the mean over sequences (subject x action, "
+        "each weighted by its frames; {} resamples, seed {}){}.\n",
+        options.interval * 100.0, options.resamples, options.seed,
+        without_interval ? "; a mean without one comes from a single sequence, or from a results "
+                           "file without per-sequence breakdowns"
+                         : "");
+  if (!left_out.empty()) {
+    std::string names;
+    for (const auto& action : left_out) names += (names.empty() ? "" : ", ") + action;
+    notes +=
+        "Actions in the results that the paper's table has no column for (in Mean only): " + names +
+        ".\n";
+  }
+  if (!notes.empty()) out += "\n" + notes;
   return out;
 }
 

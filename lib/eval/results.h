@@ -64,6 +64,18 @@ struct ErrorStat {
   int64_t non_finite = 0;
 };
 
+/// A running mean of errors: finite ones summed, non-finite ones counted apart.
+struct ErrorSum {
+  double sum = 0.0;
+  int64_t count = 0;
+  int64_t non_finite = 0;
+
+  void add(double value);
+  void add(const ErrorSum& other);
+  /// No finite error: the mean is undefined (NaN, null in JSON), never a perfect 0.
+  ErrorStat stat() const;
+};
+
 /// One metric broken down by group.
 struct MetricBreakdown {
   ErrorStat overall;
@@ -82,6 +94,11 @@ struct MetricBreakdown {
   /// (for the visible / hidden metrics: every view that sees / hides it). Comparing one joint
   /// seen and hidden keeps apart what the overall means mix: which joints tend to be hidden.
   std::map<std::string, ErrorStat> per_joint;
+  /// The sequences behind per_split, per_camera and per_joint (split, camera or joint ->
+  /// "<subject>/<action>" -> stat): what the tables' bootstrap intervals resample (bootstrap.h).
+  /// Empty in results files written before they existed.
+  using SequenceGroups = std::map<std::string, std::map<std::string, ErrorStat>>;
+  SequenceGroups per_split_sequence, per_camera_sequence, per_joint_sequence;
 };
 
 /// A summary of one method's evaluation.
@@ -117,11 +134,11 @@ class ResultsAccumulator {
                  const torch::Tensor& view_valid, const torch::Tensor& visibility,
                  const std::vector<std::string>& joint_names);
 
-  // Per-joint 2D errors of a batch: errors [B, V, J] px, measured [B, V, J] bool (valid views),
-  // visibility [B, V, J] int8 (data::kJointVisible, ...; undefined: not known). `joint_names`
-  // names the J joints ("joint <j>" where it is shorter).
-  void add_joint_errors(const torch::Tensor& errors, const torch::Tensor& measured,
-                        const torch::Tensor& visibility,
+  // Per-joint 2D errors of a batch of samples `infos`: errors [B, V, J] px, measured [B, V, J]
+  // bool (valid views), visibility [B, V, J] int8 (data::kJointVisible, ...; undefined: not
+  // known). `joint_names` names the J joints ("joint <j>" where it is shorter).
+  void add_joint_errors(const std::vector<data::SampleId>& infos, const torch::Tensor& errors,
+                        const torch::Tensor& measured, const torch::Tensor& visibility,
                         const std::vector<std::string>& joint_names);
 
   size_t size() const { return samples_.size(); }
@@ -132,14 +149,11 @@ class ResultsAccumulator {
 
  private:
   std::vector<std::pair<data::SampleId, SampleErrors>> samples_;
-  /// Running sums of add_joint_errors, per joint name: every measured view, and those that see /
-  /// hide the joint.
-  struct JointTotals {
-    double sum = 0.0;
-    int64_t count = 0, non_finite = 0;
-  };
-  std::map<std::string, JointTotals> joint_all_, joint_visible_, joint_hidden_;
-  std::map<std::string, JointTotals> joint_3d_;  ///< per-joint 3D errors (add_batch)
+  /// Running sums of add_joint_errors, per joint name and sequence: every measured view, and
+  /// those that see / hide the joint.
+  using JointSequenceTotals = std::map<std::string, std::map<std::string, ErrorSum>>;
+  JointSequenceTotals joint_all_, joint_visible_, joint_hidden_;
+  JointSequenceTotals joint_3d_;  ///< per-joint 3D errors (add_batch)
 };
 
 /// Results as a JSON object; several as {"results": [...]}. Read by any JSON parser.
@@ -159,6 +173,13 @@ enum class TableLayout {
   kCameras,
   /// 2D error per joint (sorted by name), then Mean.
   kJoints,
+  /// The paper's Table 3 (Human3.6M): its 15 actions in its order and abbreviations (Dir. ...
+  /// WalkT.), each the mean over the action's names in the results (Photo and TakingPhoto,
+  /// WalkDog and WalkingDog, ...), then Mean.
+  kPaperHuman36m,
+  /// The paper's Tables 1 and 2 (TotalCapture, seen and unseen cameras): Walking, Freestyle,
+  /// Acting of the seen subjects, the same of the unseen subjects, then Mean.
+  kPaperTotalCapture,
 };
 
 constexpr core::EnumName<TableLayout> kTableLayoutNames[] = {
@@ -166,7 +187,9 @@ constexpr core::EnumName<TableLayout> kTableLayoutNames[] = {
     {TableLayout::kSplitActions, "split_actions"},
     {TableLayout::kSplits, "splits"},
     {TableLayout::kCameras, "cameras"},
-    {TableLayout::kJoints, "joints"}};
+    {TableLayout::kJoints, "joints"},
+    {TableLayout::kPaperHuman36m, "paper_h36m"},
+    {TableLayout::kPaperTotalCapture, "paper_totalcapture"}};
 constexpr const auto& enum_names(TableLayout) { return kTableLayoutNames; }
 
 /// A metric of a results file; its name is its key in the file's JSON.
@@ -213,10 +236,17 @@ struct MarkdownOptions {
   int decimals = 1;
   /// Methods as columns and groups as rows instead (for narrow pages).
   bool transpose = false;
+  /// Level of a bootstrap interval over sequences after every mean (0.95; 0: none).
+  double interval = 0.0;
+  /// Resamples of each interval, and the seed of every cell's draws.
+  int64_t resamples = 2000;
+  uint64_t seed = 1;
 };
 
 /// One markdown table of several named results, one row per method. A cell whose group had
 /// non-finite errors is marked with `*` and explained under the table; a missing group is "-".
+/// With options.interval, each mean is followed by its bootstrap interval over the group's
+/// sequences, "[low, high]" (bootstrap.h), explained under the table.
 std::string results_markdown(const std::vector<Results>& results, const MarkdownOptions& options);
 
 }  // namespace mvpose::eval

@@ -38,6 +38,20 @@ std::map<std::string, ErrorStat> group_from(const YAML::Node& node, const std::s
   return group;
 }
 
+// A group of groups (split -> action -> stat, camera -> sequence -> stat); empty when the file
+// has none and `optional`.
+MetricBreakdown::SequenceGroups nested_group_from(const YAML::Node& node, const std::string& key,
+                                                  const std::string& where, bool optional) {
+  MetricBreakdown::SequenceGroups groups;
+  if (optional && !node[key]) return groups;
+  const YAML::Node outer = child(node, key, where);
+  for (const auto& item : outer) {
+    const std::string name = item.first.as<std::string>();
+    groups[name] = group_from(outer, name, where + "." + key);
+  }
+  return groups;
+}
+
 MetricBreakdown breakdown_from(const YAML::Node& node, const std::string& where) {
   MetricBreakdown b;
   b.overall = stat_from(child(node, "overall", where), where + ".overall");
@@ -45,13 +59,13 @@ MetricBreakdown breakdown_from(const YAML::Node& node, const std::string& where)
   b.per_subject = group_from(node, "per_subject", where);
   if (node["per_sequence"]) b.per_sequence = group_from(node, "per_sequence", where);
   b.per_split = group_from(node, "per_split", where);
-  for (const auto& split : child(node, "per_split_action", where)) {
-    const std::string name = split.first.as<std::string>();
-    b.per_split_action[name] =
-        group_from(child(node, "per_split_action", where), name, where + ".per_split_action");
-  }
+  b.per_split_action = nested_group_from(node, "per_split_action", where, false);
   b.per_camera = group_from(node, "per_camera", where);
   if (node["per_joint"]) b.per_joint = group_from(node, "per_joint", where);
+  // Written since the tables' bootstrap intervals exist.
+  b.per_split_sequence = nested_group_from(node, "per_split_sequence", where, true);
+  b.per_camera_sequence = nested_group_from(node, "per_camera_sequence", where, true);
+  b.per_joint_sequence = nested_group_from(node, "per_joint_sequence", where, true);
   return b;
 }
 

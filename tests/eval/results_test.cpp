@@ -193,7 +193,8 @@ TEST(Results, TwoDimensionalErrorsOverSeenAndHiddenJoints) {
   batch.add_batch({info("S1", "Walking", 0), info("S4", "Walking", 1)}, mpjpe, mpjpe, image, seen,
                   hidden);
   // Per joint, over the measured views: view 1 of the sample is invalid.
-  batch.add_joint_errors(torch::tensor({1.0, 2.0, 3.0, 4.0}).reshape({1, 2, 2}),
+  batch.add_joint_errors({info("S1", "Walking", 0)},
+                         torch::tensor({1.0, 2.0, 3.0, 4.0}).reshape({1, 2, 2}),
                          torch::tensor({true, true, false, true}).reshape({1, 2, 2}),
                          torch::tensor({1, 0, 1, 1}, torch::kChar).reshape({1, 2, 2}), {"Head"});
   const auto from_batch = batch.summarize("m", {"S1"});
