@@ -78,11 +78,38 @@ std::string sequence_rig_path(const std::string& root, const std::string& subjec
   return root + "/labels/cameras/" + subject + "/" + action + ".yaml";
 }
 
+void check_image_pattern(const std::string& pattern, const std::string& key) {
+  // One conversion: '%', an optional 0 flag, optional width digits, 'd'. Anything else would hand
+  // the file name to printf as a format it cannot check.
+  size_t conversions = 0;
+  for (size_t i = 0; i < pattern.size(); ++i) {
+    if (pattern[i] != '%') continue;
+    size_t j = i + 1;
+    while (j < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[j]))) ++j;
+    if (j >= pattern.size() || pattern[j] != 'd' || j - i > 4)
+      throw Error(key + ": '" + pattern +
+                  "' must hold one integer conversion such as %06d and no other '%'");
+    ++conversions;
+    i = j;
+  }
+  if (conversions != 1 || pattern.find('/') != std::string::npos)
+    throw Error(key + ": '" + pattern +
+                "' must be a file name with exactly one integer conversion such as %06d");
+}
+
 std::string plain_image_path(const std::string& root, const std::string& subject,
                              const std::string& action, const std::string& camera, int frame,
-                             bool undistorted) {
-  char file[32];
-  std::snprintf(file, sizeof(file), "img_%06d.jpg", frame + 1);
+                             bool undistorted, const ImageNaming& naming) {
+  // The pattern is checked when meta.yaml is read: one %[0][width]d, filled in here.
+  const std::string& pattern = naming.pattern;
+  const size_t at = pattern.find('%');
+  const size_t end = pattern.find('d', at);
+  const std::string spec = pattern.substr(at + 1, end - at - 1);
+  std::string number = std::to_string(frame + naming.first_index);
+  const size_t width = spec.empty() ? 0 : static_cast<size_t>(std::stoi(spec));
+  if (number.size() < width)
+    number.insert(0, width - number.size(), !spec.empty() && spec[0] == '0' ? '0' : ' ');
+  const std::string file = pattern.substr(0, at) + number + pattern.substr(end + 1);
   return root + "/processed/" + subject + "/" + action + "/" +
          (undistorted ? "imageSequence-undistorted" : "imageSequence") + "/" + camera + "/" + file;
 }
@@ -161,6 +188,12 @@ PlainDataset::PlainDataset(const DatasetOptions& options)
     subject_names_ = string_list(meta, "subject_names", meta_path);
     camera_names_ = string_list(meta, "camera_names", meta_path);
     action_names_ = string_list(meta, "action_names", meta_path);
+    if (const YAML::Node pattern = meta["image_file"]) {
+      image_naming_.pattern = pattern.as<std::string>();
+      check_image_pattern(image_naming_.pattern, "image_file");
+    }
+    if (const YAML::Node first = meta["image_first_index"])
+      image_naming_.first_index = first.as<int>();
     // Other converters name sequences otherwise (mmpose's by video file), so a dataset may say
     // which of its sequences are damaged; an empty list says none are.
     std::vector<std::string> damaged = kLearnableTriangulationDamaged;
@@ -319,7 +352,7 @@ RawSample PlainDataset::get(size_t index) const {
       view.joints_visible.assign(visible, visible + joints);
     }
     view.image_path = plain_image_path(options_.root, subject, action, camera_name, frame_idx_[f],
-                                       options_.undistorted_images);
+                                       options_.undistorted_images, image_naming_);
     sample.id.cameras.push_back(camera_name);
     sample.views.push_back(std::move(view));
   }

@@ -45,11 +45,24 @@ std::string subject_rig_path(const std::string& root, const std::string& subject
 std::string sequence_rig_path(const std::string& root, const std::string& subject,
                               const std::string& action);
 
-/// <root>/processed/<subject>/<action>/imageSequence[-undistorted]/<camera>/img_%06d.jpg
-/// (file number = frame + 1).
+/// How a sequence's image files are named: a printf pattern of one integer, the frame index plus
+/// `first_index`. meta.yaml's optional `image_file` and `image_first_index` set it, for image
+/// trees other tools extracted (the TotalCapture-Toolbox's 000000.jpg, 0-based).
+struct ImageNaming {
+  /// learnable-triangulation's: img_000001.jpg is frame 0.
+  std::string pattern = "img_%06d.jpg";
+  int first_index = 1;
+};
+
+/// Throws mvpose::Error (naming `key`) unless `pattern` holds exactly one integer conversion
+/// (%d, %5d, %06d) and no other '%'.
+void check_image_pattern(const std::string& pattern, const std::string& key);
+
+/// <root>/processed/<subject>/<action>/imageSequence[-undistorted]/<camera>/<file>, the file
+/// named by `naming` (img_%06d.jpg, file number = frame + 1, by default).
 std::string plain_image_path(const std::string& root, const std::string& subject,
                              const std::string& action, const std::string& camera, int frame,
-                             bool undistorted = false);
+                             bool undistorted = false, const ImageNaming& naming = {});
 
 /// Reads the plain format (data/README.md): Human3.6M as scripts/h36m/convert_labels.py makes it
 /// from learnable-triangulation's labels (with that tool's processed/ image tree), and what
@@ -82,6 +95,7 @@ class PlainDataset : public Dataset {
   std::string labels_dir_;
   const JointSet* joint_set_ = nullptr;
   std::vector<std::string> subject_names_, camera_names_, action_names_;
+  ImageNaming image_naming_;
   std::set<std::string> damaged_trials_;  // "<subject>/<action>" left out by data.drop_damaged
   std::vector<geometry::Rig> rigs_;
   std::map<int, size_t> subject_rig_;                   // subject index -> rigs_ index

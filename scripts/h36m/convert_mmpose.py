@@ -67,24 +67,11 @@ class ConversionError(Exception):
     pass
 
 
-class NumpyOnlyUnpickler(pickle.Unpickler):
-    """Builds numpy arrays and scalars and refuses every other class a pickle may name."""
-
-    ALLOWED = {("numpy.core.multiarray", "_reconstruct"), ("numpy", "ndarray"),
-               ("numpy", "dtype"), ("numpy.core.multiarray", "scalar"),
-               ("numpy._core.multiarray", "_reconstruct"), ("numpy._core.multiarray", "scalar")}
-
-    def find_class(self, module, name):
-        if (module, name) in self.ALLOWED:
-            return super().find_class(module, name)
-        raise pickle.UnpicklingError(f"refusing to build {module}.{name}")
-
-
 def read_cameras(path):
     """{(subject, camera id): camera dict of plain_format.rig_yaml} from mmpose's cameras.pkl."""
     try:
         with open(path, "rb") as f:
-            raw = NumpyOnlyUnpickler(f).load()
+            raw = plain_format.NumpyOnlyUnpickler(f).load()
     except (OSError, pickle.UnpicklingError, EOFError, ValueError) as e:
         raise ConversionError(f"{path}: cannot read mmpose's cameras ({e})")
     if not isinstance(raw, dict):

@@ -1,14 +1,28 @@
 """Writing mvpose's plain dataset format (data/README.md) from Python: the labels folder's
-meta.yaml, rig files and .npy arrays. Shared by the Human3.6M converters of this folder; numpy
-only.
+meta.yaml, rig files and .npy arrays, and reading the pickles other tools write. Shared by the
+converters of this folder and scripts/totalcapture/; numpy only.
 
 Every file is written beside its final name and renamed into place, so an interrupted converter
 leaves either the old file or the new one, never half of one.
 """
 
 import os
+import pickle
 
 import numpy as np
+
+
+class NumpyOnlyUnpickler(pickle.Unpickler):
+    """Builds numpy arrays and scalars and refuses every other class a pickle may name."""
+
+    ALLOWED = {("numpy.core.multiarray", "_reconstruct"), ("numpy", "ndarray"),
+               ("numpy", "dtype"), ("numpy.core.multiarray", "scalar"),
+               ("numpy._core.multiarray", "_reconstruct"), ("numpy._core.multiarray", "scalar")}
+
+    def find_class(self, module, name):
+        if (module, name) in self.ALLOWED:
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(f"refusing to build {module}.{name}")
 
 
 def atomic_write_bytes(path, data):
@@ -40,8 +54,9 @@ def quoted_list(names):
 
 def rig_yaml(cameras):
     """A rig file (geometry::read_rig_yaml) of `cameras`: dicts with name, size (width, height),
-    K (3x3), R (3x3 cam_from_world), t (3, millimetres) and dist ([k1, k2, p1, p2, k3] of
-    Human3.6M's own distortion formula)."""
+    K (3x3), R (3x3 cam_from_world), t (3, millimetres), dist ([k1, k2, p1, p2, k3]) and
+    optionally dist_model (the formula dist is for: h36m, Human3.6M's own, by default, or
+    opencv)."""
     lines = ["cameras:"]
     for cam in cameras:
         width, height = cam["size"]
@@ -52,20 +67,22 @@ def rig_yaml(cameras):
             "    R: " + matrix(np.asarray(cam["R"], dtype=np.float64).reshape(3, 3)),
             "    t: [" + ", ".join(number(v) for v in np.asarray(cam["t"]).reshape(3)) + "]",
             "    dist: [" + ", ".join(number(v) for v in np.asarray(cam["dist"]).reshape(5)) + "]",
-            "    dist_model: h36m",
+            "    dist_model: " + cam.get("dist_model", "h36m"),
         ]
     return "\n".join(lines) + "\n"
 
 
-def write_labels(out, subjects, cameras, actions, rigs, table, extra_meta=""):
-    """Writes <out>/labels/: meta.yaml (joint set h36m17, world millimetres), one rig file per
+def write_labels(out, subjects, cameras, actions, rigs, table, extra_meta="",
+                 joint_set="h36m17"):
+    """Writes <out>/labels/: meta.yaml (`joint_set`, world millimetres), one rig file per
     subject (`rigs[s]`: the camera dicts of rig_yaml, in `cameras` order) and the arrays of
-    `table` (subject_idx, action_idx, frame_idx [F], joints_3d [F, 17, 3] in h36m17 order,
-    bboxes [F, C, 4] top, left, bottom, right). `extra_meta` is appended to meta.yaml as is."""
+    `table` (subject_idx, action_idx, frame_idx [F], joints_3d [F, J, 3] in the joint set's
+    order, bboxes [F, C, 4] top, left, bottom, right). `extra_meta` is appended to meta.yaml as
+    is."""
     labels_dir = os.path.join(out, "labels")
     os.makedirs(os.path.join(labels_dir, "cameras"), exist_ok=True)
     meta = (
-        "joint_set: h36m17\n"
+        "joint_set: " + joint_set + "\n"
         "world_unit: mm\n"
         "subject_names: " + quoted_list(subjects) + "\n"
         "camera_names: " + quoted_list(cameras) + "\n"
