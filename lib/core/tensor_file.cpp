@@ -71,4 +71,20 @@ std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path) {
   return entries;
 }
 
+std::string first_problems(const std::vector<std::string>& problems, size_t shown) {
+  std::string list;
+  for (size_t i = 0; i < problems.size() && i < shown; ++i) list += (i ? "; " : "") + problems[i];
+  if (problems.size() > shown) list += "; and " + std::to_string(problems.size() - shown) + " more";
+  return list;
+}
+
+std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path,
+                                                      const std::string& hint) {
+  try {
+    return read_tensor_dict(path);
+  } catch (const Error& e) {
+    throw Error(std::string(e.what()) + "; " + hint);
+  }
+}
+
 }  // namespace mvpose::core

@@ -95,14 +95,10 @@ void verify_checksum(std::map<std::string, torch::Tensor>* entries, const std::s
 }
 
 LoadedModel load_export(const std::string& path) {
-  std::map<std::string, torch::Tensor> entries;
-  try {
-    entries = core::read_tensor_dict(path);
-  } catch (const Error& e) {
-    throw Error(std::string(e.what()) +
-                "; a model file is an export (mvpose export) or a "
-                "training checkpoint (its first bytes are MVPOSECK)");
-  }
+  std::map<std::string, torch::Tensor> entries = core::read_tensor_dict(
+      path,
+      "a model file is an export (mvpose export) or a training checkpoint (its first bytes are "
+      "MVPOSECK)");
   verify_checksum(&entries, path);
   const auto meta = entries.find(kMetaKey);
   if (meta == entries.end())

@@ -94,14 +94,10 @@ std::string PretrainedReport::listing() const {
 }
 
 PretrainedReport load_pretrained(torch::nn::Module& model, const std::string& path, bool decoder) {
-  std::map<std::string, torch::Tensor> entries;
-  try {
-    entries = core::read_tensor_dict(path);
-  } catch (const Error& e) {
-    throw Error(std::string(e.what()) +
-                "; write pretrained weights with scripts/export_torchvision_weights.py or "
-                "scripts/export_pose_resnet_weights.py");
-  }
+  const std::map<std::string, torch::Tensor> entries = core::read_tensor_dict(
+      path,
+      "write pretrained weights with scripts/export_torchvision_weights.py or "
+      "scripts/export_pose_resnet_weights.py");
   PretrainedReport report;
   report.path = path;
   report.layout = "torchvision";
@@ -177,14 +173,11 @@ PretrainedReport load_pretrained(torch::nn::Module& model, const std::string& pa
     else
       report.missing.push_back(name);
   }
-  if (!problems.empty()) {
-    std::string list;
-    for (size_t i = 0; i < problems.size() && i < 8; ++i) list += (i ? "; " : "") + problems[i];
-    if (problems.size() > 8) list += "; and " + std::to_string(problems.size() - 8) + " more";
+  if (!problems.empty())
     throw Error(path + ": " + report.layout +
-                " weights that do not fit model.backbone (or model.decoder): " + list +
+                " weights that do not fit model.backbone (or model.decoder): " +
+                core::first_problems(problems) +
                 "; was the file saved from a network of another depth or decoder width?");
-  }
   torch::NoGradGuard no_grad;
   for (auto& [target, value] : copies) target.copy_(value);
   return report;

@@ -198,15 +198,10 @@ void ResNetImpl::train(bool on) {
 
 void load_state_dict(torch::nn::Module& module, const std::string& path,
                      const std::vector<std::string>& ignored_prefixes) {
-  std::map<std::string, torch::Tensor> entries;
-  try {
-    entries = core::read_tensor_dict(path);
-  } catch (const Error& e) {
-    throw Error(std::string(e.what()) +
-                "; write backbone weights with "
-                "scripts/export_torchvision_weights.py");
-  }
-  load_state_dict(module, entries, path, ignored_prefixes);
+  load_state_dict(module,
+                  core::read_tensor_dict(
+                      path, "write backbone weights with scripts/export_torchvision_weights.py"),
+                  path, ignored_prefixes);
 }
 
 void load_state_dict(torch::nn::Module& module, const std::map<std::string, torch::Tensor>& entries,
@@ -240,13 +235,9 @@ void load_state_dict(torch::nn::Module& module, const std::map<std::string, torc
   for (const auto& [name, value] : entries)
     if (!known.count(name) && !ignored(name))
       problems.push_back("unexpected '" + name + "' " + c10::str(value.sizes()));
-  if (!problems.empty()) {
-    std::string list;
-    for (size_t i = 0; i < problems.size() && i < 8; ++i) list += (i ? "; " : "") + problems[i];
-    if (problems.size() > 8) list += "; and " + std::to_string(problems.size() - 8) + " more";
-    throw Error(origin + ": the weights do not fit the model (" + list +
+  if (!problems.empty())
+    throw Error(origin + ": the weights do not fit the model (" + core::first_problems(problems) +
                 "); were they saved from a network of another configuration?");
-  }
   torch::NoGradGuard no_grad;
   for (auto& [name, target] : targets) target.copy_(entries.at(name));
 }

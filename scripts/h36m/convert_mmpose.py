@@ -63,8 +63,7 @@ TO_H36M17 = [MMPOSE_JOINTS.index(name) for name in H36M17_JOINTS]
 IMAGE_NAME = re.compile(r"^(S\d+)_(.+)\.(\w+)_(\d+)\.(jpg|jpeg|png)$")
 
 
-class ConversionError(Exception):
-    pass
+ConversionError = plain_format.ConversionError
 
 
 def read_cameras(path):
@@ -227,19 +226,8 @@ def convert(options):
         views = {c: v for c, v in instants[key].items() if c in camera_names}
         if not views:
             continue
-        worlds = np.stack([v["world_mm"] for v in views.values()])
-        disagreement = np.linalg.norm(worlds - worlds.mean(axis=0), axis=2).max()
-        if disagreement > options.max_disagreement_mm:
-            raise ConversionError(
-                f"{next(iter(views.values()))['where']}: the views of {key} give world joints "
-                f"{disagreement:.2f} mm apart "
-                f"(--max-disagreement-mm {options.max_disagreement_mm})")
-        table["subject_idx"].append(subjects.index(key[0]))
-        table["action_idx"].append(actions.index(key[1]))
-        table["frame_idx"].append(key[2])
-        table["joints_3d"].append(worlds.mean(axis=0))
-        table["bboxes"].append([views[c]["box"] if c in views else [0, 0, 0, 0]
-                                for c in camera_names])
+        plain_format.append_instant(table, subjects.index(key[0]), actions.index(key[1]), key[2],
+                                    views, camera_names, options.max_disagreement_mm, key)
         for camera_id, view in views.items():
             links.append((view["image"], os.path.join(
                 options.out, "processed", key[0], key[1], "imageSequence", camera_id,

@@ -12,6 +12,10 @@ import pickle
 import numpy as np
 
 
+class ConversionError(Exception):
+    """Input a converter cannot turn into the plain format; its message names the file."""
+
+
 class NumpyOnlyUnpickler(pickle.Unpickler):
     """Builds numpy arrays and scalars and refuses every other class a pickle may name."""
 
@@ -70,6 +74,25 @@ def rig_yaml(cameras):
             "    dist_model: " + cam.get("dist_model", "h36m"),
         ]
     return "\n".join(lines) + "\n"
+
+
+def append_instant(table, subject_idx, action_idx, frame, views, camera_names,
+                   max_disagreement_mm, what):
+    """Appends one time instant to `table` (the arrays write_labels takes): `views` maps a camera
+    name to dict(world_mm [J, 3], box [top, left, bottom, right], where); its world joints are
+    the views' mean once they agree within max_disagreement_mm, and a camera of `camera_names`
+    without a view gets the all-zero box of a missing view."""
+    worlds = np.stack([v["world_mm"] for v in views.values()])
+    disagreement = np.linalg.norm(worlds - worlds.mean(axis=0), axis=2).max()
+    if disagreement > max_disagreement_mm:
+        raise ConversionError(
+            f"{next(iter(views.values()))['where']}: the views of {what} give world joints "
+            f"{disagreement:.2f} mm apart (--max-disagreement-mm {max_disagreement_mm})")
+    table["subject_idx"].append(subject_idx)
+    table["action_idx"].append(action_idx)
+    table["frame_idx"].append(frame)
+    table["joints_3d"].append(worlds.mean(axis=0))
+    table["bboxes"].append([views[c]["box"] if c in views else [0, 0, 0, 0] for c in camera_names])
 
 
 def write_labels(out, subjects, cameras, actions, rigs, table, extra_meta="",

@@ -48,8 +48,7 @@ TO_TOTALCAPTURE16 = [TOOLBOX_JOINTS.index(name) for name in TOTALCAPTURE16]
 IMAGE_SIZE = (1920, 1080)  # TotalCapture's videos, width x height
 
 
-class ConversionError(Exception):
-    pass
+ConversionError = plain_format.ConversionError
 
 
 def camera_of(raw, name, where):
@@ -145,7 +144,7 @@ def convert(options):
                                   f"{frame} from camera {camera_name}")
         left, top = corners.min(axis=0)
         right, bottom = corners.max(axis=0)
-        views[camera_name] = dict(world=world[TO_TOTALCAPTURE16], where=where,
+        views[camera_name] = dict(world_mm=world[TO_TOTALCAPTURE16], where=where,
                                   box=[int(round(top)), int(round(left)), int(round(bottom)),
                                        int(round(right))])
 
@@ -154,20 +153,9 @@ def convert(options):
     sequences = sorted({k[1] for k in frames})
     table = dict(subject_idx=[], action_idx=[], frame_idx=[], joints_3d=[], bboxes=[])
     for key in sorted(frames, key=lambda k: (subjects.index(k[0]), k[1], k[2])):
-        views = frames[key]
-        worlds = np.stack([v["world"] for v in views.values()])
-        disagreement = np.linalg.norm(worlds - worlds.mean(axis=0), axis=2).max()
-        if disagreement > options.max_disagreement_mm:
-            raise ConversionError(
-                f"{next(iter(views.values()))['where']}: the cameras of {key} give world joints "
-                f"{disagreement:.2f} mm apart (--max-disagreement-mm "
-                f"{options.max_disagreement_mm})")
-        table["subject_idx"].append(subjects.index(key[0]))
-        table["action_idx"].append(sequences.index(key[1]))
-        table["frame_idx"].append(key[2])
-        table["joints_3d"].append(worlds.mean(axis=0))
-        table["bboxes"].append([views[c]["box"] if c in views else [0, 0, 0, 0]
-                                for c in camera_names])
+        plain_format.append_instant(table, subjects.index(key[0]), sequences.index(key[1]),
+                                    key[2], frames[key], camera_names,
+                                    options.max_disagreement_mm, "/".join(map(str, key)))
     for folder in folders.values():
         if not os.path.isdir(folder):
             raise ConversionError(f"{folder}: no such image folder (--images {options.images})")
