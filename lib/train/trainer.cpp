@@ -552,6 +552,8 @@ void ValidationOptions::check() const {
 models::ModelOptions model_options(const core::Config& config) {
   models::ModelOptions options;
   options.input_size = config.get_int("data.input_size");
+  // ModelOptions::check tests the size again, for options built in code; a run's crop side is
+  // data.input_size, and this check is the one that names that key.
   models::check_input_size(options.input_size, "data.input_size");
   return core::read_options<models::ModelOptions>(config, "model", options);
 }

@@ -31,3 +31,13 @@ mkdir -p "$out"
   tee "$out/train_step.txt"
 "$python" scripts/peers/train_step_peer.py --size 128 --frames 8 --views 4 --threads "$threads" \
   --depth 18 --decoder-channels 128 --repeats 7 | tee "$out/train_step_peer.txt"
+
+# Encoder, eval, ResNet-18 and ResNet-50 at torchvision's width on 4 crops of 256 px: mvpose's
+# "encoder s" column against torchvision's trunk.
+for depth in 18 50; do
+  "$mvpose" bench model --variants baseline --device cpu --depth "$depth" --size 256 --views 4 \
+    --batch 1 --repeats 5 --threads "$threads" model.backbone.width=64 |
+    tee "$out/encoder_resnet$depth.txt"
+  "$python" scripts/peers/encoder_peer.py --depth "$depth" --size 256 --views 4 \
+    --threads "$threads" --repeats 5 | tee "$out/encoder_peer_resnet$depth.txt"
+done

@@ -61,5 +61,20 @@ TEST(Peers, TrainStepPeerTimesASmallNetwork) {
   EXPECT_NE(result.output.find(" ms\n"), std::string::npos) << result.output;
 }
 
+TEST(Peers, EncoderPeerTimesTorchvisionsTrunk) {
+  if (!testing::python_available()) GTEST_SKIP() << kPython << " not found";
+  const auto result =
+      run_command(std::string(kPython) + " " MVPOSE_SOURCE_DIR
+                                         "/scripts/peers/encoder_peer.py --depth 18 "
+                                         "--size 32 --views 2 --threads 1 "
+                                         "--repeats 1");
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_NE(result.output.find("python peer encoder: torchvision ResNet-18, 2 x 32 px, eval, 1 "
+                               "threads"),
+            std::string::npos)
+      << result.output;
+  EXPECT_NE(result.output.find(" ms\n"), std::string::npos) << result.output;
+}
+
 }  // namespace
 }  // namespace mvpose
