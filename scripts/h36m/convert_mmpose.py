@@ -282,12 +282,7 @@ def main(argv):
     options = parser.parse_args(argv[1:])
     if not options.margin >= 0:
         parser.error("--margin must be >= 0")
-    try:
-        convert(options)
-    except ConversionError as e:
-        sys.stderr.write(f"convert_mmpose.py: {e}\n")
-        return 1
-    return 0
+    return plain_format.run(convert, options, "convert_mmpose.py")
 
 
 if __name__ == "__main__":

@@ -8,12 +8,23 @@ leaves either the old file or the new one, never half of one.
 
 import os
 import pickle
+import sys
 
 import numpy as np
 
 
 class ConversionError(Exception):
     """Input a converter cannot turn into the plain format; its message names the file."""
+
+
+def run(convert, options, program):
+    """A converter's exit status: convert(options), a ConversionError reported as one line."""
+    try:
+        convert(options)
+    except ConversionError as e:
+        sys.stderr.write(f"{program}: {e}\n")
+        return 1
+    return 0
 
 
 class NumpyOnlyUnpickler(pickle.Unpickler):

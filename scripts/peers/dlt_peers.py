@@ -11,9 +11,10 @@ Prints one CSV row per batch size: median seconds of `--repeats` runs after one 
   /usr/bin/python3 scripts/peers/dlt_peers.py [--threads 2] [--repeats 5] [--max-batch 100000]
 """
 import argparse
-import time
 
 import torch
+
+from timing import median_seconds
 
 
 def design_matrix(projections, points):
@@ -55,17 +56,6 @@ def ring_rig(views=4):
         k = torch.tensor([[1145.0, 0, 500], [0, 1145.0, 500], [0, 0, 1]])
         rig.append(k @ torch.cat([rotation, (-rotation @ centre)[:, None]], 1))
     return torch.stack(rig)
-
-
-def median_seconds(run, repeats):
-    run()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    times.sort()
-    return times[len(times) // 2]
 
 
 def main():

@@ -11,10 +11,11 @@ python3-torch (the LibTorch mvpose links), under torch.no_grad. Prints the media
       [--threads 2] [--repeats 5]
 """
 import argparse
-import time
 
 import torch
 import torchvision
+
+from timing import median_seconds
 
 
 def main():
@@ -32,16 +33,10 @@ def main():
                                 resnet.layer1, resnet.layer2, resnet.layer3, resnet.layer4)
     crops = torch.randn(args.views, 3, args.size, args.size)
     with torch.no_grad():
-        trunk(crops)
-        times = []
-        for _ in range(args.repeats):
-            start = time.perf_counter()
-            trunk(crops)
-            times.append(time.perf_counter() - start)
-    times.sort()
+        seconds = median_seconds(lambda: trunk(crops), args.repeats)
     print(f"python peer encoder: torchvision ResNet-{args.depth}, {args.views} x {args.size} px, "
           f"eval, {torch.get_num_threads()} threads, torch {torch.__version__}: "
-          f"{times[len(times) // 2] * 1e3:.1f} ms")
+          f"{seconds * 1e3:.1f} ms")
 
 
 if __name__ == "__main__":

@@ -11,11 +11,12 @@ seconds per step (forward, loss, backward, optimiser) of `--repeats` steps after
       [--threads 2] [--depth 18] [--decoder-channels 128] [--repeats 7]
 """
 import argparse
-import time
 
 import torch
 import torch.nn as nn
 import torchvision
+
+from timing import median_seconds
 
 
 def baseline_network(depth, decoder_channels, joints=17):
@@ -65,16 +66,10 @@ def main():
         loss.backward()
         optimiser.step()
 
-    step()
-    times = []
-    for _ in range(args.repeats):
-        start = time.perf_counter()
-        step()
-        times.append(time.perf_counter() - start)
-    times.sort()
+    seconds = median_seconds(step, args.repeats)
     print(f"python peer training step: ResNet-{args.depth}, {args.size} px, {args.frames} frames x "
           f"{args.views} views, decoder {args.decoder_channels}, {torch.get_num_threads()} threads, "
-          f"torch {torch.__version__}: {times[len(times) // 2] * 1e3:.1f} ms")
+          f"torch {torch.__version__}: {seconds * 1e3:.1f} ms")
 
 
 if __name__ == "__main__":

@@ -194,12 +194,7 @@ def main(argv):
     parser.add_argument("--max-disagreement-mm", type=float, default=1.0)
     parser.add_argument("--copy", action="store_true", help="copy the frames instead of linking")
     options = parser.parse_args(argv[1:])
-    try:
-        convert(options)
-    except ConversionError as e:
-        sys.stderr.write(f"convert_toolbox.py: {e}\n")
-        return 1
-    return 0
+    return plain_format.run(convert, options, "convert_toolbox.py")
 
 
 if __name__ == "__main__":
