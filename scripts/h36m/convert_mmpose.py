@@ -40,9 +40,7 @@ Usage:
 
 import argparse
 import os
-import pickle
 import re
-import shutil
 import sys
 
 import numpy as np
@@ -68,13 +66,7 @@ ConversionError = plain_format.ConversionError
 
 def read_cameras(path):
     """{(subject, camera id): camera dict of plain_format.rig_yaml} from mmpose's cameras.pkl."""
-    try:
-        with open(path, "rb") as f:
-            raw = plain_format.NumpyOnlyUnpickler(f).load()
-    except (OSError, pickle.UnpicklingError, EOFError, ValueError) as e:
-        raise ConversionError(f"{path}: cannot read mmpose's cameras ({e})")
-    if not isinstance(raw, dict):
-        raise ConversionError(f"{path}: expected a dict keyed by (subject, camera id)")
+    raw = plain_format.load_pickle(path, "mmpose's cameras, keyed by (subject, camera id),", dict)
     cameras = {}
     for key, cam in raw.items():
         where = f"{path}: camera {key}"
@@ -242,13 +234,7 @@ def convert(options):
 
     # Everything is checked; now write: images first, the labels (what makes a dataset) last.
     for source, target in links:
-        os.makedirs(os.path.dirname(target), exist_ok=True)
-        if os.path.lexists(target):
-            os.remove(target)
-        if options.copy:
-            shutil.copyfile(source, target)
-        else:
-            os.symlink(os.path.abspath(source), target)
+        plain_format.place_image(source, target, options.copy)
     rigs = [[cameras[(subject, c)] for c in camera_names] for subject in subjects]
     sources = ", ".join(os.path.basename(a) for a in options.annotations)
     extra = (f"source: mmpose Human3.6M ({sources})\naction_names_from: video files\n"

@@ -8,6 +8,7 @@ leaves either the old file or the new one, never half of one.
 
 import os
 import pickle
+import shutil
 import sys
 
 import numpy as np
@@ -15,6 +16,35 @@ import numpy as np
 
 class ConversionError(Exception):
     """Input a converter cannot turn into the plain format; its message names the file."""
+
+
+def load_pickle(path, what, expected_type):
+    """The object in the pickle at `path` (numpy arrays and Python's own types only), which must
+    be an `expected_type`; ConversionError naming the file and `what` it should hold otherwise."""
+    try:
+        with open(path, "rb") as f:
+            loaded = NumpyOnlyUnpickler(f).load()
+    except (OSError, pickle.UnpicklingError, EOFError, ValueError) as e:
+        raise ConversionError(f"{path}: cannot read {what} ({e})")
+    if not isinstance(loaded, expected_type):
+        raise ConversionError(f"{path}: expected {what} as a {expected_type.__name__}")
+    return loaded
+
+
+def place_image(source, target, copy):
+    """Puts an image file or folder of the source layout at `target` in the plain layout: a
+    symbolic link to it, or with `copy` a copy; whatever was at `target` is replaced."""
+    os.makedirs(os.path.dirname(target), exist_ok=True)
+    if os.path.islink(target) or os.path.isfile(target):
+        os.remove(target)
+    elif os.path.isdir(target):
+        shutil.rmtree(target)
+    if not copy:
+        os.symlink(os.path.abspath(source), target)
+    elif os.path.isdir(source):
+        shutil.copytree(source, target)
+    else:
+        shutil.copyfile(source, target)
 
 
 def run(convert, options, program):

@@ -26,8 +26,6 @@ they project through the converted camera onto the toolbox's 2D joints.
 """
 import argparse
 import os
-import pickle
-import shutil
 import sys
 
 import numpy as np
@@ -86,13 +84,8 @@ def project(camera, world_mm):
 def read_items(paths):
     items = []
     for path in paths:
-        try:
-            with open(path, "rb") as f:
-                loaded = plain_format.NumpyOnlyUnpickler(f).load()
-        except (OSError, pickle.UnpicklingError, EOFError, ValueError) as e:
-            raise ConversionError(f"{path}: cannot read the toolbox's annotations ({e})")
-        if not isinstance(loaded, list):
-            raise ConversionError(f"{path}: expected a list of per-image dicts")
+        loaded = plain_format.load_pickle(path, "the toolbox's annotations, one dict per image,",
+                                          list)
         items += [(f"{path}: item {i}", item) for i, item in enumerate(loaded)]
     if not items:
         raise ConversionError("the annotation files hold no images")
@@ -162,17 +155,8 @@ def convert(options):
 
     # Everything is checked; now write: images first, the labels (what makes a dataset) last.
     for (subject, sequence, camera_name), folder in sorted(folders.items()):
-        target = os.path.join(options.out, "processed", subject, sequence, "imageSequence",
-                              camera_name)
-        os.makedirs(os.path.dirname(target), exist_ok=True)
-        if os.path.islink(target):
-            os.remove(target)
-        elif os.path.isdir(target):
-            shutil.rmtree(target)
-        if options.copy:
-            shutil.copytree(folder, target)
-        else:
-            os.symlink(os.path.abspath(folder), target)
+        plain_format.place_image(folder, os.path.join(options.out, "processed", subject, sequence,
+                                                      "imageSequence", camera_name), options.copy)
     rigs = [[cameras[c] for c in camera_names] for _ in subjects]
     sources = ", ".join(os.path.basename(a) for a in options.annotations)
     extra = (f"source: TotalCapture-Toolbox ({sources})\n"

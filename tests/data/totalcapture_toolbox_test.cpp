@@ -111,10 +111,10 @@ void write_fixture(const std::string& dir, double label_shift_px = 0.0) {
   ASSERT_EQ(made.status, 0) << made.output;
 }
 
-testing::CommandResult convert(const std::string& dir) {
+testing::CommandResult convert(const std::string& dir, const std::string& extra = "") {
   return testing::run_command(std::string(testing::kPython) + " " + kConverter + " --annotations " +
                               dir + "/annot/totalcapture_validation.pkl" + " --images " + dir +
-                              "/images --out " + dir + "/plain");
+                              "/images --out " + dir + "/plain" + extra);
 }
 
 TEST(TotalCaptureToolbox, ConvertedFramesGiveTheToolboxsJointsLabelsAndImages) {
@@ -174,6 +174,24 @@ TEST(TotalCaptureToolbox, LabelsThatDoNotFitTheCamerasAreRefusedBeforeAnythingIs
       << result.output;
   EXPECT_FALSE(fs::exists(dir + "/plain/labels/meta.yaml"));
   EXPECT_FALSE(fs::exists(dir + "/plain/processed"));
+  fs::remove_all(dir);
+}
+
+TEST(TotalCaptureToolbox, CopiesTheFramesWhenAskedAndReplacesAnEarlierConversion) {
+  if (!python_with_numpy()) GTEST_SKIP() << testing::kPython << " with numpy not found";
+  const std::string dir = testing::fresh_dir("totalcapture_toolbox_copy");
+  write_fixture(dir);
+  ASSERT_EQ(convert(dir).status, 0);  // linked first, then copied over the links
+  const auto copied = convert(dir, " --copy");
+  ASSERT_EQ(copied.status, 0) << copied.output;
+  DatasetOptions options;
+  options.root = dir + "/plain";
+  const RawSample sample = PlainDataset(options).get(0);
+  const fs::path folder = fs::path(sample.views[0].image_path).parent_path();
+  EXPECT_FALSE(fs::is_symlink(folder)) << folder;
+  EXPECT_TRUE(fs::is_regular_file(sample.views[0].image_path));
+  EXPECT_EQ(testing::read_bytes(sample.views[0].image_path),
+            testing::read_bytes(dir + "/images/s_01_act_02_subact_02_ca_01/000000.jpg"));
   fs::remove_all(dir);
 }
 
