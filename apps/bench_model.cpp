@@ -102,6 +102,8 @@ void setup_bench_model(CLI::App& bench) {
       ->capture_default_str();
   command->add_option("--repeats", args->bench.repeats, "timed passes per measurement")
       ->capture_default_str();
+  command->add_flag("--fold-bn", args->bench.fold_batchnorm,
+                    "fold BatchNorm into the convolutions first (as predict and eval run)");
   command->add_option("--threads", args->threads, "CPU threads (0: all cores)")
       ->capture_default_str();
   command->callback([args] { run(*args); });

@@ -21,6 +21,9 @@ ModelBenchResult benchmark_model(const models::ModelOptions& options, const torc
   ModelBenchResult result;
   for (const auto& p : model->parameters()) result.parameters += p.numel();
   result.megabytes = result.parameters * 4.0 / (1024.0 * 1024.0);
+  // The model's own size, then the folded network's speed (folding adds biases and keeps the
+  // unused BatchNorm tensors).
+  if (bench.fold_batchnorm) model->fold_batchnorm();
   const int64_t size = options.input_size;
   result.macs_per_frame = model->macs(bench.views, size);
 

@@ -19,6 +19,8 @@ struct ModelBenchOptions {
   int64_t batch = 4;
   /// Timed forward passes per measurement (after one untimed warm-up); the median is reported.
   int64_t repeats = 3;
+  /// Fold BatchNorm into the convolutions first, as export's users get it from predict and eval.
+  bool fold_batchnorm = false;
 };
 
 struct ModelBenchResult {

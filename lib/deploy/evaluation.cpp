@@ -118,6 +118,7 @@ EvalReport evaluate_model(const EvalRequest& request) {
   pipeline.augment = false;
   data::Loader loader(dataset, data::Pipeline(pipeline), loader_options);
   model.model->to(device);
+  model.model->fold_batchnorm();  // inference only from here: the same outputs, faster
   eval::EvaluatorOptions evaluator;
   evaluator.device = device;
   evaluator.root = dataset->joints().root;

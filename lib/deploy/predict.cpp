@@ -116,7 +116,7 @@ Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device
   prediction.sample = data::Pipeline(pipeline).process(raw, 0);
   const data::Batch batch = eval::batch_to(data::collate({prediction.sample}), device);
   model.model->to(device);
-  model.model->eval();
+  model.model->fold_batchnorm();  // eval mode, BatchNorm folded: the same outputs, faster
   torch::NoGradGuard no_grad;
   const models::ModelOutput out = model.model->forward(batch.images, batch.proj, batch.valid);
   prediction.joints = model.joints;

@@ -6,18 +6,27 @@
 #include <string>
 
 #include "core/error.h"
+#include "models/batchnorm_fold.h"
 #include "models/macs.h"
 
 namespace mvpose::models {
 namespace {
 
-torch::nn::ConvTranspose2d up2(int64_t in, int64_t out, int64_t kernel) {
+torch::nn::ConvTranspose2d up2(int64_t in, int64_t out, int64_t kernel, bool bias = false) {
   // Output size (h - 1)·2 - 2·padding + kernel + output_padding = 2h for both kernels.
   return torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(in, out, kernel)
                                         .stride(2)
                                         .padding(1)
                                         .output_padding(kernel == 3 ? 1 : 0)
-                                        .bias(false));
+                                        .bias(bias));
+}
+
+// `deconv` (one of up2()'s) with `bn` folded in: the same transposed convolution with a bias.
+torch::nn::ConvTranspose2d folded(const torch::nn::ConvTranspose2d& deconv,
+                                  const torch::nn::BatchNorm2d& bn) {
+  const auto& o = deconv->options;
+  return with_weights(up2(o.in_channels(), o.out_channels(), (*o.kernel_size())[0], true),
+                      fold_batchnorm(deconv->weight, deconv->bias, bn, 1));
 }
 
 }  // namespace
@@ -52,10 +61,19 @@ DecoderImpl::DecoderImpl(const DecoderOptions& options) : options_(options) {
 
 torch::Tensor DecoderImpl::forward(const torch::Tensor& features) {
   namespace F = torch::nn::functional;
-  auto x = F::relu(bn1(deconv1(features)));
-  x = F::relu(bn2(deconv2(x)));
-  x = F::relu(bn3(deconv3(x)));
+  auto x = features;
+  for (auto [deconv, bn] : {std::pair{deconv1, bn1}, {deconv2, bn2}, {deconv3, bn3}})
+    x = F::relu(folded_ ? deconv(x) : bn(deconv(x)));
   return final_layer(x);
+}
+
+void DecoderImpl::fold_batchnorm() {
+  if (folded_) return;
+  eval();
+  deconv1 = replace_module("deconv1", folded(deconv1, bn1));
+  deconv2 = replace_module("deconv2", folded(deconv2, bn2));
+  deconv3 = replace_module("deconv3", folded(deconv3, bn3));
+  folded_ = true;
 }
 
 int64_t DecoderImpl::macs(int64_t h, int64_t w) const {

@@ -58,6 +58,9 @@ class DecoderImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& features);
   /// Multiply-accumulates for one h x w feature map.
   int64_t macs(int64_t h, int64_t w) const;
+  /// Folds each BatchNorm into its transposed convolution, for inference (batchnorm_fold.h);
+  /// switches to eval mode. Calling it again does nothing.
+  void fold_batchnorm();
   const DecoderOptions& options() const { return options_; }
 
   torch::nn::ConvTranspose2d deconv1{nullptr}, deconv2{nullptr}, deconv3{nullptr};
@@ -66,6 +69,7 @@ class DecoderImpl : public torch::nn::Module {
 
  private:
   DecoderOptions options_;
+  bool folded_ = false;
 };
 TORCH_MODULE(Decoder);
 

@@ -109,6 +109,21 @@ torch::Tensor MultiViewPoseImpl::decode(const torch::Tensor& p3d, const torch::T
   return out.joints_2d;
 }
 
+void MultiViewPoseImpl::fold_batchnorm() {
+  eval();
+  encoder->fold_batchnorm();
+  decoder->fold_batchnorm();
+  folded_ = true;
+}
+
+void MultiViewPoseImpl::train(bool on) {
+  if (on && folded_)
+    throw Error(
+        "this model's BatchNorm is folded into its convolutions: it is for inference "
+        "only (load the model again to train it)");
+  torch::nn::Module::train(on);
+}
+
 int64_t MultiViewPoseImpl::macs(int64_t views, int64_t size) const {
   const int64_t side = size / kEncoderStride;
   return views * (encoder->macs(size, size) + decoder->macs(side, side)) +

@@ -110,6 +110,11 @@ class MultiViewPoseImpl : public torch::nn::Module {
   torch::Tensor decode(const torch::Tensor& p3d, const torch::Tensor& proj);
   /// Multiply-accumulates of all convolutions for one set of `views` size x size crops.
   int64_t macs(int64_t views, int64_t size) const;
+  /// Folds the encoder's and the decoder's BatchNorm into their convolutions (batchnorm_fold.h):
+  /// the same outputs to rounding, faster; eval mode, and training it afterwards is an error.
+  void fold_batchnorm();
+  /// Refuses train mode once folded.
+  void train(bool on = true) override;
   const ModelOptions& options() const { return options_; }
   /// Where the tensors of model.backbone.weights went; empty when it names no file.
   const std::optional<PretrainedReport>& pretrained() const { return pretrained_; }
@@ -125,6 +130,7 @@ class MultiViewPoseImpl : public torch::nn::Module {
                        const PartMarker& mark = {});
   ModelOptions options_;
   std::optional<PretrainedReport> pretrained_;
+  bool folded_ = false;
 };
 TORCH_MODULE(MultiViewPose);
 

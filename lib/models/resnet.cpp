@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "core/tensor_file.h"
+#include "models/batchnorm_fold.h"
 #include "models/macs.h"
 
 namespace mvpose::models {
@@ -22,11 +23,19 @@ namespace {
 
 namespace F = torch::nn::functional;
 
-torch::nn::Conv2d conv(int64_t in, int64_t out, int64_t kernel, int64_t stride) {
+torch::nn::Conv2d conv(int64_t in, int64_t out, int64_t kernel, int64_t stride, bool bias = false) {
   return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, kernel)
                                .stride(stride)
                                .padding((kernel - 1) / 2)
-                               .bias(false));
+                               .bias(bias));
+}
+
+// `c` (one of conv()'s) with `bn` folded in: the same convolution with a bias.
+torch::nn::Conv2d folded(const torch::nn::Conv2d& c, const torch::nn::BatchNorm2d& bn) {
+  const auto& o = c->options;
+  return with_weights(conv(o.in_channels(), o.out_channels(), (*o.kernel_size())[0],
+                           (*o.stride())[0], /*bias=*/true),
+                      fold_batchnorm(c->weight, c->bias, bn, 0));
 }
 
 // torchvision's downsample shortcut: a strided 1x1 conv and a BatchNorm, registered as
@@ -34,6 +43,26 @@ torch::nn::Conv2d conv(int64_t in, int64_t out, int64_t kernel, int64_t stride) 
 torch::nn::Sequential make_downsample(int64_t in, int64_t out, int64_t stride) {
   if (stride == 1 && in == out) return nullptr;
   return torch::nn::Sequential(conv(in, out, 1, stride), torch::nn::BatchNorm2d(out));
+}
+
+// A convolution and its BatchNorm, or the convolution alone once the BatchNorm is folded into it.
+torch::Tensor conv_bn(torch::nn::Conv2d& conv, torch::nn::BatchNorm2d& bn, bool folded,
+                      const torch::Tensor& x) {
+  return folded ? conv(x) : bn(conv(x));
+}
+
+// The block's shortcut: the input itself, the downsample pair, or its folded convolution.
+torch::Tensor shortcut(torch::nn::Sequential& downsample, torch::nn::Conv2d& folded_downsample,
+                       bool folded, const torch::Tensor& x) {
+  if (downsample.is_empty()) return x;
+  return folded ? folded_downsample(x) : downsample->forward(x);
+}
+
+// The folded convolution of a downsample pair (downsample.0, downsample.1).
+torch::nn::Conv2d folded_downsample(const torch::nn::Sequential& downsample) {
+  return folded(torch::nn::Conv2d(downsample->ptr<torch::nn::Conv2dImpl>(0)),
+                torch::nn::BatchNorm2d(
+                    std::dynamic_pointer_cast<torch::nn::BatchNorm2dImpl>(downsample->ptr(1))));
 }
 
 int64_t downsample_macs(const torch::nn::Sequential& downsample, int64_t h, int64_t w) {
@@ -84,9 +113,18 @@ BasicBlockImpl::BasicBlockImpl(int64_t in_channels, int64_t planes, int64_t stri
 }
 
 torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
-  auto y = F::relu(bn1(conv1(x)));
-  y = bn2(conv2(y));
-  return F::relu(y + (downsample.is_empty() ? x : downsample->forward(x)));
+  auto y = F::relu(conv_bn(conv1, bn1, folded_, x));
+  y = conv_bn(conv2, bn2, folded_, y);
+  return F::relu(y + shortcut(downsample, downsample_folded, folded_, x));
+}
+
+void BasicBlockImpl::fold_batchnorm() {
+  if (folded_) return;
+  conv1 = replace_module("conv1", folded(conv1, bn1));
+  conv2 = replace_module("conv2", folded(conv2, bn2));
+  if (!downsample.is_empty())
+    downsample_folded = register_module("downsample_folded", folded_downsample(downsample));
+  folded_ = true;
 }
 
 int64_t BasicBlockImpl::macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const {
@@ -108,10 +146,20 @@ BottleneckImpl::BottleneckImpl(int64_t in_channels, int64_t planes, int64_t stri
 }
 
 torch::Tensor BottleneckImpl::forward(const torch::Tensor& x) {
-  auto y = F::relu(bn1(conv1(x)));
-  y = F::relu(bn2(conv2(y)));
-  y = bn3(conv3(y));
-  return F::relu(y + (downsample.is_empty() ? x : downsample->forward(x)));
+  auto y = F::relu(conv_bn(conv1, bn1, folded_, x));
+  y = F::relu(conv_bn(conv2, bn2, folded_, y));
+  y = conv_bn(conv3, bn3, folded_, y);
+  return F::relu(y + shortcut(downsample, downsample_folded, folded_, x));
+}
+
+void BottleneckImpl::fold_batchnorm() {
+  if (folded_) return;
+  conv1 = replace_module("conv1", folded(conv1, bn1));
+  conv2 = replace_module("conv2", folded(conv2, bn2));
+  conv3 = replace_module("conv3", folded(conv3, bn3));
+  if (!downsample.is_empty())
+    downsample_folded = register_module("downsample_folded", folded_downsample(downsample));
+  folded_ = true;
 }
 
 int64_t BottleneckImpl::macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const {
@@ -164,7 +212,7 @@ ResNetImpl::ResNetImpl(const ResNetOptions& options) : options_(options) {
 torch::Tensor ResNetImpl::forward(const torch::Tensor& images) {
   if (images.dim() != 4 || images.size(1) != 3)
     throw Error("ResNet: images must be [N, 3, H, W], got " + c10::str(images.sizes()));
-  auto x = F::relu(bn1(conv1(images)));
+  auto x = F::relu(conv_bn(conv1, bn1, folded_, images));
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(3).stride(2).padding(1));
   return layer4->forward(layer3->forward(layer2->forward(layer1->forward(x))));
 }
@@ -190,10 +238,30 @@ int64_t ResNetImpl::macs(int64_t h, int64_t w) const {
 }
 
 void ResNetImpl::train(bool on) {
+  if (on && folded_)
+    throw Error(
+        "this encoder's BatchNorm is folded into its convolutions: it is for inference "
+        "only (load the model again to train it)");
   torch::nn::Module::train(on);
   if (!options_.frozen_bn) return;
   for (auto& module : modules(/*include_self=*/false))
     if (module->as<torch::nn::BatchNorm2dImpl>()) module->eval();
+}
+
+void ResNetImpl::fold_batchnorm() {
+  if (folded_) return;
+  eval();
+  conv1 = replace_module("conv1", folded(conv1, bn1));
+  for (const auto* layer : {&layer1, &layer2, &layer3, &layer4}) {
+    for (const auto& block : (*layer)->children()) {
+      if (auto* basic = block->as<BasicBlockImpl>()) {
+        basic->fold_batchnorm();
+      } else {
+        block->as<BottleneckImpl>()->fold_batchnorm();
+      }
+    }
+  }
+  folded_ = true;
 }
 
 void load_state_dict(torch::nn::Module& module, const std::string& path,

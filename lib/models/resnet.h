@@ -54,10 +54,17 @@ class BasicBlockImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& x);
   /// Multiply-accumulates for one image of h x w pixels at the block input; sets *out_h, *out_w.
   int64_t macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const;
+  /// Folds every BatchNorm into its convolution (batchnorm_fold.h); inference only after it.
+  void fold_batchnorm();
 
   torch::nn::Conv2d conv1{nullptr}, conv2{nullptr};
   torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr};
   torch::nn::Sequential downsample{nullptr};
+  /// The shortcut's convolution with its BatchNorm folded in, once folded.
+  torch::nn::Conv2d downsample_folded{nullptr};
+
+ private:
+  bool folded_ = false;
 };
 TORCH_MODULE(BasicBlock);
 
@@ -69,10 +76,15 @@ class BottleneckImpl : public torch::nn::Module {
   // x: [N, in_channels, H, W] -> [N, 4 planes, H / stride, W / stride]
   torch::Tensor forward(const torch::Tensor& x);
   int64_t macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const;
+  void fold_batchnorm();
 
   torch::nn::Conv2d conv1{nullptr}, conv2{nullptr}, conv3{nullptr};
   torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr}, bn3{nullptr};
   torch::nn::Sequential downsample{nullptr};
+  torch::nn::Conv2d downsample_folded{nullptr};
+
+ private:
+  bool folded_ = false;
 };
 TORCH_MODULE(Bottleneck);
 
@@ -86,8 +98,11 @@ class ResNetImpl : public torch::nn::Module {
   int64_t out_channels() const { return out_channels_; }
   /// Multiply-accumulates of convolutions for one h x w image (counted from the module shapes).
   int64_t macs(int64_t h, int64_t w) const;
-  /// Keeps BatchNorm in eval mode when options.frozen_bn is set.
+  /// Keeps BatchNorm in eval mode when options.frozen_bn is set; refuses to train a folded one.
   void train(bool on = true) override;
+  /// Folds every BatchNorm into the convolution before it, for inference (batchnorm_fold.h);
+  /// switches to eval mode. Calling it again does nothing.
+  void fold_batchnorm();
   const ResNetOptions& options() const { return options_; }
 
   torch::nn::Conv2d conv1{nullptr};
@@ -97,6 +112,7 @@ class ResNetImpl : public torch::nn::Module {
  private:
   ResNetOptions options_;
   int64_t out_channels_ = 0;
+  bool folded_ = false;
 };
 TORCH_MODULE(ResNet);
 
