@@ -2,7 +2,10 @@
 
 #include <torch/torch.h>
 
+#include <string>
 #include <vector>
+
+#include "core/error.h"
 
 namespace mvpose::models {
 
@@ -14,6 +17,13 @@ FoldedWeights fold_batchnorm(const torch::Tensor& weight, const torch::Tensor& b
   shape[static_cast<size_t>(output_dim)] = -1;
   const auto shifted = bias.defined() ? bias - bn->running_mean : -bn->running_mean;
   return {weight * scale.view(shape), shifted * scale + bn->bias};
+}
+
+void refuse_training_when_folded(bool folded, bool training, const char* what) {
+  if (folded && training)
+    throw Error(std::string("this ") + what +
+                "'s BatchNorm is folded into its convolutions: it is for inference only (load "
+                "the model again to train it)");
 }
 
 }  // namespace mvpose::models

@@ -24,6 +24,10 @@ struct FoldedWeights {
 FoldedWeights fold_batchnorm(const torch::Tensor& weight, const torch::Tensor& bias,
                              const torch::nn::BatchNorm2d& bn, int64_t output_dim);
 
+/// Throws mvpose::Error when a network whose BatchNorm is folded (`folded`) is switched to
+/// training; `what` names it ("model", "encoder").
+void refuse_training_when_folded(bool folded, bool training, const char* what);
+
 /// Copies `folded` into a convolution of the same shape that has a bias.
 template <typename Convolution>
 Convolution with_weights(Convolution convolution, const FoldedWeights& folded) {

@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/options.h"
+#include "models/batchnorm_fold.h"
 
 namespace mvpose::models {
 namespace {
@@ -117,10 +118,7 @@ void MultiViewPoseImpl::fold_batchnorm() {
 }
 
 void MultiViewPoseImpl::train(bool on) {
-  if (on && folded_)
-    throw Error(
-        "this model's BatchNorm is folded into its convolutions: it is for inference "
-        "only (load the model again to train it)");
+  refuse_training_when_folded(folded_, on, "model");
   torch::nn::Module::train(on);
 }
 

@@ -238,10 +238,7 @@ int64_t ResNetImpl::macs(int64_t h, int64_t w) const {
 }
 
 void ResNetImpl::train(bool on) {
-  if (on && folded_)
-    throw Error(
-        "this encoder's BatchNorm is folded into its convolutions: it is for inference "
-        "only (load the model again to train it)");
+  refuse_training_when_folded(folded_, on, "encoder");
   torch::nn::Module::train(on);
   if (!options_.frozen_bn) return;
   for (auto& module : modules(/*include_self=*/false))
