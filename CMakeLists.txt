@@ -92,6 +92,19 @@ set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel.cp
 set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/data/rig_import.cpp PROPERTIES
   SKIP_PRECOMPILE_HEADERS ON)
 target_link_libraries(mvpose_data PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+# Data-parallel training (lib/train/distributed.cpp) uses c10d's Gloo process group, whose header
+# needs Gloo's (Debian's libgloo-dev); LibTorch itself carries the implementation. Without them
+# mvpose builds, and --nproc says data-parallel training is not available.
+find_path(MVPOSE_GLOO_INCLUDE_DIR gloo/config.h PATHS ${TORCH_INCLUDE_DIRS})
+if(MVPOSE_GLOO_INCLUDE_DIR)
+  # The define changes what the c10d header declares: this source skips the precompiled header.
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/train/distributed.cpp PROPERTIES
+    COMPILE_DEFINITIONS USE_C10D_GLOO SKIP_PRECOMPILE_HEADERS ON)
+  target_include_directories(mvpose_train SYSTEM PRIVATE ${MVPOSE_GLOO_INCLUDE_DIR})
+else()
+  message(WARNING "gloo/config.h not found (Debian: libgloo-dev): building without "
+                  "data-parallel training")
+endif()
 target_include_directories(mvpose_core PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 # LibTorch's headers are not ours: include them as system headers so -Wextra speaks only of our code.
 target_include_directories(mvpose_core SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})

@@ -14,7 +14,7 @@ build=${1:-$root/build}
 
 packages=(cmake g++ make ccache pkg-config clang-format-14
   libtorch-dev libeigen3-dev libopencv-dev libjpeg62-turbo-dev libyaml-cpp-dev libcli11-dev
-  libspdlog-dev libgtest-dev libtomlplusplus-dev nlohmann-json3-dev
+  libspdlog-dev libgtest-dev libtomlplusplus-dev nlohmann-json3-dev libgloo-dev
   libopenblas0-openmp
   python3-torch python3-torchvision python3-numpy python3-matplotlib python3-yaml
   ${MVPOSE_EXTRA_PACKAGES:-})

@@ -43,7 +43,8 @@ Progress::Progress(std::string label, size_t total, double log_every_seconds)
       log_every_seconds_(log_every_seconds),
       start_seconds_(now_seconds()),
       last_report_seconds_(start_seconds_),
-      terminal_(stderr_is_terminal()) {}
+      // Drawn only where info lines are shown (not by the quiet ranks of a data-parallel run).
+      terminal_(stderr_is_terminal() && spdlog::should_log(spdlog::level::info)) {}
 
 Progress::~Progress() {
   if (!finished_ && done_ > 0) finish();

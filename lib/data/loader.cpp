@@ -36,6 +36,8 @@ void LoaderOptions::check() const {
   if (batch_size < 1) throw Error("batch_size must be >= 1");
   if (workers < 0) throw Error("workers must be >= 0");
   if (prefetch < 1) throw Error("prefetch must be >= 1");
+  if (shard_count < 1 || shard_index < 0 || shard_index >= shard_count)
+    throw Error("shard_index must be in [0, shard_count)");
 }
 
 uint64_t sample_seed(uint64_t seed, int epoch, size_t index) {
@@ -85,7 +87,12 @@ Loader::Result Loader::build(size_t batch_index) {
   Result result;
   try {
     const size_t b = static_cast<size_t>(options_.batch_size);
-    const size_t begin = batch_index * b, end = std::min(order_.size(), begin + b);
+    const size_t batch_begin = batch_index * b,
+                 batch_end = std::min(order_.size(), batch_begin + b);
+    const size_t shards = static_cast<size_t>(options_.shard_count),
+                 shard = static_cast<size_t>(options_.shard_index);
+    const size_t begin = batch_begin + (batch_end - batch_begin) * shard / shards,
+                 end = batch_begin + (batch_end - batch_begin) * (shard + 1) / shards;
     std::vector<Sample> samples;
     for (size_t i = begin; i < end; ++i) {
       const size_t index = order_[i];

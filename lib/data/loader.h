@@ -40,9 +40,14 @@ struct LoaderOptions {
   /// Copy finished batches into page-locked memory (in the worker threads), so that copies to a
   /// CUDA device can be asynchronous. Ignored when CUDA is not available.
   bool pin_memory = false;
+  /// This process's share of every batch in a data-parallel run: of the batch_size samples at
+  /// a batch's position in the epoch's order, the shard_index-th of shard_count equal parts (the
+  /// global batches, and so the data order, are those of one process).
+  int shard_index = 0;
+  int shard_count = 1;
 
-  /// batch_size, workers, prefetch and skip_bad_samples; shuffle, drop_last, seed and
-  /// pin_memory are not keys: the command sets them.
+  /// batch_size, workers, prefetch and skip_bad_samples; shuffle, drop_last, seed, pin_memory
+  /// and the shard are not keys: the command sets them.
   template <typename Binder>
   void bind(Binder& b) {
     b("batch_size", batch_size, "samples per batch");

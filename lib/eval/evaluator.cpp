@@ -49,37 +49,88 @@ data::Batch batch_to(const data::Batch& batch, torch::Device device) {
   return moved;
 }
 
+namespace {
+
+// One batch's labels (its images dropped once run) and the model's predictions for it.
+struct EvaluatedBatch {
+  data::Batch labels;
+  torch::Tensor joints_3d, joints_2d, confidence;
+};
+
+// Every process's predictions in every process: each holds zeros where another rank's batches
+// are, so the sum over the group is the whole set.
+void share_predictions(std::vector<EvaluatedBatch>* batches, const core::ReplicaGroup& group) {
+  std::vector<torch::Tensor> parts;
+  for (auto& b : *batches) {
+    parts.push_back(b.joints_3d);
+    parts.push_back(b.joints_2d);
+    parts.push_back(b.confidence);
+  }
+  group.sum(parts);
+  for (size_t i = 0; i < batches->size(); ++i) {
+    (*batches)[i].joints_3d = parts[3 * i];
+    (*batches)[i].joints_2d = parts[3 * i + 1];
+    (*batches)[i].confidence = parts[3 * i + 2];
+  }
+}
+
+}  // namespace
+
 ResultsAccumulator Evaluator::run(models::MultiViewPose& model, data::Loader& loader,
                                   JointStatistics* statistics) const {
   const bool was_training = model->is_training();
   model->eval();
   torch::NoGradGuard no_grad;
-  ResultsAccumulator results;
   loader.start_epoch(0);
   size_t total = loader.batches_per_epoch();
   if (options_.max_batches > 0) total = std::min(total, static_cast<size_t>(options_.max_batches));
+  const int rank = options_.replicas ? options_.replicas->rank() : 0;
+  const int ranks = options_.replicas ? options_.replicas->size() : 1;
   std::unique_ptr<core::Progress> progress;
   if (options_.progress) progress = std::make_unique<core::Progress>("eval", total);
-  std::vector<torch::Tensor> predicted, target, valid, confidence;
+  std::vector<EvaluatedBatch> evaluated;
   data::Batch batch;
   for (size_t b = 0; b < total && loader.next(&batch); ++b) {
-    const data::Batch on_device = batch_to(batch, options_.device);
-    const models::ModelOutput out =
-        model->forward(on_device.images, on_device.proj, on_device.valid);
-    const BatchErrors errors =
-        batch_errors(out.joints_3d.cpu(), out.joints_2d.cpu(), batch, options_.root);
-    results.add_batch(batch.ids, errors, batch.valid, batch.joints_visible, options_.joint_names);
-    if (statistics) {
-      predicted.push_back(out.joints_2d.cpu());
-      target.push_back(batch.joints_2d);
-      valid.push_back(batch.valid);
-      confidence.push_back(out.confidence.cpu());
+    EvaluatedBatch e;
+    const int64_t n = batch.size(), views = batch.valid.size(1), joints = batch.joints_3d.size(1);
+    if (static_cast<int>(b % static_cast<size_t>(ranks)) == rank) {
+      const data::Batch on_device = batch_to(batch, options_.device);
+      const models::ModelOutput out =
+          model->forward(on_device.images, on_device.proj, on_device.valid);
+      e.joints_3d = out.joints_3d.to(torch::kCPU, torch::kFloat);
+      e.joints_2d = out.joints_2d.to(torch::kCPU, torch::kFloat);
+      e.confidence = out.confidence.to(torch::kCPU, torch::kFloat);
+      if (progress)
+        progress->advance(
+            1,
+            fmt::format(
+                "3D {:.1f} mm",
+                mean_of_counted(mpjpe_3d_per_sample(e.joints_3d, batch.joints_3d)).item<double>()));
+    } else {
+      e.joints_3d = torch::zeros({n, joints, 3});
+      e.joints_2d = torch::zeros({n, views, joints, 2});
+      e.confidence = torch::zeros({n, views, joints});
     }
-    if (progress)
-      progress->advance(1,
-                        fmt::format("3D {:.1f} mm", mean_of_counted(errors.mpjpe).item<double>()));
+    e.labels = batch;
+    e.labels.images = torch::Tensor();
+    evaluated.push_back(std::move(e));
   }
   if (progress) progress->finish();
+  if (ranks > 1) share_predictions(&evaluated, *options_.replicas);
+
+  ResultsAccumulator results;
+  std::vector<torch::Tensor> predicted, target, valid, confidence;
+  for (const auto& e : evaluated) {
+    const BatchErrors errors = batch_errors(e.joints_3d, e.joints_2d, e.labels, options_.root);
+    results.add_batch(e.labels.ids, errors, e.labels.valid, e.labels.joints_visible,
+                      options_.joint_names);
+    if (statistics) {
+      predicted.push_back(e.joints_2d);
+      target.push_back(e.labels.joints_2d);
+      valid.push_back(e.labels.valid);
+      confidence.push_back(e.confidence);
+    }
+  }
   if (statistics && !predicted.empty())
     *statistics = joint_statistics(torch::cat(predicted), torch::cat(target), torch::cat(valid),
                                    torch::cat(confidence));

@@ -7,8 +7,10 @@
 #include <torch/torch.h>
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
+#include "core/replica_group.h"
 #include "data/loader.h"
 #include "data/sample.h"
 #include "eval/diagnostics.h"
@@ -35,6 +37,10 @@ struct EvaluatorOptions {
   int64_t max_batches = 0;
   /// Show a progress bar / log lines.
   bool progress = false;
+  /// The processes of a data-parallel run, which split the batches between them (batch b goes
+  /// to rank b mod size) and share the predictions, so every process returns the errors of all
+  /// the batches, equal to one process's; null: this process runs every batch.
+  std::shared_ptr<const core::ReplicaGroup> replicas;
 };
 
 class Evaluator {

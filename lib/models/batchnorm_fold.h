@@ -22,7 +22,7 @@ struct FoldedWeights {
 /// in. `output_dim` is where the output channels are: 0 for a Conv2d weight [out, in, kh, kw],
 /// 1 for a ConvTranspose2d weight [in, out, kh, kw].
 FoldedWeights fold_batchnorm(const torch::Tensor& weight, const torch::Tensor& bias,
-                             const torch::nn::BatchNorm2d& bn, int64_t output_dim);
+                             const torch::nn::BatchNorm2dImpl& bn, int64_t output_dim);
 
 /// Throws mvpose::Error when a network whose BatchNorm is folded (`folded`) is switched to
 /// training; `what` names it ("model", "encoder").

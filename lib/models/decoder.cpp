@@ -23,7 +23,7 @@ torch::nn::ConvTranspose2d up2(int64_t in, int64_t out, int64_t kernel, bool bia
 
 // `deconv` (one of up2()'s) with `bn` folded in: the same transposed convolution with a bias.
 torch::nn::ConvTranspose2d folded(const torch::nn::ConvTranspose2d& deconv,
-                                  const torch::nn::BatchNorm2d& bn) {
+                                  const torch::nn::BatchNorm2dImpl& bn) {
   const auto& o = deconv->options;
   return with_weights(up2(o.in_channels(), o.out_channels(), (*o.kernel_size())[0], true),
                       fold_batchnorm(deconv->weight, deconv->bias, bn, 1));
@@ -63,16 +63,16 @@ torch::Tensor DecoderImpl::forward(const torch::Tensor& features) {
   namespace F = torch::nn::functional;
   auto x = features;
   for (auto [deconv, bn] : {std::pair{deconv1, bn1}, {deconv2, bn2}, {deconv3, bn3}})
-    x = F::relu(folded_ ? deconv(x) : bn(deconv(x)));
+    x = F::relu(folded_ ? deconv(x) : apply_batchnorm(*bn, deconv(x), batchnorm_group));
   return final_layer(x);
 }
 
 void DecoderImpl::fold_batchnorm() {
   if (folded_) return;
   eval();
-  deconv1 = replace_module("deconv1", folded(deconv1, bn1));
-  deconv2 = replace_module("deconv2", folded(deconv2, bn2));
-  deconv3 = replace_module("deconv3", folded(deconv3, bn3));
+  deconv1 = replace_module("deconv1", folded(deconv1, *bn1));
+  deconv2 = replace_module("deconv2", folded(deconv2, *bn2));
+  deconv3 = replace_module("deconv3", folded(deconv3, *bn3));
   folded_ = true;
 }
 

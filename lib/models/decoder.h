@@ -14,6 +14,7 @@
 #include <string>
 
 #include "core/enum_names.h"
+#include "models/replica_batchnorm.h"
 
 namespace mvpose::models {
 
@@ -51,7 +52,7 @@ struct DecoderOptions {
   void check() const;
 };
 
-class DecoderImpl : public torch::nn::Module {
+class DecoderImpl : public torch::nn::Module, public ReplicaBatchNorm {
  public:
   explicit DecoderImpl(const DecoderOptions& options = {});
   // features: [N, in_channels, h, w] -> heatmaps [N, joints, 8h, 8w]

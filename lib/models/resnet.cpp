@@ -17,6 +17,7 @@
 #include "core/tensor_file.h"
 #include "models/batchnorm_fold.h"
 #include "models/macs.h"
+#include "models/replica_batchnorm.h"
 
 namespace mvpose::models {
 namespace {
@@ -31,7 +32,7 @@ torch::nn::Conv2d conv(int64_t in, int64_t out, int64_t kernel, int64_t stride, 
 }
 
 // `c` (one of conv()'s) with `bn` folded in: the same convolution with a bias.
-torch::nn::Conv2d folded(const torch::nn::Conv2d& c, const torch::nn::BatchNorm2d& bn) {
+torch::nn::Conv2d folded(const torch::nn::Conv2d& c, const torch::nn::BatchNorm2dImpl& bn) {
   const auto& o = c->options;
   return with_weights(conv(o.in_channels(), o.out_channels(), (*o.kernel_size())[0],
                            (*o.stride())[0], /*bias=*/true),
@@ -47,22 +48,25 @@ torch::nn::Sequential make_downsample(int64_t in, int64_t out, int64_t stride) {
 
 // A convolution and its BatchNorm, or the convolution alone once the BatchNorm is folded into it.
 torch::Tensor conv_bn(torch::nn::Conv2d& conv, torch::nn::BatchNorm2d& bn, bool folded,
-                      const torch::Tensor& x) {
-  return folded ? conv(x) : bn(conv(x));
+                      const torch::Tensor& x,
+                      const std::shared_ptr<const core::ReplicaGroup>& group) {
+  return folded ? conv(x) : apply_batchnorm(*bn, conv(x), group);
 }
 
 // The block's shortcut: the input itself, the downsample pair, or its folded convolution.
 torch::Tensor shortcut(torch::nn::Sequential& downsample, torch::nn::Conv2d& folded_downsample,
-                       bool folded, const torch::Tensor& x) {
+                       bool folded, const torch::Tensor& x,
+                       const std::shared_ptr<const core::ReplicaGroup>& group) {
   if (downsample.is_empty()) return x;
-  return folded ? folded_downsample(x) : downsample->forward(x);
+  if (folded) return folded_downsample(x);
+  return apply_batchnorm(*std::dynamic_pointer_cast<torch::nn::BatchNorm2dImpl>(downsample->ptr(1)),
+                         downsample->ptr<torch::nn::Conv2dImpl>(0)->forward(x), group);
 }
 
 // The folded convolution of a downsample pair (downsample.0, downsample.1).
 torch::nn::Conv2d folded_downsample(const torch::nn::Sequential& downsample) {
   return folded(torch::nn::Conv2d(downsample->ptr<torch::nn::Conv2dImpl>(0)),
-                torch::nn::BatchNorm2d(
-                    std::dynamic_pointer_cast<torch::nn::BatchNorm2dImpl>(downsample->ptr(1))));
+                *std::dynamic_pointer_cast<torch::nn::BatchNorm2dImpl>(downsample->ptr(1)));
 }
 
 int64_t downsample_macs(const torch::nn::Sequential& downsample, int64_t h, int64_t w) {
@@ -113,15 +117,15 @@ BasicBlockImpl::BasicBlockImpl(int64_t in_channels, int64_t planes, int64_t stri
 }
 
 torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
-  auto y = F::relu(conv_bn(conv1, bn1, folded_, x));
-  y = conv_bn(conv2, bn2, folded_, y);
-  return F::relu(y + shortcut(downsample, downsample_folded, folded_, x));
+  auto y = F::relu(conv_bn(conv1, bn1, folded_, x, batchnorm_group));
+  y = conv_bn(conv2, bn2, folded_, y, batchnorm_group);
+  return F::relu(y + shortcut(downsample, downsample_folded, folded_, x, batchnorm_group));
 }
 
 void BasicBlockImpl::fold_batchnorm() {
   if (folded_) return;
-  conv1 = replace_module("conv1", folded(conv1, bn1));
-  conv2 = replace_module("conv2", folded(conv2, bn2));
+  conv1 = replace_module("conv1", folded(conv1, *bn1));
+  conv2 = replace_module("conv2", folded(conv2, *bn2));
   if (!downsample.is_empty())
     downsample_folded = register_module("downsample_folded", folded_downsample(downsample));
   folded_ = true;
@@ -146,17 +150,17 @@ BottleneckImpl::BottleneckImpl(int64_t in_channels, int64_t planes, int64_t stri
 }
 
 torch::Tensor BottleneckImpl::forward(const torch::Tensor& x) {
-  auto y = F::relu(conv_bn(conv1, bn1, folded_, x));
-  y = F::relu(conv_bn(conv2, bn2, folded_, y));
-  y = conv_bn(conv3, bn3, folded_, y);
-  return F::relu(y + shortcut(downsample, downsample_folded, folded_, x));
+  auto y = F::relu(conv_bn(conv1, bn1, folded_, x, batchnorm_group));
+  y = F::relu(conv_bn(conv2, bn2, folded_, y, batchnorm_group));
+  y = conv_bn(conv3, bn3, folded_, y, batchnorm_group);
+  return F::relu(y + shortcut(downsample, downsample_folded, folded_, x, batchnorm_group));
 }
 
 void BottleneckImpl::fold_batchnorm() {
   if (folded_) return;
-  conv1 = replace_module("conv1", folded(conv1, bn1));
-  conv2 = replace_module("conv2", folded(conv2, bn2));
-  conv3 = replace_module("conv3", folded(conv3, bn3));
+  conv1 = replace_module("conv1", folded(conv1, *bn1));
+  conv2 = replace_module("conv2", folded(conv2, *bn2));
+  conv3 = replace_module("conv3", folded(conv3, *bn3));
   if (!downsample.is_empty())
     downsample_folded = register_module("downsample_folded", folded_downsample(downsample));
   folded_ = true;
@@ -212,7 +216,7 @@ ResNetImpl::ResNetImpl(const ResNetOptions& options) : options_(options) {
 torch::Tensor ResNetImpl::forward(const torch::Tensor& images) {
   if (images.dim() != 4 || images.size(1) != 3)
     throw Error("ResNet: images must be [N, 3, H, W], got " + c10::str(images.sizes()));
-  auto x = F::relu(conv_bn(conv1, bn1, folded_, images));
+  auto x = F::relu(conv_bn(conv1, bn1, folded_, images, batchnorm_group));
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(3).stride(2).padding(1));
   return layer4->forward(layer3->forward(layer2->forward(layer1->forward(x))));
 }
@@ -248,7 +252,7 @@ void ResNetImpl::train(bool on) {
 void ResNetImpl::fold_batchnorm() {
   if (folded_) return;
   eval();
-  conv1 = replace_module("conv1", folded(conv1, bn1));
+  conv1 = replace_module("conv1", folded(conv1, *bn1));
   for (const auto* layer : {&layer1, &layer2, &layer3, &layer4}) {
     for (const auto& block : (*layer)->children()) {
       if (auto* basic = block->as<BasicBlockImpl>()) {

@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "models/replica_batchnorm.h"
+
 namespace mvpose::models {
 
 struct ResNetOptions {
@@ -46,7 +48,7 @@ struct ResNetOptions {
 };
 
 /// torchvision's BasicBlock (ResNet-18/34): two 3x3 convolutions and an identity shortcut.
-class BasicBlockImpl : public torch::nn::Module {
+class BasicBlockImpl : public torch::nn::Module, public ReplicaBatchNorm {
  public:
   static constexpr int64_t kExpansion = 1;
   BasicBlockImpl(int64_t in_channels, int64_t planes, int64_t stride);
@@ -69,7 +71,7 @@ class BasicBlockImpl : public torch::nn::Module {
 TORCH_MODULE(BasicBlock);
 
 /// torchvision's Bottleneck (ResNet-50/101/152, "v1.5": the stride sits on the 3x3 conv).
-class BottleneckImpl : public torch::nn::Module {
+class BottleneckImpl : public torch::nn::Module, public ReplicaBatchNorm {
  public:
   static constexpr int64_t kExpansion = 4;
   BottleneckImpl(int64_t in_channels, int64_t planes, int64_t stride);
@@ -88,7 +90,7 @@ class BottleneckImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Bottleneck);
 
-class ResNetImpl : public torch::nn::Module {
+class ResNetImpl : public torch::nn::Module, public ReplicaBatchNorm {
  public:
   /// Builds the network, initialised as torchvision does, then loads `options.weights` if set.
   explicit ResNetImpl(const ResNetOptions& options = {});

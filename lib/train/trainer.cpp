@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <thread>
 
 #include "core/device.h"
 #include "core/error.h"
@@ -22,7 +23,9 @@
 #include "eval/evaluator.h"
 #include "eval/metrics.h"
 #include "models/multiview_pose.h"
+#include "models/replica_batchnorm.h"
 #include "train/checkpoint.h"
+#include "train/distributed.h"
 #include "train/optim.h"
 #include "train/run_folder.h"
 
@@ -120,9 +123,16 @@ class TrainingRun {
               const LoadedCheckpoint* resume_from)
       : config_(config),
         options_(core::read_options<TrainerOptions>(config_, "train")),
-        stages_(stages_from(config_)) {
-    core::set_threads(options_.threads);
+        stages_(stages_from(config_)),
+        world_(world_from_environment()) {
+    if (world_.rank != 0) spdlog::set_level(spdlog::level::warn);
+    // All cores (threads 0) are shared among this machine's processes.
+    const int64_t cores = static_cast<int64_t>(std::max(1u, std::thread::hardware_concurrency()));
+    core::set_threads(options_.threads > 0 ? options_.threads
+                                           : std::max<int64_t>(1, cores / world_.local_size));
     device_ = core::resolve_device(options_.device);
+    if (world_.distributed() && device_.is_cuda())
+      device_ = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(world_.local_rank));
     const auto train_set = std::shared_ptr<const data::Dataset>(
         data::make_dataset(core::read_options<data::DatasetOptions>(config_, "data")));
     const models::ModelOptions model = resolve_views(&config_, train_set->views());
@@ -130,6 +140,7 @@ class TrainingRun {
     model_ = models::MultiViewPose(model);
     if (model_->pretrained()) spdlog::info("pretrained {}", model_->pretrained()->summary());
     model_->to(device_);
+    if (world_.distributed()) join_replicas();
     root_ = train_set->joints().root;
     joint_names_ = train_set->joints().joints;
     for (const auto& [group, norm] :
@@ -142,7 +153,15 @@ class TrainingRun {
     loader.shuffle = true;
     loader.drop_last = true;
     loader.pin_memory = device_.is_cuda();
+    if (world_.distributed()) {
+      check_distributed_batches(loader);
+      global_batch_size_ = loader.batch_size;
+      loader.shard_index = world_.rank;
+      loader.shard_count = world_.size;
+    }
     train_loader_ = std::make_unique<data::Loader>(train_set, data::Pipeline(pipeline), loader);
+    loader.shard_index = 0;
+    loader.shard_count = 1;
     if (train_loader_->batches_per_epoch() == 0)
       throw Error(
           fmt::format("train: the training split has {} samples, fewer than one batch of "
@@ -187,24 +206,29 @@ class TrainingRun {
       counters_ = checkpoint.counters;
       resumed_ = &checkpoint;
       resumed_path_ = resume_from->path;
-      run_ = std::make_unique<RunFolder>(RunFolder::resume(run_dir, checkpoint.step, columns()));
-      // The run goes on with the saved config and any overrides (a second stage switched on, a
-      // solver swapped): config.yaml says what the run from here computes.
-      config_.save(run_->config_path());
+      if (writes_run_folder()) {
+        run_ = std::make_unique<RunFolder>(RunFolder::resume(run_dir, checkpoint.step, columns()));
+        // The run goes on with the saved config and any overrides (a second stage switched on,
+        // a solver swapped): config.yaml says what the run from here computes.
+        config_.save(run_->config_path());
+      }
       spdlog::info("resuming {} from {}: stage {} epoch {} batch {} step {}", run_dir,
                    resume_from->path, checkpoint.stage, checkpoint.epoch, checkpoint.batch,
                    checkpoint.step);
-    } else {
+    } else if (writes_run_folder()) {
       run_ = std::make_unique<RunFolder>(RunFolder::create(run_dir, config_, columns()));
       if (model_->pretrained())
         core::write_file_atomic((fs::path(run_->dir()) / "pretrained_weights.txt").string(),
                                 [&](std::ostream& out) { out << model_->pretrained()->listing(); });
-      spdlog::info("new run in {} on {}, {} thread(s)", run_dir, device_.str(),
-                   at::get_num_threads());
+      spdlog::info(
+          "new run in {} on {}, {} thread(s){}", run_dir, device_.str(), at::get_num_threads(),
+          world_.distributed() ? fmt::format(" per process, {} processes", world_.size) : "");
     }
-    CheckpointStoreOptions store;
-    store.keep_last = options_.keep_last;
-    store_ = std::make_unique<CheckpointStore>(run_->checkpoints_dir(), store);
+    if (writes_run_folder()) {
+      CheckpointStoreOptions store;
+      store.keep_last = options_.keep_last;
+      store_ = std::make_unique<CheckpointStore>(run_->checkpoints_dir(), store);
+    }
   }
 
   TrainSummary run() {
@@ -222,9 +246,9 @@ class TrainingRun {
     summary.skipped_steps = static_cast<int64_t>(counter(kSkippedSteps));
     summary.skipped_samples = static_cast<int64_t>(counter(kSkippedSamples));
     summary.last_val_mpjpe = counters_.count(kLastValMpjpe) ? counter(kLastValMpjpe) : kNaN;
-    summary.best_val_mpjpe = store_->best_metric();
+    summary.best_val_mpjpe = store_ ? store_->best_metric() : kNaN;
     summary.last_checkpoint = last_checkpoint_;
-    if (std::isfinite(store_->best_metric())) summary.best_checkpoint = store_->best_path();
+    if (std::isfinite(summary.best_val_mpjpe)) summary.best_checkpoint = store_->best_path();
     summary.seconds = now_seconds() - start;
     spdlog::info(
         "run finished: {} steps ({} skipped), {} bad sample(s) left out, in {:.1f} s; "
@@ -234,11 +258,42 @@ class TrainingRun {
     if (std::isfinite(summary.best_val_mpjpe))
       spdlog::info("best validation 3D-MPJPE {:.2f} mm: {}", summary.best_val_mpjpe,
                    summary.best_checkpoint);
-    write_summary(summary);
+    if (writes_run_folder()) write_summary(summary);
+    if (grad_sync_)
+      spdlog::info("gradient all-reduce: {} bucket(s); {:.1f} s of the run waited for it",
+                   grad_sync_->buckets(), communication_seconds_);
     return summary;
   }
 
  private:
+  // Rank 0 alone writes the run folder (logs, checkpoints, summary); the others compute.
+  bool writes_run_folder() const { return world_.rank == 0; }
+
+  // Connects to the other processes; every replica starts from rank 0's weights, with BatchNorm
+  // synchronised if asked, and its gradients summed with theirs.
+  void join_replicas() {
+    group_ = ProcessGroup::join(world_, std::chrono::seconds(options_.dist_timeout_s));
+    broadcast_weights(*model_, *group_);
+    if (options_.sync_bn) models::synchronize_batchnorm(*model_, group_);
+    grad_sync_ = std::make_unique<GradientSync>(model_->parameters(), group_);
+    spdlog::info("rank {} of {}: {} BatchNorm, {} gradient bucket(s)", world_.rank, world_.size,
+                 options_.sync_bn ? "synchronised" : "local", grad_sync_->buckets());
+  }
+
+  // data.batch_size is the global batch, split evenly (each process's mean loss then weighs
+  // alike); a skipped sample would leave the processes with unequal shares, or one with none.
+  void check_distributed_batches(const data::LoaderOptions& loader) const {
+    if (loader.batch_size % world_.size != 0)
+      throw Error(fmt::format(
+          "data.batch_size = {} is the global batch of the {} processes: it must be a multiple "
+          "of {}",
+          loader.batch_size, world_.size, world_.size));
+    if (loader.skip_bad_samples)
+      throw Error(
+          "data.skip_bad_samples cannot be used by a data-parallel run (the processes' shares "
+          "of a batch would differ); clean the dataset or train with one process");
+  }
+
   // summary.json: the end of the run, for scripts (a run folder without it is unfinished).
   void write_summary(const TrainSummary& summary) const {
     core::JsonWriter json;
@@ -335,15 +390,26 @@ class TrainingRun {
               ? eval::mpjpe_2d_loss(out.joints_2d, on_device.joints_2d, on_device.valid)
               : eval::mpjpe_3d_loss(out.joints_3d, on_device.joints_3d);
       optimizer.zero_grad();
-      loss.backward();
+      // Data-parallel: this share's weight in the global batch's mean loss, whose gradient the
+      // summed gradients are; the logged loss is that of the global batch.
+      torch::Tensor objective = loss;
+      if (grad_sync_) objective = loss * (static_cast<double>(batch.size()) / global_batch_size_);
+      objective.backward();
+      if (grad_sync_) {
+        grad_sync_->finish();
+        communication_seconds_ += grad_sync_->take_wait_seconds();
+        std::vector<torch::Tensor> global{objective.detach().reshape({1})};
+        group_->sum(global);
+        objective = global[0].reshape({});
+      }
       const int64_t step = position_.step + 1;
-      const StepVerdict verdict = guard.check(loss, parameters, step);
+      const StepVerdict verdict = guard.check(objective, parameters, step);
       const bool logging = options_.log_every > 0 && step % options_.log_every == 0;
       // Before clipping: what the loss asks of each module group.
       std::vector<std::pair<std::string, double>> group_norms;
       if (logging) group_norms = eval::gradient_norms_by_group(parameters.pairs());
       double grad_norm = kNaN;
-      const double loss_value = loss.item<double>();
+      const double loss_value = objective.item<double>();
       if (verdict == StepVerdict::kProceed) {
         grad_norm = clip_gradients(parameter_list, stage.optim.clip_grad_norm);
         optimizer.step();
@@ -362,11 +428,11 @@ class TrainingRun {
       }
       position_.step = step;
       position_.batch = static_cast<int64_t>(b) + 1;
-      window_samples += batch.size();
+      window_samples += batch.size() * world_.size;
       const double mean_loss = counter(kEpochLossSum) / std::max(1.0, counter(kEpochLossCount));
       progress.advance(1, fmt::format("loss {:.2f}{}", mean_loss,
                                       stage.loss == StageLoss::kMpjpe2d ? " px" : " mm"));
-      if (logging) {
+      if (logging && run_) {
         const double now = now_seconds();
         const double samples_per_s = window_samples / std::max(1e-9, now - window_start);
         std::vector<LogValue> row{step,           stage.name, epoch,        loss_value,
@@ -407,6 +473,7 @@ class TrainingRun {
     evaluator.device = device_;
     evaluator.root = root_;
     evaluator.max_batches = core::read_options<ValidationOptions>(config_, "val").max_batches;
+    evaluator.replicas = group_;
     Measurement m;
     m.val = eval::Evaluator(evaluator)
                 .run(model_, *val_loader_, &m.val_statistics)
@@ -437,7 +504,7 @@ class TrainingRun {
                               static_cast<int64_t>(counter(kSkippedSamples)),
                               seconds};
     append_joint_values(m ? &m->val_statistics : nullptr, joint_names_.size(), &row);
-    run_->log_epoch(row);
+    if (run_) run_->log_epoch(row);
   }
 
   void end_epoch(size_t s, int64_t epoch, torch::optim::Optimizer& optimizer,
@@ -490,6 +557,7 @@ class TrainingRun {
                    torch::optim::Optimizer* optimizer, const LrScheduler& scheduler) {
     counters_[kSeconds] = now_seconds() - seconds_at_start_;
     count_skipped_samples();
+    if (!store_) return "";
     Checkpoint checkpoint = capture_checkpoint(*model_, optimizer);
     checkpoint.scheduler = scheduler.state();
     checkpoint.stage = stages_[s].name;
@@ -525,6 +593,12 @@ class TrainingRun {
   std::string resumed_path_;
   std::string last_checkpoint_;
   double seconds_at_start_ = 0.0;
+  World world_;
+  std::shared_ptr<ProcessGroup> group_;
+  std::unique_ptr<GradientSync> grad_sync_;
+  double communication_seconds_ = 0.0;
+  // data.batch_size: the samples of a step over all processes.
+  int64_t global_batch_size_ = 0;
   // The training loader's skipped() already added to counters_[kSkippedSamples].
   size_t loader_skips_counted_ = 0;
 };
@@ -539,6 +613,7 @@ void TrainerOptions::check() const {
   if (log_every < 0) throw Error("log_every must be >= 0");
   if (max_batches < 0) throw Error("max_batches must be >= 0");
   if (nonfinite.max_consecutive < 1) throw Error("max_nonfinite_steps must be >= 1");
+  if (dist_timeout_s < 1) throw Error("dist_timeout_s must be >= 1");
 }
 
 void ValidationOptions::check() const {
@@ -605,15 +680,19 @@ void refuse_result_changing_overrides(const std::vector<std::string>& overrides,
 
 // Runs `body`, and writes the error that ends it to the run's train.log as well: main reports it
 // on the console once the run, and with it the log's sink, is gone.
+// Only rank 0 of a data-parallel run writes the log; the others' errors reach the launcher's
+// console.
 template <class Body>
 TrainSummary logging_fatal_errors(const std::string& run_dir, Body body) {
+  const bool writes_log = world_from_environment().rank == 0;
   try {
     return body();
   } catch (const c10::Error& e) {
-    append_error_to_run_log(run_dir, std::string("LibTorch: ") + e.what_without_backtrace());
+    if (writes_log)
+      append_error_to_run_log(run_dir, std::string("LibTorch: ") + e.what_without_backtrace());
     throw;
   } catch (const std::exception& e) {
-    append_error_to_run_log(run_dir, e.what());
+    if (writes_log) append_error_to_run_log(run_dir, e.what());
     throw;
   }
 }
@@ -670,6 +749,10 @@ TrainSummary resume_training(const std::string& path, bool fall_back,
 
 TrainSummary fork_training(const std::string& from, const std::string& run_dir, bool fall_back,
                            const std::vector<std::string>& overrides) {
+  if (world_from_environment().distributed())
+    throw Error(
+        "--fork runs in one process (it copies the run into a new folder): fork with one "
+        "process, then continue the fork with --resume NEW_FOLDER --nproc N");
   if (fs::exists(run_dir) && !(fs::is_directory(run_dir) && fs::is_empty(run_dir)))
     throw Error("--fork: " + run_dir +
                 " exists and is not an empty folder; a fork starts a "

@@ -9,6 +9,11 @@
 // batch within the epoch, the step, the RNG states and running totals; the loader rebuilds any
 // batch from (seed, epoch, position), so a run resumed from a checkpoint takes exactly the steps
 // the uninterrupted run would have taken (on CPU, with the same thread count).
+//
+// Data-parallel: started as one of several processes (train/distributed.h, the torchrun
+// variables), the run takes its share of every global batch (data.batch_size), sums gradients
+// with the others, splits the validation passes with them, and only rank 0 writes the run
+// folder. A checkpoint holds no per-process state, so a run resumes with any number of them.
 
 #include <cstdint>
 #include <string>
@@ -44,6 +49,12 @@ struct TrainerOptions {
   /// Batches per epoch (0: the whole training split), for short runs.
   int64_t max_batches = 0;
   NonFiniteGuardOptions nonfinite;
+  /// Data-parallel runs (distributed.h): BatchNorm statistics over the global batch (true) or
+  /// over each process's share (false: N processes then train another network than one).
+  bool sync_bn = true;
+  /// Data-parallel runs: seconds to wait for the other processes at the rendezvous and in every
+  /// collective before the run fails naming who is missing.
+  int64_t dist_timeout_s = 300;
 
   /// The train.* keys besides the stages.
   template <typename Binder>
@@ -63,6 +74,11 @@ struct TrainerOptions {
     b("max_batches", max_batches, "batches per epoch (0: the whole split)");
     b("max_nonfinite_steps", nonfinite.max_consecutive,
       "non-finite steps in a row after which the run stops");
+    b("sync_bn", sync_bn,
+      "data-parallel runs: BatchNorm statistics over the global batch (false: each process's "
+      "share)");
+    b("dist_timeout_s", dist_timeout_s,
+      "data-parallel runs: seconds to wait for the other processes before failing");
   }
   /// Throws mvpose::Error naming the key (relative to train.*) that is wrong.
   void check() const;

@@ -79,7 +79,7 @@ TEST(BatchNormFold, TheFoldedWeightsAreTheAffineMapsProduct) {
   bn->running_var.fill_(4.0 - bn->options.eps());
   bn->weight.fill_(5.0);
   bn->bias.fill_(6.0);
-  const auto folded = fold_batchnorm(torch::full({1, 1, 1, 1}, 2.0), torch::full({1}, 1.0), bn, 0);
+  const auto folded = fold_batchnorm(torch::full({1, 1, 1, 1}, 2.0), torch::full({1}, 1.0), *bn, 0);
   EXPECT_NEAR(folded.weight.item<double>(), 5.0, 1e-6);
   EXPECT_NEAR(folded.bias.item<double>(), 1.0, 1e-6);
 }

@@ -28,6 +28,9 @@ namespace mvpose::train {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::epoch_rows;
+using testing::expect_same_weights;
+using testing::final_weights;
 using testing::fresh_dir;
 using testing::run_command;
 using testing::tiny_training_config;
@@ -44,40 +47,6 @@ double training_split_mpjpe(const core::Config& config, models::MultiViewPose& m
   eval::EvaluatorOptions options;
   options.root = dataset->joints().root;
   return eval::Evaluator(options).run(model, loader).summarize("m").mpjpe.overall.mean;
-}
-
-std::map<std::string, torch::Tensor> final_weights(const std::string& run) {
-  const auto checkpoints = list_checkpoints(run + "/checkpoints");
-  EXPECT_FALSE(checkpoints.empty()) << run;
-  return load_checkpoint(checkpoints.back()).model;
-}
-
-void expect_same_weights(const std::map<std::string, torch::Tensor>& a,
-                         const std::map<std::string, torch::Tensor>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (const auto& [name, tensor] : a) {
-    ASSERT_TRUE(b.count(name)) << name;
-    EXPECT_TRUE(torch::equal(tensor, b.at(name))) << name;
-  }
-}
-
-// The epoch rows without the wall-clock column ("seconds").
-std::vector<std::string> epoch_rows(const std::string& run) {
-  std::vector<std::string> rows;
-  std::istringstream in(testing::read_bytes(run + "/metrics_epochs.csv"));
-  size_t seconds_column = std::string::npos;
-  for (std::string line; std::getline(in, line);) {
-    std::vector<std::string> cells;
-    std::istringstream fields(line);
-    for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
-    if (seconds_column == std::string::npos)
-      seconds_column = std::find(cells.begin(), cells.end(), "seconds") - cells.begin();
-    if (seconds_column < cells.size()) cells.erase(cells.begin() + seconds_column);
-    std::string row;
-    for (const auto& cell : cells) row += cell + ",";
-    rows.push_back(row);
-  }
-  return rows;
 }
 
 TEST(Trainer, LossFallsAndATinyModelOverfitsItsTrainingSet) {

@@ -4,10 +4,14 @@
 // ResNet-18 at 64 px, three cameras of 160x120, 16 training and 4 validation samples, so a whole
 // two-stage run takes seconds on one core.
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -15,6 +19,7 @@
 #include "core/config.h"
 #include "core/options.h"
 #include "synth/generator.h"
+#include "train/checkpoint.h"
 #include "train/trainer.h"
 
 namespace mvpose::testing {
@@ -74,6 +79,42 @@ inline core::Config tiny_training_config(const std::vector<std::string>& extra =
   };
   overrides.insert(overrides.end(), extra.begin(), extra.end());
   return core::Config::resolve(train::run_schema(), "", overrides);
+}
+
+/// The weights of a run's newest step checkpoint.
+inline std::map<std::string, torch::Tensor> final_weights(const std::string& run) {
+  const auto checkpoints = train::list_checkpoints(run + "/checkpoints");
+  EXPECT_FALSE(checkpoints.empty()) << run;
+  return train::load_checkpoint(checkpoints.back()).model;
+}
+
+/// Every tensor of `a` equal to the one of the same name in `b`.
+inline void expect_same_weights(const std::map<std::string, torch::Tensor>& a,
+                                const std::map<std::string, torch::Tensor>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [name, tensor] : a) {
+    ASSERT_TRUE(b.count(name)) << name;
+    EXPECT_TRUE(torch::equal(tensor, b.at(name))) << name;
+  }
+}
+
+// The epoch rows without the wall-clock column ("seconds").
+inline std::vector<std::string> epoch_rows(const std::string& run) {
+  std::vector<std::string> rows;
+  std::istringstream in(read_bytes(run + "/metrics_epochs.csv"));
+  size_t seconds_column = std::string::npos;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::istringstream fields(line);
+    for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
+    if (seconds_column == std::string::npos)
+      seconds_column = std::find(cells.begin(), cells.end(), "seconds") - cells.begin();
+    if (seconds_column < cells.size()) cells.erase(cells.begin() + seconds_column);
+    std::string row;
+    for (const auto& cell : cells) row += cell + ",";
+    rows.push_back(row);
+  }
+  return rows;
 }
 
 }  // namespace mvpose::testing
