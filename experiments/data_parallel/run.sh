@@ -4,7 +4,8 @@
 # with synchronised BatchNorm, and 2 processes x 1 thread with local BatchNorm. Writes
 # experiments/data_parallel/RESULTS.md: samples/s (the median of metrics_steps.csv's windows
 # after the first), seconds per step, and the share of a step the gradient all-reduce was
-# waited for (the part of it the backward pass did not hide). Run it alone on the machine.
+# waited for (the part of it the backward pass did not hide), and what synchronising BatchNorm
+# costs. Run it alone on the machine.
 #
 #   experiments/data_parallel/run.sh [steps]     (default 60)
 set -euo pipefail
@@ -36,6 +37,7 @@ print(f'Produced by `experiments/data_parallel/run.sh {steps}` on {os.cpu_count(
 print('| processes x threads | BatchNorm | samples/s | s/step | all-reduce waited, share of a step |')
 print('|---|---|---|---|---|')
 base = None
+steps_time = {}
 for name, label, bn in [('1x2', '1 x 2', 'local (one process)'), ('2x1_sync', '2 x 1', 'synchronised'),
                         ('2x1_local', '2 x 1', 'local')]:
     rows = list(csv.DictReader(open(f'{out}/{name}/metrics_steps.csv')))
@@ -46,6 +48,12 @@ for name, label, bn in [('1x2', '1 x 2', 'local (one process)'), ('2x1_sync', '2
     waited = re.search(r'gradient all-reduce: \d+ bucket\(s\); ([0-9.]+) s', log)
     share = f'{100 * float(waited.group(1)) / summary["seconds"]:.1f}%' if waited else '-'
     base = base or rate
+    steps_time[name] = per_step
     print(f'| {label} | {bn} | {rate:.1f} ({rate / base:.2f}x) | {per_step:.3f} | {share} |')
+sync, local = steps_time['2x1_sync'], steps_time['2x1_local']
+print(f'\nSynchronising BatchNorm (one all-reduce per layer forward and one backward, each waiting '
+      f'for the slower process) takes {100 * (sync - local) / sync:.0f}% of a synchronised step '
+      f'({sync:.3f} s against {local:.3f} s with local BatchNorm). Seconds per step include the '
+      'start of the run (building the model, the rendezvous).')
 PY
 cat experiments/data_parallel/RESULTS.md

@@ -45,15 +45,24 @@ torch::Tensor apply_batchnorm(torch::nn::BatchNorm2dImpl& bn, const torch::Tenso
   const int64_t channels = x.size(1);
   const std::vector<int64_t> reduced{0, 2, 3};
   const std::vector<int64_t> per_channel{1, channels, 1, 1};
-  // Two passes (mean, then the centred squares) rather than E[x^2] - E[x]^2: the same numerical
-  // behaviour as the one-process BatchNorm in float32.
+  // One all-reduce of the first two moments about a shift that every process shares (the
+  // running mean, close to the batch mean, so E[d^2] - E[d]^2 loses little to cancellation).
+  const torch::Tensor shift =
+      (options.track_running_stats() ? bn.running_mean : torch::zeros({channels}, x.options()))
+          .detach()
+          .clone()
+          .view(per_channel);
+  const torch::Tensor d = x - shift;
   const torch::Tensor local_count =
       torch::full({1}, static_cast<double>(x.numel() / channels), x.options());
-  const torch::Tensor sums = replica_sum(torch::cat({x.sum(reduced), local_count}), group);
-  const torch::Tensor count = sums.narrow(0, channels, 1).detach();
-  const torch::Tensor mean = sums.narrow(0, 0, channels) / count;
+  const torch::Tensor sums =
+      replica_sum(torch::cat({d.sum(reduced), (d * d).sum(reduced), local_count}), group);
+  const torch::Tensor count = sums.narrow(0, 2 * channels, 1).detach();
+  const torch::Tensor first = sums.narrow(0, 0, channels) / count;
+  const torch::Tensor second = sums.narrow(0, channels, channels) / count;
+  const torch::Tensor mean = shift.view({channels}) + first;
+  const torch::Tensor variance = (second - first * first).clamp_min(0.0);
   const torch::Tensor centred = x - mean.view(per_channel);
-  const torch::Tensor variance = replica_sum((centred * centred).sum(reduced), group) / count;
   torch::Tensor y = centred * torch::rsqrt(variance + options.eps()).view(per_channel);
   if (options.affine()) y = y * bn.weight.view(per_channel) + bn.bias.view(per_channel);
   if (options.track_running_stats()) {

@@ -4,7 +4,7 @@
 // of a data-parallel run holds a share of every batch; local BatchNorm normalises each share by
 // its own statistics, so N processes train a different network than one process with the same
 // global batch. Synchronised, the per-channel mean and variance are summed over the replicas
-// (two all-reduces in the forward, two in the backward), so every share is normalised by the
+// (one all-reduce in the forward, one in the backward), so every share is normalised by the
 // global batch's statistics and the running statistics follow the global batch: N processes
 // compute what one process computes, to rounding.
 //

@@ -17,6 +17,7 @@
 #include <fstream>
 #include <map>
 #include <thread>
+#include <vector>
 
 #include "core/error.h"
 
@@ -117,7 +118,22 @@ void launch_processes(const std::string& executable, const std::vector<std::stri
     for (const auto& [pid, rank] : rank_of) out << rank << " " << pid << "\n";
   }
 
-  std::string failure;
+  // The processes that failed, the first one (which stopped the others) first; two can fail
+  // together (a peer sees the first one's death as a broken connection), and which of them the
+  // system reports first is not the order they ended in.
+  std::vector<std::string> failures;
+  bool stopping = false;
+  const auto record = [&](pid_t pid, int status) {
+    const auto found = rank_of.find(pid);
+    if (found == rank_of.end()) return;
+    const int rank = found->second;
+    rank_of.erase(found);
+    const bool succeeded = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    const bool stopped_by_us = stopping && WIFSIGNALED(status) &&
+                               (WTERMSIG(status) == SIGTERM || WTERMSIG(status) == SIGKILL);
+    if (!succeeded && !stopped_by_us)
+      failures.push_back(fmt::format("rank {} (pid {}) {}", rank, pid, describe_status(status)));
+  };
   while (!rank_of.empty()) {
     int status = 0;
     const pid_t pid = ::waitpid(-1, &status, 0);
@@ -125,14 +141,10 @@ void launch_processes(const std::string& executable, const std::vector<std::stri
       if (errno == EINTR) continue;
       break;
     }
-    const auto found = rank_of.find(pid);
-    if (found == rank_of.end()) continue;
-    const int rank = found->second;
-    rank_of.erase(found);
-    const bool succeeded = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-    if (succeeded || !failure.empty()) continue;
-    failure = fmt::format("rank {} (pid {}) {}", rank, pid, describe_status(status));
-    spdlog::error("{}; stopping the other {} process(es)", failure, rank_of.size());
+    record(pid, status);
+    if (failures.empty() || stopping) continue;
+    stopping = true;
+    spdlog::error("{}; stopping the other {} process(es)", failures.front(), rank_of.size());
     for (const auto& [other, r] : rank_of) ::kill(other, SIGTERM);
     // The others get a grace period to end on their own, then SIGKILL.
     const auto deadline = std::chrono::steady_clock::now() +
@@ -140,16 +152,18 @@ void launch_processes(const std::string& executable, const std::vector<std::stri
     while (!rank_of.empty() && std::chrono::steady_clock::now() < deadline) {
       const pid_t ended = ::waitpid(-1, &status, WNOHANG);
       if (ended > 0)
-        rank_of.erase(ended);
+        record(ended, status);
       else
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     for (const auto& [other, r] : rank_of) ::kill(other, SIGKILL);
   }
-  if (!failure.empty())
-    throw Error("data-parallel run failed: " + failure +
-                "; the other processes were stopped (resume the run from its last checkpoint "
-                "with --resume)");
+  if (failures.empty()) return;
+  std::string all = failures.front();
+  for (size_t i = 1; i < failures.size(); ++i) all += "; " + failures[i];
+  throw Error("data-parallel run failed: " + all +
+              "; the other processes were stopped (resume the run from its last checkpoint with "
+              "--resume)");
 }
 
 }  // namespace mvpose::train

@@ -34,9 +34,10 @@ using testing::tiny_training_config;
 
 const std::string kCli = MVPOSE_CLI_PATH;
 
-// SGD in both stages: two steps of each. Under Adam, whose update is about lr * sign(gradient),
-// the rounding differences of any two summation orders (one process on 1 or 2 threads as much as
-// 1 or 2 processes) grow to lr-sized steps on the parameters whose gradient is near zero.
+// SGD in both stages: two steps of each. Over many steps the rounding differences of any two
+// summation orders grow (after 12 SGD steps one process on 1 and on 2 threads is 3e-3 apart, as
+// far as 1 and 2 processes; Adam, whose update is about lr * sign(gradient), more so), so the
+// comparison is over a few.
 const std::vector<std::string> kShortSgdRun = {
     "train.stage1.epochs=1",      "train.stage2.epochs=1",
     "train.max_batches=2",        "train.stage1.optim.algorithm=sgd",
@@ -90,6 +91,19 @@ double largest_difference(const std::map<std::string, torch::Tensor>& a,
   return largest;
 }
 
+// A TCP port free on this machine now.
+int free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t length = sizeof(address);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address));
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
+  ::close(fd);
+  return ntohs(address.sin_port);
+}
+
 class DataParallel : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -115,15 +129,12 @@ TEST_F(DataParallel, TwoProcessesTrainBothStagesAsOneProcessDoes) {
   ASSERT_EQ(loss_two.size(), loss_one.size());
   for (size_t s = 0; s < loss_one.size(); ++s)
     EXPECT_NEAR(loss_two[s], loss_one[s], 1e-5 * std::abs(loss_one[s])) << "step " << s + 1;
-  // This network's gradients are sensitive: changing stage 1's learning rate by 1e-4 of itself
-  // (weights 1e-7 apart after a step) changes the second step's gradient norm by 8e-4 and the
-  // weights after it by 4e-6. The processes' rounding differences (1e-8 after the first step)
-  // grow alike: measured 3e-5 on the weights and 3e-4 on the running statistics (variances
-  // about 1). Local BatchNorm, a different computation, is 100 times further off.
+  // Measured: 4e-7 on the weights, 7e-7 on the running statistics (variances about 1), where
+  // local BatchNorm, another computation, is 3e-3 and 0.2 off.
   const auto one_weights = final_weights(dir + "/one");
   const auto two_weights = final_weights(dir + "/two");
-  EXPECT_LT(largest_difference(one_weights, two_weights), 1e-4);
-  EXPECT_LT(largest_difference(one_weights, two_weights, /*statistics=*/true), 1e-3);
+  EXPECT_LT(largest_difference(one_weights, two_weights), 1e-5);
+  EXPECT_LT(largest_difference(one_weights, two_weights, /*statistics=*/true), 1e-5);
   const auto local = train(config, dir + "/local", "--nproc 2 train.sync_bn=false");
   ASSERT_EQ(local.status, 0) << local.output;
   const auto local_weights = final_weights(dir + "/local");
@@ -287,16 +298,31 @@ TEST_F(DataParallel, AKilledProcessStopsTheRunNamingIt) {
   fs::remove_all(dir);
 }
 
-int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t length = sizeof(address);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address));
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
-  ::close(fd);
-  return ntohs(address.sin_port);
+// Two machines, played by two launchers on this one (each --nproc 1 --nnodes 2, machine 0
+// serving the rendezvous): the same processes as --nproc 2, so exactly its weights.
+TEST_F(DataParallel, TwoMachinesMeetAtMachineZerosRendezvous) {
+  const std::string dir = fresh_dir("dp_nodes");
+  const std::string config = config_file(dir, kShortSgdRun);
+  const auto local = train(config, dir + "/local", "--nproc 2");
+  ASSERT_EQ(local.status, 0) << local.output;
+  const std::string master = "127.0.0.1:" + std::to_string(free_port());
+  const std::string nodes = dir + "/nodes";
+  const pid_t second = ::fork();
+  ASSERT_GE(second, 0);
+  if (second == 0) {
+    ::freopen("/dev/null", "w", stderr);
+    ::execl(kCli.c_str(), kCli.c_str(), "train", "--config", config.c_str(), "--out", nodes.c_str(),
+            "--nnodes", "2", "--node-rank", "1", "--master", master.c_str(),
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  const auto first = train(config, nodes, "--nnodes 2 --node-rank 0 --master " + master);
+  int status = 0;
+  ::waitpid(second, &status, 0);
+  ASSERT_EQ(first.status, 0) << first.output;
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  expect_same_weights(final_weights(dir + "/local"), final_weights(nodes));
+  fs::remove_all(dir);
 }
 
 // A process started by hand (the torchrun variables) whose peers never come: the rendezvous
