@@ -214,25 +214,10 @@ TEST_F(DataParallel, AKilledRunResumesToTheWeightsOfAnUninterruptedOne) {
   ASSERT_EQ(whole.status, 0) << whole.output;
 
   const std::string killed = dir + "/killed";
-  const pid_t launcher = ::fork();
-  ASSERT_GE(launcher, 0);
-  if (launcher == 0) {
-    ::freopen("/dev/null", "w", stderr);
-    ::execl(kCli.c_str(), kCli.c_str(), "train", "--config", config.c_str(), "--out",
-            killed.c_str(), "--nproc", "2", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  bool checkpoint_seen = false;
-  for (int i = 0; i < 120000 && !checkpoint_seen; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    checkpoint_seen =
-        fs::exists(killed + "/checkpoints") && !list_checkpoints(killed + "/checkpoints").empty();
-  }
-  ::kill(launcher, SIGKILL);
-  int status = 0;
-  ::waitpid(launcher, &status, 0);
-  ASSERT_TRUE(checkpoint_seen);
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
+  const auto kill = testing::kill_after_first_checkpoint(
+      testing::start_cli({"train", "--config", config, "--out", killed, "--nproc", "2"}), killed);
+  ASSERT_TRUE(kill.checkpoint_seen);
+  ASSERT_TRUE(kill.killed) << "the run ended before it could be killed";
   // Its processes follow the launcher (they get SIGTERM when it dies); give them a moment.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   EXPECT_FALSE(fs::exists(killed + "/summary.json"));
@@ -250,16 +235,9 @@ TEST_F(DataParallel, AKilledProcessStopsTheRunNamingIt) {
   const std::string dir = fresh_dir("dp_failure");
   const std::string config = config_file(dir, {"train.stage1.epochs=50"});
   const std::string pids = dir + "/pids.txt", log = dir + "/launcher.log";
-  const pid_t launcher = ::fork();
-  ASSERT_GE(launcher, 0);
-  if (launcher == 0) {
-    ::freopen(log.c_str(), "w", stderr);
-    ::freopen(log.c_str(), "a", stdout);
-    ::execl(kCli.c_str(), kCli.c_str(), "train", "--config", config.c_str(), "--out",
-            (dir + "/run").c_str(), "--nproc", "2", "--pid-file", pids.c_str(),
-            static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
+  const pid_t launcher = testing::start_cli(
+      {"train", "--config", config, "--out", dir + "/run", "--nproc", "2", "--pid-file", pids},
+      log);
   // Wait for training steps, then kill rank 1.
   pid_t rank1 = 0;
   for (int i = 0; i < 1200 && rank1 == 0; ++i) {
@@ -307,15 +285,8 @@ TEST_F(DataParallel, TwoMachinesMeetAtMachineZerosRendezvous) {
   ASSERT_EQ(local.status, 0) << local.output;
   const std::string master = "127.0.0.1:" + std::to_string(free_port());
   const std::string nodes = dir + "/nodes";
-  const pid_t second = ::fork();
-  ASSERT_GE(second, 0);
-  if (second == 0) {
-    ::freopen("/dev/null", "w", stderr);
-    ::execl(kCli.c_str(), kCli.c_str(), "train", "--config", config.c_str(), "--out", nodes.c_str(),
-            "--nnodes", "2", "--node-rank", "1", "--master", master.c_str(),
-            static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
+  const pid_t second = testing::start_cli({"train", "--config", config, "--out", nodes, "--nnodes",
+                                           "2", "--node-rank", "1", "--master", master});
   const auto first = train(config, nodes, "--nnodes 2 --node-rank 0 --master " + master);
   int status = 0;
   ::waitpid(second, &status, 0);

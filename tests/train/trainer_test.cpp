@@ -199,27 +199,11 @@ TEST_F(TrainCommand, AKilledRunResumesToTheSameWeightsAsAnUninterruptedOne) {
   ASSERT_TRUE(trains(config, dir + "/whole"));
 
   // The same run, killed with SIGKILL once a mid-epoch checkpoint exists.
-  const pid_t child = ::fork();
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    const std::string out = dir + "/killed";
-    ::freopen("/dev/null", "w", stderr);
-    ::execl(MVPOSE_CLI_PATH, MVPOSE_CLI_PATH, "train", "--config", config.c_str(), "--out",
-            out.c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   const std::string killed = dir + "/killed";
-  bool checkpoint_seen = false;
-  for (int i = 0; i < 60000 && !checkpoint_seen; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    checkpoint_seen =
-        fs::exists(killed + "/checkpoints") && !list_checkpoints(killed + "/checkpoints").empty();
-  }
-  ::kill(child, SIGKILL);
-  int status = 0;
-  ::waitpid(child, &status, 0);
-  ASSERT_TRUE(checkpoint_seen);
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
+  const auto kill = testing::kill_after_first_checkpoint(
+      testing::start_cli({"train", "--config", config, "--out", killed}), killed);
+  ASSERT_TRUE(kill.checkpoint_seen);
+  ASSERT_TRUE(kill.killed) << "the run ended before it could be killed";
   const auto steps_before = list_checkpoints(killed + "/checkpoints");
   ASSERT_FALSE(steps_before.empty());
   EXPECT_NE(fs::path(steps_before.back()).filename(),

@@ -5,14 +5,18 @@
 // two-stage run takes seconds on one core.
 
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "../test_support.h"
@@ -115,6 +119,44 @@ inline std::vector<std::string> epoch_rows(const std::string& run) {
     rows.push_back(row);
   }
   return rows;
+}
+
+/// Runs `mvpose <arguments>` in a child process, its stdout and stderr to `log`; returns its pid.
+inline pid_t start_cli(const std::vector<std::string>& arguments,
+                       const std::string& log = "/dev/null") {
+  const pid_t child = ::fork();
+  if (child != 0) return child;
+  ::freopen(log.c_str(), "w", stderr);
+  ::freopen(log.c_str(), "a", stdout);
+  std::vector<std::string> text{MVPOSE_CLI_PATH};
+  text.insert(text.end(), arguments.begin(), arguments.end());
+  std::vector<char*> argv;
+  for (auto& item : text) argv.push_back(item.data());
+  argv.push_back(nullptr);
+  ::execv(MVPOSE_CLI_PATH, argv.data());
+  ::_exit(127);
+}
+
+struct KilledRun {
+  bool checkpoint_seen = false;
+  bool killed = false;  ///< false: it ended before the kill
+};
+
+/// Kills `child` (SIGKILL), the run writing into `run_dir`, once its first checkpoint is there
+/// (or after two minutes), and reaps it.
+inline KilledRun kill_after_first_checkpoint(pid_t child, const std::string& run_dir) {
+  KilledRun result;
+  const std::string checkpoints = run_dir + "/checkpoints";
+  for (int i = 0; i < 120000 && !result.checkpoint_seen; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    result.checkpoint_seen =
+        std::filesystem::exists(checkpoints) && !train::list_checkpoints(checkpoints).empty();
+  }
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  result.killed = WIFSIGNALED(status);
+  return result;
 }
 
 }  // namespace mvpose::testing
