@@ -131,8 +131,14 @@ class TrainingRun {
     core::set_threads(options_.threads > 0 ? options_.threads
                                            : std::max<int64_t>(1, cores / world_.local_size));
     device_ = core::resolve_device(options_.device);
-    if (world_.distributed() && device_.is_cuda())
+    if (world_.distributed() && device_.is_cuda()) {
+      // One GPU per process of this machine, by local rank.
+      if (world_.local_rank >= static_cast<int>(torch::cuda::device_count()))
+        throw Error(fmt::format(
+            "rank {}: --nproc {} on CUDA takes one GPU per process, but this machine has {}",
+            world_.rank, world_.local_size, torch::cuda::device_count()));
       device_ = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(world_.local_rank));
+    }
     const auto train_set = std::shared_ptr<const data::Dataset>(
         data::make_dataset(core::read_options<data::DatasetOptions>(config_, "data")));
     const models::ModelOptions model = resolve_views(&config_, train_set->views());
