@@ -17,7 +17,8 @@ import sys
 
 import numpy as np
 
-import plain_format  # this folder's writer of the plain format
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "lib"))
+import plain_format  # noqa: E402  the plain format's writer, shared by the converters
 
 # Image sizes of the four Human3.6M cameras (width, height); the labels file does not store them.
 IMAGE_SIZES = {

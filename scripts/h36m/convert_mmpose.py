@@ -45,7 +45,8 @@ import sys
 
 import numpy as np
 
-import plain_format  # this folder's writer of the plain format
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "lib"))
+import plain_format  # noqa: E402  the plain format's writer, shared by the converters
 
 # mmpose's Human3.6M joint order (configs/_base_/datasets/h36m.py) and, for each joint of mvpose's
 # h36m17 (lib/data/joints.cpp: RAnkle, RKnee, RHip, LHip, LKnee, LAnkle, Pelvis, Spine, Thorax,

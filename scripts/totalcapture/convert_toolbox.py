@@ -30,19 +30,16 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "h36m"))
-import plain_format  # noqa: E402  the plain format's writer, shared with the Human3.6M converters
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "lib"))
+import plain_format  # noqa: E402  the plain format's writer, shared by the converters
 
 ACTIONS = {1: "rom", 2: "walking", 3: "acting", 4: "running", 5: "freestyle"}
-# The toolbox's joint order (its config.yaml, joints_filter), and mvpose's totalcapture16
-# (lib/data/joints.cpp), mapped by name.
-TOOLBOX_JOINTS = ["Hips", "RightUpLeg", "RightLeg", "RightFoot", "LeftUpLeg", "LeftLeg",
-                  "LeftFoot", "Spine", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand",
-                  "RightArm", "RightForeArm", "RightHand"]
+# The toolbox's joint order (its config.yaml, joints_filter) is mvpose's totalcapture16
+# (lib/data/joints.cpp): its joints are written in the order they come.
 TOTALCAPTURE16 = ["Hips", "RightUpLeg", "RightLeg", "RightFoot", "LeftUpLeg", "LeftLeg",
                   "LeftFoot", "Spine", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand",
                   "RightArm", "RightForeArm", "RightHand"]
-TO_TOTALCAPTURE16 = [TOOLBOX_JOINTS.index(name) for name in TOTALCAPTURE16]
+JOINTS = len(TOTALCAPTURE16)
 IMAGE_SIZE = (1920, 1080)  # TotalCapture's videos, width x height
 
 
@@ -105,8 +102,8 @@ def convert(options):
             frame = int(item["image_id"])
             camera_name = str(int(item["camera_id"]) + 1)
             image = str(item["image"])
-            world = np.asarray(item["joints_gt"], dtype=np.float64).reshape(16, 3)
-            labels = np.asarray(item["joints_2d"], dtype=np.float64).reshape(16, 2)
+            world = np.asarray(item["joints_gt"], dtype=np.float64).reshape(JOINTS, 3)
+            labels = np.asarray(item["joints_2d"], dtype=np.float64).reshape(JOINTS, 2)
             corners = np.asarray(item["box"], dtype=np.float64).reshape(2, 2)
         except (KeyError, TypeError, ValueError) as e:
             raise ConversionError(f"{where}: {e!r} (needs subject, action, subaction, image_id, "
@@ -137,7 +134,7 @@ def convert(options):
                                   f"{frame} from camera {camera_name}")
         left, top = corners.min(axis=0)
         right, bottom = corners.max(axis=0)
-        views[camera_name] = dict(world_mm=world[TO_TOTALCAPTURE16], where=where,
+        views[camera_name] = dict(world_mm=world, where=where,
                                   box=[int(round(top)), int(round(left)), int(round(bottom)),
                                        int(round(right))])
 
