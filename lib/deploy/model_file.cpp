@@ -13,7 +13,7 @@
 #include "core/options.h"
 #include "core/tensor_file.h"
 #include "data/joints.h"
-#include "models/resnet.h"
+#include "models/state_dict.h"
 #include "train/checkpoint.h"
 #include "train/trainer.h"
 

@@ -17,7 +17,7 @@
 #include "core/crc32.h"
 #include "core/error.h"
 #include "core/io.h"
-#include "models/resnet.h"
+#include "models/state_dict.h"
 
 namespace mvpose::train {
 namespace {

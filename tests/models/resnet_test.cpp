@@ -15,6 +15,7 @@
 #include "../test_support.h"
 #include "core/error.h"
 #include "core/tensor_file.h"
+#include "models/state_dict.h"
 
 namespace mvpose::models {
 namespace {
