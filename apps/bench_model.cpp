@@ -104,6 +104,9 @@ void setup_bench_model(CLI::App& bench) {
       ->capture_default_str();
   command->add_flag("--fold-bn", args->bench.fold_batchnorm,
                     "fold BatchNorm into the convolutions first (as predict and eval run)");
+  command->add_flag("--channels-last", args->bench.channels_last,
+                    "run the encoder on channels-last activations (as predict and eval run on "
+                    "CPUs)");
   command->add_option("--threads", args->threads, "CPU threads (0: all cores)")
       ->capture_default_str();
   command->callback([args] { run(*args); });

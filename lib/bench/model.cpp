@@ -24,6 +24,7 @@ ModelBenchResult benchmark_model(const models::ModelOptions& options, const torc
   // The model's own size, then the folded network's speed (folding adds biases and keeps the
   // unused BatchNorm tensors).
   if (bench.fold_batchnorm) model->fold_batchnorm();
+  if (bench.channels_last) model->use_channels_last();
   const int64_t size = options.input_size;
   result.macs_per_frame = model->macs(bench.views, size);
 

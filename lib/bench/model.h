@@ -21,6 +21,8 @@ struct ModelBenchOptions {
   int64_t repeats = 3;
   /// Fold BatchNorm into the convolutions first, as export's users get it from predict and eval.
   bool fold_batchnorm = false;
+  /// The encoder on channels-last activations (after folding), as predict and eval run on CPUs.
+  bool channels_last = false;
 };
 
 struct ModelBenchResult {

@@ -119,6 +119,7 @@ EvalReport evaluate_model(const EvalRequest& request) {
   data::Loader loader(dataset, data::Pipeline(pipeline), loader_options);
   model.model->to(device);
   model.model->fold_batchnorm();  // inference only from here: the same outputs, faster
+  if (device.is_cpu()) model.model->use_channels_last();
   eval::EvaluatorOptions evaluator;
   evaluator.device = device;
   evaluator.root = dataset->joints().root;

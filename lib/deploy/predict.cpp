@@ -117,6 +117,7 @@ Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device
   const data::Batch batch = eval::batch_to(data::collate({prediction.sample}), device);
   model.model->to(device);
   model.model->fold_batchnorm();  // eval mode, BatchNorm folded: the same outputs, faster
+  if (device.is_cpu()) model.model->use_channels_last();
   torch::NoGradGuard no_grad;
   const models::ModelOutput out = model.model->forward(batch.images, batch.proj, batch.valid);
   prediction.joints = model.joints;

@@ -113,6 +113,8 @@ class MultiViewPoseImpl : public torch::nn::Module {
   /// Folds the encoder's and the decoder's BatchNorm into their convolutions (batchnorm_fold.h):
   /// the same outputs to rounding, faster; eval mode, and training it afterwards is an error.
   void fold_batchnorm();
+  /// The encoder on channels-last activations (ResNetImpl::use_channels_last): faster on CPUs.
+  void use_channels_last() { encoder->use_channels_last(); }
   /// Refuses train mode once folded.
   void train(bool on = true) override;
   const ModelOptions& options() const { return options_; }

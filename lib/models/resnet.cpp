@@ -217,9 +217,19 @@ ResNetImpl::ResNetImpl(const ResNetOptions& options) : options_(options) {
 torch::Tensor ResNetImpl::forward(const torch::Tensor& images) {
   if (images.dim() != 4 || images.size(1) != 3)
     throw Error("ResNet: images must be [N, 3, H, W], got " + c10::str(images.sizes()));
-  auto x = F::relu(conv_bn(conv1, bn1, folded_, images, batchnorm_group));
+  const torch::Tensor input =
+      channels_last_ ? images.contiguous(at::MemoryFormat::ChannelsLast) : images;
+  auto x = F::relu(conv_bn(conv1, bn1, folded_, input, batchnorm_group));
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(3).stride(2).padding(1));
-  return layer4->forward(layer3->forward(layer2->forward(layer1->forward(x))));
+  x = layer4->forward(layer3->forward(layer2->forward(layer1->forward(x))));
+  return channels_last_ ? x.contiguous() : x;
+}
+
+void ResNetImpl::use_channels_last() {
+  torch::NoGradGuard no_grad;
+  for (auto& p : parameters())
+    if (p.dim() == 4) p.set_data(p.contiguous(at::MemoryFormat::ChannelsLast));
+  channels_last_ = true;
 }
 
 int64_t ResNetImpl::macs(int64_t h, int64_t w) const {

@@ -105,6 +105,10 @@ class ResNetImpl : public torch::nn::Module, public ReplicaBatchNorm {
   /// Folds every BatchNorm into the convolution before it, for inference (batchnorm_fold.h);
   /// switches to eval mode. Calling it again does nothing.
   void fold_batchnorm();
+  /// Runs the convolutions on channels-last (NHWC) activations and weights, which oneDNN's CPU
+  /// convolutions compute faster; the same outputs to rounding, input and output stay NCHW.
+  /// Parameters replaced afterwards (fold_batchnorm) stay NCHW until it is called again.
+  void use_channels_last();
   const ResNetOptions& options() const { return options_; }
 
   torch::nn::Conv2d conv1{nullptr};
@@ -115,6 +119,7 @@ class ResNetImpl : public torch::nn::Module, public ReplicaBatchNorm {
   ResNetOptions options_;
   int64_t out_channels_ = 0;
   bool folded_ = false;
+  bool channels_last_ = false;
 };
 TORCH_MODULE(ResNet);
 

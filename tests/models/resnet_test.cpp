@@ -256,3 +256,34 @@ TEST(ResNet, LoadingNamesTheFirstMissingUnexpectedOrMismatchedEntry) {
 
 }  // namespace
 }  // namespace mvpose::models
+
+namespace mvpose::models {
+namespace {
+
+// Channels-last is a memory layout: the same features (to rounding) from NCHW input, plain or
+// folded, with NCHW-contiguous output; the convolution weights are stored NHWC.
+TEST(ResNet, ChannelsLastGivesTheSameFeatures) {
+  // Rounding of another summation order, relative to the features' scale (up to a few hundred).
+  const auto close = [](const torch::Tensor& a, const torch::Tensor& b) {
+    return (a - b).abs().max().item<double>() <= 1e-5 * b.abs().max().item<double>();
+  };
+  for (const int64_t depth : {18, 50}) {
+    torch::manual_seed(3);
+    ResNet net(ResNetOptions{depth, 16, "", false});
+    net->eval();
+    torch::NoGradGuard no_grad;
+    const torch::Tensor images = torch::randn({2, 3, 64, 96});
+    const torch::Tensor plain = net(images);
+    net->use_channels_last();
+    EXPECT_TRUE(net->conv1->weight.is_contiguous(at::MemoryFormat::ChannelsLast));
+    const torch::Tensor nhwc = net(images);
+    EXPECT_TRUE(nhwc.is_contiguous());
+    EXPECT_TRUE(close(nhwc, plain)) << "depth " << depth;
+    net->fold_batchnorm();
+    net->use_channels_last();
+    EXPECT_TRUE(close(net(images), plain)) << "folded, depth " << depth;
+  }
+}
+
+}  // namespace
+}  // namespace mvpose::models
