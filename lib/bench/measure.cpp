@@ -4,17 +4,12 @@
 #include <torch/torch.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <vector>
 
 #include "core/math.h"
 
 namespace mvpose::bench {
-
-double now_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 void synchronise(bool cuda) {
   if (cuda) torch::cuda::synchronize();

@@ -7,10 +7,11 @@
 #include <cstdint>
 #include <functional>
 
+#include "core/clock.h"
+
 namespace mvpose::bench {
 
-/// Seconds on the steady clock.
-double now_seconds();
+using core::now_seconds;
 
 /// Median wall time of `repeats` calls of `run` after `warmup` untimed ones; with `cuda`, every
 /// timed call ends when the device's work does.

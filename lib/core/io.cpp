@@ -87,6 +87,13 @@ std::vector<std::string> split_csv_line(const std::string& line) {
 
 }  // namespace
 
+std::string csv_field(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (const char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+
 void make_directories(const std::string& dir) {
   if (dir.empty()) return;
   std::error_code error;

@@ -41,6 +41,9 @@ void rename_durably(const std::string& from, const std::string& to);
 /// Creates `dir` and its parents; throws mvpose::Error on failure.
 void make_directories(const std::string& dir);
 
+/// `text` as a CSV field: quoted (RFC 4180) when it holds a comma, a quote or a line break.
+std::string csv_field(const std::string& text);
+
 /// A CSV file with a header line. Fields are looked up by column name. They are kept as one buffer
 /// of text with their end offsets, 8 bytes per field beside its text (a string per field took 32
 /// and a heap block for long ones), in buffers sized once from the file: a file of a million

@@ -3,18 +3,13 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cstdio>
 
+#include "core/clock.h"
 #include "core/error.h"
 
 namespace mvpose::core {
 namespace {
-
-double now_seconds() {
-  using clock = std::chrono::steady_clock;
-  return std::chrono::duration<double>(clock::now().time_since_epoch()).count();
-}
 
 std::string format_duration(double seconds) {
   const long s = static_cast<long>(seconds + 0.5);

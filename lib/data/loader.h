@@ -71,6 +71,8 @@ class Loader {
 
   /// Batches in one epoch.
   size_t batches_per_epoch() const;
+  /// The options it was made with (batch_size: the whole batch, of which the shard is a part).
+  const LoaderOptions& options() const { return options_; }
   /// Starts (or restarts) an epoch at batch `first_batch` (a resumed run continues mid-epoch);
   /// the workers begin building the batches from there.
   void start_epoch(int epoch, size_t first_batch = 0);

@@ -67,14 +67,6 @@ void warn_about_shared_centres(const Rig& rig) {
     }
 }
 
-// A CSV field: quoted (RFC 4180) when it holds a comma, a quote or a line break.
-std::string csv_field(const std::string& text) {
-  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
-  std::string quoted = "\"";
-  for (const char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return quoted + "\"";
-}
-
 // The observed (distorted) pixel of each (point, view) that has one, row-major [n * views]; NaN
 // where the view did not observe the point.
 std::vector<Eigen::Vector2d> observed_pixels(const std::vector<const Observation*>& seen, int64_t n,
@@ -312,7 +304,7 @@ void write_points_csv(const std::string& path, const std::vector<TriangulatedPoi
       std::string names;
       for (const size_t c : p.cameras) names += (names.empty() ? "" : ";") + rig.cameras[c].name;
       out << fmt::format("{},{},{},{},{},{},{},{}\n", p.frame, p.joint, p.world.x(), p.world.y(),
-                         p.world.z(), p.views, p.reprojection_px, csv_field(names));
+                         p.world.z(), p.views, p.reprojection_px, core::csv_field(names));
     }
   });
 }

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "core/clock.h"
 #include "core/error.h"
 
 #ifdef USE_C10D_GLOO
@@ -18,10 +19,6 @@
 
 namespace mvpose::train {
 namespace {
-
-double now_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 // The integer value of an environment variable, or `fallback` when unset.
 int environment_int(const char* name, int fallback, int min, int max) {
@@ -300,9 +297,9 @@ void GradientSync::finish() {
       if (!ready_[k]) bucket.flat.narrow(0, offset_of_[k], parameters_[k].numel()).zero_();
     start(bucket);
   }
-  const double start_wait = now_seconds();
+  const double start_wait = core::now_seconds();
   for (auto& bucket : buckets_) ProcessGroup::wait(*bucket.pending);
-  wait_seconds_ += now_seconds() - start_wait;
+  wait_seconds_ += core::now_seconds() - start_wait;
   torch::NoGradGuard no_grad;
   for (size_t k = 0; k < parameters_.size(); ++k) {
     torch::Tensor& p = parameters_[k];

@@ -24,23 +24,6 @@
 namespace mvpose::train {
 namespace {
 
-// A port free on this machine now (the kernel's choice for port 0); the rendezvous binds it a
-// moment later.
-int free_local_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (fd < 0) throw Error(std::string("--nproc: no socket for the rendezvous: ") + strerror(errno));
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  address.sin_port = 0;
-  socklen_t length = sizeof(address);
-  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address)) == 0 &&
-                  ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) == 0;
-  ::close(fd);
-  if (!ok) throw Error(std::string("--nproc: no free local port: ") + strerror(errno));
-  return ntohs(address.sin_port);
-}
-
 void split_master(const std::string& master, std::string* host, int* port) {
   const size_t colon = master.rfind(':');
   char* end = nullptr;
@@ -62,6 +45,21 @@ std::string describe_status(int status) {
 }
 
 }  // namespace
+
+int free_local_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) throw Error(std::string("--nproc: no socket for the rendezvous: ") + strerror(errno));
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  address.sin_port = 0;
+  socklen_t length = sizeof(address);
+  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address)) == 0 &&
+                  ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) == 0;
+  ::close(fd);
+  if (!ok) throw Error(std::string("--nproc: no free local port: ") + strerror(errno));
+  return ntohs(address.sin_port);
+}
 
 void launch_processes(const std::string& executable, const std::vector<std::string>& arguments,
                       const LaunchOptions& options) {

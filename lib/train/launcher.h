@@ -25,6 +25,10 @@ struct LaunchOptions {
   std::string pid_file;
 };
 
+/// A port free on this machine now (the kernel's choice for port 0), for a rendezvous that binds
+/// it a moment later; throws mvpose::Error when there is none.
+int free_local_port();
+
 /// Runs `arguments` (the command line after the executable's name) in options.nproc processes
 /// of the executable at `executable`, with RANK, WORLD_SIZE, LOCAL_RANK, LOCAL_WORLD_SIZE,
 /// MASTER_ADDR and MASTER_PORT set; returns when all succeeded. Throws mvpose::Error naming the

@@ -11,6 +11,7 @@
 #include <memory>
 #include <thread>
 
+#include "core/clock.h"
 #include "core/device.h"
 #include "core/error.h"
 #include "core/io.h"
@@ -40,10 +41,6 @@ namespace mvpose::train {
 namespace {
 
 namespace fs = std::filesystem;
-
-double now_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 // The logs' columns: fixed ones, then the instruments (diagnostics.h) per module group and per
 // joint, so a collapsed joint or an untrained module shows in its own column.
@@ -161,7 +158,6 @@ class TrainingRun {
     loader.pin_memory = device_.is_cuda();
     if (world_.distributed()) {
       check_distributed_batches(loader);
-      global_batch_size_ = loader.batch_size;
       loader.shard_index = world_.rank;
       loader.shard_count = world_.size;
     }
@@ -238,7 +234,7 @@ class TrainingRun {
   }
 
   TrainSummary run() {
-    const double start = now_seconds() - counter(kSeconds);
+    const double start = core::now_seconds() - counter(kSeconds);
     seconds_at_start_ = start;
     if (position_.step == 0 && position_.stage == 0 && position_.epoch == 0 &&
         options_.val_at_start && val_loader_)
@@ -255,7 +251,7 @@ class TrainingRun {
     summary.best_val_mpjpe = store_ ? store_->best_metric() : kNaN;
     summary.last_checkpoint = last_checkpoint_;
     if (std::isfinite(summary.best_val_mpjpe)) summary.best_checkpoint = store_->best_path();
-    summary.seconds = now_seconds() - start;
+    summary.seconds = core::now_seconds() - start;
     spdlog::info(
         "run finished: {} steps ({} skipped), {} bad sample(s) left out, in {:.1f} s; "
         "last checkpoint {}",
@@ -383,7 +379,7 @@ class TrainingRun {
     const auto parameters = model_->named_parameters();
     std::vector<torch::Tensor> parameter_list = model_->parameters();
     data::Batch batch;
-    double window_start = now_seconds();
+    double window_start = core::now_seconds();
     int64_t window_samples = 0;
     for (size_t b = static_cast<size_t>(position_.batch); b < batches; ++b) {
       if (!train_loader_->next(&batch)) break;
@@ -399,7 +395,9 @@ class TrainingRun {
       // Data-parallel: this share's weight in the global batch's mean loss, whose gradient the
       // summed gradients are; the logged loss is that of the global batch.
       torch::Tensor objective = loss;
-      if (grad_sync_) objective = loss * (static_cast<double>(batch.size()) / global_batch_size_);
+      if (grad_sync_)
+        objective =
+            loss * (static_cast<double>(batch.size()) / train_loader_->options().batch_size);
       objective.backward();
       if (grad_sync_) {
         grad_sync_->finish();
@@ -438,8 +436,8 @@ class TrainingRun {
       const double mean_loss = counter(kEpochLossSum) / std::max(1.0, counter(kEpochLossCount));
       progress.advance(1, fmt::format("loss {:.2f}{}", mean_loss,
                                       stage.loss == StageLoss::kMpjpe2d ? " px" : " mm"));
-      if (logging && run_) {
-        const double now = now_seconds();
+      if (logging && writes_run_folder()) {
+        const double now = core::now_seconds();
         const double samples_per_s = window_samples / std::max(1e-9, now - window_start);
         std::vector<LogValue> row{step,           stage.name, epoch,        loss_value,
                                   scheduler.lr(), grad_norm,  samples_per_s};
@@ -510,7 +508,7 @@ class TrainingRun {
                               static_cast<int64_t>(counter(kSkippedSamples)),
                               seconds};
     append_joint_values(m ? &m->val_statistics : nullptr, joint_names_.size(), &row);
-    if (run_) run_->log_epoch(row);
+    if (writes_run_folder()) run_->log_epoch(row);
   }
 
   void end_epoch(size_t s, int64_t epoch, torch::optim::Optimizer& optimizer,
@@ -539,7 +537,7 @@ class TrainingRun {
     } else {
       spdlog::info("{} epoch {}: train loss {:.3f}", stage.name, epoch + 1, train_loss);
     }
-    counters_[kSeconds] = now_seconds() - seconds_at_start_;
+    counters_[kSeconds] = core::now_seconds() - seconds_at_start_;
     // A validation pass without a finite 3D error (every prediction failed) is no candidate for
     // the best checkpoint.
     const double metric =
@@ -561,9 +559,9 @@ class TrainingRun {
 
   std::string save(size_t s, int64_t epochs_done, int64_t batch, double metric,
                    torch::optim::Optimizer* optimizer, const LrScheduler& scheduler) {
-    counters_[kSeconds] = now_seconds() - seconds_at_start_;
+    counters_[kSeconds] = core::now_seconds() - seconds_at_start_;
     count_skipped_samples();
-    if (!store_) return "";
+    if (!writes_run_folder()) return "";
     Checkpoint checkpoint = capture_checkpoint(*model_, optimizer);
     checkpoint.scheduler = scheduler.state();
     checkpoint.stage = stages_[s].name;
@@ -604,7 +602,6 @@ class TrainingRun {
   std::unique_ptr<GradientSync> grad_sync_;
   double communication_seconds_ = 0.0;
   // data.batch_size: the samples of a step over all processes.
-  int64_t global_batch_size_ = 0;
   // The training loader's skipped() already added to counters_[kSkippedSamples].
   size_t loader_skips_counted_ = 0;
 };
