@@ -3,11 +3,8 @@
 
 #include "train/distributed.h"
 
-#include <arpa/inet.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -19,6 +16,7 @@
 #include <thread>
 
 #include "../test_support.h"
+#include "train/launcher.h"
 #include "training_fixture.h"
 
 namespace mvpose::train {
@@ -91,19 +89,6 @@ double largest_difference(const std::map<std::string, torch::Tensor>& a,
   return largest;
 }
 
-// A TCP port free on this machine now.
-int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t length = sizeof(address);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address));
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
-  ::close(fd);
-  return ntohs(address.sin_port);
-}
-
 class DataParallel : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -127,14 +112,24 @@ TEST_F(DataParallel, TwoProcessesTrainBothStagesAsOneProcessDoes) {
   const auto loss_two = step_column(dir + "/two", "loss");
   ASSERT_EQ(loss_one.size(), 4u);
   ASSERT_EQ(loss_two.size(), loss_one.size());
+  // Stage 1 (steps 1-2) agrees to float rounding. Stage 2 trains through the DLT, which on an
+  // untrained model's 2D joints is ill-conditioned and magnifies the rounding: measured on a
+  // 2-core Xeon 4e-7 on the final weights and 7e-7 on the running statistics (variances about
+  // 1), on a 2-core EPYC 3.6e-5 and 4.4e-4 (stage 1 there: 3.9e-6 and 3.6e-7), where local
+  // BatchNorm, another computation, is 3e-3 and 0.19 off on both.
   for (size_t s = 0; s < loss_one.size(); ++s)
-    EXPECT_NEAR(loss_two[s], loss_one[s], 1e-5 * std::abs(loss_one[s])) << "step " << s + 1;
-  // Measured: 4e-7 on the weights, 7e-7 on the running statistics (variances about 1), where
-  // local BatchNorm, another computation, is 3e-3 and 0.2 off.
+    EXPECT_NEAR(loss_two[s], loss_one[s], (s < 2 ? 1e-5 : 1e-4) * std::abs(loss_one[s]))
+        << "step " << s + 1;
+  const auto stage1_weights = [&](const std::string& run) {
+    return load_checkpoint(list_checkpoints(run + "/checkpoints").front()).model;
+  };
+  EXPECT_LT(largest_difference(stage1_weights(dir + "/one"), stage1_weights(dir + "/two")), 1e-5);
+  EXPECT_LT(largest_difference(stage1_weights(dir + "/one"), stage1_weights(dir + "/two"), true),
+            1e-5);
   const auto one_weights = final_weights(dir + "/one");
   const auto two_weights = final_weights(dir + "/two");
-  EXPECT_LT(largest_difference(one_weights, two_weights), 1e-5);
-  EXPECT_LT(largest_difference(one_weights, two_weights, /*statistics=*/true), 1e-5);
+  EXPECT_LT(largest_difference(one_weights, two_weights), 1e-4);
+  EXPECT_LT(largest_difference(one_weights, two_weights, /*statistics=*/true), 5e-3);
   const auto local = train(config, dir + "/local", "--nproc 2 train.sync_bn=false");
   ASSERT_EQ(local.status, 0) << local.output;
   const auto local_weights = final_weights(dir + "/local");
@@ -283,7 +278,7 @@ TEST_F(DataParallel, TwoMachinesMeetAtMachineZerosRendezvous) {
   const std::string config = config_file(dir, kShortSgdRun);
   const auto local = train(config, dir + "/local", "--nproc 2");
   ASSERT_EQ(local.status, 0) << local.output;
-  const std::string master = "127.0.0.1:" + std::to_string(free_port());
+  const std::string master = "127.0.0.1:" + std::to_string(free_local_port());
   const std::string nodes = dir + "/nodes";
   const pid_t second = testing::start_cli({"train", "--config", config, "--out", nodes, "--nnodes",
                                            "2", "--node-rank", "1", "--master", master});
@@ -303,8 +298,8 @@ TEST_F(DataParallel, ARendezvousThatTimesOutNamesTheMissingRanks) {
   const std::string config = config_file(dir);
   const auto result = run_command(
       "WORLD_SIZE=3 RANK=0 LOCAL_RANK=0 LOCAL_WORLD_SIZE=1 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
-      std::to_string(free_port()) + " " + kCli + " train --config " + config + " --out " + dir +
-      "/run train.dist_timeout_s=2");
+      std::to_string(free_local_port()) + " " + kCli + " train --config " + config + " --out " +
+      dir + "/run train.dist_timeout_s=2");
   EXPECT_NE(result.status, 0);
   EXPECT_NE(result.output.find("timed out after 2 s: 2 of 3 process(es) never arrived: rank(s) "
                                "1, 2"),
