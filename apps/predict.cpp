@@ -1,4 +1,5 @@
-// `mvpose predict`: 3D joints from an export, a rig file and one image per camera.
+// `mvpose predict`: 3D joints from an export and a rig file, for one image per camera or for a
+// recording (one video or image folder per camera) with tracking.
 
 #include "deploy/predict.h"
 
@@ -6,12 +7,15 @@
 
 #include "command.h"
 #include "commands.h"
+#include "core/error.h"
+#include "deploy/sequence.h"
 
 namespace mvpose::apps {
 namespace {
 
 struct PredictArgs {
   deploy::PredictRequest request;
+  deploy::SequenceRequest sequence;
   std::vector<std::string> boxes;
 };
 
@@ -20,32 +24,113 @@ struct PredictArgs {
 void setup_predict(CLI::App& app) {
   auto args = std::make_shared<PredictArgs>();
   auto& request = args->request;
-  auto* command =
-      app.add_subcommand("predict",
-                         "3D joints (JSON, world units of the rig) from an exported model, a rig "
-                         "calibration and one image per camera");
+  auto& sequence = args->sequence;
+  auto* command = app.add_subcommand(
+      "predict",
+      "3D joints (world units of the rig) from an exported model and a rig calibration: of one "
+      "image per camera (--images: JSON), or of a recording, one video (--videos) or image folder "
+      "(--folders) per camera, the person found and tracked (--out-dir: CSV, JSON, overlays, "
+      "BVH, TRC)");
   command->add_option("--model,-m", request.model, "export (mvpose export) or checkpoint")
       ->required();
   command->add_option("--rig", request.rig, "rig calibration YAML")->required();
-  command->add_option("--images", request.images, "one image per camera, in camera order")
-      ->required();
   command
       ->add_option("--cameras", request.cameras,
-                   "rig camera names of the images (default: all, in rig order)")
+                   "rig camera names of the inputs (default: all, in rig order)")
       ->delimiter(',');
-  command->add_option("--bbox", args->boxes,
-                      "person box per image as top,left,bottom,right (default: whole images)");
-  command->add_option("--out,-o", request.json_out, "JSON to write (default: stdout)");
-  command->add_option("--png", request.png_out, "PNG of the crops with the 2D detections");
   command->add_option("--threads", request.threads, "LibTorch threads (0: all cores)")
       ->capture_default_str();
   command->add_option("--device", request.device, "auto|cpu|cuda|cuda:N")->capture_default_str();
+
+  const std::string frame = "One frame";
+  command->add_option("--images", request.images, "one image per camera, in camera order")
+      ->group(frame);
+  command
+      ->add_option("--bbox", args->boxes,
+                   "person box per image as top,left,bottom,right (default: whole images)")
+      ->group(frame);
+  command->add_option("--out,-o", request.json_out, "JSON to write (default: stdout)")
+      ->group(frame);
+  command->add_option("--png", request.png_out, "PNG of the crops with the 2D detections")
+      ->group(frame);
+
+  const std::string recording = "A recording";
+  command->add_option("--videos", sequence.videos, "one video per camera, in camera order")
+      ->group(recording);
+  command->add_option("--folders", sequence.folders, "one image folder per camera, in order")
+      ->group(recording);
+  command
+      ->add_option("--out-dir", sequence.out_dir,
+                   "folder for joints_3d.csv, detections_2d.csv, boxes.csv, sequence.json")
+      ->group(recording);
+  command->add_option("--start", sequence.range.start, "first frame (0-based)")
+      ->capture_default_str()
+      ->group(recording);
+  command->add_option("--frames", sequence.range.frames, "frames to predict (0: to the end)")
+      ->capture_default_str()
+      ->group(recording);
+  command->add_option("--step", sequence.range.step, "predict every step-th frame")
+      ->capture_default_str()
+      ->group(recording);
+  command->add_option("--fps", sequence.fps, "frame rate of image folders (videos state theirs)")
+      ->group(recording);
+  command
+      ->add_option("--boxes", sequence.boxes_csv,
+                   "CSV frame,camera,top,left,bottom,right of the person per frame (default: "
+                   "found and tracked)")
+      ->group(recording);
+  command->add_flag("--overlay", sequence.overlay, "write overlay_<camera>.avi per camera")
+      ->group(recording);
+  command->add_flag("--bvh", sequence.bvh, "write motion.bvh (the skeleton's rotations)")
+      ->group(recording);
+  command->add_flag("--trc", sequence.trc, "write motion.trc (OpenSim markers)")->group(recording);
+  command
+      ->add_option("--box-margin", sequence.tracking.box_margin,
+                   "tracking: margin around the reprojected joints, of their extent")
+      ->capture_default_str()
+      ->group(recording);
+  command
+      ->add_option("--lost-reprojection", sequence.tracking.lost_reprojection,
+                   "tracking: lost above this mean reprojection error, a fraction of the crop")
+      ->capture_default_str()
+      ->group(recording);
+  command
+      ->add_option("--min-confidence", sequence.tracking.min_confidence,
+                   "tracking: lost below this mean detection confidence (0: never)")
+      ->capture_default_str()
+      ->group(recording);
+  command
+      ->add_option("--body-size", sequence.tracking.body_size_mm,
+                   "detection: side of the cube around the pelvis to crop, millimetres")
+      ->capture_default_str()
+      ->group(recording);
+
   command->callback([args] {
+    const auto& request = args->request;
+    auto& sequence = args->sequence;
+    const int inputs =
+        !request.images.empty() + !sequence.videos.empty() + !sequence.folders.empty();
+    if (inputs != 1)
+      throw Error("give one of --images (one frame), --videos or --folders (a recording)");
+    if (request.images.empty()) {
+      if (!args->boxes.empty() || !request.json_out.empty() || !request.png_out.empty())
+        throw Error(
+            "--bbox, --out and --png are for one frame (--images); a recording takes "
+            "--boxes and --out-dir");
+      sequence.model = request.model;
+      sequence.rig = request.rig;
+      sequence.cameras = request.cameras;
+      sequence.threads = request.threads;
+      sequence.device = request.device;
+      deploy::run_sequence(sequence);
+      spdlog::info("wrote {}", sequence.out_dir);
+      return;
+    }
     args->request.boxes.clear();
     for (const auto& box : args->boxes) args->request.boxes.push_back(deploy::parse_box(box));
     deploy::run_predict(args->request);
-    if (!args->request.json_out.empty()) spdlog::info("wrote {}", args->request.json_out);
-    if (!args->request.png_out.empty()) spdlog::info("wrote {}", args->request.png_out);
+    if (!request.json_out.empty()) spdlog::info("wrote {}", request.json_out);
+    if (!request.png_out.empty()) spdlog::info("wrote {}", request.png_out);
   });
 }
 

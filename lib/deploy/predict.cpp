@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <sstream>
 
 #include "core/device.h"
@@ -109,31 +110,98 @@ data::RawSample raw_sample_of(const PredictRequest& request, const geometry::Rig
   return raw;
 }
 
-Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device) {
-  data::PipelineOptions pipeline = model.pipeline;
-  pipeline.augment = false;
-  Prediction prediction;
-  prediction.sample = data::Pipeline(pipeline).process(raw, 0);
-  const data::Batch batch = eval::batch_to(data::collate({prediction.sample}), device);
+CropPredictor model_predictor(LoadedModel& model, torch::Device device, models::PartMarker mark) {
   model.model->to(device);
   model.model->fold_batchnorm();  // eval mode, BatchNorm folded: the same outputs, faster
   if (device.is_cpu()) model.model->use_channels_last();
-  torch::NoGradGuard no_grad;
-  const models::ModelOutput out = model.model->forward(batch.images, batch.proj, batch.valid);
-  prediction.joints = model.joints;
+  return [network = model.model, device, mark](const data::Sample& sample) mutable {
+    const data::Batch batch = eval::batch_to(data::collate({sample}), device);
+    torch::NoGradGuard no_grad;
+    const models::ModelOutput out = network->forward(batch.images, batch.proj, batch.valid, mark);
+    return CropPrediction{out.joints_2d[0].cpu(), out.confidence[0].cpu(), out.joints_3d[0].cpu()};
+  };
+}
+
+Prediction predict(const CropPredictor& predictor, const data::PipelineOptions& pipeline,
+                   const data::RawSample& raw) {
+  data::PipelineOptions options = pipeline;
+  options.augment = false;
+  Prediction prediction;
+  prediction.sample = data::Pipeline(options).process(raw, 0);
+  const CropPrediction out = predictor(prediction.sample);
   prediction.cameras = raw.id.cameras;
-  prediction.joints_3d = out.joints_3d[0].cpu();
-  prediction.joints_2d_crop = out.joints_2d[0].cpu();
+  prediction.joints_3d = out.joints_3d;
+  prediction.joints_2d_crop = out.joints_2d;
+  prediction.confidence = out.confidence;
   const auto views = prediction.joints_2d_crop.size(0);
   prediction.joints_2d_image = torch::empty_like(prediction.joints_2d_crop);
   for (int64_t v = 0; v < views; ++v)
     prediction.joints_2d_image[v] = crop_to_image(
         prediction.joints_2d_crop[v], prediction.sample.cameras[v], raw.views[v].camera);
+  return prediction;
+}
+
+Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device) {
+  Prediction prediction = predict(model_predictor(model, device), model.pipeline, raw);
+  prediction.joints = model.joints;
   if (!torch::isfinite(prediction.joints_3d).all().item<bool>())
     spdlog::warn(
         "the triangulation failed for some joints (fewer than two usable views): "
         "they are null in the output");
   return prediction;
+}
+
+std::vector<double> reprojection_errors(const Prediction& prediction, const data::RawSample& raw) {
+  const auto p3 = prediction.joints_3d.to(torch::kDouble).contiguous();
+  const auto joints = p3.size(0);
+  Eigen::Matrix3Xd world(3, joints);
+  for (int64_t j = 0; j < joints; ++j)
+    for (int64_t axis = 0; axis < 3; ++axis) world(axis, j) = p3[j][axis].item<double>();
+  const auto detections = prediction.joints_2d_image.to(torch::kDouble).contiguous();
+  const auto d = detections.accessor<double, 3>();
+  std::vector<double> errors;
+  for (size_t v = 0; v < raw.views.size(); ++v) {
+    const Eigen::Matrix2Xd reprojected = raw.views[v].camera.project(world, true);
+    double sum = 0.0;
+    int64_t used = 0;
+    for (int64_t j = 0; j < joints; ++j) {
+      const Eigen::Vector2d detection(d[v][j][0], d[v][j][1]);
+      const double error = (reprojected.col(j) - detection).norm();
+      if (!std::isfinite(error)) continue;
+      sum += error;
+      ++used;
+    }
+    errors.push_back(used > 0 ? sum / used : std::numeric_limits<double>::quiet_NaN());
+  }
+  return errors;
+}
+
+void write_prediction_fields(core::JsonWriter& json, const Prediction& prediction) {
+  const auto p3 = prediction.joints_3d.to(torch::kDouble);
+  json.key("joints_3d").begin_object();
+  for (size_t j = 0; j < prediction.joints.size(); ++j) {
+    json.key(prediction.joints[j]).begin_array();
+    for (int64_t axis = 0; axis < 3; ++axis) json.value(p3[j][axis].item<double>());
+    json.end_array();
+  }
+  json.end_object();
+  const auto p2 = prediction.joints_2d_image.to(torch::kDouble);
+  const auto confidence = prediction.confidence.to(torch::kDouble);
+  json.key("views").begin_array();
+  for (size_t v = 0; v < prediction.cameras.size(); ++v) {
+    json.begin_object().key("camera").value(prediction.cameras[v]).key("joints_2d").begin_object();
+    for (size_t j = 0; j < prediction.joints.size(); ++j)
+      json.key(prediction.joints[j])
+          .begin_array()
+          .value(p2[v][j][0].item<double>())
+          .value(p2[v][j][1].item<double>())
+          .end_array();
+    json.end_object().key("confidence").begin_object();
+    for (size_t j = 0; j < prediction.joints.size(); ++j)
+      json.key(prediction.joints[j]).value(confidence[v][j].item<double>());
+    json.end_object().end_object();
+  }
+  json.end_array();
 }
 
 std::string prediction_json(const Prediction& prediction) {
@@ -146,28 +214,15 @@ std::string prediction_json(const Prediction& prediction) {
   json.key("joints").begin_array();
   for (const auto& joint : prediction.joints) json.value(joint);
   json.end_array();
-  const auto p3 = prediction.joints_3d.to(torch::kDouble);
-  json.key("joints_3d").begin_object();
-  for (size_t j = 0; j < prediction.joints.size(); ++j) {
-    json.key(prediction.joints[j]).begin_array();
-    for (int64_t axis = 0; axis < 3; ++axis) json.value(p3[j][axis].item<double>());
-    json.end_array();
-  }
+  write_prediction_fields(json, prediction);
   json.end_object();
-  const auto p2 = prediction.joints_2d_image.to(torch::kDouble);
-  json.key("views").begin_array();
-  for (size_t v = 0; v < prediction.cameras.size(); ++v) {
-    json.begin_object().key("camera").value(prediction.cameras[v]).key("joints_2d").begin_object();
-    for (size_t j = 0; j < prediction.joints.size(); ++j)
-      json.key(prediction.joints[j])
-          .begin_array()
-          .value(p2[v][j][0].item<double>())
-          .value(p2[v][j][1].item<double>())
-          .end_array();
-    json.end_object().end_object();
-  }
-  json.end_array().end_object();
   return json.str() + "\n";
+}
+
+const data::JointSet* joint_set_named(const std::vector<std::string>& joints) {
+  for (const auto* set : {&data::h36m17(), &data::totalcapture16()})
+    if (set->joints == joints) return set;
+  return nullptr;
 }
 
 Prediction run_predict(const PredictRequest& request) {
@@ -186,10 +241,8 @@ Prediction run_predict(const PredictRequest& request) {
   if (!request.png_out.empty()) {
     data::Sample drawn = prediction.sample;
     drawn.joints_2d = prediction.joints_2d_crop;
-    const data::JointSet* joints = nullptr;
-    for (const auto* set : {&data::h36m17(), &data::totalcapture16()})
-      if (set->joints == prediction.joints) joints = set;
-    data::write_sample_png(drawn, joints, model.pipeline, request.png_out);
+    data::write_sample_png(drawn, joint_set_named(prediction.joints), model.pipeline,
+                           request.png_out);
   }
   return prediction;
 }

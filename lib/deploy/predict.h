@@ -7,9 +7,13 @@
 
 #include <torch/torch.h>
 
+#include <functional>
 #include <string>
 #include <vector>
 
+#include "core/json.h"
+#include "data/joints.h"
+#include "data/pipeline.h"
 #include "data/sample.h"
 #include "deploy/model_file.h"
 #include "geometry/camera.h"
@@ -45,22 +49,55 @@ struct Prediction {
   /// [V, J, 2] pixels of the crops, and of the original (distorted) images.
   torch::Tensor joints_2d_crop;
   torch::Tensor joints_2d_image;
+  /// [V, J] the largest heatmap cell's probability of each detection.
+  torch::Tensor confidence;
   /// The crops the model saw, with their cameras.
   data::Sample sample;
 };
+
+/// What a predictor makes of one sample's crops.
+struct CropPrediction {
+  torch::Tensor joints_2d;   ///< [V, J, 2] crop pixels
+  torch::Tensor confidence;  ///< [V, J]
+  torch::Tensor joints_3d;   ///< [J, 3] world units; NaN where fewer than two views are usable
+};
+
+/// A model, or anything standing in for one, seen from the crops of one sample.
+using CropPredictor = std::function<CropPrediction(const data::Sample&)>;
+
+/// The predictor of `model` on `device`: moves the model there, folds its BatchNorm (the same
+/// outputs, faster) and, on the CPU, lays the encoder out channels-last, once. `mark` is called
+/// at the end of each part of the forward pass (models::PartMarker), for timings.
+CropPredictor model_predictor(LoadedModel& model, torch::Device device,
+                              models::PartMarker mark = {});
 
 /// A RawSample of the request's images and the cameras of `rig` (request.rig read) they name
 /// (labels unknown: zero joints).
 data::RawSample raw_sample_of(const PredictRequest& request, const geometry::Rig& rig,
                               int64_t joints);
 
+/// Crops `raw` with `pipeline` (augmentation off), runs `predictor` on the crops and maps the 2D
+/// joints back to the original images. Its labels are ignored.
+Prediction predict(const CropPredictor& predictor, const data::PipelineOptions& pipeline,
+                   const data::RawSample& raw);
 /// Runs `model` on one raw sample (its labels are ignored).
 Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device);
 
-/// {"unit": the rig's unit or null, "joints": [...names], "joints_3d": {name: [x, y, z]},
-///  "views": [{"camera", "joints_2d": {name: [u, v]} original pixels}]}; non-finite values are
-///  null, names escaped.
+/// [V] per view, the mean distance in original pixels between the detections and the 3D joints
+/// reprojected by the view's camera (with its distortion), over the joints where both are
+/// finite; NaN for a view with none.
+std::vector<double> reprojection_errors(const Prediction& prediction, const data::RawSample& raw);
+
+/// Writes "joints_3d": {name: [x, y, z]} and "views": [{"camera", "joints_2d": {name: [u, v]}
+/// original pixels, "confidence": {name: c}}] into the open object of `json`.
+void write_prediction_fields(core::JsonWriter& json, const Prediction& prediction);
+
+/// {"unit": the rig's unit or null, "joints": [...names], then write_prediction_fields};
+/// non-finite values are null, names escaped.
 std::string prediction_json(const Prediction& prediction);
+
+/// The known joint set (data/joints.h) whose names are `joints` in that order; null if none.
+const data::JointSet* joint_set_named(const std::vector<std::string>& joints);
 
 /// Loads the model, predicts, writes the JSON / PNG asked for; returns the prediction.
 Prediction run_predict(const PredictRequest& request);

@@ -1,0 +1,741 @@
+#include "deploy/sequence.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <torch/cuda.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "core/clock.h"
+#include "core/device.h"
+#include "core/error.h"
+#include "core/io.h"
+#include "core/json.h"
+#include "core/logging.h"
+#include "data/rig_import.h"
+#include "data/transforms.h"
+#include "data/visualize.h"
+#include "deploy/motion_files.h"
+
+namespace mvpose::deploy {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+data::Box whole_image(const geometry::Camera& camera) {
+  return {0.0, 0.0, camera.height - 1.0, camera.width - 1.0};
+}
+
+// pose: [J, 3] tensor -> [3, J]; non-finite joints stay NaN.
+Eigen::Matrix3Xd to_matrix(const torch::Tensor& pose) {
+  const auto p = pose.to(torch::kDouble).contiguous();
+  const auto a = p.accessor<double, 2>();
+  Eigen::Matrix3Xd out(3, p.size(0));
+  for (int64_t j = 0; j < p.size(0); ++j) out.col(j) << a[j][0], a[j][1], a[j][2];
+  return out;
+}
+
+// The mean of the finite columns; NaN when there are none.
+Eigen::Vector3d finite_centroid(const Eigen::Matrix3Xd& points) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int count = 0;
+  for (Eigen::Index j = 0; j < points.cols(); ++j)
+    if (points.col(j).allFinite()) {
+      sum += points.col(j);
+      ++count;
+    }
+  return count ? Eigen::Vector3d(sum / count) : Eigen::Vector3d::Constant(kNaN);
+}
+
+double mean_of_finite(const std::vector<double>& values) {
+  double sum = 0.0;
+  int count = 0;
+  for (const double value : values)
+    if (std::isfinite(value)) {
+      sum += value;
+      ++count;
+    }
+  return count ? sum / count : kNaN;
+}
+
+int count_valid(const data::RawSample& raw) {
+  return static_cast<int>(std::count_if(raw.views.begin(), raw.views.end(),
+                                        [](const data::RawView& view) { return view.valid; }));
+}
+
+// `raw` with every view boxed around `points` [3, N] (margin as box_around); a view whose box is
+// empty is marked invalid. The labels become `pose` so that the pipeline points the crop camera of
+// an invalid view at the person.
+data::RawSample boxed_around(const data::RawSample& raw, const Eigen::Matrix3Xd& points,
+                             double margin, const Eigen::Matrix3Xd& pose) {
+  data::RawSample out = raw;
+  out.joints_3d = pose;
+  for (auto& view : out.views) {
+    view.box = box_around(view.camera, points, margin);
+    view.valid = !view.box.empty();
+  }
+  return out;
+}
+
+// The lap clock of the stages of sequence prediction: each lap adds the time since the previous
+// one to the stage named.
+class StageClock {
+ public:
+  explicit StageClock(bool cuda) : cuda_(cuda), last_(core::now_seconds()) {}
+  void synchronise_cuda(bool cuda) { cuda_ = cuda; }
+  void lap(const std::string& stage) {
+    // CUDA runs asynchronously: without a synchronisation the time of a stage lands in the next.
+    if (cuda_) torch::cuda::synchronize();
+    const double now = core::now_seconds();
+    times_.add(stage, now - last_);
+    last_ = now;
+  }
+  const StageTimes& times() const { return times_; }
+
+ private:
+  bool cuda_;
+  double last_;
+  StageTimes times_;
+};
+
+// A file name for a camera name: letters, digits, '.', '-' and '_' kept, anything else '_'.
+std::string file_safe(const std::string& name) {
+  std::string out;
+  for (const char c : name)
+    out +=
+        std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_' ? c : '_';
+  return out.empty() ? std::string("camera") : out;
+}
+
+// One overlay video per camera, written under temporary names while the sequence runs and renamed
+// into place by finish(); removed if the run fails before.
+class OverlayVideos {
+ public:
+  OverlayVideos(const std::string& out_dir, const std::vector<geometry::Camera>& cameras,
+                double fps, const data::JointSet* skeleton)
+      : skeleton_(skeleton) {
+    std::map<std::string, int> taken;
+    for (const auto& camera : cameras) {
+      std::string stem = "overlay_" + file_safe(camera.name);
+      // Two names that sanitise alike ("a b", "a_b") must not share a file.
+      if (taken[stem]++) stem += "_" + std::to_string(taken[stem]);
+      final_.push_back(out_dir + "/" + stem + ".avi");
+      // The temporary name keeps the extension: OpenCV chooses the container by it.
+      temporary_.push_back(out_dir + "/" + stem + ".tmp." + std::to_string(::getpid()) + ".avi");
+      writers_.emplace_back(temporary_.back(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+                            fps > 0 ? fps : 10.0, cv::Size(camera.width, camera.height));
+      if (!writers_.back().isOpened())
+        throw Error(temporary_.back() + ": OpenCV cannot write an MJPG video here");
+    }
+  }
+  ~OverlayVideos() {
+    if (finished_) return;
+    for (auto& writer : writers_) writer.release();
+    for (const auto& path : temporary_) fs::remove(path);
+  }
+  OverlayVideos(const OverlayVideos&) = delete;
+  OverlayVideos& operator=(const OverlayVideos&) = delete;
+
+  void write(std::vector<cv::Mat>& images, const FrameResult& result,
+             const std::vector<geometry::Camera>& cameras) {
+    for (size_t v = 0; v < writers_.size(); ++v) {
+      cv::Mat image = images[v].empty() ? cv::Mat(cameras[v].height, cameras[v].width, CV_8UC3,
+                                                  cv::Scalar::all(0))
+                                        : images[v];
+      draw(image, result, v, cameras[v]);
+      writers_[v].write(image);
+    }
+  }
+
+  void finish() {
+    for (auto& writer : writers_) writer.release();
+    for (size_t v = 0; v < final_.size(); ++v) core::rename_durably(temporary_[v], final_[v]);
+    finished_ = true;
+  }
+
+ private:
+  // The box (grey), the 3D joints reprojected (orange bones) and the view's detections (green).
+  void draw(cv::Mat& image, const FrameResult& result, size_t v,
+            const geometry::Camera& camera) const {
+    const int thickness = std::max(1, image.cols / 400);
+    std::string text = fmt::format("frame {} {}", result.frame, core::enum_name(result.status));
+    if (result.status != FrameStatus::kSkipped) {
+      const data::Box& box = result.boxes[v];
+      if (!box.empty())
+        cv::rectangle(image, cv::Point2d(box.left, box.top), cv::Point2d(box.right, box.bottom),
+                      cv::Scalar(160, 160, 160), thickness);
+      const Eigen::Matrix2Xd reprojected =
+          camera.project(to_matrix(result.prediction.joints_3d), true);
+      torch::Tensor drawn = torch::empty({reprojected.cols(), 2}, torch::kFloat);
+      for (Eigen::Index j = 0; j < reprojected.cols(); ++j) {
+        drawn[j][0] = reprojected(0, j);
+        drawn[j][1] = reprojected(1, j);
+      }
+      data::draw_skeleton(image, drawn, skeleton_, cv::Scalar(0, 140, 255),
+                          cv::Scalar(0, 140, 255));
+      if (!box.empty())
+        data::draw_skeleton(image, result.prediction.joints_2d_image[v], nullptr,
+                            cv::Scalar(0, 255, 0), cv::Scalar(0, 255, 0));
+      if (std::isfinite(result.reprojection_px[v]))
+        text += fmt::format("  {:.1f} px", result.reprojection_px[v]);
+    }
+    const double scale = std::max(0.4, image.cols / 1600.0);
+    cv::putText(image, text, cv::Point(8, static_cast<int>(24 * scale + 4)),
+                cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(255, 255, 255), thickness);
+  }
+
+  const data::JointSet* skeleton_;
+  std::vector<std::string> final_, temporary_;
+  std::vector<cv::VideoWriter> writers_;
+  bool finished_ = false;
+};
+
+// A number for CSV: the shortest text that reads back as the same double; empty when not finite.
+std::string csv_number(double value) {
+  return std::isfinite(value) ? fmt::format("{}", value) : "";
+}
+
+// The frame's 3D joints [3, J]: NaN for a skipped frame.
+Eigen::Matrix3Xd frame_pose(const FrameResult& frame, size_t joints) {
+  return frame.status == FrameStatus::kSkipped ? Eigen::Matrix3Xd::Constant(3, joints, kNaN)
+                                               : to_matrix(frame.prediction.joints_3d);
+}
+
+// Seconds into the recording; NaN when its rate is unknown.
+double frame_time(const SequenceResult& result, int64_t frame) {
+  return result.fps > 0 ? frame / result.fps : kNaN;
+}
+
+void write_joints_csv(const SequenceResult& result, const std::string& path) {
+  core::write_file_atomic(path, [&](std::ostream& out) {
+    out << "frame,time_s,status,passes,reprojection_px";
+    for (const auto& joint : result.joints)
+      for (const char* axis : {"_x", "_y", "_z"}) out << "," << core::csv_field(joint + axis);
+    out << "\n";
+    for (const auto& frame : result.frames) {
+      out << frame.frame << "," << csv_number(frame_time(result, frame.frame)) << ","
+          << core::enum_name(frame.status) << "," << frame.passes << ","
+          << csv_number(frame.mean_reprojection_px);
+      const Eigen::Matrix3Xd pose = frame_pose(frame, result.joints.size());
+      for (Eigen::Index j = 0; j < pose.cols(); ++j)
+        for (int axis = 0; axis < 3; ++axis) out << "," << csv_number(pose(axis, j));
+      out << "\n";
+    }
+  });
+}
+
+// One row per (frame, camera, joint): the detection in original pixels, its confidence and the
+// distance to the 3D joint's reprojection.
+void write_detections_csv(const SequenceResult& result,
+                          const std::vector<geometry::Camera>& cameras, const std::string& path) {
+  core::write_file_atomic(path, [&](std::ostream& out) {
+    out << "frame,camera,joint,u,v,confidence,reprojection_px\n";
+    for (const auto& frame : result.frames) {
+      if (frame.status == FrameStatus::kSkipped) continue;
+      const auto detections = frame.prediction.joints_2d_image.to(torch::kDouble).contiguous();
+      const auto confidence = frame.prediction.confidence.to(torch::kDouble).contiguous();
+      const auto d = detections.accessor<double, 3>();
+      const auto c = confidence.accessor<double, 2>();
+      const Eigen::Matrix3Xd pose = frame_pose(frame, result.joints.size());
+      for (size_t v = 0; v < cameras.size(); ++v) {
+        if (frame.boxes[v].empty()) continue;  // the person is not in this view
+        const Eigen::Matrix2Xd reprojected = cameras[v].project(pose, true);
+        for (size_t j = 0; j < result.joints.size(); ++j) {
+          const Eigen::Vector2d uv(d[v][j][0], d[v][j][1]);
+          out << frame.frame << "," << core::csv_field(result.cameras[v]) << ","
+              << core::csv_field(result.joints[j]) << "," << csv_number(uv.x()) << ","
+              << csv_number(uv.y()) << "," << csv_number(c[v][j]) << ","
+              << csv_number((reprojected.col(j) - uv).norm()) << "\n";
+        }
+      }
+    }
+  });
+}
+
+// The boxes each frame's final pass cropped, in the format --boxes reads.
+void write_boxes_csv(const SequenceResult& result, const std::string& path) {
+  core::write_file_atomic(path, [&](std::ostream& out) {
+    out << "frame,camera,top,left,bottom,right\n";
+    for (const auto& frame : result.frames)
+      for (size_t v = 0; v < frame.boxes.size(); ++v) {
+        const data::Box& box = frame.boxes[v];
+        if (box.empty()) continue;
+        out << frame.frame << "," << core::csv_field(result.cameras[v]) << ","
+            << csv_number(box.top) << "," << csv_number(box.left) << "," << csv_number(box.bottom)
+            << "," << csv_number(box.right) << "\n";
+      }
+  });
+}
+
+MotionSequence motion_of(const SequenceResult& result, const data::JointSet* skeleton) {
+  MotionSequence motion;
+  // Without a known skeleton (TRC only) the markers are the joints, unconnected.
+  motion.skeleton = skeleton ? *skeleton : data::JointSet{"", result.joints, {}, 0};
+  motion.fps = result.fps / result.step;
+  motion.unit = result.unit;
+  for (const auto& frame : result.frames) {
+    const Eigen::Matrix3Xd pose = frame_pose(frame, result.joints.size());
+    std::vector<Eigen::Vector3d> joints;
+    for (Eigen::Index j = 0; j < pose.cols(); ++j) joints.emplace_back(pose.col(j));
+    motion.frames.push_back(std::move(joints));
+  }
+  return motion;
+}
+
+// The rig's cameras of the inputs, in input order.
+std::vector<geometry::Camera> input_cameras(const SequenceRequest& request,
+                                            const geometry::Rig& rig, size_t inputs) {
+  std::vector<geometry::Camera> cameras;
+  if (request.cameras.empty()) {
+    cameras = rig.cameras;
+  } else {
+    require_distinct(request.cameras, "--cameras");
+    for (const auto& name : request.cameras) cameras.push_back(rig.cameras[rig.index_of(name)]);
+  }
+  if (inputs != cameras.size())
+    throw Error(fmt::format(
+        "{} input(s) for {} camera(s) of {} (give one video or folder per camera, in order, or "
+        "choose cameras with --cameras)",
+        inputs, cameras.size(), request.rig));
+  return cameras;
+}
+
+double millimetres_per_rig_unit(const geometry::Rig& rig, const std::string& path) {
+  if (rig.unit.empty()) {
+    spdlog::warn("{} states no unit: taking its world unit to be millimetres", path);
+    return 1.0;
+  }
+  return data::millimetres_per(core::parse_enum<data::LengthUnit>(rig.unit, path + ": unit"));
+}
+
+}  // namespace
+
+void TrackingOptions::check() const {
+  if (!(box_margin >= 0.0 && box_margin <= 2.0))
+    throw Error("--box-margin must be in [0, 2], got " + std::to_string(box_margin));
+  if (!(lost_reprojection > 0.0))
+    throw Error("--lost-reprojection must be > 0, got " + std::to_string(lost_reprojection));
+  if (!(min_confidence >= 0.0 && min_confidence <= 1.0))
+    throw Error("--min-confidence must be in [0, 1], got " + std::to_string(min_confidence));
+  if (!(body_size_mm > 0.0))
+    throw Error("--body-size must be > 0 millimetres, got " + std::to_string(body_size_mm));
+}
+
+void StageTimes::add(const std::string& stage, double s) {
+  for (auto& [name, total] : seconds)
+    if (name == stage) {
+      total += s;
+      return;
+    }
+  seconds.emplace_back(stage, s);
+}
+
+double StageTimes::total() const {
+  double sum = 0.0;
+  for (const auto& stage : seconds) sum += stage.second;
+  return sum;
+}
+
+data::Box box_around(const geometry::Camera& camera, const Eigen::Matrix3Xd& points,
+                     double margin) {
+  Eigen::Matrix3Xd finite(3, points.cols());
+  Eigen::Index n = 0;
+  for (Eigen::Index j = 0; j < points.cols(); ++j)
+    if (points.col(j).allFinite() && camera.cam_from_world(points.col(j)).z() > 0.0)
+      finite.col(n++) = points.col(j);
+  if (n == 0) return {};
+  const data::Box tight = data::projected_box(camera, finite.leftCols(n));
+  const double m = margin * std::max(tight.bottom - tight.top, tight.right - tight.left);
+  data::Box box{std::max(0.0, tight.top - m), std::max(0.0, tight.left - m),
+                std::min(camera.height - 1.0, tight.bottom + m),
+                std::min(camera.width - 1.0, tight.right + m)};
+  // Less than two pixels of the box inside the image: the person is not in this view.
+  if (box.bottom - box.top < 2.0 || box.right - box.left < 2.0) return {};
+  return box;
+}
+
+SequenceTracker::SequenceTracker(CropPredictor predictor, data::PipelineOptions pipeline,
+                                 TrackingOptions options, std::vector<std::string> joints, int root,
+                                 double millimetres_per_unit)
+    : predictor_(std::move(predictor)),
+      pipeline_(std::move(pipeline)),
+      options_(options),
+      joints_(std::move(joints)),
+      root_(root),
+      millimetres_per_unit_(millimetres_per_unit) {
+  options_.check();
+  pipeline_.augment = false;
+}
+
+FrameResult SequenceTracker::pass(const data::RawSample& raw, FrameStatus status,
+                                  int passes) const {
+  FrameResult result;
+  result.frame = raw.id.frame;
+  result.status = status;
+  result.passes = passes;
+  result.prediction = predict(predictor_, pipeline_, raw);
+  result.prediction.joints = joints_;
+  result.reprojection_px = reprojection_errors(result.prediction, raw);
+  for (size_t v = 0; v < raw.views.size(); ++v) {
+    result.boxes.push_back(raw.views[v].valid ? raw.views[v].box : data::Box{});
+    // A view left out has a black crop: its detections mean nothing.
+    if (!raw.views[v].valid) result.reprojection_px[v] = kNaN;
+  }
+  result.mean_reprojection_px = mean_of_finite(result.reprojection_px);
+  return result;
+}
+
+std::string SequenceTracker::lost_reason(const FrameResult& result) const {
+  if (!finite_centroid(to_matrix(result.prediction.joints_3d)).allFinite())
+    return "no joint could be triangulated";
+  // The error as a fraction of each crop's side: the same test at any image resolution.
+  std::vector<double> fractions;
+  double confidence = 0.0;
+  int views = 0;
+  for (size_t v = 0; v < result.boxes.size(); ++v) {
+    const data::Box& box = result.boxes[v];
+    if (box.empty()) continue;
+    const double side = std::max(box.bottom - box.top, box.right - box.left) * pipeline_.crop_scale;
+    fractions.push_back(result.reprojection_px[v] / side);
+    confidence += result.prediction.confidence[static_cast<int64_t>(v)].mean().item<double>();
+    ++views;
+  }
+  const double fraction = mean_of_finite(fractions);
+  if (!(fraction <= options_.lost_reprojection))
+    return fmt::format("the reprojection error is {:.1f}% of the crop (limit {:.1f}%)",
+                       100.0 * fraction, 100.0 * options_.lost_reprojection);
+  if (views > 0 && confidence / views < options_.min_confidence)
+    return fmt::format("the mean confidence is {:.3f} (limit {:.3f})", confidence / views,
+                       options_.min_confidence);
+  return "";
+}
+
+FrameResult SequenceTracker::track(const data::RawSample& raw) {
+  std::string lost;
+  int passes = 0;
+  if (last_pose_) {
+    const data::RawSample tracked =
+        boxed_around(raw, *last_pose_, options_.box_margin, *last_pose_);
+    if (count_valid(tracked) >= 2) {
+      FrameResult result = pass(tracked, FrameStatus::kTracked, 1);
+      lost = lost_reason(result);
+      if (lost.empty()) {
+        last_pose_ = to_matrix(result.prediction.joints_3d);
+        // Joints the DLT could not place take the centroid, so boxes and labels stay finite.
+        const Eigen::Vector3d centre = finite_centroid(*last_pose_);
+        for (Eigen::Index j = 0; j < last_pose_->cols(); ++j)
+          if (!last_pose_->col(j).allFinite()) last_pose_->col(j) = centre;
+        return result;
+      }
+      passes = 1;
+    } else {
+      lost = "the tracked person is in fewer than two views";
+    }
+  }
+  FrameResult result = detect(raw, passes);
+  if (!lost.empty())
+    result.note = "track lost (" + lost + ")" + (result.note.empty() ? "" : "; " + result.note);
+  return result;
+}
+
+FrameResult SequenceTracker::detect(const data::RawSample& raw, int passes_before) {
+  last_pose_.reset();
+  data::RawSample whole = raw;
+  for (auto& view : whole.views) {
+    view.box = whole_image(view.camera);
+    view.valid = true;
+  }
+  FrameResult first = pass(whole, FrameStatus::kLost, passes_before + 1);
+  const Eigen::Matrix3Xd found = to_matrix(first.prediction.joints_3d);
+  const Eigen::Vector3d centre = root_ >= 0 && found.col(root_).allFinite()
+                                     ? Eigen::Vector3d(found.col(root_))
+                                     : finite_centroid(found);
+  if (!centre.allFinite()) {
+    first.note = "no person found in the whole images";
+    return first;
+  }
+  // A cube of the body's size around the root, so the second pass sees the person at about the
+  // scale the model was trained at, whatever the first pass made of the limbs.
+  const double half = 0.5 * options_.body_size_mm / millimetres_per_unit_;
+  Eigen::Matrix3Xd cube(3, 9);
+  cube.col(8) = centre;
+  for (int corner = 0; corner < 8; ++corner)
+    cube.col(corner) = centre + half * Eigen::Vector3d(corner & 1 ? 1 : -1, corner & 2 ? 1 : -1,
+                                                       corner & 4 ? 1 : -1);
+  Eigen::Matrix3Xd labels = found;
+  for (Eigen::Index j = 0; j < labels.cols(); ++j)
+    if (!labels.col(j).allFinite()) labels.col(j) = centre;
+  const data::RawSample around = boxed_around(raw, cube, 0.0, labels);
+  if (count_valid(around) < 2) {
+    first.note = "the person found in the whole images is in fewer than two views";
+    return first;
+  }
+  FrameResult second = pass(around, FrameStatus::kDetected, passes_before + 2);
+  const std::string lost = lost_reason(second);
+  if (!lost.empty()) {
+    second.status = FrameStatus::kLost;
+    second.note = lost;
+    return second;
+  }
+  last_pose_ = to_matrix(second.prediction.joints_3d);
+  for (Eigen::Index j = 0; j < last_pose_->cols(); ++j)
+    if (!last_pose_->col(j).allFinite()) last_pose_->col(j) = finite_centroid(*last_pose_);
+  return second;
+}
+
+FrameResult SequenceTracker::with_boxes(const data::RawSample& raw) {
+  FrameResult result = pass(raw, FrameStatus::kBoxes, 1);
+  if (!finite_centroid(to_matrix(result.prediction.joints_3d)).allFinite())
+    result.note = "no joint could be triangulated";
+  return result;
+}
+
+const data::Box* FrameBoxes::find(int64_t frame, size_t camera) const {
+  const auto key = std::make_pair(frame, camera);
+  const auto it =
+      std::lower_bound(boxes.begin(), boxes.end(), key,
+                       [](const auto& entry, const auto& k) { return entry.first < k; });
+  return it != boxes.end() && it->first == key ? &it->second : nullptr;
+}
+
+FrameBoxes read_boxes_csv(const std::string& path, const std::vector<std::string>& cameras) {
+  const auto table =
+      core::CsvTable::read(path, {"frame", "camera", "top", "left", "bottom", "right"});
+  FrameBoxes out;
+  std::map<std::pair<int64_t, size_t>, size_t> seen;
+  for (size_t row = 0; row < table.rows(); ++row) {
+    const std::string camera = table.text(row, "camera");
+    const auto found = std::find(cameras.begin(), cameras.end(), camera);
+    if (found == cameras.end())
+      throw Error(table.where(row) + ": camera '" + camera + "' is not one of the inputs' cameras");
+    const int64_t frame = table.integer(row, "frame");
+    if (frame < 0) throw Error(table.where(row) + ": frame must be >= 0");
+    const data::Box box{table.number(row, "top"), table.number(row, "left"),
+                        table.number(row, "bottom"), table.number(row, "right")};
+    if (box.empty())
+      throw Error(table.where(row) + ": the box needs bottom > top and right > left");
+    const auto key = std::make_pair(frame, static_cast<size_t>(found - cameras.begin()));
+    if (!seen.emplace(key, table.line(row)).second)
+      throw Error(table.where(row) + ": a second box for frame " + std::to_string(frame) +
+                  " of camera '" + camera + "' (the first is on line " + std::to_string(seen[key]) +
+                  ")");
+    out.boxes.emplace_back(key, box);
+  }
+  std::sort(out.boxes.begin(), out.boxes.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  return out;
+}
+
+double frames_per_second(const SequenceResult& result) {
+  return result.frames.size() / (result.seconds - result.load_seconds);
+}
+
+std::string sequence_json(const SequenceResult& result) {
+  core::JsonWriter json;
+  json.begin_object().key("unit");
+  if (result.unit.empty())
+    json.null();
+  else
+    json.value(result.unit);
+  json.key("fps").value(result.fps > 0 ? result.fps : kNaN).key("step").value(result.step);
+  json.key("joints").begin_array();
+  for (const auto& joint : result.joints) json.value(joint);
+  json.end_array().key("cameras").begin_array();
+  for (const auto& camera : result.cameras) json.value(camera);
+  json.end_array().key("frames").begin_array();
+  for (const auto& frame : result.frames) {
+    json.begin_object()
+        .key("frame")
+        .value(frame.frame)
+        .key("time_s")
+        .value(frame_time(result, frame.frame))
+        .key("status")
+        .value(core::enum_name(frame.status))
+        .key("note")
+        .value(frame.note)
+        .key("passes")
+        .value(frame.passes);
+    if (frame.status != FrameStatus::kSkipped) {
+      json.key("reprojection_px").value(frame.mean_reprojection_px);
+      json.key("views_reprojection_px").begin_array();
+      for (const double error : frame.reprojection_px) json.value(error);
+      json.end_array().key("boxes").begin_array();
+      for (const auto& box : frame.boxes) {
+        if (box.empty()) {
+          json.null();
+          continue;
+        }
+        json.begin_array().value(box.top).value(box.left).value(box.bottom).value(box.right);
+        json.end_array();
+      }
+      json.end_array();
+      write_prediction_fields(json, frame.prediction);
+    }
+    json.end_object();
+  }
+  json.end_array().key("timing").begin_object();
+  json.key("frames").value(static_cast<int64_t>(result.frames.size()));
+  json.key("seconds").value(result.seconds);
+  json.key("load_seconds").value(result.load_seconds);
+  json.key("frames_per_second").value(frames_per_second(result));
+  json.key("stages").begin_object();
+  for (const auto& [stage, seconds] : result.stages.seconds) json.key(stage).value(seconds);
+  json.end_object().end_object().end_object();
+  return json.str() + "\n";
+}
+
+SequenceResult run_sequence(const SequenceRequest& request) {
+  if (request.videos.empty() == request.folders.empty())
+    throw Error("give one video per camera (--videos) or one image folder per camera (--folders)");
+  if (request.out_dir.empty()) throw Error("--out-dir is needed for a sequence");
+  if (!(request.fps >= 0.0)) throw Error("--fps must be >= 0");
+  request.tracking.check();
+  const double started = core::now_seconds();
+  StageClock clock(false);
+  core::set_threads(request.threads);
+  const torch::Device device = core::resolve_device(request.device);
+  const geometry::Rig rig = geometry::read_rig_yaml(request.rig);
+  const bool videos = !request.videos.empty();
+  const auto& inputs = videos ? request.videos : request.folders;
+  const std::vector<geometry::Camera> cameras = input_cameras(request, rig, inputs.size());
+  std::vector<std::unique_ptr<FrameSource>> sources;
+  for (const auto& input : inputs)
+    sources.push_back(videos ? open_video(input) : open_image_folder(input));
+  check_synchronised(sources);
+  const std::vector<int64_t> frames = request.range.indices(sources.front()->frames());
+  if (!videos && request.fps == 0 && (request.bvh || request.trc))
+    throw Error("--bvh and --trc need the frame rate: give --fps for image folders");
+
+  SequenceResult result;
+  for (const auto& camera : cameras) result.cameras.push_back(camera.name);
+  result.unit = rig.unit;
+  result.fps = videos ? sources.front()->fps() : request.fps;
+  result.step = request.range.step;
+  const FrameBoxes boxes =
+      request.boxes_csv.empty() ? FrameBoxes{} : read_boxes_csv(request.boxes_csv, result.cameras);
+
+  LoadedModel model = load_model(request.model);
+  result.joints = model.joints;
+  const data::JointSet* skeleton = joint_set_named(model.joints);
+  if (request.bvh && !skeleton)
+    throw Error(request.model +
+                ": its joints are no skeleton mvpose knows (h36m17, "
+                "totalcapture16), so --bvh has no hierarchy to write");
+  core::make_directories(request.out_dir);
+
+  clock.synchronise_cuda(device.is_cuda());
+  CropPredictor network = model_predictor(model, device, [&clock](const char* part) {
+    clock.lap(std::string(part) == "dlt" ? "dlt" : "network");
+  });
+  clock.lap("load");
+  CropPredictor timed = [&clock, &network](const data::Sample& sample) {
+    clock.lap("crop");
+    return network(sample);
+  };
+  SequenceTracker tracker(timed, model.pipeline, request.tracking, model.joints,
+                          skeleton ? skeleton->root : -1,
+                          millimetres_per_rig_unit(rig, request.rig));
+  std::unique_ptr<OverlayVideos> overlays;
+  if (request.overlay)
+    overlays = std::make_unique<OverlayVideos>(request.out_dir, cameras, result.fps / result.step,
+                                               skeleton);
+
+  const int64_t joints = model.model->options().joints;
+  std::unique_ptr<core::Progress> progress;
+  if (request.progress) progress = std::make_unique<core::Progress>("predict", frames.size());
+  std::vector<cv::Mat> images(cameras.size());
+  std::map<std::string, int64_t> counts;
+  const double looping = core::now_seconds();
+  for (const int64_t index : frames) {
+    FrameResult frame;
+    frame.frame = index;
+    data::RawSample raw;
+    raw.id.dataset = "predict";
+    raw.id.frame = static_cast<int>(index);
+    raw.id.cameras = result.cameras;
+    raw.joints_3d = Eigen::Matrix3Xd::Zero(3, joints);
+    for (size_t v = 0; v < cameras.size(); ++v) {
+      std::string why;
+      if (!sources[v]->read(index, &images[v], &why)) {
+        if (frame.note.empty()) frame.note = why;
+        images[v] = cv::Mat();
+        continue;
+      }
+      if (images[v].cols != cameras[v].width || images[v].rows != cameras[v].height)
+        throw Error(fmt::format("{}: frame {} is {}x{} pixels, but camera '{}' of {} is {}x{}",
+                                sources[v]->name(), index, images[v].cols, images[v].rows,
+                                cameras[v].name, request.rig, cameras[v].width, cameras[v].height));
+      data::RawView view;
+      view.camera = cameras[v];
+      view.image = images[v];
+      view.box = whole_image(cameras[v]);
+      if (!request.boxes_csv.empty()) {
+        const data::Box* given = boxes.find(index, v);
+        view.valid = given != nullptr;
+        if (given) view.box = *given;
+      }
+      raw.views.push_back(std::move(view));
+    }
+    clock.lap("decode");
+    if (!frame.note.empty()) {
+      frame.status = FrameStatus::kSkipped;  // an unreadable image: documented as a skip
+      spdlog::warn("frame {} skipped: {}", index, frame.note);
+    } else if (!request.boxes_csv.empty()) {
+      if (count_valid(raw) == 0) {
+        frame.status = FrameStatus::kSkipped;
+        frame.note = request.boxes_csv + " has no box for this frame";
+      } else {
+        frame = tracker.with_boxes(raw);
+      }
+    } else {
+      frame = tracker.track(raw);
+    }
+    clock.lap("crop");
+    if (overlays) overlays->write(images, frame, cameras);
+    ++counts[core::enum_name(frame.status)];
+    result.frames.push_back(std::move(frame));
+    clock.lap("write");
+    if (progress)
+      progress->advance(1, fmt::format("{:.1f} frames/s",
+                                       result.frames.size() / (core::now_seconds() - looping)));
+  }
+  if (progress) progress->finish();
+
+  const std::string dir = request.out_dir + "/";
+  write_joints_csv(result, dir + "joints_3d.csv");
+  write_detections_csv(result, cameras, dir + "detections_2d.csv");
+  write_boxes_csv(result, dir + "boxes.csv");
+  if (request.trc) write_trc(motion_of(result, skeleton), dir + "motion.trc");
+  if (request.bvh) write_bvh(motion_of(result, skeleton), dir + "motion.bvh");
+  if (overlays) overlays->finish();
+  clock.lap("write");
+  result.stages = clock.times();
+  result.seconds = core::now_seconds() - started;
+  result.load_seconds = result.stages.seconds.front().second;
+  core::write_file_atomic(dir + "sequence.json",
+                          [&](std::ostream& out) { out << sequence_json(result); });
+
+  std::string summary, shares;
+  for (const auto& [status, count] : counts) summary += fmt::format(" {} {},", count, status);
+  const double frame_seconds = result.seconds - result.load_seconds;
+  for (const auto& [stage, seconds] : result.stages.seconds)
+    if (stage != "load")
+      shares += fmt::format(" {} {:.0f}%,", stage, 100.0 * seconds / frame_seconds);
+  summary.pop_back();
+  shares.pop_back();
+  spdlog::info(
+      "{} frames in {:.1f} s after {:.1f} s loading the model: {:.2f} frames/s;{}; time:{}",
+      result.frames.size(), frame_seconds, result.load_seconds, frames_per_second(result), summary,
+      shares);
+  return result;
+}
+
+}  // namespace mvpose::deploy

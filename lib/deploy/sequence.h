@@ -1,0 +1,186 @@
+#pragma once
+
+// `mvpose predict` over a recording: one video or image folder per camera of a rig, the model
+// loaded once, the person found and followed without any detector.
+//
+// Each frame's crops come from one of three places:
+//   - given boxes (a CSV of frame,camera,top,left,bottom,right in original pixels);
+//   - tracking: the previous frame's 3D joints reprojected into every view, boxed as the training
+//     data's boxes are (the joints' extent plus a margin), so the person is at the model's scale;
+//   - detection, when there is no track or it is lost: a pass on the whole images finds the root
+//     joint (the pelvis), a pass on crops of a body-sized cube around it finds the pose.
+// A track is lost when the mean reprojection error of the 3D joints, as a fraction of the crop,
+// or the mean confidence says the crops no longer hold the person; the frame is then detected
+// again from the whole images.
+//
+// Outputs, written when the whole sequence is done (each file atomically, nothing on failure):
+// joints_3d.csv, detections_2d.csv, boxes.csv (the --boxes format: edit and rerun), sequence.json,
+// and on request an overlay video per camera and the motion as BVH and TRC.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/enum_names.h"
+#include "data/joints.h"
+#include "data/pipeline.h"
+#include "data/sample.h"
+#include "deploy/frame_sources.h"
+#include "deploy/predict.h"
+#include "geometry/camera.h"
+
+namespace mvpose::deploy {
+
+struct TrackingOptions {
+  /// Margin around the reprojected joints, a fraction of their larger extent on each side (as the
+  /// synthetic data's boxes: data.bbox_margin).
+  double box_margin = 0.15;
+  /// The track is lost when the mean reprojection error exceeds this fraction of the crop side
+  /// (0.04: 10 pixels of a 256-pixel crop).
+  double lost_reprojection = 0.04;
+  /// ... or when the mean confidence of the detections falls below this (0: never).
+  double min_confidence = 0.0;
+  /// Side of the cube around the root joint that a detection crops to, in millimetres.
+  double body_size_mm = 2000.0;
+  /// Throws mvpose::Error naming the option that is out of range.
+  void check() const;
+};
+
+enum class FrameStatus { kBoxes, kTracked, kDetected, kLost, kSkipped };
+constexpr core::EnumName<FrameStatus> kFrameStatusNames[] = {{FrameStatus::kBoxes, "boxes"},
+                                                             {FrameStatus::kTracked, "tracked"},
+                                                             {FrameStatus::kDetected, "detected"},
+                                                             {FrameStatus::kLost, "lost"},
+                                                             {FrameStatus::kSkipped, "skipped"}};
+constexpr const auto& enum_names(FrameStatus) { return kFrameStatusNames; }
+
+/// One frame of a sequence.
+struct FrameResult {
+  /// Index of the frame in the recording.
+  int64_t frame = 0;
+  FrameStatus status = FrameStatus::kSkipped;
+  /// Why the frame was skipped or the track lost.
+  std::string note;
+  /// Model passes spent on the frame (tracking 1; detection 2 more).
+  int passes = 0;
+  /// The final pass (tensors undefined when skipped).
+  Prediction prediction;
+  /// The boxes of the final pass per view (empty box: the person is not in that view).
+  std::vector<data::Box> boxes;
+  /// Per view, the mean reprojection error in original pixels (reprojection_errors).
+  std::vector<double> reprojection_px;
+  /// Their mean over the views that have one.
+  double mean_reprojection_px = 0.0;
+};
+
+/// The box around `points` [3, N] seen by `camera` (the finite ones), grown by `margin` times its
+/// larger side on every side and clipped to the image; empty when no point is in front of the
+/// camera or the box falls outside the image.
+data::Box box_around(const geometry::Camera& camera, const Eigen::Matrix3Xd& points, double margin);
+
+/// Finds and follows one person through the frames of a rig, with a predictor of crops.
+class SequenceTracker {
+ public:
+  /// `root`: the index of the root joint (the pelvis), or -1 for the centroid of the joints;
+  /// `millimetres_per_unit`: of the rig's world unit.
+  SequenceTracker(CropPredictor predictor, data::PipelineOptions pipeline, TrackingOptions options,
+                  std::vector<std::string> joints, int root, double millimetres_per_unit);
+
+  /// Predicts the frame whose images and cameras `raw` holds (its boxes are ignored), tracking
+  /// from the previous frame or detecting.
+  FrameResult track(const data::RawSample& raw);
+  /// Predicts the frame with the boxes `raw` holds; the track follows it.
+  FrameResult with_boxes(const data::RawSample& raw);
+  /// Forgets the track: the next frame is detected.
+  void reset() { last_pose_.reset(); }
+
+ private:
+  FrameResult pass(const data::RawSample& raw, FrameStatus status, int passes) const;
+  // The reason the pass lost the person, or empty when it did not.
+  std::string lost_reason(const FrameResult& result) const;
+  FrameResult detect(const data::RawSample& raw, int passes_before);
+
+  CropPredictor predictor_;
+  data::PipelineOptions pipeline_;
+  TrackingOptions options_;
+  std::vector<std::string> joints_;
+  int root_;
+  double millimetres_per_unit_;
+  std::optional<Eigen::Matrix3Xd> last_pose_;  // [3, J] world units, finite
+};
+
+/// Boxes per (frame, camera index): the CSV `frame,camera,top,left,bottom,right` (header line,
+/// original pixels). Errors name the file and line: unknown camera, a repeated (frame, camera),
+/// a box with bottom <= top or right <= left.
+struct FrameBoxes {
+  std::vector<std::pair<std::pair<int64_t, size_t>, data::Box>> boxes;  // sorted by key
+  const data::Box* find(int64_t frame, size_t camera) const;
+};
+FrameBoxes read_boxes_csv(const std::string& path, const std::vector<std::string>& cameras);
+
+struct SequenceRequest {
+  /// An export (or a checkpoint).
+  std::string model;
+  /// Rig calibration YAML.
+  std::string rig;
+  /// One video per camera, or one image folder per camera (exactly one of the two).
+  std::vector<std::string> videos;
+  std::vector<std::string> folders;
+  /// The rig's cameras the inputs are of, in the same order; empty: all, in rig order.
+  std::vector<std::string> cameras;
+  FrameRange range;
+  /// Frames per second of image folders (videos state theirs); 0: unknown (no times).
+  double fps = 0.0;
+  /// Boxes CSV (empty: detect and track).
+  std::string boxes_csv;
+  /// Folder the outputs go to.
+  std::string out_dir;
+  bool overlay = false;
+  bool bvh = false;
+  bool trc = false;
+  TrackingOptions tracking;
+  int64_t threads = 0;
+  std::string device = "auto";
+  bool progress = true;
+};
+
+/// Seconds spent in each stage of sequence prediction, in the order first seen.
+struct StageTimes {
+  std::vector<std::pair<std::string, double>> seconds;
+  void add(const std::string& stage, double s);
+  double total() const;
+};
+
+struct SequenceResult {
+  std::vector<std::string> joints;
+  std::vector<std::string> cameras;
+  /// The rig's world unit (empty: unstated).
+  std::string unit;
+  /// Frames per second of the recording (0: unknown), and the step between predicted frames.
+  double fps = 0.0;
+  int64_t step = 1;
+  std::vector<FrameResult> frames;
+  /// Seconds per stage: load (rig, sources and model), decode, crop (crops in, detections back
+  /// out), network, dlt, write (overlays and outputs).
+  StageTimes stages;
+  /// Seconds in all, and of them loading.
+  double seconds = 0.0;
+  double load_seconds = 0.0;
+};
+
+/// Frames per second once the model is loaded: decode to written outputs.
+double frames_per_second(const SequenceResult& result);
+
+/// Loads the model once, predicts every frame of the range, writes the outputs; returns them.
+SequenceResult run_sequence(const SequenceRequest& request);
+
+/// sequence.json's text: {"unit", "fps", "step", "joints", "cameras", "frames": [{"frame",
+/// "time_s", "status", "note", "passes", "reprojection_px", "views_reprojection_px", "boxes",
+/// then write_prediction_fields}], "timing": {"frames", "seconds", "frames_per_second",
+/// "stages": {stage: seconds}}}; non-finite values are null.
+std::string sequence_json(const SequenceResult& result);
+
+}  // namespace mvpose::deploy
