@@ -13,6 +13,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "core/error.h"
 
@@ -54,6 +55,21 @@ inline std::string empty_temp_dir(const std::string& suite, const std::string& n
 /// whose folder names are unique among them.
 inline std::string fresh_dir(const std::string& name) {
   return empty_temp_dir("mvpose_test", name);
+}
+
+/// The rows of a CSV file (header included) split at commas, an empty field kept where a line
+/// ends in a comma; no quoting (for the files tests write or expect).
+inline std::vector<std::vector<std::string>> read_csv_rows(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::vector<std::string>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> fields;
+    std::stringstream fields_in(line);
+    for (std::string field; std::getline(fields_in, field, ',');) fields.push_back(field);
+    if (!line.empty() && line.back() == ',') fields.emplace_back();
+    rows.push_back(fields);
+  }
+  return rows;
 }
 
 struct CommandResult {

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "../sanitizers/address_sanitizer.h"
+#include "../test_support.h"
 
 namespace {
 
@@ -160,18 +161,6 @@ class TriangulateCli : public ::testing::Test {
   std::vector<TestCamera> cameras_;
 };
 
-std::vector<std::vector<std::string>> read_csv(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<std::vector<std::string>> rows;
-  for (std::string line; std::getline(in, line);) {
-    std::vector<std::string> fields;
-    std::stringstream stream(line);
-    for (std::string field; std::getline(stream, field, ',');) fields.push_back(field);
-    rows.push_back(fields);
-  }
-  return rows;
-}
-
 TEST_F(TriangulateCli, RecoversExactPointsSortedWithViewCountsAndNaNForOneView) {
   const auto rig = write("rig.yaml", rig_yaml(cameras_));
   const auto obs = write("obs.csv", good_observations());
@@ -179,7 +168,7 @@ TEST_F(TriangulateCli, RecoversExactPointsSortedWithViewCountsAndNaNForOneView) 
   for (const std::string method : {"sii", "svd"}) {
     const auto result = run_cli(rig, obs, "--method " + method + " --iterations 8");
     ASSERT_EQ(result.exit_code, 0) << result.log;
-    const auto rows = read_csv(out());
+    const auto rows = mvpose::testing::read_csv_rows(out());
     ASSERT_EQ(rows.size(), 1u + 15u);
     EXPECT_EQ(rows[0], (std::vector<std::string>{"frame", "joint", "x", "y", "z", "views",
                                                  "reprojection_px", "cameras"}));

@@ -356,12 +356,17 @@ TEST_F(TrainCommand, ShippedConfigsResolveAndThePaperOnesRefuseWithoutTheirData)
   const std::string dir = fresh_dir("shipped_configs");
   std::vector<std::string> configs;
   for (const char* folder : {"configs/train", "experiments"})
-    for (const auto& entry :
-         fs::recursive_directory_iterator(std::string(MVPOSE_SOURCE_DIR) + "/" + folder)) {
+    for (auto it = fs::recursive_directory_iterator(std::string(MVPOSE_SOURCE_DIR) + "/" + folder);
+         it != fs::recursive_directory_iterator(); ++it) {
+      const std::string name = it->path().filename().string();
+      // What experiments write (work/, runs/: ignored by git) is not shipped.
+      if (it->is_directory() && (name == "work" || name == "runs")) {
+        it.disable_recursion_pending();
+        continue;
+      }
       // The data*.yaml files of experiments/ are synth configs.
-      const std::string name = entry.path().filename().string();
-      if (entry.path().extension() == ".yaml" && name.rfind("data", 0) != 0)
-        configs.push_back(entry.path().string());
+      if (it->path().extension() == ".yaml" && name.rfind("data", 0) != 0)
+        configs.push_back(it->path().string());
     }
   EXPECT_GE(configs.size(), 10u);
   for (const auto& config : configs) {
