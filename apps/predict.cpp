@@ -100,6 +100,16 @@ void setup_predict(CLI::App& app) {
       ->capture_default_str()
       ->group(recording);
   command
+      ->add_option("--background-frames", sequence.tracking.background_frames,
+                   "detection: frames whose median is each camera's background (0: none)")
+      ->capture_default_str()
+      ->group(recording);
+  command
+      ->add_option("--refine-passes", sequence.tracking.refine_passes,
+                   "detection: passes around the pose found, at the training scale, until it holds")
+      ->capture_default_str()
+      ->group(recording);
+  command
       ->add_option("--body-size", sequence.tracking.body_size_mm,
                    "detection: side of the cube around the pelvis to crop, millimetres")
       ->capture_default_str()

@@ -204,13 +204,18 @@ void write_prediction_fields(core::JsonWriter& json, const Prediction& predictio
   json.end_array();
 }
 
-std::string prediction_json(const Prediction& prediction) {
-  core::JsonWriter json;
-  json.begin_object().key("unit");
-  if (prediction.unit.empty())
+void write_unit(core::JsonWriter& json, const std::string& unit) {
+  json.key("unit");
+  if (unit.empty())
     json.null();
   else
-    json.value(prediction.unit);
+    json.value(unit);
+}
+
+std::string prediction_json(const Prediction& prediction) {
+  core::JsonWriter json;
+  json.begin_object();
+  write_unit(json, prediction.unit);
   json.key("joints").begin_array();
   for (const auto& joint : prediction.joints) json.value(joint);
   json.end_array();

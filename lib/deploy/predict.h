@@ -88,6 +88,9 @@ Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device
 /// finite; NaN for a view with none.
 std::vector<double> reprojection_errors(const Prediction& prediction, const data::RawSample& raw);
 
+/// Writes "unit": the rig's unit, or null when `unit` is empty (the rig states none).
+void write_unit(core::JsonWriter& json, const std::string& unit);
+
 /// Writes "joints_3d": {name: [x, y, z]} and "views": [{"camera", "joints_2d": {name: [u, v]}
 /// original pixels, "confidence": {name: c}}] into the open object of `json`.
 void write_prediction_fields(core::JsonWriter& json, const Prediction& prediction);

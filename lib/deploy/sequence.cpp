@@ -22,6 +22,7 @@
 #include "data/rig_import.h"
 #include "data/transforms.h"
 #include "data/visualize.h"
+#include "deploy/foreground.h"
 #include "deploy/motion_files.h"
 
 namespace mvpose::deploy {
@@ -64,6 +65,26 @@ double mean_of_finite(const std::vector<double>& values) {
       ++count;
     }
   return count ? sum / count : kNaN;
+}
+
+// The result's 3D joints [3, J], those the DLT could not place at the centroid of the others, so
+// that boxes and labels made from them stay finite.
+Eigen::Matrix3Xd finite_pose(const FrameResult& result) {
+  Eigen::Matrix3Xd pose = to_matrix(result.prediction.joints_3d);
+  const Eigen::Vector3d centre = finite_centroid(pose);
+  for (Eigen::Index j = 0; j < pose.cols(); ++j)
+    if (!pose.col(j).allFinite()) pose.col(j) = centre;
+  return pose;
+}
+
+// Intersection over union of two boxes (0 when either is empty).
+double overlap(const data::Box& a, const data::Box& b) {
+  if (a.empty() || b.empty()) return a.empty() && b.empty() ? 1.0 : 0.0;
+  const double h = std::min(a.bottom, b.bottom) - std::max(a.top, b.top);
+  const double w = std::min(a.right, b.right) - std::max(a.left, b.left);
+  if (h <= 0 || w <= 0) return 0.0;
+  const auto area = [](const data::Box& x) { return (x.bottom - x.top) * (x.right - x.left); };
+  return h * w / (area(a) + area(b) - h * w);
 }
 
 int count_valid(const data::RawSample& raw) {
@@ -325,6 +346,11 @@ void TrackingOptions::check() const {
     throw Error("--lost-reprojection must be > 0, got " + std::to_string(lost_reprojection));
   if (!(min_confidence >= 0.0 && min_confidence <= 1.0))
     throw Error("--min-confidence must be in [0, 1], got " + std::to_string(min_confidence));
+  if (refine_passes < 0 || refine_passes > 20)
+    throw Error("--refine-passes must be in [0, 20], got " + std::to_string(refine_passes));
+  if (background_frames < 0 || background_frames > 1000)
+    throw Error("--background-frames must be in [0, 1000], got " +
+                std::to_string(background_frames));
   if (!(body_size_mm > 0.0))
     throw Error("--body-size must be > 0 millimetres, got " + std::to_string(body_size_mm));
 }
@@ -344,6 +370,17 @@ double StageTimes::total() const {
   return sum;
 }
 
+data::Box grown(const data::Box& box, double margin, const geometry::Camera& camera) {
+  if (!(box.bottom >= box.top && box.right >= box.left)) return {};
+  const double m = margin * std::max(box.bottom - box.top, box.right - box.left);
+  const data::Box out{std::max(0.0, box.top - m), std::max(0.0, box.left - m),
+                      std::min(camera.height - 1.0, box.bottom + m),
+                      std::min(camera.width - 1.0, box.right + m)};
+  // Less than two pixels of the box inside the image: the person is not in this view.
+  if (out.bottom - out.top < 2.0 || out.right - out.left < 2.0) return {};
+  return out;
+}
+
 data::Box box_around(const geometry::Camera& camera, const Eigen::Matrix3Xd& points,
                      double margin) {
   Eigen::Matrix3Xd finite(3, points.cols());
@@ -352,24 +389,16 @@ data::Box box_around(const geometry::Camera& camera, const Eigen::Matrix3Xd& poi
     if (points.col(j).allFinite() && camera.cam_from_world(points.col(j)).z() > 0.0)
       finite.col(n++) = points.col(j);
   if (n == 0) return {};
-  const data::Box tight = data::projected_box(camera, finite.leftCols(n));
-  const double m = margin * std::max(tight.bottom - tight.top, tight.right - tight.left);
-  data::Box box{std::max(0.0, tight.top - m), std::max(0.0, tight.left - m),
-                std::min(camera.height - 1.0, tight.bottom + m),
-                std::min(camera.width - 1.0, tight.right + m)};
-  // Less than two pixels of the box inside the image: the person is not in this view.
-  if (box.bottom - box.top < 2.0 || box.right - box.left < 2.0) return {};
-  return box;
+  return grown(data::projected_box(camera, finite.leftCols(n)), margin, camera);
 }
 
 SequenceTracker::SequenceTracker(CropPredictor predictor, data::PipelineOptions pipeline,
-                                 TrackingOptions options, std::vector<std::string> joints, int root,
+                                 TrackingOptions options, data::JointSet skeleton,
                                  double millimetres_per_unit)
     : predictor_(std::move(predictor)),
       pipeline_(std::move(pipeline)),
       options_(options),
-      joints_(std::move(joints)),
-      root_(root),
+      skeleton_(std::move(skeleton)),
       millimetres_per_unit_(millimetres_per_unit) {
   options_.check();
   pipeline_.augment = false;
@@ -382,7 +411,7 @@ FrameResult SequenceTracker::pass(const data::RawSample& raw, FrameStatus status
   result.status = status;
   result.passes = passes;
   result.prediction = predict(predictor_, pipeline_, raw);
-  result.prediction.joints = joints_;
+  result.prediction.joints = skeleton_.joints;
   result.reprojection_px = reprojection_errors(result.prediction, raw);
   for (size_t v = 0; v < raw.views.size(); ++v) {
     result.boxes.push_back(raw.views[v].valid ? raw.views[v].box : data::Box{});
@@ -418,21 +447,17 @@ std::string SequenceTracker::lost_reason(const FrameResult& result) const {
   return "";
 }
 
-FrameResult SequenceTracker::track(const data::RawSample& raw) {
+FrameResult SequenceTracker::track(const data::RawSample& raw, const Hints& hints) {
   std::string lost;
   int passes = 0;
   if (last_pose_) {
-    const data::RawSample tracked =
-        boxed_around(raw, *last_pose_, options_.box_margin, *last_pose_);
+    const Eigen::Matrix3Xd pose = tracked_pose();
+    const data::RawSample tracked = boxed_around(raw, pose, options_.box_margin, pose);
     if (count_valid(tracked) >= 2) {
       FrameResult result = pass(tracked, FrameStatus::kTracked, 1);
       lost = lost_reason(result);
       if (lost.empty()) {
-        last_pose_ = to_matrix(result.prediction.joints_3d);
-        // Joints the DLT could not place take the centroid, so boxes and labels stay finite.
-        const Eigen::Vector3d centre = finite_centroid(*last_pose_);
-        for (Eigen::Index j = 0; j < last_pose_->cols(); ++j)
-          if (!last_pose_->col(j).allFinite()) last_pose_->col(j) = centre;
+        remember(result, false);
         return result;
       }
       passes = 1;
@@ -440,24 +465,37 @@ FrameResult SequenceTracker::track(const data::RawSample& raw) {
       lost = "the tracked person is in fewer than two views";
     }
   }
-  FrameResult result = detect(raw, passes);
+  FrameResult result = detect(raw, passes, hints);
   if (!lost.empty())
     result.note = "track lost (" + lost + ")" + (result.note.empty() ? "" : "; " + result.note);
   return result;
 }
 
-FrameResult SequenceTracker::detect(const data::RawSample& raw, int passes_before) {
-  last_pose_.reset();
+FrameResult SequenceTracker::detect(const data::RawSample& raw, int passes_before,
+                                    const Hints& hint) {
+  reset();
+  int passes = passes_before;
+  const std::vector<data::Box> hints = hint ? hint() : std::vector<data::Box>{};
+  // Where the foreground says the person is: crops at about the training data's scale at once.
+  if (std::count_if(hints.begin(), hints.end(), [](const data::Box& b) { return !b.empty(); }) >=
+      2) {
+    data::RawSample hinted = raw;
+    for (size_t v = 0; v < hinted.views.size(); ++v) {
+      hinted.views[v].box = grown(hints[v], options_.box_margin, hinted.views[v].camera);
+      hinted.views[v].valid = !hinted.views[v].box.empty();
+    }
+    FrameResult found = refined(raw, pass(hinted, FrameStatus::kDetected, passes + 1));
+    if (found.status == FrameStatus::kDetected) return found;
+    passes = found.passes;
+  }
   data::RawSample whole = raw;
   for (auto& view : whole.views) {
     view.box = whole_image(view.camera);
     view.valid = true;
   }
-  FrameResult first = pass(whole, FrameStatus::kLost, passes_before + 1);
+  FrameResult first = pass(whole, FrameStatus::kLost, passes + 1);
   const Eigen::Matrix3Xd found = to_matrix(first.prediction.joints_3d);
-  const Eigen::Vector3d centre = root_ >= 0 && found.col(root_).allFinite()
-                                     ? Eigen::Vector3d(found.col(root_))
-                                     : finite_centroid(found);
+  const Eigen::Vector3d centre = root_of(found);
   if (!centre.allFinite()) {
     first.note = "no person found in the whole images";
     return first;
@@ -478,23 +516,69 @@ FrameResult SequenceTracker::detect(const data::RawSample& raw, int passes_befor
     first.note = "the person found in the whole images is in fewer than two views";
     return first;
   }
-  FrameResult second = pass(around, FrameStatus::kDetected, passes_before + 2);
-  const std::string lost = lost_reason(second);
-  if (!lost.empty()) {
-    second.status = FrameStatus::kLost;
-    second.note = lost;
-    return second;
+  return refined(raw, pass(around, FrameStatus::kDetected, passes + 2));
+}
+
+FrameResult SequenceTracker::refined(const data::RawSample& raw, FrameResult found) {
+  std::string lost = lost_reason(found);
+  // A pose from crops at the wrong place or scale is still nearer than those crops were: crop
+  // around it as tracking does, at the training data's scale, until the crops stop moving. A
+  // model trained on crops centred on a person draws a consistent person in any crop, so
+  // consistency alone does not show the pose is right; the pose that the crop around it gives
+  // back is.
+  for (int refine = 0; refine < options_.refine_passes; ++refine) {
+    const Eigen::Matrix3Xd pose = finite_pose(found);
+    const data::RawSample boxed = boxed_around(raw, pose, options_.box_margin, pose);
+    if (count_valid(boxed) < 2) break;
+    bool settled = lost.empty();
+    for (size_t v = 0; v < boxed.views.size() && settled; ++v)
+      settled = overlap(boxed.views[v].box, found.boxes[v]) >= 0.9;
+    if (settled) break;
+    found = pass(boxed, FrameStatus::kDetected, found.passes + 1);
+    lost = lost_reason(found);
   }
-  last_pose_ = to_matrix(second.prediction.joints_3d);
-  for (Eigen::Index j = 0; j < last_pose_->cols(); ++j)
-    if (!last_pose_->col(j).allFinite()) last_pose_->col(j) = finite_centroid(*last_pose_);
-  return second;
+  if (!lost.empty()) {
+    found.status = FrameStatus::kLost;
+    found.note = lost;
+    return found;
+  }
+  remember(found, true);
+  return found;
+}
+
+void SequenceTracker::remember(const FrameResult& result, bool start) {
+  last_pose_ = finite_pose(result);
+  if (start || !(reference_length_ > 0.0)) reference_length_ = skeleton_length(*last_pose_);
+}
+
+double SequenceTracker::skeleton_length(const Eigen::Matrix3Xd& pose) const {
+  double length = 0.0;
+  for (const auto& [a, b] : skeleton_.bones) length += (pose.col(a) - pose.col(b)).norm();
+  return length;
+}
+
+Eigen::Vector3d SequenceTracker::root_of(const Eigen::Matrix3Xd& pose) const {
+  const int root = skeleton_.root;
+  return root >= 0 && pose.col(root).allFinite() ? Eigen::Vector3d(pose.col(root))
+                                                 : finite_centroid(pose);
+}
+
+Eigen::Matrix3Xd SequenceTracker::tracked_pose() const {
+  const Eigen::Matrix3Xd& pose = *last_pose_;
+  const double length = skeleton_length(pose);
+  if (!(reference_length_ > 0.0) || !(length > 0.0)) return pose;
+  const Eigen::Vector3d root = root_of(pose);
+  return ((pose.colwise() - root) * (reference_length_ / length)).colwise() + root;
 }
 
 FrameResult SequenceTracker::with_boxes(const data::RawSample& raw) {
   FrameResult result = pass(raw, FrameStatus::kBoxes, 1);
-  if (!finite_centroid(to_matrix(result.prediction.joints_3d)).allFinite())
+  if (finite_centroid(to_matrix(result.prediction.joints_3d)).allFinite()) {
+    remember(result, true);
+  } else {
     result.note = "no joint could be triangulated";
+    reset();
+  }
   return result;
 }
 
@@ -540,11 +624,8 @@ double frames_per_second(const SequenceResult& result) {
 
 std::string sequence_json(const SequenceResult& result) {
   core::JsonWriter json;
-  json.begin_object().key("unit");
-  if (result.unit.empty())
-    json.null();
-  else
-    json.value(result.unit);
+  json.begin_object();
+  write_unit(json, result.unit);
   json.key("fps").value(result.fps > 0 ? result.fps : kNaN).key("step").value(result.step);
   json.key("joints").begin_array();
   for (const auto& joint : result.joints) json.value(joint);
@@ -640,18 +721,53 @@ SequenceResult run_sequence(const SequenceRequest& request) {
     clock.lap("crop");
     return network(sample);
   };
-  SequenceTracker tracker(timed, model.pipeline, request.tracking, model.joints,
-                          skeleton ? skeleton->root : -1,
+  SequenceTracker tracker(timed, model.pipeline, request.tracking,
+                          skeleton ? *skeleton : data::JointSet{"", model.joints, {}, -1},
                           millimetres_per_rig_unit(rig, request.rig));
+  std::vector<cv::Mat> images(cameras.size());
   std::unique_ptr<OverlayVideos> overlays;
   if (request.overlay)
     overlays = std::make_unique<OverlayVideos>(request.out_dir, cameras, result.fps / result.step,
                                                skeleton);
 
+  // Each camera's background, from frames spread over the range (read by sources of their own:
+  // the main ones read in order), made when a detection first asks for the foreground.
+  std::vector<cv::Mat> backgrounds;
+  const auto make_backgrounds = [&] {
+    const size_t samples = std::min<size_t>(request.tracking.background_frames, frames.size());
+    for (size_t v = 0; v < inputs.size(); ++v) {
+      const auto source = videos ? open_video(inputs[v]) : open_image_folder(inputs[v]);
+      std::vector<cv::Mat> sampled;
+      for (size_t i = 0; i < samples; ++i) {
+        cv::Mat image;
+        std::string why;
+        if (source->read(frames[i * frames.size() / samples], &image, &why) &&
+            image.size() == cv::Size(cameras[v].width, cameras[v].height))
+          sampled.push_back(image);
+      }
+      backgrounds.push_back(sampled.empty() ? cv::Mat() : median_background(sampled));
+    }
+  };
+  const auto foreground = [&] {
+    std::vector<data::Box> boxes(images.size());
+    if (request.tracking.background_frames == 0) return boxes;
+    if (backgrounds.empty()) {
+      clock.lap("crop");
+      make_backgrounds();
+      clock.lap("background");
+    }
+    for (size_t v = 0; v < backgrounds.size(); ++v)
+      if (!backgrounds[v].empty() && !images[v].empty()) {
+        boxes[v] = foreground_box(images[v], backgrounds[v]);
+        spdlog::debug("view {}: foreground box ({:.0f}, {:.0f}, {:.0f}, {:.0f})", v, boxes[v].top,
+                      boxes[v].left, boxes[v].bottom, boxes[v].right);
+      }
+    return boxes;
+  };
+
   const int64_t joints = model.model->options().joints;
   std::unique_ptr<core::Progress> progress;
   if (request.progress) progress = std::make_unique<core::Progress>("predict", frames.size());
-  std::vector<cv::Mat> images(cameras.size());
   std::map<std::string, int64_t> counts;
   const double looping = core::now_seconds();
   for (const int64_t index : frames) {
@@ -688,15 +804,12 @@ SequenceResult run_sequence(const SequenceRequest& request) {
     if (!frame.note.empty()) {
       frame.status = FrameStatus::kSkipped;  // an unreadable image: documented as a skip
       spdlog::warn("frame {} skipped: {}", index, frame.note);
-    } else if (!request.boxes_csv.empty()) {
-      if (count_valid(raw) == 0) {
-        frame.status = FrameStatus::kSkipped;
-        frame.note = request.boxes_csv + " has no box for this frame";
-      } else {
-        frame = tracker.with_boxes(raw);
-      }
+    } else if (count_valid(raw) > 0 && !request.boxes_csv.empty()) {
+      frame = tracker.with_boxes(raw);
     } else {
-      frame = tracker.track(raw);
+      // No box given for this frame: tracked from the frame before, as without --boxes.
+      for (auto& view : raw.views) view.valid = true;
+      frame = tracker.track(raw, foreground);
     }
     clock.lap("crop");
     if (overlays) overlays->write(images, frame, cameras);

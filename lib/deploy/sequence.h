@@ -7,8 +7,10 @@
 //   - given boxes (a CSV of frame,camera,top,left,bottom,right in original pixels);
 //   - tracking: the previous frame's 3D joints reprojected into every view, boxed as the training
 //     data's boxes are (the joints' extent plus a margin), so the person is at the model's scale;
-//   - detection, when there is no track or it is lost: a pass on the whole images finds the root
-//     joint (the pelvis), a pass on crops of a body-sized cube around it finds the pose.
+//   - detection, when there is no track or it is lost: crops of where each view's image differs
+//     from its background (foreground.h), or else a pass on the whole images that finds the
+//     root joint (the pelvis) and a pass on crops of a body-sized cube around it; then passes
+//     cropped around the pose found, as tracking crops, refine it until it holds.
 // A track is lost when the mean reprojection error of the 3D joints, as a fraction of the crop,
 // or the mean confidence says the crops no longer hold the person; the frame is then detected
 // again from the whole images.
@@ -19,6 +21,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <utility>
@@ -45,6 +48,12 @@ struct TrackingOptions {
   double min_confidence = 0.0;
   /// Side of the cube around the root joint that a detection crops to, in millimetres.
   double body_size_mm = 2000.0;
+  /// Passes a detection may add, each cropping around the pose of the one before at the
+  /// training data's scale (as tracking does), until the pose holds (is not lost).
+  int refine_passes = 3;
+  /// Frames spread over the recording whose median is each camera's background, against which
+  /// a detection finds the person (0: no background, detections start from the whole images).
+  int background_frames = 25;
   /// Throws mvpose::Error naming the option that is out of range.
   void check() const;
 };
@@ -64,7 +73,7 @@ struct FrameResult {
   FrameStatus status = FrameStatus::kSkipped;
   /// Why the frame was skipped or the track lost.
   std::string note;
-  /// Model passes spent on the frame (tracking 1; detection 2 more).
+  /// Model passes spent on the frame (tracking 1; detection 2 to 2 + refine_passes more).
   int passes = 0;
   /// The final pass (tensors undefined when skipped).
   Prediction prediction;
@@ -76,6 +85,10 @@ struct FrameResult {
   double mean_reprojection_px = 0.0;
 };
 
+/// `box` grown by `margin` times its larger side on every side and clipped to `camera`'s image;
+/// empty when less than two pixels of it are inside.
+data::Box grown(const data::Box& box, double margin, const geometry::Camera& camera);
+
 /// The box around `points` [3, N] seen by `camera` (the finite ones), grown by `margin` times its
 /// larger side on every side and clipped to the image; empty when no point is in front of the
 /// camera or the box falls outside the image.
@@ -84,32 +97,54 @@ data::Box box_around(const geometry::Camera& camera, const Eigen::Matrix3Xd& poi
 /// Finds and follows one person through the frames of a rig, with a predictor of crops.
 class SequenceTracker {
  public:
-  /// `root`: the index of the root joint (the pelvis), or -1 for the centroid of the joints;
-  /// `millimetres_per_unit`: of the rig's world unit.
+  /// `skeleton`: the model's joints, their bones and root (the pelvis; a root of -1 means the
+  /// centroid of the joints, and no bones no skeleton length); `millimetres_per_unit`: of the
+  /// rig's world unit.
   SequenceTracker(CropPredictor predictor, data::PipelineOptions pipeline, TrackingOptions options,
-                  std::vector<std::string> joints, int root, double millimetres_per_unit);
+                  data::JointSet skeleton, double millimetres_per_unit);
 
+  /// Per view where the person may be (empty boxes: unknown), e.g. foreground boxes; asked for
+  /// only when a frame is detected.
+  using Hints = std::function<std::vector<data::Box>()>;
   /// Predicts the frame whose images and cameras `raw` holds (its boxes are ignored), tracking
-  /// from the previous frame or detecting.
-  FrameResult track(const data::RawSample& raw);
+  /// from the previous frame or detecting; a detection crops the hints first.
+  FrameResult track(const data::RawSample& raw, const Hints& hints = {});
   /// Predicts the frame with the boxes `raw` holds; the track follows it.
   FrameResult with_boxes(const data::RawSample& raw);
   /// Forgets the track: the next frame is detected.
-  void reset() { last_pose_.reset(); }
+  void reset() {
+    last_pose_.reset();
+    reference_length_ = 0.0;
+  }
 
  private:
   FrameResult pass(const data::RawSample& raw, FrameStatus status, int passes) const;
   // The reason the pass lost the person, or empty when it did not.
   std::string lost_reason(const FrameResult& result) const;
-  FrameResult detect(const data::RawSample& raw, int passes_before);
+  FrameResult detect(const data::RawSample& raw, int passes_before, const Hints& hints);
+  // `found`, or the passes cropped around its pose that make it hold, then remembered; lost when
+  // none does within options.refine_passes.
+  FrameResult refined(const data::RawSample& raw, FrameResult found);
+  // Follows `result` from the next frame on; `start`: it starts the track (detected, or cropped
+  // with given boxes), so its skeleton length becomes the track's.
+  void remember(const FrameResult& result, bool start);
+  // The sum of the skeleton's bone lengths in `pose` [3, J] (0 without bones).
+  double skeleton_length(const Eigen::Matrix3Xd& pose) const;
+  // The previous frame's pose scaled about its root to the track's skeleton length.
+  Eigen::Matrix3Xd tracked_pose() const;
+  Eigen::Vector3d root_of(const Eigen::Matrix3Xd& pose) const;
 
   CropPredictor predictor_;
   data::PipelineOptions pipeline_;
   TrackingOptions options_;
-  std::vector<std::string> joints_;
-  int root_;
+  data::JointSet skeleton_;
   double millimetres_per_unit_;
   std::optional<Eigen::Matrix3Xd> last_pose_;  // [3, J] world units, finite
+  // A person's bones keep their length, but a model that always fills its crop with a person
+  // draws a skeleton as large as the crop: left to follow the predicted joints, tracked crops
+  // shrink or grow frame after frame. The skeleton length at the start of the track fixes the
+  // crops' scale.
+  double reference_length_ = 0.0;
 };
 
 /// Boxes per (frame, camera index): the CSV `frame,camera,top,left,bottom,right` (header line,

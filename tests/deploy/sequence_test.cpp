@@ -63,6 +63,33 @@ CropPredictor oracle(const std::vector<Eigen::Matrix3Xd>* truth) {
   };
 }
 
+// A stand-in that is right only at the training data's scale, as a real model is best there:
+// where the person's projected extent is less than `fill` of the crop side, its detections are
+// off by 12% of the crop, to the right in even views and to the left in odd ones (no motion of
+// the person explains that, so the reprojection error shows it).
+CropPredictor scale_sensitive(const std::vector<Eigen::Matrix3Xd>* truth, double fill) {
+  return [exact = oracle(truth), truth, fill](const data::Sample& sample) {
+    CropPrediction out = exact(sample);
+    const Eigen::Matrix3Xd& world = truth->at(static_cast<size_t>(sample.id.frame));
+    for (size_t v = 0; v < sample.cameras.size(); ++v) {
+      const geometry::Camera& crop = sample.cameras[v];
+      const Eigen::Matrix2Xd uv = crop.project(world, false);
+      const double extent = std::max(uv.row(0).maxCoeff() - uv.row(0).minCoeff(),
+                                     uv.row(1).maxCoeff() - uv.row(1).minCoeff());
+      if (!(extent < fill * crop.width)) continue;
+      out.joints_2d[static_cast<int64_t>(v)].select(1, 0) += (v % 2 ? -0.12 : 0.12) * crop.width;
+    }
+    const torch::Tensor proj =
+        sample.proj.to(torch::kDouble)
+            .unsqueeze(0)
+            .expand({world.cols(), static_cast<int64_t>(sample.cameras.size()), 3, 4});
+    out.joints_3d = geometry::dlt_sii(out.joints_2d.to(torch::kDouble).permute({1, 0, 2}), proj,
+                                      out.confidence.to(torch::kDouble).t().contiguous())
+                        .to(torch::kFloat);
+    return out;
+  };
+}
+
 // Four cameras 4.5 m around the origin, 320x240, looking at the middle of the volume.
 geometry::Rig walking_rig() {
   geometry::Rig rig;
@@ -119,8 +146,7 @@ data::PipelineOptions small_crops() {
 
 SequenceTracker tracker_for(const std::vector<Eigen::Matrix3Xd>* truth,
                             TrackingOptions options = {}) {
-  return SequenceTracker(oracle(truth), small_crops(), options, data::h36m17().joints,
-                         data::h36m17().root, 1.0);
+  return SequenceTracker(oracle(truth), small_crops(), options, data::h36m17(), 1.0);
 }
 
 double max_error_mm(const FrameResult& result, const Eigen::Matrix3Xd& truth) {
@@ -142,7 +168,9 @@ TEST(SequenceTracker, DetectsTheFirstFrameThenTracksEveryOtherAtTheTrainingScale
     const FrameResult result = tracker.track(frame_of(rig, f));
     SCOPED_TRACE("frame " + std::to_string(f));
     EXPECT_EQ(result.status, f == 0 ? FrameStatus::kDetected : FrameStatus::kTracked);
-    EXPECT_EQ(result.passes, f == 0 ? 2 : 1);
+    // Detection: the whole images, the cube around the pelvis, one pass at the training scale
+    // (after which the crops stay where they are).
+    EXPECT_EQ(result.passes, f == 0 ? 3 : 1);
     EXPECT_LT(max_error_mm(result, truth[f]), 0.05);
     EXPECT_LT(result.mean_reprojection_px, 1e-3);
     for (size_t v = 0; v < rig.cameras.size(); ++v) {
@@ -178,8 +206,95 @@ TEST(SequenceTracker, FindsThePersonAgainInTheSameFrameWhenTheyJump) {
     EXPECT_EQ(result.status, expected);
     EXPECT_LT(max_error_mm(result, truth[f]), 0.05);
     if (f == 4) {
-      EXPECT_EQ(result.passes, 3);  // the tracked pass, then the two of a detection
+      EXPECT_EQ(result.passes, 4);  // the tracked pass, then the three of a detection
       EXPECT_NE(result.note.find("track lost (the reprojection error is"), std::string::npos);
+    }
+  }
+}
+
+TEST(SequenceTracker, ADetectionRefinesItsPoseAtTheTrainingScaleUntilItHolds) {
+  const geometry::Rig rig = walking_rig();
+  const auto truth = walk(1);
+  // Right only when the person fills 3/4 of the crop: a tracked crop (the joints plus 0.15 on each
+  // side, 1/1.3 = 0.77), not the whole images or the cube around the pelvis.
+  for (const int refine_passes : {3, 0}) {
+    TrackingOptions options;
+    options.refine_passes = refine_passes;
+    SequenceTracker tracker(scale_sensitive(&truth, 0.75), small_crops(), options, data::h36m17(),
+                            1.0);
+    const FrameResult result = tracker.track(frame_of(rig, 0));
+    SCOPED_TRACE(std::to_string(refine_passes) + " refinement passes: " + result.note);
+    if (refine_passes > 0) {
+      EXPECT_EQ(result.status, FrameStatus::kDetected);
+      EXPECT_EQ(result.passes, 3);  // whole images, the cube, one pass at the training scale
+      EXPECT_LT(max_error_mm(result, truth[0]), 0.05);
+    } else {
+      EXPECT_EQ(result.status, FrameStatus::kLost);
+      EXPECT_GT(max_error_mm(result, truth[0]), 10.0);
+    }
+  }
+}
+
+TEST(SequenceTracker, ADetectionCropsWhereTheForegroundIsFirst) {
+  const geometry::Rig rig = walking_rig();
+  const auto truth = walk(1);
+  TrackingOptions options;
+  options.refine_passes = 0;
+  SequenceTracker tracker(scale_sensitive(&truth, 0.75), small_crops(), options, data::h36m17(),
+                          1.0);
+  // The foreground of each view: the person's extent there (the stand-in is right at it plus
+  // the margin, the training scale).
+  const SequenceTracker::Hints hints = [&] {
+    std::vector<data::Box> boxes;
+    for (const auto& camera : rig.cameras) boxes.push_back(box_around(camera, truth[0], 0.0));
+    return boxes;
+  };
+  const FrameResult result = tracker.track(frame_of(rig, 0), hints);
+  EXPECT_EQ(result.status, FrameStatus::kDetected) << result.note;
+  EXPECT_EQ(result.passes, 1);
+  EXPECT_LT(max_error_mm(result, truth[0]), 0.05);
+  // Without it, the whole images and the cube around the pelvis miss (no refinement here).
+  tracker.reset();
+  EXPECT_EQ(tracker.track(frame_of(rig, 0)).status, FrameStatus::kLost);
+}
+
+// A stand-in that draws every person 10% smaller than they are, about the crop's centre: the
+// pull of a model trained on crops its people fill.
+CropPredictor shrinking(const std::vector<Eigen::Matrix3Xd>* truth) {
+  return [exact = oracle(truth)](const data::Sample& sample) {
+    CropPrediction out = exact(sample);
+    const double centre = 0.5 * (sample.cameras.front().width - 1);
+    out.joints_2d = centre + 0.9 * (out.joints_2d - centre);
+    const int64_t views = out.joints_2d.size(0), joints = out.joints_2d.size(1);
+    out.joints_3d =
+        geometry::dlt_sii(out.joints_2d.to(torch::kDouble).permute({1, 0, 2}),
+                          sample.proj.to(torch::kDouble).unsqueeze(0).expand({joints, views, 3, 4}),
+                          out.confidence.to(torch::kDouble).t().contiguous())
+            .to(torch::kFloat);
+    return out;
+  };
+}
+
+TEST(SequenceTracker, TrackedCropsKeepTheScaleTheTrackStartedWith) {
+  const geometry::Rig rig = walking_rig();
+  const auto truth = walk(30);
+  SequenceTracker tracker(shrinking(&truth), small_crops(), {}, data::h36m17(), 1.0);
+  // The track starts from the true boxes of frame 0, as a user's boxes start it.
+  data::RawSample first = frame_of(rig, 0);
+  for (auto& view : first.views) view.box = box_around(view.camera, truth[0], 0.15);
+  EXPECT_EQ(tracker.with_boxes(first).status, FrameStatus::kBoxes);
+  for (int f = 1; f < 30; ++f) {
+    const FrameResult result = tracker.track(frame_of(rig, f));
+    ASSERT_EQ(result.status, FrameStatus::kTracked) << "frame " << f << ": " << result.note;
+    // Each crop is the size of the true one within 15%; following the 10%-small skeletons it
+    // would shrink by a tenth a frame (0.9^29 = 5% of it by the last).
+    for (size_t v = 0; v < rig.cameras.size(); ++v) {
+      const data::Box truth_box = box_around(rig.cameras[v], truth[f], 0.15);
+      const data::Box& box = result.boxes[v];
+      const double ratio =
+          std::max(box.bottom - box.top, box.right - box.left) /
+          std::max(truth_box.bottom - truth_box.top, truth_box.right - truth_box.left);
+      EXPECT_NEAR(ratio, 1.0, 0.15) << "frame " << f << " view " << v;
     }
   }
 }
@@ -229,7 +344,7 @@ TEST(SequenceTracker, ReportsALostFrameWhenNobodyIsThereAndDetectsTheNext) {
   EXPECT_NE(empty.note.find("the reprojection error is"), std::string::npos) << empty.note;
   const FrameResult next = tracker.track(frame_of(rig, 1));
   EXPECT_EQ(next.status, FrameStatus::kDetected);
-  EXPECT_EQ(next.passes, 2);  // no track to try first
+  EXPECT_EQ(next.passes, 3);  // no track to try first
   EXPECT_LT(max_error_mm(next, truth[1]), 0.05);
 }
 
@@ -392,19 +507,6 @@ std::string joined(const std::vector<std::string>& items) {
   return out;
 }
 
-std::vector<std::vector<std::string>> csv_rows(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<std::vector<std::string>> rows;
-  for (std::string line; std::getline(in, line);) {
-    std::vector<std::string> fields;
-    std::stringstream fields_in(line);
-    for (std::string field; std::getline(fields_in, field, ',');) fields.push_back(field);
-    if (!line.empty() && line.back() == ',') fields.emplace_back();
-    rows.push_back(fields);
-  }
-  return rows;
-}
-
 TEST(PredictSequence, VideosGiveEveryOutputWellFormed) {
   const Recording& r = tiny_recording();
   const std::string out = fresh_dir("sequence_cli_videos") + "/out";
@@ -417,7 +519,7 @@ TEST(PredictSequence, VideosGiveEveryOutputWellFormed) {
       << result.output;
   EXPECT_NE(result.output.find("frames/s"), std::string::npos);
 
-  const auto rows = csv_rows(out + "/joints_3d.csv");
+  const auto rows = read_csv_rows(out + "/joints_3d.csv");
   ASSERT_EQ(static_cast<int64_t>(rows.size()), frames + 1);
   EXPECT_EQ(rows[0].size(), 5u + 3 * 17);
   EXPECT_EQ(rows[0][5], "RAnkle_x");
@@ -441,7 +543,7 @@ TEST(PredictSequence, VideosGiveEveryOutputWellFormed) {
   for (const char* stage : {"load", "decode", "crop", "network", "dlt", "write"})
     EXPECT_TRUE(json["timing"]["stages"].contains(stage)) << stage;
 
-  const auto detections = csv_rows(out + "/detections_2d.csv");
+  const auto detections = read_csv_rows(out + "/detections_2d.csv");
   EXPECT_EQ(detections[0], (std::vector<std::string>{"frame", "camera", "joint", "u", "v",
                                                      "confidence", "reprojection_px"}));
   EXPECT_GT(detections.size(), 1u);
@@ -454,7 +556,7 @@ TEST(PredictSequence, VideosGiveEveryOutputWellFormed) {
     EXPECT_EQ(overlay.get(cv::CAP_PROP_FRAME_COUNT), frames);
   }
   EXPECT_EQ(static_cast<int64_t>(synth::read_bvh(out + "/motion.bvh").frames.size()), frames);
-  EXPECT_EQ(static_cast<int64_t>(csv_rows(out + "/motion.trc").size()), 6 + frames);
+  EXPECT_EQ(static_cast<int64_t>(read_csv_rows(out + "/motion.trc").size()), 6 + frames);
   for (const auto& entry : fs::directory_iterator(out))
     EXPECT_EQ(entry.path().string().find(".tmp."), std::string::npos) << entry.path();
 }
@@ -475,7 +577,7 @@ TEST(PredictSequence, FoldersTakeARangeAndSkipAnUnreadableFrame) {
                   r.rig + " --folders" + joined(folders) +
                   " --start 1 --step 1 --frames 3 --fps 10 --trc --out-dir " + dir + "/out");
   ASSERT_EQ(result.status, 0) << result.output;
-  const auto rows = csv_rows(dir + "/out/joints_3d.csv");
+  const auto rows = read_csv_rows(dir + "/out/joints_3d.csv");
   ASSERT_EQ(rows.size(), 4u);
   EXPECT_EQ(rows[1][0], "1");
   EXPECT_EQ(rows[2][0], "2");
@@ -542,9 +644,19 @@ TEST(PredictSequence, GivenBoxesAreCroppedAsGiven) {
   EXPECT_EQ(json["frames"][0]["boxes"][0], (nlohmann::json{10.0, 20.0, 100.0, 120.0}));
   EXPECT_TRUE(json["frames"][0]["boxes"][2].is_null());
   EXPECT_TRUE(json["frames"][1]["boxes"][1].is_null());
-  EXPECT_EQ(json["frames"][2]["status"], "skipped");
-  // The boxes written back are the boxes given.
-  EXPECT_EQ(csv_rows(dir + "/out/boxes.csv"), csv_rows(dir + "/boxes.csv"));
+  // Frame 2 has no box: it is tracked from frame 1 (the untrained model may lose the track, and
+  // the note then says so).
+  const auto& third = json["frames"][2];
+  EXPECT_TRUE(third["status"] == "tracked" ||
+              third["note"].get<std::string>().rfind("track lost", 0) == 0)
+      << third.dump();
+  // The boxes written back are the boxes given, then the tracked frame's.
+  const auto given = read_csv_rows(dir + "/boxes.csv"),
+             written = read_csv_rows(dir + "/out/boxes.csv");
+  ASSERT_GT(written.size(), given.size());
+  EXPECT_EQ(std::vector<std::vector<std::string>>(written.begin(), written.begin() + given.size()),
+            given);
+  EXPECT_EQ(written[given.size()][0], "2");
 }
 
 TEST(PredictSequence, RunsOnThePanopticStudiosImagesAndCalibration) {

@@ -1,0 +1,24 @@
+#pragma once
+
+// Where the person is in a static camera's image, without a detector: what differs from the
+// camera's background, the per-pixel median of frames spread over the recording (a person who
+// moves is somewhere else in most of them). Sequence prediction starts its detections from these
+// boxes; a model trained on crops centred on a person cannot find one in a whole image.
+
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "data/sample.h"
+
+namespace mvpose::deploy {
+
+/// The per-pixel, per-channel median of `frames` (8-bit BGR, all the same size, at least one).
+cv::Mat median_background(const std::vector<cv::Mat>& frames);
+
+/// The box of the largest region where `image` differs from `background` by more than
+/// `threshold` grey levels in some channel (small specks opened away), in pixels of the image;
+/// empty when no region covers `min_area` of the image.
+data::Box foreground_box(const cv::Mat& image, const cv::Mat& background, int threshold = 30,
+                         double min_area = 0.002);
+
+}  // namespace mvpose::deploy

@@ -1,0 +1,61 @@
+// The background a static camera sees and the box of what differs from it, on images drawn here.
+
+#include "deploy/foreground.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+namespace mvpose::deploy {
+namespace {
+
+// A textured background (seeded noise), 200x160.
+cv::Mat background_texture() {
+  cv::Mat image(160, 200, CV_8UC3);
+  cv::RNG rng(7);
+  rng.fill(image, cv::RNG::UNIFORM, 0, 200);
+  return image;
+}
+
+// The background with a white "person" of 30x60 pixels at column `x`, in two parts (body and
+// legs) 4 pixels apart, as a limb that matches the background splits a person.
+cv::Mat with_person(const cv::Mat& background, int x) {
+  cv::Mat image = background.clone();
+  cv::rectangle(image, cv::Rect(x, 40, 30, 34), cv::Scalar::all(255), cv::FILLED);
+  cv::rectangle(image, cv::Rect(x, 78, 30, 22), cv::Scalar::all(255), cv::FILLED);
+  return image;
+}
+
+TEST(Foreground, TheMedianOfFramesOfAWalkingPersonIsTheBackground) {
+  const cv::Mat background = background_texture();
+  std::vector<cv::Mat> frames;
+  for (int i = 0; i < 5; ++i) frames.push_back(with_person(background, 10 + 35 * i));
+  const cv::Mat median = median_background(frames);
+  EXPECT_EQ(cv::norm(median, background, cv::NORM_INF), 0.0);
+}
+
+TEST(Foreground, TheBoxHoldsThePersonsPartsAndNotTheSpecks) {
+  const cv::Mat background = background_texture();
+  cv::Mat image = with_person(background, 60);
+  // A speck of two pixels elsewhere: noise, not a person.
+  cv::rectangle(image, cv::Rect(170, 10, 2, 1), cv::Scalar::all(255), cv::FILLED);
+  const data::Box box = foreground_box(image, background);
+  EXPECT_EQ(box.top, 40);
+  EXPECT_EQ(box.left, 60);
+  EXPECT_EQ(box.bottom, 99);
+  EXPECT_EQ(box.right, 89);
+  EXPECT_TRUE(foreground_box(background, background).empty());
+  // At five times the size the regions are found at a third of it: the box within the pixels
+  // that scaling loses.
+  cv::Mat large_image, large_background;
+  cv::resize(image, large_image, cv::Size(), 5, 5, cv::INTER_NEAREST);
+  cv::resize(background, large_background, cv::Size(), 5, 5, cv::INTER_NEAREST);
+  const data::Box large = foreground_box(large_image, large_background);
+  EXPECT_NEAR(large.top, 200, 4);
+  EXPECT_NEAR(large.left, 300, 4);
+  EXPECT_NEAR(large.bottom, 499, 4);
+  EXPECT_NEAR(large.right, 449, 4);
+}
+
+}  // namespace
+}  // namespace mvpose::deploy
