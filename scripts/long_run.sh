@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The long run of experiments/long_run/: canonical fusion at the demo's settings for about 2 hours
-# of this machine, validated on the unseen subjects after every epoch. Writes
+# of a 2-core machine, validated on the unseen subjects after every epoch. Writes
 # experiments/long_run/curve.png and table.md from the run's metrics_epochs.csv (nothing in them
 # is typed by hand).
 #
@@ -24,8 +24,13 @@ mkdir -p "$(dirname "$run")" "$out"
 train_run "$run" "$config"
 
 machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1)"
+# The training time the run took (its last validation's `seconds`), for the figure's title.
+took="$("$python" -c 'import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+minutes = round(float(rows[-1]["seconds"]) / 60)
+print(f"{minutes // 60} h {minutes % 60:02d} min")' "$run/metrics_epochs.csv")"
 "$python" scripts/plot_learning_curves.py --png "$out/curve.png" --table "$out/table.md" \
-  --training --rows --title "Canonical fusion, 2 hours ($machine)" "canonical=$run"
+  --training --rows --title "Canonical fusion, $took of training ($machine)" "canonical=$run"
 commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
 git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
 {
