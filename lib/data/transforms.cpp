@@ -36,6 +36,26 @@ Box projected_box(const geometry::Camera& camera, const Eigen::Matrix3Xd& joints
   return {lo.y(), lo.x(), hi.y(), hi.x()};
 }
 
+Box grown_box(const Box& box, double margin, const geometry::Camera& camera) {
+  if (!(box.bottom >= box.top && box.right >= box.left)) return {};
+  const double m = margin * std::max(box.bottom - box.top, box.right - box.left);
+  const Box out{std::max(0.0, box.top - m), std::max(0.0, box.left - m),
+                std::min(camera.height - 1.0, box.bottom + m),
+                std::min(camera.width - 1.0, box.right + m)};
+  if (out.bottom - out.top < 2.0 || out.right - out.left < 2.0) return {};
+  return out;
+}
+
+Box box_around(const geometry::Camera& camera, const Eigen::Matrix3Xd& points, double margin) {
+  Eigen::Matrix3Xd visible(3, points.cols());
+  Eigen::Index n = 0;
+  for (Eigen::Index j = 0; j < points.cols(); ++j)
+    if (points.col(j).allFinite() && camera.cam_from_world(points.col(j)).z() > 0.0)
+      visible.col(n++) = points.col(j);
+  if (n == 0) return {};
+  return grown_box(projected_box(camera, visible.leftCols(n)), margin, camera);
+}
+
 cv::Mat warp_image(const cv::Mat& image, const geometry::Camera& source,
                    const geometry::Camera& target) {
   std::vector<float> map_x, map_y;

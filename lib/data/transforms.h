@@ -25,6 +25,15 @@ geometry::Camera crop_camera(const geometry::Camera& source, const Box& box, dou
 /// behind the camera.
 Box projected_box(const geometry::Camera& camera, const Eigen::Matrix3Xd& joints_3d);
 
+/// `box` grown by `margin` times its larger side on every side and clipped to `camera`'s image;
+/// empty when less than two pixels of it are inside (the person is not in this view).
+Box grown_box(const Box& box, double margin, const geometry::Camera& camera);
+
+/// The box a person is cropped to, as the synthetic data's boxes are made: `points` [3, N] (those
+/// finite and in front of `camera`) projected, grown by `margin` (grown_box); empty when no point
+/// is in front of the camera or the box falls outside the image.
+Box box_around(const geometry::Camera& camera, const Eigen::Matrix3Xd& points, double margin);
+
 /// `image` (taken by `source`) as `target` sees it: target.width x target.height, bilinear,
 /// black outside the source image. Both cameras must share their centre.
 cv::Mat warp_image(const cv::Mat& image, const geometry::Camera& source,

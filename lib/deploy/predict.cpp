@@ -17,6 +17,7 @@
 #include "data/transforms.h"
 #include "data/visualize.h"
 #include "eval/evaluator.h"
+#include "geometry/camera_tensors.h"
 
 namespace mvpose::deploy {
 namespace {
@@ -25,23 +26,13 @@ namespace {
 // with its lens distortion.
 torch::Tensor crop_to_image(const torch::Tensor& crop, const geometry::Camera& crop_camera,
                             const geometry::Camera& original) {
-  const auto joints = crop.size(0);
-  Eigen::Matrix2Xd pixels(2, joints);
-  const auto values = crop.to(torch::kDouble).contiguous();
-  for (int64_t j = 0; j < joints; ++j)
-    pixels.col(j) << values[j][0].item<double>(), values[j][1].item<double>();
+  const Eigen::Matrix2Xd pixels = geometry::to_eigen(crop).transpose();
   // A point one metre along each ray, seen from the original camera (the centres coincide).
   const Eigen::Matrix3Xd rays = crop_camera.rays_world(pixels);
-  Eigen::Matrix3Xd points(3, joints);
-  for (int64_t j = 0; j < joints; ++j)
+  Eigen::Matrix3Xd points(3, pixels.cols());
+  for (Eigen::Index j = 0; j < pixels.cols(); ++j)
     points.col(j) = crop_camera.centre() + 1000.0 * rays.col(j).normalized();
-  const Eigen::Matrix2Xd projected = original.project(points);
-  torch::Tensor out = torch::empty({joints, 2}, torch::kDouble);
-  for (int64_t j = 0; j < joints; ++j) {
-    out[j][0] = projected(0, j);
-    out[j][1] = projected(1, j);
-  }
-  return out.to(torch::kFloat);
+  return geometry::to_tensor(original.project(points)).t().to(torch::kFloat);
 }
 
 }  // namespace
@@ -122,12 +113,10 @@ CropPredictor model_predictor(LoadedModel& model, torch::Device device, models::
   };
 }
 
-Prediction predict(const CropPredictor& predictor, const data::PipelineOptions& pipeline,
+Prediction predict(const CropPredictor& predictor, const data::Pipeline& pipeline,
                    const data::RawSample& raw) {
-  data::PipelineOptions options = pipeline;
-  options.augment = false;
   Prediction prediction;
-  prediction.sample = data::Pipeline(options).process(raw, 0);
+  prediction.sample = pipeline.process(raw, 0);
   const CropPrediction out = predictor(prediction.sample);
   prediction.cameras = raw.id.cameras;
   prediction.joints_3d = out.joints_3d;
@@ -142,7 +131,9 @@ Prediction predict(const CropPredictor& predictor, const data::PipelineOptions& 
 }
 
 Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device) {
-  Prediction prediction = predict(model_predictor(model, device), model.pipeline, raw);
+  data::PipelineOptions pipeline = model.pipeline;
+  pipeline.augment = false;
+  Prediction prediction = predict(model_predictor(model, device), data::Pipeline(pipeline), raw);
   prediction.joints = model.joints;
   if (!torch::isfinite(prediction.joints_3d).all().item<bool>())
     spdlog::warn(
@@ -152,11 +143,8 @@ Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device
 }
 
 std::vector<double> reprojection_errors(const Prediction& prediction, const data::RawSample& raw) {
-  const auto p3 = prediction.joints_3d.to(torch::kDouble).contiguous();
-  const auto joints = p3.size(0);
-  Eigen::Matrix3Xd world(3, joints);
-  for (int64_t j = 0; j < joints; ++j)
-    for (int64_t axis = 0; axis < 3; ++axis) world(axis, j) = p3[j][axis].item<double>();
+  const Eigen::Matrix3Xd world = geometry::to_eigen(prediction.joints_3d).transpose();
+  const auto joints = world.cols();
   const auto detections = prediction.joints_2d_image.to(torch::kDouble).contiguous();
   const auto d = detections.accessor<double, 3>();
   std::vector<double> errors;

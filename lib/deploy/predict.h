@@ -76,9 +76,9 @@ CropPredictor model_predictor(LoadedModel& model, torch::Device device,
 data::RawSample raw_sample_of(const PredictRequest& request, const geometry::Rig& rig,
                               int64_t joints);
 
-/// Crops `raw` with `pipeline` (augmentation off), runs `predictor` on the crops and maps the 2D
-/// joints back to the original images. Its labels are ignored.
-Prediction predict(const CropPredictor& predictor, const data::PipelineOptions& pipeline,
+/// Crops `raw` with `pipeline` (whose augmentation should be off), runs `predictor` on the crops
+/// and maps the 2D joints back to the original images. Its labels are ignored.
+Prediction predict(const CropPredictor& predictor, const data::Pipeline& pipeline,
                    const data::RawSample& raw);
 /// Runs `model` on one raw sample (its labels are ignored).
 Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device);

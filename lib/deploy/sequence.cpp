@@ -24,6 +24,7 @@
 #include "data/visualize.h"
 #include "deploy/foreground.h"
 #include "deploy/motion_files.h"
+#include "geometry/camera_tensors.h"
 
 namespace mvpose::deploy {
 namespace {
@@ -37,11 +38,7 @@ data::Box whole_image(const geometry::Camera& camera) {
 
 // pose: [J, 3] tensor -> [3, J]; non-finite joints stay NaN.
 Eigen::Matrix3Xd to_matrix(const torch::Tensor& pose) {
-  const auto p = pose.to(torch::kDouble).contiguous();
-  const auto a = p.accessor<double, 2>();
-  Eigen::Matrix3Xd out(3, p.size(0));
-  for (int64_t j = 0; j < p.size(0); ++j) out.col(j) << a[j][0], a[j][1], a[j][2];
-  return out;
+  return geometry::to_eigen(pose).transpose();
 }
 
 // The mean of the finite columns; NaN when there are none.
@@ -87,12 +84,17 @@ double overlap(const data::Box& a, const data::Box& b) {
   return h * w / (area(a) + area(b) - h * w);
 }
 
+data::PipelineOptions without_augmentation(data::PipelineOptions options) {
+  options.augment = false;
+  return options;
+}
+
 int count_valid(const data::RawSample& raw) {
   return static_cast<int>(std::count_if(raw.views.begin(), raw.views.end(),
                                         [](const data::RawView& view) { return view.valid; }));
 }
 
-// `raw` with every view boxed around `points` [3, N] (margin as box_around); a view whose box is
+// `raw` with every view boxed around `points` [3, N] (data::box_around); a view whose box is
 // empty is marked invalid. The labels become `pose` so that the pipeline points the crop camera of
 // an invalid view at the person.
 data::RawSample boxed_around(const data::RawSample& raw, const Eigen::Matrix3Xd& points,
@@ -100,7 +102,7 @@ data::RawSample boxed_around(const data::RawSample& raw, const Eigen::Matrix3Xd&
   data::RawSample out = raw;
   out.joints_3d = pose;
   for (auto& view : out.views) {
-    view.box = box_around(view.camera, points, margin);
+    view.box = data::box_around(view.camera, points, margin);
     view.valid = !view.box.empty();
   }
   return out;
@@ -193,14 +195,9 @@ class OverlayVideos {
       if (!box.empty())
         cv::rectangle(image, cv::Point2d(box.left, box.top), cv::Point2d(box.right, box.bottom),
                       cv::Scalar(160, 160, 160), thickness);
-      const Eigen::Matrix2Xd reprojected =
-          camera.project(to_matrix(result.prediction.joints_3d), true);
-      torch::Tensor drawn = torch::empty({reprojected.cols(), 2}, torch::kFloat);
-      for (Eigen::Index j = 0; j < reprojected.cols(); ++j) {
-        drawn[j][0] = reprojected(0, j);
-        drawn[j][1] = reprojected(1, j);
-      }
-      data::draw_skeleton(image, drawn, skeleton_, cv::Scalar(0, 140, 255),
+      const torch::Tensor reprojected =
+          geometry::to_tensor(camera.project(to_matrix(result.prediction.joints_3d), true)).t();
+      data::draw_skeleton(image, reprojected, skeleton_, cv::Scalar(0, 140, 255),
                           cv::Scalar(0, 140, 255));
       if (!box.empty())
         data::draw_skeleton(image, result.prediction.joints_2d_image[v], nullptr,
@@ -364,44 +361,27 @@ void StageTimes::add(const std::string& stage, double s) {
   seconds.emplace_back(stage, s);
 }
 
+double StageTimes::of(const std::string& stage) const {
+  for (const auto& [name, s] : seconds)
+    if (name == stage) return s;
+  return 0.0;
+}
+
 double StageTimes::total() const {
   double sum = 0.0;
   for (const auto& stage : seconds) sum += stage.second;
   return sum;
 }
 
-data::Box grown(const data::Box& box, double margin, const geometry::Camera& camera) {
-  if (!(box.bottom >= box.top && box.right >= box.left)) return {};
-  const double m = margin * std::max(box.bottom - box.top, box.right - box.left);
-  const data::Box out{std::max(0.0, box.top - m), std::max(0.0, box.left - m),
-                      std::min(camera.height - 1.0, box.bottom + m),
-                      std::min(camera.width - 1.0, box.right + m)};
-  // Less than two pixels of the box inside the image: the person is not in this view.
-  if (out.bottom - out.top < 2.0 || out.right - out.left < 2.0) return {};
-  return out;
-}
-
-data::Box box_around(const geometry::Camera& camera, const Eigen::Matrix3Xd& points,
-                     double margin) {
-  Eigen::Matrix3Xd finite(3, points.cols());
-  Eigen::Index n = 0;
-  for (Eigen::Index j = 0; j < points.cols(); ++j)
-    if (points.col(j).allFinite() && camera.cam_from_world(points.col(j)).z() > 0.0)
-      finite.col(n++) = points.col(j);
-  if (n == 0) return {};
-  return grown(data::projected_box(camera, finite.leftCols(n)), margin, camera);
-}
-
 SequenceTracker::SequenceTracker(CropPredictor predictor, data::PipelineOptions pipeline,
                                  TrackingOptions options, data::JointSet skeleton,
                                  double millimetres_per_unit)
     : predictor_(std::move(predictor)),
-      pipeline_(std::move(pipeline)),
+      pipeline_(without_augmentation(std::move(pipeline))),
       options_(options),
       skeleton_(std::move(skeleton)),
       millimetres_per_unit_(millimetres_per_unit) {
   options_.check();
-  pipeline_.augment = false;
 }
 
 FrameResult SequenceTracker::pass(const data::RawSample& raw, FrameStatus status,
@@ -426,15 +406,18 @@ std::string SequenceTracker::lost_reason(const FrameResult& result) const {
   if (!finite_centroid(to_matrix(result.prediction.joints_3d)).allFinite())
     return "no joint could be triangulated";
   // The error as a fraction of each crop's side: the same test at any image resolution.
+  const auto view_confidence = result.prediction.confidence.mean(1).to(torch::kDouble);
+  const auto mean_confidence = view_confidence.accessor<double, 1>();
   std::vector<double> fractions;
   double confidence = 0.0;
   int views = 0;
   for (size_t v = 0; v < result.boxes.size(); ++v) {
     const data::Box& box = result.boxes[v];
     if (box.empty()) continue;
-    const double side = std::max(box.bottom - box.top, box.right - box.left) * pipeline_.crop_scale;
+    const double side =
+        std::max(box.bottom - box.top, box.right - box.left) * pipeline_.options().crop_scale;
     fractions.push_back(result.reprojection_px[v] / side);
-    confidence += result.prediction.confidence[static_cast<int64_t>(v)].mean().item<double>();
+    confidence += mean_confidence[static_cast<int64_t>(v)];
     ++views;
   }
   const double fraction = mean_of_finite(fractions);
@@ -481,7 +464,7 @@ FrameResult SequenceTracker::detect(const data::RawSample& raw, int passes_befor
       2) {
     data::RawSample hinted = raw;
     for (size_t v = 0; v < hinted.views.size(); ++v) {
-      hinted.views[v].box = grown(hints[v], options_.box_margin, hinted.views[v].camera);
+      hinted.views[v].box = data::grown_box(hints[v], options_.box_margin, hinted.views[v].camera);
       hinted.views[v].valid = !hinted.views[v].box.empty();
     }
     FrameResult found = refined(raw, pass(hinted, FrameStatus::kDetected, passes + 1));
@@ -583,18 +566,15 @@ FrameResult SequenceTracker::with_boxes(const data::RawSample& raw) {
 }
 
 const data::Box* FrameBoxes::find(int64_t frame, size_t camera) const {
-  const auto key = std::make_pair(frame, camera);
-  const auto it =
-      std::lower_bound(boxes.begin(), boxes.end(), key,
-                       [](const auto& entry, const auto& k) { return entry.first < k; });
-  return it != boxes.end() && it->first == key ? &it->second : nullptr;
+  const auto it = boxes.find({frame, camera});
+  return it != boxes.end() ? &it->second : nullptr;
 }
 
 FrameBoxes read_boxes_csv(const std::string& path, const std::vector<std::string>& cameras) {
   const auto table =
       core::CsvTable::read(path, {"frame", "camera", "top", "left", "bottom", "right"});
   FrameBoxes out;
-  std::map<std::pair<int64_t, size_t>, size_t> seen;
+  std::map<std::pair<int64_t, size_t>, size_t> line_of;
   for (size_t row = 0; row < table.rows(); ++row) {
     const std::string camera = table.text(row, "camera");
     const auto found = std::find(cameras.begin(), cameras.end(), camera);
@@ -607,19 +587,19 @@ FrameBoxes read_boxes_csv(const std::string& path, const std::vector<std::string
     if (box.empty())
       throw Error(table.where(row) + ": the box needs bottom > top and right > left");
     const auto key = std::make_pair(frame, static_cast<size_t>(found - cameras.begin()));
-    if (!seen.emplace(key, table.line(row)).second)
+    if (!line_of.emplace(key, table.line(row)).second)
       throw Error(table.where(row) + ": a second box for frame " + std::to_string(frame) +
-                  " of camera '" + camera + "' (the first is on line " + std::to_string(seen[key]) +
-                  ")");
-    out.boxes.emplace_back(key, box);
+                  " of camera '" + camera + "' (the first is on line " +
+                  std::to_string(line_of[key]) + ")");
+    out.boxes.emplace(key, box);
   }
-  std::sort(out.boxes.begin(), out.boxes.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
   return out;
 }
 
+double SequenceResult::load_seconds() const { return stages.of("load"); }
+
 double frames_per_second(const SequenceResult& result) {
-  return result.frames.size() / (result.seconds - result.load_seconds);
+  return result.frames.size() / (result.seconds - result.load_seconds());
 }
 
 std::string sequence_json(const SequenceResult& result) {
@@ -665,7 +645,7 @@ std::string sequence_json(const SequenceResult& result) {
   json.end_array().key("timing").begin_object();
   json.key("frames").value(static_cast<int64_t>(result.frames.size()));
   json.key("seconds").value(result.seconds);
-  json.key("load_seconds").value(result.load_seconds);
+  json.key("load_seconds").value(result.load_seconds());
   json.key("frames_per_second").value(frames_per_second(result));
   json.key("stages").begin_object();
   for (const auto& [stage, seconds] : result.stages.seconds) json.key(stage).value(seconds);
@@ -832,13 +812,12 @@ SequenceResult run_sequence(const SequenceRequest& request) {
   clock.lap("write");
   result.stages = clock.times();
   result.seconds = core::now_seconds() - started;
-  result.load_seconds = result.stages.seconds.front().second;
   core::write_file_atomic(dir + "sequence.json",
                           [&](std::ostream& out) { out << sequence_json(result); });
 
   std::string summary, shares;
   for (const auto& [status, count] : counts) summary += fmt::format(" {} {},", count, status);
-  const double frame_seconds = result.seconds - result.load_seconds;
+  const double frame_seconds = result.seconds - result.load_seconds();
   for (const auto& [stage, seconds] : result.stages.seconds)
     if (stage != "load")
       shares += fmt::format(" {} {:.0f}%,", stage, 100.0 * seconds / frame_seconds);
@@ -846,8 +825,8 @@ SequenceResult run_sequence(const SequenceRequest& request) {
   shares.pop_back();
   spdlog::info(
       "{} frames in {:.1f} s after {:.1f} s loading the model: {:.2f} frames/s;{}; time:{}",
-      result.frames.size(), frame_seconds, result.load_seconds, frames_per_second(result), summary,
-      shares);
+      result.frames.size(), frame_seconds, result.load_seconds(), frames_per_second(result),
+      summary, shares);
   return result;
 }
 

@@ -22,6 +22,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -85,15 +86,6 @@ struct FrameResult {
   double mean_reprojection_px = 0.0;
 };
 
-/// `box` grown by `margin` times its larger side on every side and clipped to `camera`'s image;
-/// empty when less than two pixels of it are inside.
-data::Box grown(const data::Box& box, double margin, const geometry::Camera& camera);
-
-/// The box around `points` [3, N] seen by `camera` (the finite ones), grown by `margin` times its
-/// larger side on every side and clipped to the image; empty when no point is in front of the
-/// camera or the box falls outside the image.
-data::Box box_around(const geometry::Camera& camera, const Eigen::Matrix3Xd& points, double margin);
-
 /// Finds and follows one person through the frames of a rig, with a predictor of crops.
 class SequenceTracker {
  public:
@@ -135,7 +127,7 @@ class SequenceTracker {
   Eigen::Vector3d root_of(const Eigen::Matrix3Xd& pose) const;
 
   CropPredictor predictor_;
-  data::PipelineOptions pipeline_;
+  data::Pipeline pipeline_;  // augmentation off
   TrackingOptions options_;
   data::JointSet skeleton_;
   double millimetres_per_unit_;
@@ -151,7 +143,7 @@ class SequenceTracker {
 /// original pixels). Errors name the file and line: unknown camera, a repeated (frame, camera),
 /// a box with bottom <= top or right <= left.
 struct FrameBoxes {
-  std::vector<std::pair<std::pair<int64_t, size_t>, data::Box>> boxes;  // sorted by key
+  std::map<std::pair<int64_t, size_t>, data::Box> boxes;
   const data::Box* find(int64_t frame, size_t camera) const;
 };
 FrameBoxes read_boxes_csv(const std::string& path, const std::vector<std::string>& cameras);
@@ -186,6 +178,8 @@ struct SequenceRequest {
 struct StageTimes {
   std::vector<std::pair<std::string, double>> seconds;
   void add(const std::string& stage, double s);
+  /// The seconds of `stage` (0 when it was never timed).
+  double of(const std::string& stage) const;
   double total() const;
 };
 
@@ -201,9 +195,9 @@ struct SequenceResult {
   /// Seconds per stage: load (rig, sources and model), decode, crop (crops in, detections back
   /// out), network, dlt, write (overlays and outputs).
   StageTimes stages;
-  /// Seconds in all, and of them loading.
+  /// Seconds in all, and of them loading (the "load" stage).
   double seconds = 0.0;
-  double load_seconds = 0.0;
+  double load_seconds() const;
 };
 
 /// Frames per second once the model is loaded: decode to written outputs.

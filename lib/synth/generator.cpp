@@ -20,6 +20,7 @@
 #include "core/npy.h"
 #include "core/options.h"
 #include "data/plain_format.h"
+#include "data/transforms.h"
 #include "synth/mocap.h"
 
 namespace mvpose::synth {
@@ -113,8 +114,9 @@ Studio subject_studio(const RigOptions& options, const std::string& name, uint64
   return studio;
 }
 
-// tlbr box of the projected joints plus a margin, clipped to the image; all zero when the body
-// is behind the camera or entirely outside the image.
+// tlbr box of the projected joints plus a margin, clipped to the image and rounded outwards to
+// whole pixels (data::grown_box); all zero when a joint is less than 10 cm in front of the camera
+// or the box falls outside the image.
 std::array<int32_t, 4> joint_bbox(const geometry::Camera& camera, const Joints& joints,
                                   double margin) {
   Eigen::Matrix3Xd world(3, joints.size());
@@ -122,15 +124,10 @@ std::array<int32_t, 4> joint_bbox(const geometry::Camera& camera, const Joints& 
     if (camera.cam_from_world(joints[j]).z() < 100.0) return {0, 0, 0, 0};
     world.col(j) = joints[j];
   }
-  const Eigen::Matrix2Xd uv = camera.project(world, true);
-  const Eigen::Vector2d lo = uv.rowwise().minCoeff(), hi = uv.rowwise().maxCoeff();
-  const double m = margin * std::max(hi.x() - lo.x(), hi.y() - lo.y());
-  const double left = std::max(0.0, lo.x() - m), top = std::max(0.0, lo.y() - m);
-  const double right = std::min(camera.width - 1.0, hi.x() + m);
-  const double bottom = std::min(camera.height - 1.0, hi.y() + m);
-  if (right - left < 2.0 || bottom - top < 2.0) return {0, 0, 0, 0};
-  return {static_cast<int32_t>(std::floor(top)), static_cast<int32_t>(std::floor(left)),
-          static_cast<int32_t>(std::ceil(bottom)), static_cast<int32_t>(std::ceil(right))};
+  const data::Box box = data::grown_box(data::projected_box(camera, world), margin, camera);
+  if (box.empty()) return {0, 0, 0, 0};
+  return {static_cast<int32_t>(std::floor(box.top)), static_cast<int32_t>(std::floor(box.left)),
+          static_cast<int32_t>(std::ceil(box.bottom)), static_cast<int32_t>(std::ceil(box.right))};
 }
 
 void write_meta(const std::string& path, const SynthOptions& options,

@@ -16,6 +16,7 @@
 #include "core/math.h"
 #include "data/joints.h"
 #include "data/rig_import.h"
+#include "data/transforms.h"
 #include "deploy_fixture.h"
 #include "geometry/triangulation.h"
 #include "synth/body.h"
@@ -246,7 +247,7 @@ TEST(SequenceTracker, ADetectionCropsWhereTheForegroundIsFirst) {
   // the margin, the training scale).
   const SequenceTracker::Hints hints = [&] {
     std::vector<data::Box> boxes;
-    for (const auto& camera : rig.cameras) boxes.push_back(box_around(camera, truth[0], 0.0));
+    for (const auto& camera : rig.cameras) boxes.push_back(data::box_around(camera, truth[0], 0.0));
     return boxes;
   };
   const FrameResult result = tracker.track(frame_of(rig, 0), hints);
@@ -281,7 +282,7 @@ TEST(SequenceTracker, TrackedCropsKeepTheScaleTheTrackStartedWith) {
   SequenceTracker tracker(shrinking(&truth), small_crops(), {}, data::h36m17(), 1.0);
   // The track starts from the true boxes of frame 0, as a user's boxes start it.
   data::RawSample first = frame_of(rig, 0);
-  for (auto& view : first.views) view.box = box_around(view.camera, truth[0], 0.15);
+  for (auto& view : first.views) view.box = data::box_around(view.camera, truth[0], 0.15);
   EXPECT_EQ(tracker.with_boxes(first).status, FrameStatus::kBoxes);
   for (int f = 1; f < 30; ++f) {
     const FrameResult result = tracker.track(frame_of(rig, f));
@@ -289,7 +290,7 @@ TEST(SequenceTracker, TrackedCropsKeepTheScaleTheTrackStartedWith) {
     // Each crop is the size of the true one within 15%; following the 10%-small skeletons it
     // would shrink by a tenth a frame (0.9^29 = 5% of it by the last).
     for (size_t v = 0; v < rig.cameras.size(); ++v) {
-      const data::Box truth_box = box_around(rig.cameras[v], truth[f], 0.15);
+      const data::Box truth_box = data::box_around(rig.cameras[v], truth[f], 0.15);
       const data::Box& box = result.boxes[v];
       const double ratio =
           std::max(box.bottom - box.top, box.right - box.left) /
@@ -352,7 +353,7 @@ TEST(BoxAround, HoldsThePointsPlusTheMarginClippedToTheImage) {
   const geometry::Camera camera = walking_rig().cameras[0];
   const Eigen::Matrix3Xd body = walk(1)[0];
   const Eigen::Matrix2Xd uv = camera.project(body, true);
-  const data::Box box = box_around(camera, body, 0.1);
+  const data::Box box = data::box_around(camera, body, 0.1);
   const double w = uv.row(0).maxCoeff() - uv.row(0).minCoeff();
   const double h = uv.row(1).maxCoeff() - uv.row(1).minCoeff();
   const double m = 0.1 * std::max(w, h);
@@ -362,10 +363,10 @@ TEST(BoxAround, HoldsThePointsPlusTheMarginClippedToTheImage) {
   EXPECT_NEAR(box.bottom, std::min(239.0, uv.row(1).maxCoeff() + m), 1e-9);
   // Behind the camera, or all beside the image: no box.
   const Eigen::Vector3d behind = 2 * camera.centre() - Eigen::Vector3d(0, 0, 900);
-  EXPECT_TRUE(box_around(camera, behind, 0.1).empty());
+  EXPECT_TRUE(data::box_around(camera, behind, 0.1).empty());
   const Eigen::Vector3d beside =
       camera.centre() + 3000 * camera.R.transpose().col(0) + 100 * camera.R.transpose().col(2);
-  EXPECT_TRUE(box_around(camera, beside, 0.1).empty());
+  EXPECT_TRUE(data::box_around(camera, beside, 0.1).empty());
 }
 
 // ---- frame sources and boxes ----
