@@ -38,6 +38,8 @@ void LoaderOptions::check() const {
   if (prefetch < 1) throw Error("prefetch must be >= 1");
   if (shard_count < 1 || shard_index < 0 || shard_index >= shard_count)
     throw Error("shard_index must be in [0, shard_count)");
+  if (image_shard_count < 1 || image_shard_index < 0 || image_shard_index >= image_shard_count)
+    throw Error("image_shard_index must be in [0, image_shard_count)");
 }
 
 uint64_t sample_seed(uint64_t seed, int epoch, size_t index) {
@@ -93,12 +95,15 @@ Loader::Result Loader::build(size_t batch_index) {
                  shard = static_cast<size_t>(options_.shard_index);
     const size_t begin = batch_begin + (batch_end - batch_begin) * shard / shards,
                  end = batch_begin + (batch_end - batch_begin) * (shard + 1) / shards;
+    const bool images =
+        static_cast<int>(batch_index % static_cast<size_t>(options_.image_shard_count)) ==
+        options_.image_shard_index;
     std::vector<Sample> samples;
     for (size_t i = begin; i < end; ++i) {
       const size_t index = order_[i];
       try {
-        samples.push_back(
-            pipeline_.process(dataset_->get(index), sample_seed(options_.seed, epoch_, index)));
+        samples.push_back(pipeline_.process(dataset_->get(index),
+                                            sample_seed(options_.seed, epoch_, index), images));
       } catch (const Error& e) {
         if (!options_.skip_bad_samples) throw;
         std::lock_guard<std::mutex> lock(mutex_);

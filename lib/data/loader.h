@@ -45,9 +45,15 @@ struct LoaderOptions {
   /// global batches, and so the data order, are those of one process).
   int shard_index = 0;
   int shard_count = 1;
+  /// The batches whose images this process loads in a data-parallel evaluation: those at
+  /// positions b with b mod image_shard_count == image_shard_index. The others come with their
+  /// labels and crop cameras only (zero images), as every process scores every batch but runs
+  /// the network on its own.
+  int image_shard_index = 0;
+  int image_shard_count = 1;
 
   /// batch_size, workers, prefetch and skip_bad_samples; shuffle, drop_last, seed, pin_memory
-  /// and the shard are not keys: the command sets them.
+  /// and the shards are not keys: the command sets them.
   template <typename Binder>
   void bind(Binder& b) {
     b("batch_size", batch_size, "samples per batch");

@@ -1,5 +1,6 @@
 #include "data/pipeline.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.h"
@@ -38,11 +39,13 @@ void PipelineOptions::check() const {
     throw Error("augment.rotation_deg must be in [0, 180]");
   if (!(color_jitter >= 0.0 && color_jitter < 1.0))
     throw Error("augment.color_jitter must be in [0, 1)");
+  if (!(scale_jitter >= 0.0 && scale_jitter < 1.0)) throw Error("augment.scale must be in [0, 1)");
+  if (!(shift >= 0.0 && shift <= 0.5)) throw Error("augment.shift must be in [0, 0.5]");
 }
 
 Pipeline::Pipeline(PipelineOptions options) : options_(std::move(options)) { options_.check(); }
 
-Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
+Sample Pipeline::process(const RawSample& raw, uint64_t seed, bool images) const {
   const int size = options_.input_size;
   const int views = static_cast<int>(raw.views.size());
   const int joints = static_cast<int>(raw.joints_3d.cols());
@@ -71,9 +74,19 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed) const {
             ? view_random.uniform(-options_.rotation_deg, options_.rotation_deg) * core::kPi / 180.0
             : 0.0;
     const bool valid = view.valid && !view.box.empty();
-    const Box box = valid ? view.box : fallback_box(view.camera, raw.joints_3d);
-    const geometry::Camera crop = crop_camera(view.camera, box, options_.crop_scale, size, angle);
-    if (valid) {
+    Box box = valid ? view.box : fallback_box(view.camera, raw.joints_3d);
+    double scale = options_.crop_scale;
+    // Drawn only when asked for, so that the other draws of the stream stay where they were.
+    if (options_.augment && options_.scale_jitter > 0.0)
+      scale *= view_random.uniform(1.0 - options_.scale_jitter, 1.0 + options_.scale_jitter);
+    if (options_.augment && options_.shift > 0.0) {
+      const double side = std::max(box.right - box.left, box.bottom - box.top) * scale;
+      const double dx = view_random.uniform(-options_.shift, options_.shift) * side;
+      const double dy = view_random.uniform(-options_.shift, options_.shift) * side;
+      box = {box.top + dy, box.left + dx, box.bottom + dy, box.right + dx};
+    }
+    const geometry::Camera crop = crop_camera(view.camera, box, scale, size, angle);
+    if (valid && images) {
       const cv::Mat image = view.image.empty() ? read_image(view.image_path) : view.image;
       if (std::abs(image.cols - view.camera.width) > kSizeTolerance ||
           std::abs(image.rows - view.camera.height) > kSizeTolerance)

@@ -26,12 +26,18 @@ struct PipelineOptions {
   double rotation_deg = 30.0;
   /// Colour jitter strength (brightness, contrast, saturation factors in [1 - x, 1 + x]).
   double color_jitter = 0.3;
+  /// Crop scale jitter: the crop side times a factor uniform in [1 - x, 1 + x] (0: off), so the
+  /// model also sees people smaller or larger than the box makes them.
+  double scale_jitter = 0.0;
+  /// Crop shift: the crop centre moved by up to x times the crop side along each image axis
+  /// (uniform; 0: off), so the model also sees people off the centre of the crop.
+  double shift = 0.0;
   /// Per-channel RGB mean and std of the normalisation (ImageNet's).
   std::array<double, 3> mean{0.485, 0.456, 0.406};
   std::array<double, 3> std{0.229, 0.224, 0.225};
 
-  /// input_size, crop_scale, augment.rotation_deg and augment.color_jitter; `augment` is not a
-  /// key: the command decides whether it trains.
+  /// input_size, crop_scale and the augment.* keys; `augment` itself is not a key: the command
+  /// decides whether it trains.
   template <typename Binder>
   void bind(Binder& b) {
     b("input_size", input_size,
@@ -41,6 +47,9 @@ struct PipelineOptions {
       "training: in-plane rotation up to +-this many degrees (camera rolls with it)");
     b("augment.color_jitter", color_jitter,
       "training: brightness/contrast/saturation factors in [1-x, 1+x]");
+    b("augment.scale", scale_jitter, "training: crop side times a factor in [1-x, 1+x] (0: off)");
+    b("augment.shift", shift,
+      "training: crop centre moved by up to x times the crop side on each axis (0: off)");
   }
   void check() const;
 };
@@ -52,8 +61,9 @@ class Pipeline {
   /// Runs every transform on `raw`; `seed` fixes the augmentation. Throws mvpose::Error naming
   /// the image file for missing or corrupt images. Views marked invalid get a zero image (the
   /// normalised mean colour) and a crop camera pointed at the projected joints, so `proj` stays
-  /// meaningful.
-  Sample process(const RawSample& raw, uint64_t seed) const;
+  /// meaningful. Without `images` no image is read: every view's image is zero and the rest
+  /// (cameras, labels, validity) is as with them.
+  Sample process(const RawSample& raw, uint64_t seed, bool images = true) const;
 
   const PipelineOptions& options() const { return options_; }
 

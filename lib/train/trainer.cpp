@@ -162,8 +162,12 @@ class TrainingRun {
       loader.shard_count = world_.size;
     }
     train_loader_ = std::make_unique<data::Loader>(train_set, data::Pipeline(pipeline), loader);
+    // Evaluation runs batch b on rank b mod N (eval::EvaluatorOptions::replicas): each rank
+    // loads the images of its own batches and the labels of all.
     loader.shard_index = 0;
     loader.shard_count = 1;
+    loader.image_shard_index = world_.rank;
+    loader.image_shard_count = world_.size;
     if (train_loader_->batches_per_epoch() == 0)
       throw Error(
           fmt::format("train: the training split has {} samples, fewer than one batch of "

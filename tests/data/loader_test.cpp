@@ -95,6 +95,41 @@ TEST(Loader, EveryEpochVisitsEverySampleOnceInANewOrder) {
   EXPECT_NE(orders[1], orders[2]);
 }
 
+// A data-parallel evaluation: the process of image shard 1 of 2 loads the images of batches 1
+// and 3, and every batch's labels and cameras, as the whole loader does.
+TEST(Loader, AnImageShardLoadsItsOwnBatchesImagesAndEveryBatchsLabels) {
+  const auto dataset = fixture_dataset("mvpose_loader_image_shard_test", 7);
+  LoaderOptions o;
+  o.batch_size = 2;
+  o.workers = 0;
+  o.shuffle = false;
+  PipelineOptions p;
+  p.input_size = 32;
+  Loader whole(dataset, Pipeline(p), o);
+  o.image_shard_index = 1;
+  o.image_shard_count = 2;
+  o.workers = 2;
+  Loader shard(dataset, Pipeline(p), o);
+  const auto all = epoch(&whole, 0), part = epoch(&shard, 0);
+  ASSERT_EQ(all.size(), 4u);  // 2 + 2 + 2 + 1
+  ASSERT_EQ(part.size(), all.size());
+  for (size_t i = 0; i < all.size(); ++i) {
+    SCOPED_TRACE("batch " + std::to_string(i));
+    EXPECT_TRUE(torch::equal(all[i].proj, part[i].proj));
+    EXPECT_TRUE(torch::equal(all[i].joints_2d, part[i].joints_2d));
+    EXPECT_TRUE(torch::equal(all[i].joints_3d, part[i].joints_3d));
+    EXPECT_TRUE(torch::equal(all[i].valid, part[i].valid));
+    ASSERT_EQ(all[i].images.sizes(), part[i].images.sizes());
+    EXPECT_GT(all[i].images.abs().max().item<float>(), 0.1f);
+    if (i % 2 == 1)
+      EXPECT_TRUE(torch::equal(all[i].images, part[i].images));
+    else
+      EXPECT_EQ(part[i].images.abs().max().item<float>(), 0.0f);
+  }
+  o.image_shard_index = 2;
+  EXPECT_THROW((Loader{dataset, Pipeline(p), o}), Error);
+}
+
 TEST(Loader, BadSampleIsAnErrorOrASkipThatIsCounted) {
   const auto dataset = fixture_dataset("mvpose_loader_bad_test", 4);
   const RawSample raw = dataset->get(2);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -117,6 +118,70 @@ TEST(Pipeline, RotationAugmentationRollsTheCameraAboutItsAxis) {
                               (rolled.joints_2d[0] - centre).norm(2, {1}), 0, 1e-2));
 }
 
+// Scale and shift augmentation change where the crop is and how much of the image it holds, never
+// whether its labels match it. A scale draw is a zoom about the crop centre: every distance
+// between two joints changes by one factor in [1 / (1 + s), 1 / (1 - s)]. A shift draw moves the
+// crop: every joint moves by about the same vector (re-pointing the camera adds a little
+// perspective), each component at most the shift times the crop side.
+TEST(Pipeline, ScaleAndShiftAugmentationMoveTheCropWithItsCamera) {
+  const auto camera = source_camera(geometry::DistortionModel::kOpenCV);
+  const auto raw = one_view_sample(camera, grid_points(camera));
+  PipelineOptions options;
+  options.input_size = 128;
+  options.rotation_deg = 0.0;
+  options.color_jitter = 0.0;
+  const Sample plain = Pipeline(options).process(raw, 0);
+  const torch::Tensor plain_spans =
+      (plain.joints_2d[0].slice(0, 1) - plain.joints_2d[0][0]).norm(2, {1});
+  options.augment = true;
+
+  options.scale_jitter = 0.25;
+  std::vector<double> factors;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    const Sample zoomed = Pipeline(options).process(raw, seed);
+    SCOPED_TRACE("scale, seed " + std::to_string(seed));
+    const torch::Tensor spans =
+        (zoomed.joints_2d[0].slice(0, 1) - zoomed.joints_2d[0][0]).norm(2, {1});
+    const torch::Tensor ratios = spans / plain_spans;
+    const double factor = ratios.mean().item<double>();
+    EXPECT_LT((ratios - factor).abs().max().item<double>(), 1e-3 * factor);
+    EXPECT_GE(factor, 1.0 / 1.25 - 1e-6);
+    EXPECT_LE(factor, 1.0 / 0.75 + 1e-6);
+    factors.push_back(factor);
+    EXPECT_LT(max_reprojection_error(zoomed.proj, zoomed.joints_3d, zoomed.joints_2d), 0.5);
+    EXPECT_GE(expect_dots_at(red_channel(zoomed.images[0]), zoomed.joints_2d[0]), 3);
+  }
+  EXPECT_GT(*std::max_element(factors.begin(), factors.end()) -
+                *std::min_element(factors.begin(), factors.end()),
+            0.1);
+
+  options.scale_jitter = 0.0;
+  options.shift = 0.1;
+  double largest = 0.0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    const Sample shifted = Pipeline(options).process(raw, seed);
+    SCOPED_TRACE("shift, seed " + std::to_string(seed));
+    const torch::Tensor moves = shifted.joints_2d[0] - plain.joints_2d[0];
+    const torch::Tensor move = moves.mean(0);
+    EXPECT_LT((moves - move).norm(2, {1}).max().item<double>(), 0.5);
+    // 0.1 of the crop side is 12.8 crop pixels; the lens distortion bends it by a few percent.
+    EXPECT_LE(move.abs().max().item<double>(), 1.1 * 12.8);
+    largest = std::max(largest, move.norm().item<double>());
+    EXPECT_LT(max_reprojection_error(shifted.proj, shifted.joints_3d, shifted.joints_2d), 0.5);
+    EXPECT_GE(expect_dots_at(red_channel(shifted.images[0]), shifted.joints_2d[0]), 3);
+  }
+  EXPECT_GT(largest, 3.0);
+
+  // Off by default, and out of range refused.
+  EXPECT_EQ(PipelineOptions{}.scale_jitter, 0.0);
+  EXPECT_EQ(PipelineOptions{}.shift, 0.0);
+  options.shift = 0.6;
+  EXPECT_THROW((Pipeline{options}), Error);
+  options.shift = 0.0;
+  options.scale_jitter = 1.0;
+  EXPECT_THROW((Pipeline{options}), Error);
+}
+
 TEST(Pipeline, SameSeedSameSampleOtherSeedOtherAugmentation) {
   const auto camera = source_camera(geometry::DistortionModel::kOpenCV);
   const auto raw = one_view_sample(camera, grid_points(camera));
@@ -217,12 +282,16 @@ TEST(Pipeline, OptionsComeFromTheConfig) {
   core::Schema schema;
   core::declare_options<data::PipelineOptions>(schema, "data");
   const auto config = core::Config::resolve(
-      schema, "", {"data.input_size=128", "data.crop_scale=1.25", "data.augment.rotation_deg=10"});
+      schema, "",
+      {"data.input_size=128", "data.crop_scale=1.25", "data.augment.rotation_deg=10",
+       "data.augment.scale=0.2", "data.augment.shift=0.05"});
   const auto options = core::read_options<data::PipelineOptions>(config, "data");
   EXPECT_EQ(options.input_size, 128);
   EXPECT_DOUBLE_EQ(options.crop_scale, 1.25);
   EXPECT_DOUBLE_EQ(options.rotation_deg, 10.0);
   EXPECT_DOUBLE_EQ(options.color_jitter, 0.3);
+  EXPECT_DOUBLE_EQ(options.scale_jitter, 0.2);
+  EXPECT_DOUBLE_EQ(options.shift, 0.05);
   EXPECT_FALSE(options.augment);
   EXPECT_THROW(core::read_options<data::PipelineOptions>(
                    core::Config::resolve(schema, "", {"data.crop_scale=0"}), "data"),
