@@ -21,6 +21,7 @@
 
 #include "../sanitizers/address_sanitizer.h"
 #include "../test_support.h"
+#include "core/math.h"
 
 namespace {
 
@@ -38,7 +39,7 @@ struct TestCamera {
 std::vector<TestCamera> make_cameras() {
   std::vector<TestCamera> cameras;
   for (int i = 0; i < 4; ++i) {
-    const double azimuth = 0.3 + i * M_PI / 2;
+    const double azimuth = 0.3 + i * mvpose::core::kPi / 2;
     const Eigen::Vector3d centre(4000.0 * std::cos(azimuth), 4000.0 * std::sin(azimuth), 1600.0);
     const Eigen::Vector3d z = (Eigen::Vector3d(0, 0, 900.0) - centre).normalized();
     const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();

@@ -16,6 +16,7 @@
 
 #include "../test_support.h"
 #include "core/error.h"
+#include "core/math.h"
 #include "data/fixture.h"
 #include "data/pipeline.h"
 #include "dots.h"
@@ -185,7 +186,7 @@ TEST_F(TotalCaptureFiles, ViewsThatDoNotSeeThePersonAreMissingAndFramesSeenOnceL
   geometry::Rig rig = rig_;
   geometry::Camera& away = rig.cameras[0];
   const Eigen::Vector3d centre = away.centre();
-  const Eigen::Matrix3d half_turn = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).matrix();
+  const Eigen::Matrix3d half_turn = Eigen::AngleAxisd(core::kPi, Eigen::Vector3d::UnitZ()).matrix();
   away.R = away.R * half_turn.transpose();
   away.t = -away.R * centre;
   const std::string root = root_ + "_unseen";

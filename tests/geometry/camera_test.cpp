@@ -11,6 +11,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::geometry {
 namespace {
@@ -312,7 +313,7 @@ TEST(CameraTransform, RotationAboutOpticalAxisIsTheHomographyKRzKinv) {
 TEST(CameraTransform, RotationTurnsTheCameraCounterClockwiseSeenFromBehind) {
   Camera camera;
   camera.width = camera.height = 100;
-  const Camera turned = camera.rotated_about_optical_axis(M_PI / 2);
+  const Camera turned = camera.rotated_about_optical_axis(core::kPi / 2);
   // Seen from behind (x right, y down), counter-clockwise by 90° takes the x axis to -y.
   const Eigen::Vector3d x_axis = turned.R.transpose() * Eigen::Vector3d::UnitX();
   expect_near(x_axis, -Eigen::Vector3d::UnitY(), 1e-12);

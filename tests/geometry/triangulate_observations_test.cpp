@@ -11,6 +11,7 @@
 
 #include "../test_support.h"
 #include "core/error.h"
+#include "core/math.h"
 #include "three_cameras.h"
 
 namespace mvpose::geometry {
@@ -208,7 +209,7 @@ TEST(TriangulateObservations, CsvRoundTripAndReaderErrors) {
 Rig five_cameras() {
   Rig rig;
   for (int c = 0; c < 5; ++c) {
-    const double azimuth = 2.0 * 3.14159265358979 * c / 5.0;
+    const double azimuth = 2.0 * core::kPi * c / 5.0;
     rig.cameras.push_back(look_at_camera(
         "v" + std::to_string(c),
         Eigen::Vector3d(3000 * std::cos(azimuth), 3000 * std::sin(azimuth), 1200.0 + 100.0 * c),

@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/math.h"
+
 namespace mvpose::models::testing {
 
 struct TestCamera {
@@ -44,7 +46,7 @@ inline torch::Tensor rig_proj(int64_t batch, int64_t views, int64_t size, double
   for (int64_t b = 0; b < batch; ++b) {
     std::vector<torch::Tensor> cams;
     for (int64_t v = 0; v < views; ++v) {
-      const double azimuth = offset + 0.3 * b + 2.0 * M_PI * v / views;
+      const double azimuth = offset + 0.3 * b + 2.0 * core::kPi * v / views;
       cams.push_back(look_at_camera(azimuth, 0.2 + 0.1 * v, 4000.0 + 300.0 * v, size).proj());
     }
     rows.push_back(torch::stack(cams));

@@ -6,6 +6,7 @@
 
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/math.h"
 #include "core/random.h"
 #include "data/joints.h"
 
@@ -29,7 +30,7 @@ TEST(Body, ParentsFollowTheH36mBonesByName) {
 TEST(Body, RestPoseMatchesHandDerivedPositions) {
   const BodyShape shape = mean_body_shape();
   PoseAngles pose;
-  pose.yaw = M_PI / 2;  // body forward = world +y, body left = world -x
+  pose.yaw = core::kPi / 2;  // body forward = world +y, body left = world -x
   const auto x = forward_kinematics(shape, pose, Vector3d(100, 200, 0), false);
   const auto& l = shape.bone_length;
   EXPECT_NEAR((x[joint::kLHip] - Vector3d(100 - l[joint::kLHip], 200, 0)).norm(), 0, 1e-9);
@@ -43,11 +44,11 @@ TEST(Body, RestPoseMatchesHandDerivedPositions) {
 TEST(Body, HipFlexionOfNinetyDegreesPutsTheKneeInFront) {
   const BodyShape shape = mean_body_shape();
   PoseAngles pose;
-  pose.hip_flex = {M_PI / 2, 0.0};
+  pose.hip_flex = {core::kPi / 2, 0.0};
   const auto x = forward_kinematics(shape, pose, Vector3d::Zero(), false);
   const Vector3d expected = x[joint::kRHip] + Vector3d(shape.bone_length[joint::kRKnee], 0, 0);
   EXPECT_NEAR((x[joint::kRKnee] - expected).norm(), 0, 1e-9);
-  pose.knee_flex = {M_PI / 2, 0.0};
+  pose.knee_flex = {core::kPi / 2, 0.0};
   const auto y = forward_kinematics(shape, pose, Vector3d::Zero(), false);
   EXPECT_NEAR(y[joint::kRAnkle].z(), y[joint::kRKnee].z() - shape.bone_length[joint::kRAnkle],
               1e-9);

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::synth {
 namespace {
@@ -38,7 +39,7 @@ Frame Time: 0.01
 // Rotation matrices written out by hand (right-handed, angles in degrees), independent of the
 // reader's Eigen::AngleAxis composition.
 Matrix4d rot(char axis, double degrees) {
-  const double a = degrees * M_PI / 180.0, c = std::cos(a), s = std::sin(a);
+  const double a = degrees * core::kPi / 180.0, c = std::cos(a), s = std::sin(a);
   Matrix4d m = Matrix4d::Identity();
   if (axis == 'X') m.block<3, 3>(0, 0) << 1, 0, 0, 0, c, -s, 0, s, c;
   if (axis == 'Y') m.block<3, 3>(0, 0) << c, 0, s, 0, 1, 0, -s, 0, c;

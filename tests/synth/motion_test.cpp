@@ -6,6 +6,7 @@
 
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::synth {
 namespace {
@@ -78,7 +79,7 @@ TEST(Motion, FacingFavoursOneDirectionUnlessSpreadIsUniform) {
   };
   StageOptions stage;  // default: 35 degree spread
   // Mean resultant length of a wrapped normal: exp(-sigma^2 / 2) = 0.83 for 35 degrees.
-  EXPECT_NEAR(resultant(stage), std::exp(-0.5 * std::pow(35 * M_PI / 180, 2)), 0.03);
+  EXPECT_NEAR(resultant(stage), std::exp(-0.5 * std::pow(35 * core::kPi / 180, 2)), 0.03);
   stage.facing_spread_deg = 180;
   EXPECT_LT(resultant(stage), 0.05);
 }

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::synth {
 namespace {
@@ -85,7 +86,7 @@ TEST(Rigs, TotalCaptureCamerasDifferInHeightDistanceAndTiltAndAreNoRing) {
   std::vector<double> gaps;
   for (size_t i = 0; i < sorted.size(); ++i)
     gaps.push_back(i + 1 < sorted.size() ? sorted[i + 1] - sorted[i]
-                                         : sorted[0] + 2 * M_PI - sorted[i]);
+                                         : sorted[0] + 2 * core::kPi - sorted[i]);
   EXPECT_GT(spread(gaps), 0.2);
   // Every camera sees the volume centre at mid height.
   for (const auto& c : rig.cameras) {

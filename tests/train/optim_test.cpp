@@ -8,6 +8,7 @@
 #include "../test_support.h"
 #include "core/config.h"
 #include "core/error.h"
+#include "core/math.h"
 
 namespace mvpose::train {
 namespace {
@@ -83,7 +84,7 @@ TEST(LrScheduler, CosineDecaysWithinEpochsAfterALinearWarmUp) {
       const int64_t step = epoch * batches + batch;
       // By hand: the fraction of the stage done, the cosine of it, the warm-up ramp.
       const double done = static_cast<double>(step) / (epochs * batches);
-      const double cosine = 0.5 * (1.0 + std::cos(M_PI * done));
+      const double cosine = 0.5 * (1.0 + std::cos(core::kPi * done));
       const double ramp = step < 4 ? (step + 1) / 4.0 : 1.0;
       EXPECT_NEAR(scheduler.set_step(epoch, batch, batches), cosine * ramp, 1e-12) << step;
       EXPECT_NEAR(lr_of(*optimizer), cosine * ramp, 1e-12) << step;
