@@ -4,6 +4,8 @@
 #
 #   scripts/run_experiments.sh [small|full] [experiment numbers, default: 1 2 3 4]
 #
+# Writes experiments/RESULTS.md, or experiments/generalisation/RESULTS.md for experiment 5 alone.
+#
 # small: the demo's narrow ResNet-18 at 64 px on a synthetic TotalCapture studio of 80 training
 #        subjects, sized for a 2-core CPU; every method with seeds 0 1 2 (SEEDS="0 1 2 3" for
 #        more). Experiments 1-4 share one set of models. Experiment 5 (one seed per variant) is
@@ -174,6 +176,13 @@ PY
 }
 
 started=$(date +%s)
+# Experiment 5 alone writes its own file, beside its configs; any other selection writes
+# experiments/RESULTS.md (experiment 5's section included when it is selected too).
+if [ "${selected[*]}" = "5" ]; then
+  results=experiments/generalisation/RESULTS.md results_name=RESULTS_5.md
+else
+  results=experiments/RESULTS.md results_name=RESULTS.md
+fi
 # Every invocation's time, finished or not, so the set's whole time survives re-invocations that
 # keep its runs.
 invocations="$work/invocations.tsv"
@@ -284,6 +293,12 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "$(( (finished - started) / 60 )) (runs finished by an earlier one are kept, not trained again;"
   echo "\`$invocations\` lists each; each run's own time is below). Commits of the invocations, with"
   echo "their experiments: $(awk -F'\t' '{c = (NF >= 5 ? $5 : "not recorded"); k = c " (" $2 ")"; if (!(k in seen)) {seen[k]; printf "%s%s", (n++ ? ", " : ""), k}}' "$invocations")."
+  if [ "${selected[*]}" = "5" ]; then
+  echo "Synthetic data from \`$data_tc\` and \`$data_random\`; training settings in"
+  echo "\`experiments/generalisation/\` (variant overrides: ${size[*]:-none}). 3D-MPJPE in mm"
+  echo "(world frame, no alignment) per split of the test subjects; each model is evaluated at its"
+  echo "last step. Experiments 1-4, with three seeds per method, are in experiments/RESULTS.md."
+  else
   echo "Seeds ${seeds[*]} (train.seed: weights, sample order, augmentation; the data is one draw)."
   echo "Synthetic data from \`$data_tc\`; training settings in \`$config_tc\` (variant overrides:"
   echo "${size[*]:-none}). 3D errors in mm (world frame, no alignment), 2D in ${crop_px} px crops;"
@@ -292,6 +307,7 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "the mean that resamples the test sequences (subject x action); the training-set error is"
   echo "measured on trial 1 of 12 training subjects. Canonical fusion without DLT fine-tuning"
   echo "takes the same steps as with it: its second stage is one more epoch of 2D-MPJPE."
+  fi
   echo "Experiments run: ${selected[*]}."
   if want 1 || want 2; then
   echo
@@ -332,7 +348,8 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "Rows paper to rotation30: canonical fusion of the ablation (seed 0) with one switch"
   echo "changed. Rows random_rigs (canonical fusion), random_rigs_fusion and random_rigs_baseline:"
   echo "trained on a new random 4-camera rig per sequence (\`$data_random\`), so they have seen"
-  echo "neither camera set of the studio. One seed: compare with the seed spread of 1-3."
+  echo "neither camera set of the studio. One seed: compare with the seed spread of 1-3"
+  echo "(experiments/RESULTS.md)."
   echo
   for m in "${e5_runs[@]}"; do
     echo "- $m: $(seconds_of "$work/5/$m") s of training"
@@ -368,6 +385,6 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo
   hidden_shares "$difficulty"
   fi
-} > "$work/RESULTS.md"
-cp "$work/RESULTS.md" experiments/RESULTS.md
-echo "wrote experiments/RESULTS.md"
+} > "$work/$results_name"
+cp "$work/$results_name" "$results"
+echo "wrote $results"
