@@ -63,15 +63,13 @@ void setup_predict(CLI::App& app) {
       ->add_option("--out-dir", sequence.out_dir,
                    "folder for joints_3d.csv, detections_2d.csv, boxes.csv, sequence.json")
       ->group(recording);
-  command->add_option("--start", sequence.range.start, "first frame (0-based)")
-      ->capture_default_str()
-      ->group(recording);
-  command->add_option("--frames", sequence.range.frames, "frames to predict (0: to the end)")
-      ->capture_default_str()
-      ->group(recording);
-  command->add_option("--step", sequence.range.step, "predict every step-th frame")
-      ->capture_default_str()
-      ->group(recording);
+  // A recording's option whose default the help shows.
+  const auto recording_option = [&](const char* name, auto& field, const char* description) {
+    command->add_option(name, field, description)->capture_default_str()->group(recording);
+  };
+  recording_option("--start", sequence.range.start, "first frame (0-based)");
+  recording_option("--frames", sequence.range.frames, "frames to predict (0: to the end)");
+  recording_option("--step", sequence.range.step, "predict every step-th frame");
   command->add_option("--fps", sequence.fps, "frame rate of image folders (videos state theirs)")
       ->group(recording);
   command
@@ -84,36 +82,26 @@ void setup_predict(CLI::App& app) {
   command->add_flag("--bvh", sequence.bvh, "write motion.bvh (the skeleton's rotations)")
       ->group(recording);
   command->add_flag("--trc", sequence.trc, "write motion.trc (OpenSim markers)")->group(recording);
-  command
-      ->add_option("--box-margin", sequence.tracking.box_margin,
-                   "tracking: margin around the reprojected joints, of their extent")
-      ->capture_default_str()
-      ->group(recording);
-  command
-      ->add_option("--lost-reprojection", sequence.tracking.lost_reprojection,
-                   "tracking: lost above this mean reprojection error, a fraction of the crop")
-      ->capture_default_str()
-      ->group(recording);
-  command
-      ->add_option("--min-confidence", sequence.tracking.min_confidence,
-                   "tracking: lost below this mean detection confidence (0: never)")
-      ->capture_default_str()
-      ->group(recording);
-  command
-      ->add_option("--background-frames", sequence.tracking.background_frames,
-                   "detection: frames whose median is each camera's background (0: none)")
-      ->capture_default_str()
-      ->group(recording);
-  command
-      ->add_option("--refine-passes", sequence.tracking.refine_passes,
-                   "detection: passes around the pose found, at the training scale, until it holds")
-      ->capture_default_str()
-      ->group(recording);
-  command
-      ->add_option("--body-size", sequence.tracking.body_size_mm,
-                   "detection: side of the cube around the pelvis to crop, millimetres")
-      ->capture_default_str()
-      ->group(recording);
+  auto& tracking = sequence.tracking;
+  recording_option("--box-margin", tracking.box_margin,
+                   "tracking: margin around the reprojected joints, of their extent");
+  recording_option("--lost-reprojection", tracking.lost_reprojection,
+                   "tracking: lost above this mean reprojection error, a fraction of the crop");
+  recording_option("--min-confidence", tracking.min_confidence,
+                   "tracking: lost below this mean detection confidence (0: never)");
+  recording_option("--foreground-overlap", tracking.foreground_overlap,
+                   "tracking: lost when the crops hold less than this share of the foreground's "
+                   "box in most views (0: never)");
+  recording_option("--background-frames", tracking.background_frames,
+                   "detection: frames whose median is each camera's background (0: none)");
+  recording_option(
+      "--refine-passes", tracking.refine_passes,
+      "detection: passes around the pose found, at the training scale, until it holds");
+  recording_option("--body-size", tracking.body_size_mm,
+                   "detection: side of the cube around the pelvis to crop, millimetres");
+  recording_option("--skeleton-length", tracking.skeleton_length_mm,
+                   "detection and tracking: crops hold a skeleton of 0.85-1.2 times this sum of "
+                   "bone lengths, millimetres (-1: a typical adult's, 0: any)");
 
   command->callback([args] {
     const auto& request = args->request;

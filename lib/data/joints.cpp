@@ -65,6 +65,14 @@ const JointSet& joint_set(const std::string& name) {
   throw Error("unknown joint set '" + name + "' (h36m17|totalcapture16)");
 }
 
+double typical_skeleton_length_mm(const JointSet& set) {
+  // Legs 2 x (hip 132 + thigh 442 + shin 454), spine 233 + 257, neck to nose 121, nose to head
+  // top 115, arms 2 x (shoulder 151 + upper arm 278 + forearm 252).
+  if (set.name == "h36m17")
+    return 2 * (132 + 442 + 454) + 233 + 257 + 121 + 115 + 2 * (151 + 278 + 252);
+  return 0.0;
+}
+
 std::vector<int> map_joints(const JointSet& from, const JointSet& to) {
   std::vector<int> indices;
   std::string missing;

@@ -30,6 +30,11 @@ const JointSet& totalcapture16();
 /// Looks up a set by name ("h36m17", "totalcapture16"); throws mvpose::Error otherwise.
 const JointSet& joint_set(const std::string& name);
 
+/// The sum of a typical adult's bone lengths over the set's bones, in millimetres: Human3.6M's
+/// mean bone lengths (those synth::mean_body_shape gives its mean subject) for h36m17; 0 for a
+/// set without one.
+double typical_skeleton_length_mm(const JointSet& set);
+
 /// For each joint of `to`, its index in `from`; throws mvpose::Error naming missing joints.
 std::vector<int> map_joints(const JointSet& from, const JointSet& to);
 

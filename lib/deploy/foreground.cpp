@@ -27,16 +27,17 @@ cv::Mat median_background(const std::vector<cv::Mat>& frames) {
 }
 
 data::Box foreground_box(const cv::Mat& image, const cv::Mat& background, int threshold,
-                         double min_area) {
+                         double min_area, int max_side) {
+  if (max_side < 16) throw Error("foreground_box: max_side must be >= 16 pixels");
   if (image.size() != background.size() || image.type() != background.type())
     throw Error("an image and its background differ in size or type");
   cv::Mat difference, channels[3];
   cv::absdiff(image, background, difference);
   cv::split(difference, channels);
   cv::Mat largest = cv::max(cv::max(channels[0], channels[1]), channels[2]);
-  // The regions are found at 320 pixels at most on the longer side: a person is far larger, and
-  // closing gaps at full resolution costs a 1000x1000 image a tenth of a second per view.
-  const double scale = std::min(1.0, 320.0 / std::max(image.cols, image.rows));
+  // Closing gaps at full resolution costs a 1000x1000 image a tenth of a second per view.
+  const double scale =
+      std::min(1.0, static_cast<double>(max_side) / std::max(image.cols, image.rows));
   if (scale < 1.0) cv::resize(largest, largest, cv::Size(), scale, scale, cv::INTER_AREA);
   cv::Mat mask = largest > threshold;
   // Specks of noise and compression are smaller than a person's limbs.

@@ -17,8 +17,10 @@ cv::Mat median_background(const std::vector<cv::Mat>& frames);
 
 /// The box of the largest region where `image` differs from `background` by more than
 /// `threshold` grey levels in some channel (small specks opened away), in pixels of the image;
-/// empty when no region covers `min_area` of the image.
+/// empty when no region covers `min_area` of the image. The regions are found at `max_side`
+/// pixels at most on the longer side: a person is far larger than a pixel there, and their cost
+/// grows with the resolution.
 data::Box foreground_box(const cv::Mat& image, const cv::Mat& background, int threshold = 30,
-                         double min_area = 0.002);
+                         double min_area = 0.002, int max_side = 320);
 
 }  // namespace mvpose::deploy

@@ -31,6 +31,9 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// The resolution each frame's foreground is found at (the longer side, pixels): every frame asks
+// for it, and a box a 160th of the image off is as good a crop or test as an exact one.
+constexpr int kForegroundSide = 160;
 
 data::Box whole_image(const geometry::Camera& camera) {
   return {0.0, 0.0, camera.height - 1.0, camera.width - 1.0};
@@ -74,14 +77,26 @@ Eigen::Matrix3Xd finite_pose(const FrameResult& result) {
   return pose;
 }
 
-// Intersection over union of two boxes (0 when either is empty).
-double overlap(const data::Box& a, const data::Box& b) {
-  if (a.empty() || b.empty()) return a.empty() && b.empty() ? 1.0 : 0.0;
+double area(const data::Box& box) { return (box.bottom - box.top) * (box.right - box.left); }
+
+// The area two boxes share (0 when either is empty).
+double shared_area(const data::Box& a, const data::Box& b) {
+  if (a.empty() || b.empty()) return 0.0;
   const double h = std::min(a.bottom, b.bottom) - std::max(a.top, b.top);
   const double w = std::min(a.right, b.right) - std::max(a.left, b.left);
-  if (h <= 0 || w <= 0) return 0.0;
-  const auto area = [](const data::Box& x) { return (x.bottom - x.top) * (x.right - x.left); };
-  return h * w / (area(a) + area(b) - h * w);
+  return h > 0 && w > 0 ? h * w : 0.0;
+}
+
+// Intersection over union of two boxes (0 when either is empty, 1 when both are).
+double overlap(const data::Box& a, const data::Box& b) {
+  if (a.empty() || b.empty()) return a.empty() && b.empty() ? 1.0 : 0.0;
+  const double shared = shared_area(a, b);
+  return shared / (area(a) + area(b) - shared);
+}
+
+int count_nonempty(const std::vector<data::Box>& boxes) {
+  return static_cast<int>(
+      std::count_if(boxes.begin(), boxes.end(), [](const data::Box& b) { return !b.empty(); }));
 }
 
 data::PipelineOptions without_augmentation(data::PipelineOptions options) {
@@ -345,9 +360,17 @@ void TrackingOptions::check() const {
     throw Error("--min-confidence must be in [0, 1], got " + std::to_string(min_confidence));
   if (refine_passes < 0 || refine_passes > 20)
     throw Error("--refine-passes must be in [0, 20], got " + std::to_string(refine_passes));
+  if (!(foreground_overlap >= 0.0 && foreground_overlap <= 1.0))
+    throw Error("--foreground-overlap must be in [0, 1], got " +
+                std::to_string(foreground_overlap));
   if (background_frames < 0 || background_frames > 1000)
     throw Error("--background-frames must be in [0, 1000], got " +
                 std::to_string(background_frames));
+  if (!(skeleton_length_mm == -1.0 || skeleton_length_mm >= 0.0))
+    throw Error(
+        "--skeleton-length must be -1 (the model's joints' typical adult), 0 (none) or a "
+        "length in millimetres, got " +
+        std::to_string(skeleton_length_mm));
   if (!(body_size_mm > 0.0))
     throw Error("--body-size must be > 0 millimetres, got " + std::to_string(body_size_mm));
 }
@@ -382,6 +405,9 @@ SequenceTracker::SequenceTracker(CropPredictor predictor, data::PipelineOptions 
       skeleton_(std::move(skeleton)),
       millimetres_per_unit_(millimetres_per_unit) {
   options_.check();
+  typical_length_ = (options_.skeleton_length_mm < 0.0 ? data::typical_skeleton_length_mm(skeleton_)
+                                                       : options_.skeleton_length_mm) /
+                    millimetres_per_unit_;
 }
 
 FrameResult SequenceTracker::pass(const data::RawSample& raw, FrameStatus status,
@@ -402,7 +428,8 @@ FrameResult SequenceTracker::pass(const data::RawSample& raw, FrameStatus status
   return result;
 }
 
-std::string SequenceTracker::lost_reason(const FrameResult& result) const {
+std::string SequenceTracker::lost_reason(const FrameResult& result,
+                                         const std::vector<data::Box>& foreground) const {
   if (!finite_centroid(to_matrix(result.prediction.joints_3d)).allFinite())
     return "no joint could be triangulated";
   // The error as a fraction of each crop's side: the same test at any image resolution.
@@ -427,10 +454,30 @@ std::string SequenceTracker::lost_reason(const FrameResult& result) const {
   if (views > 0 && confidence / views < options_.min_confidence)
     return fmt::format("the mean confidence is {:.3f} (limit {:.3f})", confidence / views,
                        options_.min_confidence);
+  if (options_.foreground_overlap > 0.0 && count_nonempty(foreground) >= 2) {
+    int seen = 0, left = 0;
+    for (size_t v = 0; v < foreground.size() && v < result.boxes.size(); ++v) {
+      if (foreground[v].empty()) continue;
+      ++seen;
+      // A crop left out of the view (empty) holds none of it.
+      if (shared_area(result.boxes[v], foreground[v]) <
+          options_.foreground_overlap * area(foreground[v]))
+        ++left;
+    }
+    if (2 * left > seen)
+      return fmt::format(
+          "the crops hold less than {:.0f}% of the foreground's box in {} of the {} views that "
+          "have one",
+          100.0 * options_.foreground_overlap, left, seen);
+  }
   return "";
 }
 
 FrameResult SequenceTracker::track(const data::RawSample& raw, const Hints& hints) {
+  // The hints: asked for at once when poses are checked against them, else only to detect.
+  const bool check_foreground = options_.foreground_overlap > 0.0;
+  std::vector<data::Box> foreground;
+  if (hints && check_foreground) foreground = hints();
   std::string lost;
   int passes = 0;
   if (last_pose_) {
@@ -438,7 +485,7 @@ FrameResult SequenceTracker::track(const data::RawSample& raw, const Hints& hint
     const data::RawSample tracked = boxed_around(raw, pose, options_.box_margin, pose);
     if (count_valid(tracked) >= 2) {
       FrameResult result = pass(tracked, FrameStatus::kTracked, 1);
-      lost = lost_reason(result);
+      lost = lost_reason(result, foreground);
       if (lost.empty()) {
         remember(result, false);
         return result;
@@ -448,26 +495,26 @@ FrameResult SequenceTracker::track(const data::RawSample& raw, const Hints& hint
       lost = "the tracked person is in fewer than two views";
     }
   }
-  FrameResult result = detect(raw, passes, hints);
+  if (hints && !check_foreground) foreground = hints();
+  FrameResult result = detect(raw, passes, foreground);
   if (!lost.empty())
     result.note = "track lost (" + lost + ")" + (result.note.empty() ? "" : "; " + result.note);
   return result;
 }
 
 FrameResult SequenceTracker::detect(const data::RawSample& raw, int passes_before,
-                                    const Hints& hint) {
+                                    const std::vector<data::Box>& foreground) {
   reset();
   int passes = passes_before;
-  const std::vector<data::Box> hints = hint ? hint() : std::vector<data::Box>{};
   // Where the foreground says the person is: crops at about the training data's scale at once.
-  if (std::count_if(hints.begin(), hints.end(), [](const data::Box& b) { return !b.empty(); }) >=
-      2) {
+  if (count_nonempty(foreground) >= 2) {
     data::RawSample hinted = raw;
     for (size_t v = 0; v < hinted.views.size(); ++v) {
-      hinted.views[v].box = data::grown_box(hints[v], options_.box_margin, hinted.views[v].camera);
+      hinted.views[v].box =
+          data::grown_box(foreground[v], options_.box_margin, hinted.views[v].camera);
       hinted.views[v].valid = !hinted.views[v].box.empty();
     }
-    FrameResult found = refined(raw, pass(hinted, FrameStatus::kDetected, passes + 1));
+    FrameResult found = refined(raw, pass(hinted, FrameStatus::kDetected, passes + 1), foreground);
     if (found.status == FrameStatus::kDetected) return found;
     passes = found.passes;
   }
@@ -499,18 +546,20 @@ FrameResult SequenceTracker::detect(const data::RawSample& raw, int passes_befor
     first.note = "the person found in the whole images is in fewer than two views";
     return first;
   }
-  return refined(raw, pass(around, FrameStatus::kDetected, passes + 2));
+  return refined(raw, pass(around, FrameStatus::kDetected, passes + 2), foreground);
 }
 
-FrameResult SequenceTracker::refined(const data::RawSample& raw, FrameResult found) {
-  std::string lost = lost_reason(found);
+FrameResult SequenceTracker::refined(const data::RawSample& raw, FrameResult found,
+                                     const std::vector<data::Box>& foreground) {
+  std::string lost = lost_reason(found, foreground);
   // A pose from crops at the wrong place or scale is still nearer than those crops were: crop
   // around it as tracking does, at the training data's scale, until the crops stop moving. A
   // model trained on crops centred on a person draws a consistent person in any crop, so
   // consistency alone does not show the pose is right; the pose that the crop around it gives
   // back is.
   for (int refine = 0; refine < options_.refine_passes; ++refine) {
-    const Eigen::Matrix3Xd pose = finite_pose(found);
+    Eigen::Matrix3Xd pose = finite_pose(found);
+    pose = scaled_to(pose, plausible_length(skeleton_length(pose)));
     const data::RawSample boxed = boxed_around(raw, pose, options_.box_margin, pose);
     if (count_valid(boxed) < 2) break;
     bool settled = lost.empty();
@@ -518,7 +567,7 @@ FrameResult SequenceTracker::refined(const data::RawSample& raw, FrameResult fou
       settled = overlap(boxed.views[v].box, found.boxes[v]) >= 0.9;
     if (settled) break;
     found = pass(boxed, FrameStatus::kDetected, found.passes + 1);
-    lost = lost_reason(found);
+    lost = lost_reason(found, foreground);
   }
   if (!lost.empty()) {
     found.status = FrameStatus::kLost;
@@ -531,7 +580,8 @@ FrameResult SequenceTracker::refined(const data::RawSample& raw, FrameResult fou
 
 void SequenceTracker::remember(const FrameResult& result, bool start) {
   last_pose_ = finite_pose(result);
-  if (start || !(reference_length_ > 0.0)) reference_length_ = skeleton_length(*last_pose_);
+  if (start || !(reference_length_ > 0.0))
+    reference_length_ = plausible_length(skeleton_length(*last_pose_));
 }
 
 double SequenceTracker::skeleton_length(const Eigen::Matrix3Xd& pose) const {
@@ -546,12 +596,22 @@ Eigen::Vector3d SequenceTracker::root_of(const Eigen::Matrix3Xd& pose) const {
                                                  : finite_centroid(pose);
 }
 
-Eigen::Matrix3Xd SequenceTracker::tracked_pose() const {
-  const Eigen::Matrix3Xd& pose = *last_pose_;
-  const double length = skeleton_length(pose);
-  if (!(reference_length_ > 0.0) || !(length > 0.0)) return pose;
+double SequenceTracker::plausible_length(double length) const {
+  // From a small adult to a large one (Human3.6M's subjects span about +-10%).
+  constexpr double kShortest = 0.85, kLongest = 1.2;
+  if (!(typical_length_ > 0.0) || !(length > 0.0)) return length;
+  return std::clamp(length, kShortest * typical_length_, kLongest * typical_length_);
+}
+
+Eigen::Matrix3Xd SequenceTracker::scaled_to(const Eigen::Matrix3Xd& pose, double length) const {
+  const double current = skeleton_length(pose);
+  if (!(length > 0.0) || !(current > 0.0)) return pose;
   const Eigen::Vector3d root = root_of(pose);
-  return ((pose.colwise() - root) * (reference_length_ / length)).colwise() + root;
+  return ((pose.colwise() - root) * (length / current)).colwise() + root;
+}
+
+Eigen::Matrix3Xd SequenceTracker::tracked_pose() const {
+  return scaled_to(*last_pose_, reference_length_);
 }
 
 FrameResult SequenceTracker::with_boxes(const data::RawSample& raw) {
@@ -731,17 +791,18 @@ SequenceResult run_sequence(const SequenceRequest& request) {
   const auto foreground = [&] {
     std::vector<data::Box> boxes(images.size());
     if (request.tracking.background_frames == 0) return boxes;
+    clock.lap("crop");
     if (backgrounds.empty()) {
-      clock.lap("crop");
       make_backgrounds();
       clock.lap("background");
     }
     for (size_t v = 0; v < backgrounds.size(); ++v)
       if (!backgrounds[v].empty() && !images[v].empty()) {
-        boxes[v] = foreground_box(images[v], backgrounds[v]);
+        boxes[v] = foreground_box(images[v], backgrounds[v], 30, 0.002, kForegroundSide);
         spdlog::debug("view {}: foreground box ({:.0f}, {:.0f}, {:.0f}, {:.0f})", v, boxes[v].top,
                       boxes[v].left, boxes[v].bottom, boxes[v].right);
       }
+    clock.lap("foreground");
     return boxes;
   };
 

@@ -49,12 +49,24 @@ struct TrackingOptions {
   double min_confidence = 0.0;
   /// Side of the cube around the root joint that a detection crops to, in millimetres.
   double body_size_mm = 2000.0;
+  /// A person's skeleton length (the sum of the bones' lengths) in millimetres: the crops of a
+  /// detection's refinement and of a track hold a skeleton scaled, about its root, to between
+  /// 0.85 and 1.2 times it. 0: no prior; -1 (the default): the typical adult's of the model's
+  /// joints (data::typical_skeleton_length_mm), none where that is unknown. A model that fills
+  /// every crop with a person draws a whole, consistent person in a crop of half a body, and
+  /// crops around that pose stay half-sized: the prior breaks that loop.
+  double skeleton_length_mm = -1.0;
   /// Passes a detection may add, each cropping around the pose of the one before at the
   /// training data's scale (as tracking does), until the pose holds (is not lost).
   int refine_passes = 3;
   /// Frames spread over the recording whose median is each camera's background, against which
   /// a detection finds the person (0: no background, detections start from the whole images).
   int background_frames = 25;
+  /// The check the model's own consistency cannot make: a pose is lost when, in more than half
+  /// of the views (at least two) where the image differs from its background, its crop holds
+  /// less than this share of the foreground's box (0: no check). A model trained on crops
+  /// centred on a person draws a consistent person in any crop, on the person or not.
+  double foreground_overlap = 0.5;
   /// Throws mvpose::Error naming the option that is out of range.
   void check() const;
 };
@@ -96,10 +108,11 @@ class SequenceTracker {
                   data::JointSet skeleton, double millimetres_per_unit);
 
   /// Per view where the person may be (empty boxes: unknown), e.g. foreground boxes; asked for
-  /// only when a frame is detected.
+  /// once per tracked or detected frame.
   using Hints = std::function<std::vector<data::Box>()>;
   /// Predicts the frame whose images and cameras `raw` holds (its boxes are ignored), tracking
-  /// from the previous frame or detecting; a detection crops the hints first.
+  /// from the previous frame or detecting; a detection crops the hints first, and a pose whose
+  /// crops leave the hints is lost (TrackingOptions::foreground_overlap).
   FrameResult track(const data::RawSample& raw, const Hints& hints = {});
   /// Predicts the frame with the boxes `raw` holds; the track follows it.
   FrameResult with_boxes(const data::RawSample& raw);
@@ -111,17 +124,26 @@ class SequenceTracker {
 
  private:
   FrameResult pass(const data::RawSample& raw, FrameStatus status, int passes) const;
-  // The reason the pass lost the person, or empty when it did not.
-  std::string lost_reason(const FrameResult& result) const;
-  FrameResult detect(const data::RawSample& raw, int passes_before, const Hints& hints);
+  // The reason the pass lost the person, or empty when it did not; `foreground`: the frame's
+  // hints (empty: none).
+  std::string lost_reason(const FrameResult& result,
+                          const std::vector<data::Box>& foreground) const;
+  FrameResult detect(const data::RawSample& raw, int passes_before,
+                     const std::vector<data::Box>& foreground);
   // `found`, or the passes cropped around its pose that make it hold, then remembered; lost when
   // none does within options.refine_passes.
-  FrameResult refined(const data::RawSample& raw, FrameResult found);
+  FrameResult refined(const data::RawSample& raw, FrameResult found,
+                      const std::vector<data::Box>& foreground);
   // Follows `result` from the next frame on; `start`: it starts the track (detected, or cropped
   // with given boxes), so its skeleton length becomes the track's.
   void remember(const FrameResult& result, bool start);
   // The sum of the skeleton's bone lengths in `pose` [3, J] (0 without bones).
   double skeleton_length(const Eigen::Matrix3Xd& pose) const;
+  // `length` moved into the range the skeleton prior allows (unchanged without a prior).
+  double plausible_length(double length) const;
+  // `pose` scaled about its root to the skeleton length `length` (unchanged when either length
+  // is 0).
+  Eigen::Matrix3Xd scaled_to(const Eigen::Matrix3Xd& pose, double length) const;
   // The previous frame's pose scaled about its root to the track's skeleton length.
   Eigen::Matrix3Xd tracked_pose() const;
   Eigen::Vector3d root_of(const Eigen::Matrix3Xd& pose) const;
@@ -131,6 +153,7 @@ class SequenceTracker {
   TrackingOptions options_;
   data::JointSet skeleton_;
   double millimetres_per_unit_;
+  double typical_length_;                      // the prior's skeleton length, world units (0: none)
   std::optional<Eigen::Matrix3Xd> last_pose_;  // [3, J] world units, finite
   // A person's bones keep their length, but a model that always fills its crop with a person
   // draws a skeleton as large as the crop: left to follow the predicted joints, tracked crops

@@ -6,6 +6,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/error.h"
+
 namespace mvpose::deploy {
 namespace {
 
@@ -55,6 +57,13 @@ TEST(Foreground, TheBoxHoldsThePersonsPartsAndNotTheSpecks) {
   EXPECT_NEAR(large.left, 300, 4);
   EXPECT_NEAR(large.bottom, 499, 4);
   EXPECT_NEAR(large.right, 449, 4);
+  // At a coarser working size, as sequence prediction finds every frame's: within its pixels.
+  const data::Box coarse = foreground_box(large_image, large_background, 30, 0.002, 160);
+  EXPECT_NEAR(coarse.top, 200, 8);
+  EXPECT_NEAR(coarse.left, 300, 8);
+  EXPECT_NEAR(coarse.bottom, 499, 8);
+  EXPECT_NEAR(coarse.right, 449, 8);
+  EXPECT_THROW(foreground_box(image, background, 30, 0.002, 8), Error);
 }
 
 }  // namespace

@@ -6,9 +6,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -64,6 +66,18 @@ CropPredictor oracle(const std::vector<Eigen::Matrix3Xd>* truth) {
   };
 }
 
+// `out` with its 3D joints triangulated again from its 2D joints and confidences (after a
+// stand-in changed them), as the model's last layer does.
+CropPrediction triangulated(CropPrediction out, const data::Sample& sample) {
+  const int64_t views = out.joints_2d.size(0), joints = out.joints_2d.size(1);
+  out.joints_3d =
+      geometry::dlt_sii(out.joints_2d.to(torch::kDouble).permute({1, 0, 2}),
+                        sample.proj.to(torch::kDouble).unsqueeze(0).expand({joints, views, 3, 4}),
+                        out.confidence.to(torch::kDouble).t().contiguous())
+          .to(torch::kFloat);
+  return out;
+}
+
 // A stand-in that is right only at the training data's scale, as a real model is best there:
 // where the person's projected extent is less than `fill` of the crop side, its detections are
 // off by 12% of the crop, to the right in even views and to the left in odd ones (no motion of
@@ -80,14 +94,7 @@ CropPredictor scale_sensitive(const std::vector<Eigen::Matrix3Xd>* truth, double
       if (!(extent < fill * crop.width)) continue;
       out.joints_2d[static_cast<int64_t>(v)].select(1, 0) += (v % 2 ? -0.12 : 0.12) * crop.width;
     }
-    const torch::Tensor proj =
-        sample.proj.to(torch::kDouble)
-            .unsqueeze(0)
-            .expand({world.cols(), static_cast<int64_t>(sample.cameras.size()), 3, 4});
-    out.joints_3d = geometry::dlt_sii(out.joints_2d.to(torch::kDouble).permute({1, 0, 2}), proj,
-                                      out.confidence.to(torch::kDouble).t().contiguous())
-                        .to(torch::kFloat);
-    return out;
+    return triangulated(out, sample);
   };
 }
 
@@ -266,13 +273,7 @@ CropPredictor shrinking(const std::vector<Eigen::Matrix3Xd>* truth) {
     CropPrediction out = exact(sample);
     const double centre = 0.5 * (sample.cameras.front().width - 1);
     out.joints_2d = centre + 0.9 * (out.joints_2d - centre);
-    const int64_t views = out.joints_2d.size(0), joints = out.joints_2d.size(1);
-    out.joints_3d =
-        geometry::dlt_sii(out.joints_2d.to(torch::kDouble).permute({1, 0, 2}),
-                          sample.proj.to(torch::kDouble).unsqueeze(0).expand({joints, views, 3, 4}),
-                          out.confidence.to(torch::kDouble).t().contiguous())
-            .to(torch::kFloat);
-    return out;
+    return triangulated(out, sample);
   };
 }
 
@@ -347,6 +348,150 @@ TEST(SequenceTracker, ReportsALostFrameWhenNobodyIsThereAndDetectsTheNext) {
   EXPECT_EQ(next.status, FrameStatus::kDetected);
   EXPECT_EQ(next.passes, 3);  // no track to try first
   EXPECT_LT(max_error_mm(next, truth[1]), 0.05);
+}
+
+// A stand-in for a scene of several people (people[p][frame]): in each crop it finds the one
+// with the most joints inside, as a model finds whoever its crop holds.
+CropPredictor crowd(const std::vector<std::vector<Eigen::Matrix3Xd>>* people) {
+  return [people](const data::Sample& sample) {
+    std::vector<CropPrediction> seen;
+    for (const auto& person : *people) seen.push_back(oracle(&person)(sample));
+    CropPrediction out{seen.front().joints_2d.clone(), seen.front().confidence.clone(), {}};
+    for (size_t v = 0; v < sample.cameras.size(); ++v) {
+      const geometry::Camera& crop = sample.cameras[v];
+      size_t best = 0;
+      int best_inside = -1;
+      for (size_t p = 0; p < people->size(); ++p) {
+        const Eigen::Matrix2Xd uv =
+            crop.project((*people)[p].at(static_cast<size_t>(sample.id.frame)), false);
+        int inside = 0;
+        for (Eigen::Index j = 0; j < uv.cols(); ++j)
+          inside += uv(0, j) >= 0 && uv(0, j) <= crop.width - 1 && uv(1, j) >= 0 &&
+                    uv(1, j) <= crop.height - 1;
+        if (inside > best_inside) {
+          best = p;
+          best_inside = inside;
+        }
+      }
+      const auto view = static_cast<int64_t>(v);
+      out.joints_2d[view].copy_(seen[best].joints_2d[view]);
+      out.confidence[view].copy_(seen[best].confidence[view]);
+    }
+    return triangulated(out, sample);
+  };
+}
+
+TEST(SequenceTracker, LosesATrackWhoseCropsLeaveTheForegroundAndFindsThePersonThere) {
+  const geometry::Rig rig = walking_rig();
+  const auto person = walk(5);
+  // A mannequin 1.8 m from where the person starts, between two cameras' lines of sight: it
+  // never moves, so the background holds it, and a model finds it as readily as the person.
+  std::vector<Eigen::Matrix3Xd> mannequin(person.size(), person[0]);
+  const double angle = 0.3 + core::kPi / 4;
+  for (auto& pose : mannequin)
+    pose.colwise() += Eigen::Vector3d(1800 * std::cos(angle), 1800 * std::sin(angle), 0);
+  const std::vector<std::vector<Eigen::Matrix3Xd>> people = {person, mannequin};
+  // Each frame's foreground: the person's extent in each view.
+  size_t frame = 0;
+  const SequenceTracker::Hints hints = [&] {
+    std::vector<data::Box> boxes;
+    for (const auto& camera : rig.cameras)
+      boxes.push_back(data::box_around(camera, person[frame], 0.0));
+    return boxes;
+  };
+  for (const double foreground_overlap : {0.5, 0.0}) {
+    TrackingOptions options;
+    options.foreground_overlap = foreground_overlap;
+    SequenceTracker tracker(crowd(&people), small_crops(), options, data::h36m17(), 1.0);
+    // The track starts on the mannequin, as a wrong box or detection would start it.
+    frame = 0;
+    data::RawSample first = frame_of(rig, 0);
+    for (auto& view : first.views) view.box = data::box_around(view.camera, mannequin[0], 0.15);
+    const FrameResult start = tracker.with_boxes(first);
+    ASSERT_EQ(start.status, FrameStatus::kBoxes);
+    ASSERT_LT(max_error_mm(start, mannequin[0]), 0.05);
+    for (frame = 1; frame < person.size(); ++frame) {
+      const FrameResult result = tracker.track(frame_of(rig, static_cast<int>(frame)), hints);
+      SCOPED_TRACE("overlap " + std::to_string(foreground_overlap) + ", frame " +
+                   std::to_string(frame) + ": " + result.note);
+      if (foreground_overlap > 0) {
+        // Lost at once, found where the foreground is, and followed there.
+        EXPECT_EQ(result.status, frame == 1 ? FrameStatus::kDetected : FrameStatus::kTracked);
+        if (frame == 1) {
+          EXPECT_EQ(result.note.rfind("track lost (the crops hold less than 50% of the "
+                                      "foreground's box in 4 of the 4 views",
+                                      0),
+                    0u);
+        }
+        EXPECT_LT(max_error_mm(result, person[frame]), 0.05);
+      } else {
+        // The model's consistency alone keeps the track on the mannequin.
+        EXPECT_EQ(result.status, FrameStatus::kTracked);
+        EXPECT_LT(max_error_mm(result, mannequin[frame]), 0.05);
+      }
+    }
+  }
+}
+
+// A stand-in that fills its crops with a person, as a model trained on crops its people fill
+// does: where the whole person is in a crop, the true joints; where part of them is not, the
+// person drawn smaller about their own centre until they fit the crop as a training crop's
+// person does (their extent 1/1.3 of its side).
+CropPredictor filling(const std::vector<Eigen::Matrix3Xd>* truth) {
+  return [exact = oracle(truth), truth](const data::Sample& sample) {
+    CropPrediction out = exact(sample);
+    const Eigen::Matrix3Xd& world = truth->at(static_cast<size_t>(sample.id.frame));
+    for (size_t v = 0; v < sample.cameras.size(); ++v) {
+      const geometry::Camera& crop = sample.cameras[v];
+      const Eigen::Matrix2Xd uv = crop.project(world, false);
+      const Eigen::Vector2d low = uv.rowwise().minCoeff(), high = uv.rowwise().maxCoeff();
+      if (low.minCoeff() >= 0 && high.x() <= crop.width - 1 && high.y() <= crop.height - 1)
+        continue;
+      const Eigen::Vector2d centre = 0.5 * (low + high);
+      const double scale = crop.width / 1.3 / (high - low).maxCoeff();
+      const auto view = static_cast<int64_t>(v);
+      for (Eigen::Index j = 0; j < uv.cols(); ++j) {
+        const Eigen::Vector2d drawn = centre + scale * (uv.col(j) - centre);
+        out.joints_2d[view][j][0] = drawn.x();
+        out.joints_2d[view][j][1] = drawn.y();
+        out.confidence[view][j] = 1.0;
+      }
+    }
+    return triangulated(out, sample);
+  };
+}
+
+TEST(SequenceTracker, ADetectionOfPartOfTheBodyGrowsToAWholePersonWithTheSkeletonPrior) {
+  const geometry::Rig rig = walking_rig();
+  const auto truth = walk(1);
+  // The foreground holds the upper body only (the legs match the background, or stand still):
+  // the joints from the spine up.
+  const Eigen::Matrix3Xd upper = truth[0].rightCols(10);
+  const SequenceTracker::Hints hints = [&] {
+    std::vector<data::Box> boxes;
+    for (const auto& camera : rig.cameras) boxes.push_back(data::box_around(camera, upper, 0.0));
+    return boxes;
+  };
+  // The walker has the typical adult's bones (synth's mean subject): the prior's length.
+  double bones = 0;
+  for (const auto& [a, b] : data::h36m17().bones)
+    bones += (truth[0].col(a) - truth[0].col(b)).norm();
+  ASSERT_NEAR(bones, data::typical_skeleton_length_mm(data::h36m17()), 1.0);
+  for (const double skeleton_length : {-1.0, 0.0}) {
+    TrackingOptions options;
+    options.skeleton_length_mm = skeleton_length;
+    SequenceTracker tracker(filling(&truth), small_crops(), options, data::h36m17(), 1.0);
+    const FrameResult result = tracker.track(frame_of(rig, 0), hints);
+    SCOPED_TRACE("skeleton length " + std::to_string(skeleton_length) + ": " + result.note);
+    if (skeleton_length < 0) {
+      // Cropped for an adult around the small pose, the whole person is in view: found exactly.
+      EXPECT_EQ(result.status, FrameStatus::kDetected);
+      EXPECT_LT(max_error_mm(result, truth[0]), 0.05);
+    } else {
+      // Without it, the crops around the small pose hold part of the person again.
+      EXPECT_GT(max_error_mm(result, truth[0]), 100.0);
+    }
+  }
 }
 
 TEST(BoxAround, HoldsThePointsPlusTheMarginClippedToTheImage) {
@@ -616,6 +761,8 @@ TEST(PredictSequence, BadInputsAreRefusedBeforeAnythingIsWritten) {
       {" --folders" + joined(r.folders) + " --bvh", "--bvh and --trc need the frame rate"},
       {" --videos" + joined(r.videos) + " --start 1000", "past the end"},
       {" --videos" + joined(r.videos) + " --folders" + joined(r.folders), "give one of"},
+      {" --videos" + joined(r.videos) + " --foreground-overlap 1.5",
+       "--foreground-overlap must be in [0, 1]"},
   };
   for (const auto& c : cases) {
     const auto result = run_command(base + c.arguments);
@@ -677,13 +824,72 @@ TEST(PredictSequence, RunsOnThePanopticStudiosImagesAndCalibration) {
   ASSERT_EQ(result.status, 0) << result.output;
   const auto json = nlohmann::json::parse(read_bytes(dir + "/out/sequence.json"));
   ASSERT_EQ(json["frames"].size(), 5u);
+  ASSERT_EQ(json["unit"], "mm");
+  ASSERT_EQ(json["cameras"], nlohmann::json(cameras));
+  // The cameras as the Panoptic file states them (cm, x = K (R X + t), OpenCV's distortion), read
+  // here with nlohmann and projected by OpenCV: independent of the importer and of mvpose's
+  // cameras.
+  const auto calibration = nlohmann::json::parse(read_bytes(data + "/camera_parameters.json"));
+  struct SourceView {
+    cv::Matx33d K, R;
+    cv::Vec3d rvec, tvec;
+    std::vector<double> dist;
+  };
+  std::vector<SourceView> source(cameras.size());
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    const nlohmann::json* entry = nullptr;
+    for (const auto& camera : calibration["cameras"])
+      if (camera["name"] == cameras[c]) entry = &camera;
+    ASSERT_NE(entry, nullptr) << cameras[c];
+    for (int r = 0; r < 3; ++r) {
+      for (int k = 0; k < 3; ++k) {
+        source[c].K(r, k) = (*entry)["K"][r][k].get<double>();
+        source[c].R(r, k) = (*entry)["R"][r][k].get<double>();
+      }
+      source[c].tvec[r] = (*entry)["t"][r][0].get<double>();
+    }
+    cv::Rodrigues(source[c].R, source[c].rvec);
+    source[c].dist = (*entry)["distCoef"].get<std::vector<double>>();
+  }
   for (const auto& frame : json["frames"]) {
     EXPECT_NE(frame["status"], "skipped");
-    // Every detection is a finite pixel of the 1920x1080 images' crops, mapped back.
-    for (const auto& view : frame["views"])
-      for (const auto& [joint, uv] : view["joints_2d"].items()) {
-        ASSERT_TRUE(uv[0].is_number() && uv[1].is_number()) << joint;
+    std::vector<std::string> joints;
+    std::vector<cv::Point3d> world_cm;
+    for (const auto& [joint, xyz] : frame["joints_3d"].items()) {
+      ASSERT_TRUE(xyz[0].is_number() && xyz[1].is_number() && xyz[2].is_number()) << joint;
+      joints.push_back(joint);
+      world_cm.emplace_back(xyz[0].get<double>() / 10, xyz[1].get<double>() / 10,
+                            xyz[2].get<double>() / 10);
+    }
+    ASSERT_EQ(frame["views"].size(), cameras.size());
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      const auto& view = frame["views"][c];
+      std::vector<cv::Point2d> reprojected;
+      cv::projectPoints(world_cm, source[c].rvec, source[c].tvec, source[c].K, source[c].dist,
+                        reprojected);
+      double distance_sum = 0;
+      for (size_t j = 0; j < joints.size(); ++j) {
+        // In front of the camera and inside its 1920x1080 image.
+        const cv::Vec3d camera_point =
+            source[c].R * cv::Vec3d(world_cm[j].x, world_cm[j].y, world_cm[j].z) + source[c].tvec;
+        EXPECT_GT(camera_point[2], 0) << cameras[c] << " " << joints[j];
+        EXPECT_TRUE(reprojected[j].x >= 0 && reprojected[j].x < 1920 && reprojected[j].y >= 0 &&
+                    reprojected[j].y < 1080)
+            << cameras[c] << " " << joints[j] << " at " << reprojected[j];
+        // The detection: a finite pixel of the image, mapped back from its crop.
+        const auto& uv = view["joints_2d"][joints[j]];
+        ASSERT_TRUE(uv[0].is_number() && uv[1].is_number()) << joints[j];
+        EXPECT_TRUE(uv[0].get<double>() >= 0 && uv[0].get<double>() < 1920 &&
+                    uv[1].get<double>() >= 0 && uv[1].get<double>() < 1080)
+            << cameras[c] << " " << joints[j] << " detected at " << uv;
+        distance_sum += std::hypot(reprojected[j].x - uv[0].get<double>(),
+                                   reprojected[j].y - uv[1].get<double>());
       }
+      // The reprojection error the outputs state is the one the file's own cameras give.
+      EXPECT_NEAR(frame["views_reprojection_px"][c].get<double>(), distance_sum / joints.size(),
+                  1e-2)
+          << cameras[c];
+    }
   }
 }
 
