@@ -21,12 +21,25 @@ threads=$(nproc)
 mkdir -p "$work"
 
 [ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
-if [ ! -f "$work/demo.pt" ]; then
-  rm -rf "$work/demo_run"
-  "$mvpose" train --config configs/train/demo.yaml --out "$work/demo_run" > "$work/demo_train.log" 2>&1
-  "$mvpose" export --checkpoint "$(ls "$work"/demo_run/checkpoints/step_*.ckpt | tail -1)" \
-    --out "$work/demo.pt"
-fi
+# demo_jitter and demo_jitter_small: the same training with crops jittered in scale and position
+# (data.augment.scale/shift), so the model also sees people off-centre and at other scales, as
+# the crops of a track that is slightly off show them.
+declare -A model_overrides=(
+  [demo]=""
+  [demo_jitter_small]="data.augment.scale=0.1 data.augment.shift=0.05"
+  [demo_jitter]="data.augment.scale=0.25 data.augment.shift=0.1"
+)
+models=(demo demo_jitter_small demo_jitter)
+for model in "${models[@]}"; do
+  if [ ! -f "$work/$model.pt" ]; then
+    rm -rf "$work/${model}_run"
+    # shellcheck disable=SC2086
+    "$mvpose" train --config configs/train/demo.yaml --out "$work/${model}_run" \
+      ${model_overrides[$model]} > "$work/${model}_train.log" 2>&1
+    "$mvpose" export --checkpoint "$(ls "$work/${model}_run"/checkpoints/step_*.ckpt | tail -1)" \
+      --out "$work/$model.pt"
+  fi
+done
 if [ ! -f "$work/r50.pt" ]; then
   rm -rf "$work/r50_run"
   "$mvpose" train --config configs/train/demo.yaml --out "$work/r50_run" model.backbone.depth=50 \
@@ -74,16 +87,22 @@ predict() {  # model, recording, subject, action, out, extra...
     --out-dir "$out" "$@" > "$out.log" 2>&1
 }
 
-for subject in S9 S11; do
-  for action in Walking-1 Waving-1; do
-    name=$subject-$action
-    boxes_csv "$work/rec250" "$subject" "${action}" "$work/$name.boxes.csv"
-    predict "$work/demo.pt" rec250 "$subject" "$action" "$work/demo-track-$name"
-    predict "$work/demo.pt" rec250 "$subject" "$action" "$work/demo-boxes-$name" \
-      --boxes "$work/$name.boxes.csv"
-    head -5 "$work/$name.boxes.csv" > "$work/$name.first-boxes.csv"
-    predict "$work/demo.pt" rec250 "$subject" "$action" "$work/demo-first-$name" \
-      --boxes "$work/$name.first-boxes.csv"
+for model in "${models[@]}"; do
+  for subject in S9 S11; do
+    for action in Walking-1 Waving-1; do
+      name=$subject-$action
+      boxes_csv "$work/rec250" "$subject" "${action}" "$work/$name.boxes.csv"
+      head -5 "$work/$name.boxes.csv" > "$work/$name.first-boxes.csv"
+      predict "$work/$model.pt" rec250 "$subject" "$action" "$work/$model-track-$name"
+      predict "$work/$model.pt" rec250 "$subject" "$action" "$work/$model-unchecked-$name" \
+        --foreground-overlap 0
+      predict "$work/$model.pt" rec250 "$subject" "$action" "$work/$model-unprior-$name" \
+        --skeleton-length 0
+      predict "$work/$model.pt" rec250 "$subject" "$action" "$work/$model-boxes-$name" \
+        --boxes "$work/$name.boxes.csv"
+      predict "$work/$model.pt" rec250 "$subject" "$action" "$work/$model-first-$name" \
+        --boxes "$work/$name.first-boxes.csv"
+    done
   done
 done
 predict "$work/demo.pt" rec250 S9 Walking-1 "$work/demo-speed" --overlay --bvh --trc
@@ -92,10 +111,10 @@ predict "$work/demo.pt" rec250 S9 Walking-1 "$work/demo-speed" --overlay --bvh -
 boxes_csv "$work/rec1000" S9 Walking-1 "$work/rec1000-S9-Walking-1.boxes.csv"
 predict "$work/r50.pt" rec1000 S9 Walking-1 "$work/r50-speed" --boxes "$work/rec1000-S9-Walking-1.boxes.csv"
 
-"$python" - "$work" "$frames" "$threads" <<'PY' > experiments/sequence_prediction/RESULTS.md
+"$python" - "$work" "$frames" "$threads" "${models[@]}" <<'PY' > experiments/sequence_prediction/RESULTS.md
 import csv, json, os, platform, sys
 import numpy as np, yaml
-work, frames, threads = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+work, frames, threads, models = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4:]
 cpu = next((l.split(':', 1)[1].strip() for l in open('/proc/cpuinfo') if l.startswith('model name')), platform.machine())
 
 def truth(root, subject, action):
@@ -120,32 +139,46 @@ print(f"Produced by `experiments/sequence_prediction/run.sh {frames}` on {os.cpu
       f"`--threads {threads}`, alone on the machine. Recordings: synthetic, {frames} frames at 50 frames/s, "
       "4 cameras of the Human3.6M rig, unseen test subjects, one image folder (JPEG) per camera.\n")
 print("## Finding the person: detection and tracking against the dataset's boxes\n")
-print("The demo model (configs/train/demo.yaml, 96 px) on the 250x250 recordings of S9 and S11. "
-      "`detected`: no boxes given, the first frame detected (foreground against the median background, "
-      "else the whole images) and every later one tracked (cropped around the previous frame's reprojected "
-      "3D joints); `first box`: the dataset's boxes of the first frame only (`--boxes`), then tracked; "
-      "`every box`: the dataset's boxes of every frame, what evaluation crops with. MPJPE in mm against the "
-      "ground truth, mean over the frames (and its spread over them).\n")
-print("| sequence | detected, then tracked | first box, then tracked | every box | statuses when detected |")
-print("|---|---|---|---|---|")
-columns = {"track": [], "first": [], "boxes": []}
-for subject in ["S9", "S11"]:
-    for action in ["Walking-1", "Waving-1"]:
-        gt = truth(f"{work}/rec250", subject, action)
-        cells = []
-        for mode in columns:
-            e, st = errors(f"{work}/demo-{mode}-{subject}-{action}", gt)
-            columns[mode].append(e)
-            cells.append(f"{e.mean():.1f} (sd {e.std():.1f})")
-            if mode == "track": counts = ", ".join(f"{k} {v}" for k, v in sorted(st.items()))
-        print(f"| {subject} {action} | " + " | ".join(cells) + f" | {counts} |")
-print("| all | " + " | ".join(f"{np.concatenate(v).mean():.1f}" for v in columns.values()) + " | |\n")
+print("Models trained by this script on the small preset: `demo` (configs/train/demo.yaml, 96 px), "
+      "`demo_jitter_small` (the same with `data.augment.scale=0.1 data.augment.shift=0.05`: training crops "
+      "scaled by 0.9-1.1 and moved by up to a twentieth of their side) and `demo_jitter` (`scale=0.25 "
+      "shift=0.1`), each model's validation 3D-MPJPE "
+      "on the unseen subjects, cropped with the dataset's boxes, in the heading. On the 250x250 recordings "
+      "of S9 and S11: `detected`: no boxes given, the first frame detected (foreground against the median "
+      "background, else the whole images) and every later one tracked (cropped around the previous frame's "
+      "reprojected 3D joints), and detected again when the track is lost (the reprojection error, or crops "
+      "that leave the foreground: `--foreground-overlap` 0.5; `no foreground check`: 0), with crops for a "
+      "skeleton of 0.85-1.2 times a typical adult's (`--skeleton-length -1`; `no skeleton prior`: 0); `first box`: the dataset's boxes of the first frame only (`--boxes`), then "
+      "tracked; `every box`: the dataset's boxes of every frame, what evaluation crops with. MPJPE in mm "
+      "against the ground truth, mean over the frames (and its spread over them).\n")
+
+def validation_mm(model):
+    rows = list(csv.DictReader(open(f"{work}/{model}_run/metrics_epochs.csv")))
+    return float(rows[-1]["val_mpjpe"])
+
+for model in models:
+    print(f"### {model} (validation {validation_mm(model):.1f} mm)\n")
+    print("| sequence | detected, then tracked | no foreground check | no skeleton prior | first box, then tracked | every box | statuses when detected |")
+    print("|---|---|---|---|---|---|---|")
+    columns = {"track": [], "unchecked": [], "unprior": [], "first": [], "boxes": []}
+    for subject in ["S9", "S11"]:
+        for action in ["Walking-1", "Waving-1"]:
+            gt = truth(f"{work}/rec250", subject, action)
+            cells = []
+            for mode in columns:
+                e, st = errors(f"{work}/{model}-{mode}-{subject}-{action}", gt)
+                columns[mode].append(e)
+                cells.append(f"{e.mean():.1f} (sd {e.std():.1f})")
+                if mode == "track": counts = ", ".join(f"{k} {v}" for k, v in sorted(st.items()))
+            print(f"| {subject} {action} | " + " | ".join(cells) + f" | {counts} |")
+    print("| all | " + " | ".join(f"{np.concatenate(v).mean():.1f}" for v in columns.values()) + " | |\n")
 
 print("## Speed, end to end\n")
-print("Frames per second once the model is loaded (the background's median over 25 frames, decode, crop, "
-      "network, DLT, write; `sequence.json`'s `timing`), and the share of each stage.\n")
-print("| model | images | frames | passes/frame | frames/s | background | decode | crop | network | dlt | write |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
+print("Frames per second once the model is loaded (the background's median over 25 frames, each frame's "
+      "foreground, decode, crop, network, DLT, write; `sequence.json`'s `timing`), and the share of each "
+      "stage.\n")
+print("| model | images | frames | passes/frame | frames/s | background | foreground | decode | crop | network | dlt | write |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 for label, out, images in [("demo (ResNet-18 width 32, 96 px), tracking, with overlays, BVH and TRC", "demo-speed", "4 x 250x250"),
                            ("ResNet-50, 256 px, the dataset's boxes", "r50-speed", "4 x 1000x1000")]:
     sequence = json.load(open(f"{work}/{out}/sequence.json"))
@@ -153,7 +186,7 @@ for label, out, images in [("demo (ResNet-18 width 32, 96 px), tracking, with ov
     passes = np.mean([f["passes"] for f in sequence["frames"]])
     stages = {k: v for k, v in timing["stages"].items() if k != "load"}
     total = sum(stages.values())
-    shares = " | ".join(f"{100 * stages.get(s, 0) / total:.0f}%" for s in ["background", "decode", "crop", "network", "dlt", "write"])
+    shares = " | ".join(f"{100 * stages.get(s, 0) / total:.0f}%" for s in ["background", "foreground", "decode", "crop", "network", "dlt", "write"])
     print(f"| {label} | {images} | {timing['frames']} | {passes:.2f} | {timing['frames_per_second']:.2f} | {shares} |")
 PY
 cat experiments/sequence_prediction/RESULTS.md
