@@ -26,8 +26,10 @@ cv::Mat median_background(const std::vector<cv::Mat>& frames) {
   return background;
 }
 
-data::Box foreground_box(const cv::Mat& image, const cv::Mat& background, int threshold,
-                         double min_area, int max_side) {
+data::Box foreground_box(const cv::Mat& image, const cv::Mat& background,
+                         const ForegroundOptions& options) {
+  const int threshold = options.threshold, max_side = options.max_side;
+  const double min_area = options.min_area;
   if (max_side < 16) throw Error("foreground_box: max_side must be >= 16 pixels");
   if (image.size() != background.size() || image.type() != background.type())
     throw Error("an image and its background differ in size or type");

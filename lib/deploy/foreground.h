@@ -15,12 +15,20 @@ namespace mvpose::deploy {
 /// The per-pixel, per-channel median of `frames` (8-bit BGR, all the same size, at least one).
 cv::Mat median_background(const std::vector<cv::Mat>& frames);
 
-/// The box of the largest region where `image` differs from `background` by more than
-/// `threshold` grey levels in some channel (small specks opened away), in pixels of the image;
-/// empty when no region covers `min_area` of the image. The regions are found at `max_side`
-/// pixels at most on the longer side: a person is far larger than a pixel there, and their cost
-/// grows with the resolution.
-data::Box foreground_box(const cv::Mat& image, const cv::Mat& background, int threshold = 30,
-                         double min_area = 0.002, int max_side = 320);
+/// What counts as foreground, and where it is looked for.
+struct ForegroundOptions {
+  /// Grey levels by which some channel must differ from the background.
+  int threshold = 30;
+  /// The least share of the image a region must cover.
+  double min_area = 0.002;
+  /// The regions are found at this many pixels at most on the longer side: a person is far
+  /// larger than a pixel there, and their cost grows with the resolution.
+  int max_side = 320;
+};
+
+/// The box of the largest region where `image` differs from `background` (small specks opened
+/// away), in pixels of the image; empty when no region is large enough.
+data::Box foreground_box(const cv::Mat& image, const cv::Mat& background,
+                         const ForegroundOptions& options = {});
 
 }  // namespace mvpose::deploy

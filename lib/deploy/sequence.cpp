@@ -788,6 +788,8 @@ SequenceResult run_sequence(const SequenceRequest& request) {
       backgrounds.push_back(sampled.empty() ? cv::Mat() : median_background(sampled));
     }
   };
+  ForegroundOptions every_frame;
+  every_frame.max_side = kForegroundSide;
   const auto foreground = [&] {
     std::vector<data::Box> boxes(images.size());
     if (request.tracking.background_frames == 0) return boxes;
@@ -798,7 +800,7 @@ SequenceResult run_sequence(const SequenceRequest& request) {
     }
     for (size_t v = 0; v < backgrounds.size(); ++v)
       if (!backgrounds[v].empty() && !images[v].empty()) {
-        boxes[v] = foreground_box(images[v], backgrounds[v], 30, 0.002, kForegroundSide);
+        boxes[v] = foreground_box(images[v], backgrounds[v], every_frame);
         spdlog::debug("view {}: foreground box ({:.0f}, {:.0f}, {:.0f}, {:.0f})", v, boxes[v].top,
                       boxes[v].left, boxes[v].bottom, boxes[v].right);
       }

@@ -58,12 +58,16 @@ TEST(Foreground, TheBoxHoldsThePersonsPartsAndNotTheSpecks) {
   EXPECT_NEAR(large.bottom, 499, 4);
   EXPECT_NEAR(large.right, 449, 4);
   // At a coarser working size, as sequence prediction finds every frame's: within its pixels.
-  const data::Box coarse = foreground_box(large_image, large_background, 30, 0.002, 160);
+  ForegroundOptions coarser;
+  coarser.max_side = 160;
+  const data::Box coarse = foreground_box(large_image, large_background, coarser);
   EXPECT_NEAR(coarse.top, 200, 8);
   EXPECT_NEAR(coarse.left, 300, 8);
   EXPECT_NEAR(coarse.bottom, 499, 8);
   EXPECT_NEAR(coarse.right, 449, 8);
-  EXPECT_THROW(foreground_box(image, background, 30, 0.002, 8), Error);
+  ForegroundOptions too_coarse;
+  too_coarse.max_side = 8;
+  EXPECT_THROW(foreground_box(image, background, too_coarse), Error);
 }
 
 }  // namespace
