@@ -85,9 +85,22 @@ foreach(layer IN LISTS MVPOSE_LAYERS)
   endif()
 endforeach()
 # The fused DLT-SII kernel is plain arithmetic: without errno, the compiler vectorises its square
-# roots across a pack of points; it includes no LibTorch, so it needs no precompiled header.
-set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel.cpp PROPERTIES
-  COMPILE_OPTIONS -fno-math-errno SKIP_PRECOMPILE_HEADERS ON)
+# roots across a pack of points; it includes no LibTorch, so it needs no precompiled header. It is
+# built twice on x86-64, portable and for AVX2, and runs the fastest the CPU has; without fused
+# multiply-adds both give the same bits, so a result does not depend on the machine. (-Wno-psabi:
+# GCC notes that 32-byte packs pass differently with and without AVX; they never leave the file.)
+set(MVPOSE_KERNEL_SOURCES ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel.cpp
+                          ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel_avx2.cpp)
+set_source_files_properties(${MVPOSE_KERNEL_SOURCES} PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off;-Wno-psabi" SKIP_PRECOMPILE_HEADERS ON)
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-mavx2 MVPOSE_COMPILER_HAS_AVX2)
+if(MVPOSE_COMPILER_HAS_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
+  set_source_files_properties(${MVPOSE_KERNEL_SOURCES} PROPERTIES
+    COMPILE_DEFINITIONS MVPOSE_KERNEL_AVX2)
+  set_property(SOURCE ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel_avx2.cpp APPEND PROPERTY
+    COMPILE_OPTIONS -mavx2)
+endif()
 # The calibration importers include no LibTorch either: they compile faster without its header.
 set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/data/rig_import.cpp PROPERTIES
   SKIP_PRECOMPILE_HEADERS ON)

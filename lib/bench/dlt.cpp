@@ -137,18 +137,19 @@ void noise_panels(const DltBenchmarkOptions& options, DltBenchmarkResult* result
   result->fit_r2 = total > 0 ? 1 - residual / total : 0;
 }
 
-// Multiply-adds per second of the fused kernel's SIMD packs on every LibTorch thread at once
-// (the best of three runs of about 0.1 s).
-double cpu_operations_per_second() {
+// Operations per second of the fused kernel's SIMD packs on every LibTorch thread at once (the
+// best of three runs): multiply-adds, or divisions and square roots.
+double cpu_operations_per_second(bool slow) {
   const int64_t threads = at::get_num_threads();
-  const int64_t rounds = 4000000;
+  const int64_t rounds = slow ? 400000 : 4000000;  // about 0.1 s
   double best = 0;
   std::vector<float> sink(threads);
   for (int run = 0; run < 3; ++run) {
     const double start = now_seconds();
     at::parallel_for(0, threads, 1, [&](int64_t begin, int64_t end) {
       for (int64_t task = begin; task < end; ++task)
-        sink[task] = geometry::kernel::multiply_add_probe(rounds);
+        sink[task] = slow ? geometry::kernel::divide_root_probe(rounds)
+                          : geometry::kernel::multiply_add_probe(rounds);
     });
     const double seconds = now_seconds() - start;
     best = std::max(best, threads * rounds * geometry::kernel::kProbeOperationsPerRound / seconds);
@@ -159,12 +160,20 @@ double cpu_operations_per_second() {
 void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::Device>& devices,
                   DltBenchmarkResult* result) {
   // The timed calls: no confidences, gradients to the points alone.
-  const auto flops = geometry::kernel::dlt_sii_flops(4, geometry::DltOptions{}.iterations,
-                                                     /*confidences=*/false,
-                                                     /*camera_gradients=*/false);
-  result->operations_forward = flops.forward;
-  result->operations_backward = flops.backward;
-  result->cpu_operations_per_second = cpu_operations_per_second();
+  const int64_t iterations = geometry::DltOptions{}.iterations;
+  result->flops = geometry::kernel::dlt_sii_flops(4, iterations, /*confidences=*/false,
+                                                  /*camera_gradients=*/false,
+                                                  /*shared_rig=*/true);
+  result->own_cameras_flops = geometry::kernel::dlt_sii_flops(4, iterations, false, false, false);
+  result->kernel_isa = geometry::kernel::isa_name(geometry::kernel::fastest_isa());
+  result->cpu_operations_per_second = cpu_operations_per_second(/*slow=*/false);
+  result->cpu_slow_operations_per_second = cpu_operations_per_second(/*slow=*/true);
+  // Seconds per point of `operations`, `slow` of them divisions and square roots.
+  const auto floor = [&](int64_t operations, int64_t slow) {
+    return std::max(static_cast<double>(operations - slow) / result->cpu_operations_per_second,
+                    static_cast<double>(slow) / result->cpu_slow_operations_per_second);
+  };
+  const auto& flops = result->flops;
   std::vector<int64_t> batches;
   for (int64_t b = 1; b <= options.max_batch; b *= 10) batches.push_back(b);
   const auto rig = h36m_like_projections();
@@ -176,7 +185,8 @@ void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::D
       const auto options32 = torch::TensorOptions().dtype(torch::kFloat).device(device);
       const auto uv =
           (project(world, rig) + 5 * torch::randn({batch, 4, 2}, torch::kDouble)).to(options32);
-      const auto proj = rig.unsqueeze(0).expand({batch, 4, 3, 4}).contiguous().to(options32);
+      const auto proj = rig.to(options32).unsqueeze(0).expand({batch, 4, 3, 4});
+      const auto own_proj = proj.contiguous();
       const auto uv_grad = uv.clone().requires_grad_();
       const auto a = geometry::build_dlt_system(uv, proj, {}, true).a;
       const auto time = [&](const std::function<void()>& run) {
@@ -196,10 +206,12 @@ void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::D
       row.sii_composite_forward = time([&] { geometry::dlt_sii_composite(uv, proj); });
       row.sii_composite_forward_backward =
           time([&] { backward(geometry::dlt_sii_composite(uv_grad, proj)); });
+      row.sii_own_cameras_forward_backward =
+          time([&] { backward(geometry::dlt_sii(uv_grad, own_proj)); });
       if (!cuda) {
-        const double per_point = static_cast<double>(batch) / result->cpu_operations_per_second;
-        row.floor_forward = flops.forward * per_point;
-        row.floor_forward_backward = (flops.forward + flops.backward) * per_point;
+        row.floor_forward = batch * floor(flops.forward, flops.forward_slow);
+        row.floor_forward_backward =
+            batch * floor(flops.forward + flops.backward, flops.forward_slow + flops.backward_slow);
       }
       result->timing.push_back(row);
       progress.advance(1, row.device + " batch " + std::to_string(batch));
@@ -230,7 +242,7 @@ void write_csvs(const DltBenchmarkOptions& options, DltBenchmarkResult* result) 
     os << "device,batch,svd_forward_s,sii_forward_s,forward_ratio,svd_forward_backward_s,"
           "sii_forward_backward_s,forward_backward_ratio,svd_only_forward_s,"
           "sii_composite_forward_s,sii_composite_forward_backward_s,floor_forward_s,"
-          "floor_forward_backward_s\n";
+          "floor_forward_backward_s,sii_own_cameras_forward_backward_s\n";
     for (const auto& row : result->timing)
       os << row.device << ',' << row.batch << ',' << number(row.svd_forward) << ','
          << number(row.sii_forward) << ',' << number(row.svd_forward / row.sii_forward) << ','
@@ -238,7 +250,8 @@ void write_csvs(const DltBenchmarkOptions& options, DltBenchmarkResult* result) 
          << number(row.svd_forward_backward / row.sii_forward_backward) << ','
          << number(row.svd_only_forward) << ',' << number(row.sii_composite_forward) << ','
          << number(row.sii_composite_forward_backward) << ',' << number(row.floor_forward) << ','
-         << number(row.floor_forward_backward) << '\n';
+         << number(row.floor_forward_backward) << ','
+         << number(row.sii_own_cameras_forward_backward) << '\n';
   });
 }
 
@@ -268,7 +281,7 @@ DltBenchmarkResult run_dlt_benchmark(const DltBenchmarkOptions& options) {
 
 std::string format_dlt_benchmark(const DltBenchmarkResult& result) {
   std::ostringstream os;
-  char line[256];
+  char line[512];
   std::snprintf(line, sizeof line,
                 "(a) E[sigma_min(A*)] = %.4g + %.4g * noise_px   R^2 = %.5f (Theorem 1: linear)\n",
                 result.fit_intercept, result.fit_slope, result.fit_r2);
@@ -283,25 +296,32 @@ std::string format_dlt_benchmark(const DltBenchmarkResult& result) {
   os << "(c) median time per call (ms) and SVD/SII ratio, threads " << at::get_num_threads()
      << "; sii = fused on CPU, composite elsewhere (sii_comp)\n"
      << "    device     batch   svd_fwd   sii_fwd  ratio    svd_fb    sii_fb  ratio  svd_only"
-        "  comp_fwd   comp_fb  floor_fb\n";
+        "  comp_fwd   comp_fb  floor_fb    own_fb\n";
   for (const auto& row : result.timing) {
-    std::snprintf(line, sizeof line,
-                  "    %-6s %9lld %9.3f %9.3f %6.1f %9.3f %9.3f %6.1f %9.3f %9.3f %9.3f %9.3f\n",
-                  row.device.c_str(), static_cast<long long>(row.batch), 1e3 * row.svd_forward,
-                  1e3 * row.sii_forward, row.svd_forward / row.sii_forward,
-                  1e3 * row.svd_forward_backward, 1e3 * row.sii_forward_backward,
-                  row.svd_forward_backward / row.sii_forward_backward, 1e3 * row.svd_only_forward,
-                  1e3 * row.sii_composite_forward, 1e3 * row.sii_composite_forward_backward,
-                  1e3 * row.floor_forward_backward);
+    std::snprintf(
+        line, sizeof line,
+        "    %-6s %9lld %9.3f %9.3f %6.1f %9.3f %9.3f %6.1f %9.3f %9.3f %9.3f %9.3f %9.3f\n",
+        row.device.c_str(), static_cast<long long>(row.batch), 1e3 * row.svd_forward,
+        1e3 * row.sii_forward, row.svd_forward / row.sii_forward, 1e3 * row.svd_forward_backward,
+        1e3 * row.sii_forward_backward, row.svd_forward_backward / row.sii_forward_backward,
+        1e3 * row.svd_only_forward, 1e3 * row.sii_composite_forward,
+        1e3 * row.sii_composite_forward_backward, 1e3 * row.floor_forward_backward,
+        1e3 * row.sii_own_cameras_forward_backward);
     os << line;
   }
   std::snprintf(
       line, sizeof line,
-      "    floor: %lld operations forward, %lld for the reverse pass (its solve included) "
-      "per point (4 views, T = 2), at %.3g multiply-adds/s measured on the CPU's "
-      "threads\n",
-      static_cast<long long>(result.operations_forward),
-      static_cast<long long>(result.operations_backward), result.cpu_operations_per_second);
+      "    floor: %lld operations forward (%lld divisions and square roots), %lld for the reverse "
+      "pass with its solve (%lld) per point of a shared rig (own_fb, each point its own "
+      "cameras: %lld and %lld; 4 views, T = 2), at the CPU's measured %.3g multiply-adds/s and "
+      "%.3g divisions and square roots/s, the longer of the two; fused kernel: %s\n",
+      static_cast<long long>(result.flops.forward),
+      static_cast<long long>(result.flops.forward_slow),
+      static_cast<long long>(result.flops.backward),
+      static_cast<long long>(result.flops.backward_slow),
+      static_cast<long long>(result.own_cameras_flops.forward),
+      static_cast<long long>(result.own_cameras_flops.backward), result.cpu_operations_per_second,
+      result.cpu_slow_operations_per_second, result.kernel_isa.c_str());
   os << line;
   return os.str();
 }

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "geometry/dlt_sii_kernel.h"
+
 namespace mvpose::bench {
 
 struct DltBenchmarkOptions {
@@ -49,7 +51,8 @@ struct DltNoiseRow {
 };
 
 /// One batch size of panel (c): median seconds per call. `sii` is what dlt_sii runs on the
-/// device (the fused operator on CPU, the composite one elsewhere).
+/// device (the fused operator on CPU, the composite one elsewhere). Every point's cameras are the
+/// one rig's, expanded as MultiViewPose passes a frame's cameras to its joints.
 struct DltTimingRow {
   std::string device;
   int64_t batch = 0;
@@ -60,9 +63,12 @@ struct DltTimingRow {
   double svd_only_forward = 0;  ///< at::linalg_svd alone on the prebuilt [N, 8, 4] matrix
   double sii_composite_forward = 0;
   double sii_composite_forward_backward = 0;
-  /// The fused kernel's operations (counted from its code) at the CPU's measured multiply-add
-  /// rate over all threads: no implementation of this arithmetic on this build runs faster. 0 on
-  /// other devices.
+  /// The fused operator with the rig copied to every point (no two points known to share one).
+  double sii_own_cameras_forward_backward = 0;
+  /// The fused kernel's operations (counted from its code) at the CPU's measured rates over all
+  /// threads, its multiply-adds and its divisions and square roots each at their own (they run on
+  /// separate units, so the floor is the longer of the two): no implementation of this
+  /// arithmetic on this build runs faster. 0 on other devices.
   double floor_forward = 0;
   double floor_forward_backward = 0;
 };
@@ -70,11 +76,15 @@ struct DltTimingRow {
 struct DltBenchmarkResult {
   std::vector<DltNoiseRow> noise;
   std::vector<DltTimingRow> timing;
-  /// The CPU's multiply-add rate measured for the floors (operations per second, all threads),
-  /// and the fused kernel's operations per point (4 views, T = 2).
+  /// The CPU's rates measured for the floors (operations per second, all threads: multiply-adds,
+  /// and divisions and square roots), the instruction set the fused kernel ran, and its
+  /// operations per point (4 views, T = 2) of a shared rig and, in the own_cameras run, each
+  /// point's own.
   double cpu_operations_per_second = 0;
-  int64_t operations_forward = 0;
-  int64_t operations_backward = 0;
+  double cpu_slow_operations_per_second = 0;
+  std::string kernel_isa;
+  geometry::kernel::DltFlops flops;
+  geometry::kernel::DltFlops own_cameras_flops;
   /// Least-squares line σ_min = intercept + slope · noise over panel (a), and its R².
   double fit_slope = 0;
   double fit_intercept = 0;

@@ -18,11 +18,12 @@ constexpr int64_t kPointsPerTask = 512;
 
 template <typename T>
 kernel::DltProblem<T> problem_of(const torch::Tensor& points, const torch::Tensor& projections,
-                                 const torch::Tensor& confidences, int64_t iterations, double sigma,
-                                 bool condition) {
+                                 const torch::Tensor& confidences, int64_t points_per_rig,
+                                 int64_t iterations, double sigma, bool condition) {
   kernel::DltProblem<T> problem;
   problem.points = points.data_ptr<T>();
   problem.projections = projections.data_ptr<T>();
+  problem.points_per_rig = points_per_rig;
   problem.confidences = confidences.defined() ? confidences.data_ptr<T>() : nullptr;
   problem.views = points.size(1);
   problem.iterations = iterations;
@@ -31,19 +32,20 @@ kernel::DltProblem<T> problem_of(const torch::Tensor& points, const torch::Tenso
   return problem;
 }
 
-// points [N, V, 2], projections [N, V, 3, 4], confidences [N, V] or undefined, contiguous and
-// of one floating type -> world [N, 3].
+// points [N, V, 2], projections [N / points_per_rig, V, 3, 4], confidences [N, V] or undefined,
+// contiguous and of one floating type -> world [N, 3].
 class FusedDltSii : public torch::autograd::Function<FusedDltSii> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* context,
                                const torch::Tensor& points, const torch::Tensor& projections,
-                               const c10::optional<torch::Tensor>& confidences, int64_t iterations,
-                               double sigma, bool condition) {
+                               const c10::optional<torch::Tensor>& confidences,
+                               int64_t points_per_rig, int64_t iterations, double sigma,
+                               bool condition) {
     const auto weights = confidences.value_or(torch::Tensor());
     auto world = torch::empty({points.size(0), 3}, points.options());
     AT_DISPATCH_FLOATING_TYPES(points.scalar_type(), "dlt_sii_fused", [&] {
-      const auto problem =
-          problem_of<scalar_t>(points, projections, weights, iterations, sigma, condition);
+      const auto problem = problem_of<scalar_t>(points, projections, weights, points_per_rig,
+                                                iterations, sigma, condition);
       auto* out = world.data_ptr<scalar_t>();
       at::parallel_for(0, points.size(0), kPointsPerTask, [&](int64_t begin, int64_t end) {
         kernel::dlt_sii_forward(problem, begin, end, out);
@@ -53,6 +55,7 @@ class FusedDltSii : public torch::autograd::Function<FusedDltSii> {
       context->save_for_backward({points, projections, weights});
     else
       context->save_for_backward({points, projections});
+    context->saved_data["points_per_rig"] = points_per_rig;
     context->saved_data["iterations"] = iterations;
     context->saved_data["sigma"] = sigma;
     context->saved_data["condition"] = condition;
@@ -75,12 +78,15 @@ class FusedDltSii : public torch::autograd::Function<FusedDltSii> {
     auto grad_weights = weights.defined() && context->needs_input_grad(2)
                             ? torch::empty_like(weights)
                             : torch::Tensor();
+    const auto points_per_rig = context->saved_data["points_per_rig"].toInt();
+    // Shared cameras are passed only when they need no gradient (dlt_sii_fused below).
+    TORCH_INTERNAL_ASSERT(points_per_rig == 1 || !grad_projections.defined());
     const auto iterations = context->saved_data["iterations"].toInt();
     const auto sigma = context->saved_data["sigma"].toDouble();
     const auto condition = context->saved_data["condition"].toBool();
     AT_DISPATCH_FLOATING_TYPES(points.scalar_type(), "dlt_sii_fused_backward", [&] {
-      const auto problem =
-          problem_of<scalar_t>(points, projections, weights, iterations, sigma, condition);
+      const auto problem = problem_of<scalar_t>(points, projections, weights, points_per_rig,
+                                                iterations, sigma, condition);
       const auto pointer = [](torch::Tensor& t) {
         return t.defined() ? t.data_ptr<scalar_t>() : nullptr;
       };
@@ -91,7 +97,7 @@ class FusedDltSii : public torch::autograd::Function<FusedDltSii> {
         kernel::dlt_sii_backward(problem, upstream, begin, end, gradients);
       });
     });
-    return {grad_points,     grad_projections, grad_weights,
+    return {grad_points,     grad_projections, grad_weights,   torch::Tensor(),
             torch::Tensor(), torch::Tensor(),  torch::Tensor()};
   }
 };
@@ -111,12 +117,25 @@ torch::Tensor dlt_sii_fused(const torch::Tensor& points, const torch::Tensor& pr
   // The casts and reshapes are ordinary tensor operations: autograd takes the gradients back
   // through them to the caller's dtypes and shapes.
   const auto flat_points = points.reshape({n, views, 2}).contiguous();
-  const auto flat_projections = projections.to(type).reshape({n, views, 3, 4}).contiguous();
+  // Cameras the points share (a frame's joints, expanded as MultiViewPose does) are passed once
+  // per rig: the trailing batch dimensions they do not vary along (stride 0 or size 1) make runs
+  // of consecutive points with one rig. Not where the cameras need a gradient, which is per point.
+  int64_t points_per_rig = 1;
+  auto rigs = projections;
+  if (n > 0 && !(projections.requires_grad() && torch::GradMode::is_enabled()))
+    for (int64_t d = points.dim() - 3; d >= 0; --d) {
+      if (projections.stride(d) != 0 && projections.size(d) != 1) break;
+      points_per_rig *= projections.size(d);
+      rigs = rigs.narrow(d, 0, 1);
+    }
+  const auto flat_projections =
+      rigs.to(type).reshape({n / points_per_rig, views, 3, 4}).contiguous();
   c10::optional<torch::Tensor> flat_confidences;
   if (confidences.defined())
     flat_confidences = confidences.to(type).reshape({n, views}).contiguous();
-  const auto world = FusedDltSii::apply(flat_points, flat_projections, flat_confidences,
-                                        options.iterations, options.sigma, options.condition);
+  const auto world =
+      FusedDltSii::apply(flat_points, flat_projections, flat_confidences, points_per_rig,
+                         options.iterations, options.sigma, options.condition);
   std::vector<int64_t> shape(points.sizes().begin(), points.sizes().end() - 2);
   shape.push_back(3);
   return world.reshape(shape);

@@ -1,679 +1,98 @@
-#include "geometry/dlt_sii_kernel.h"
+// The portable build of the kernel, the choice of the fastest build this CPU runs, and the count
+// of the kernel's arithmetic.
 
-#include <array>
-#include <cmath>
-#include <cstdint>
-#include <limits>
-#include <type_traits>
-#include <vector>
+#define MVPOSE_KERNEL_ENTRIES kBaselineKernel
+#include <algorithm>
+#include <stdexcept>
+#include <string>
 
-// The kernel is thousands of tiny operations on packs: each must be inlined into its caller
-// (left to itself GCC keeps dot products and crosses as calls that pass packs through memory).
-#if defined(__GNUC__)
-#define MVPOSE_INLINE inline __attribute__((always_inline))
-#else
-#define MVPOSE_INLINE inline
-#endif
+#include "geometry/dlt_sii_kernel_impl.h"
 
 namespace mvpose::geometry::kernel {
+
+#if defined(MVPOSE_KERNEL_AVX2)
+extern const KernelEntries kAvx2Kernel;  // dlt_sii_kernel_avx2.cpp
+#endif
+
+const std::vector<Isa>& supported_isas() {
+  static const std::vector<Isa> isas = [] {
+    std::vector<Isa> found = {Isa::kBaseline};
+#if defined(MVPOSE_KERNEL_AVX2)
+    if (__builtin_cpu_supports("avx2")) found.push_back(Isa::kAvx2);
+#endif
+    return found;
+  }();
+  return isas;
+}
+
+Isa fastest_isa() { return supported_isas().back(); }
+
+const char* isa_name(Isa isa) {
+  switch (isa) {
+    case Isa::kBaseline:
+      return "baseline";
+    case Isa::kAvx2:
+      return "avx2";
+  }
+  return "unknown";
+}
+
 namespace {
 
-// A pack of W points solved side by side: every scalar of one point's problem becomes W
-// scalars, every operation a loop over them that the compiler turns into SIMD instructions, and
-// every branch on a point's data a select. With W = 1 the same code solves one point (the tail
-// of a range).
-template <typename T, int W>
-struct Mask {
-  // Integers as wide as T (0 or 1), not bools: a select then compiles to one blend per register.
-  using Bits = std::conditional_t<sizeof(T) == 4, int32_t, int64_t>;
-  Bits v[W];
-  Mask() = default;
-  Mask(bool x) {  // NOLINT: implicit, a constant broadcast to every lane
-    for (int l = 0; l < W; ++l) v[l] = x;
-  }
-  MVPOSE_INLINE friend Mask operator&(Mask a, const Mask& b) {
-    for (int l = 0; l < W; ++l) a.v[l] &= b.v[l];
-    return a;
-  }
-  MVPOSE_INLINE friend Mask operator|(Mask a, const Mask& b) {
-    for (int l = 0; l < W; ++l) a.v[l] |= b.v[l];
-    return a;
-  }
-  MVPOSE_INLINE friend Mask operator!(Mask a) {
-    for (int l = 0; l < W; ++l) a.v[l] ^= 1;
-    return a;
-  }
-};
-
-template <typename T, int W>
-struct Lanes {
-  T v[W];
-  Lanes() = default;
-  // A constant broadcast to every lane.
-  template <typename U,
-            typename = std::enable_if_t<std::is_arithmetic_v<U> || std::is_same_v<U, T>>>
-  Lanes(U x) {  // NOLINT: implicit, so that constants read as numbers
-    for (int l = 0; l < W; ++l) v[l] = T(x);
-  }
-  MVPOSE_INLINE Lanes& operator+=(const Lanes& b) {
-    for (int l = 0; l < W; ++l) v[l] += b.v[l];
-    return *this;
-  }
-  MVPOSE_INLINE Lanes& operator-=(const Lanes& b) {
-    for (int l = 0; l < W; ++l) v[l] -= b.v[l];
-    return *this;
-  }
-  MVPOSE_INLINE friend Lanes operator+(Lanes a, const Lanes& b) { return a += b; }
-  MVPOSE_INLINE friend Lanes operator-(Lanes a, const Lanes& b) { return a -= b; }
-  MVPOSE_INLINE friend Lanes operator*(Lanes a, const Lanes& b) {
-    for (int l = 0; l < W; ++l) a.v[l] *= b.v[l];
-    return a;
-  }
-  MVPOSE_INLINE friend Lanes operator/(Lanes a, const Lanes& b) {
-    for (int l = 0; l < W; ++l) a.v[l] /= b.v[l];
-    return a;
-  }
-  MVPOSE_INLINE friend Lanes operator-(Lanes a) {
-    for (int l = 0; l < W; ++l) a.v[l] = -a.v[l];
-    return a;
-  }
-  // Comparisons are false for NaN, as torch's are.
-  MVPOSE_INLINE friend Mask<T, W> operator>(const Lanes& a, const Lanes& b) {
-    Mask<T, W> m;
-    for (int l = 0; l < W; ++l) m.v[l] = a.v[l] > b.v[l];
-    return m;
-  }
-  MVPOSE_INLINE friend Mask<T, W> operator<(const Lanes& a, const Lanes& b) { return b > a; }
-  MVPOSE_INLINE friend Lanes sqrt(Lanes a) {
-    using std::sqrt;  // and the counting type's own
-    for (int l = 0; l < W; ++l) a.v[l] = sqrt(a.v[l]);
-    return a;
-  }
-  MVPOSE_INLINE friend Lanes rsqrt(Lanes a) {
-    using std::sqrt;
-    for (int l = 0; l < W; ++l) a.v[l] = T(1.0) / sqrt(a.v[l]);
-    return a;
-  }
-  MVPOSE_INLINE friend Lanes abs(Lanes a) {
-    using std::abs;
-    for (int l = 0; l < W; ++l) a.v[l] = abs(a.v[l]);
-    return a;
-  }
-  /// max(a, floor) lane by lane, as torch's clamp_min.
-  MVPOSE_INLINE friend Lanes clamp_min(Lanes a, const Lanes& floor) {
-    for (int l = 0; l < W; ++l) a.v[l] = a.v[l] < floor.v[l] ? floor.v[l] : a.v[l];
-    return a;
-  }
-  MVPOSE_INLINE friend Lanes select(const Mask<T, W>& m, const Lanes& a, Lanes b) {
-    for (int l = 0; l < W; ++l) b.v[l] = m.v[l] ? a.v[l] : b.v[l];
-    return b;
-  }
-};
-
-template <typename T, int W>
-MVPOSE_INLINE Lanes<T, W> load(const T* first, int64_t stride) {
-  Lanes<T, W> x;
-  for (int l = 0; l < W; ++l) x.v[l] = first[l * stride];
-  return x;
-}
-template <typename T, int W>
-MVPOSE_INLINE void store(T* first, int64_t stride, const Lanes<T, W>& x) {
-  for (int l = 0; l < W; ++l) first[l * stride] = x.v[l];
-}
-
-template <typename S>
-MVPOSE_INLINE S dot3(const S* a, const S* b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-template <typename S>
-MVPOSE_INLINE S dot4(const S* a, const S* b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
-}
-template <typename S>
-MVPOSE_INLINE void cross(const S* a, const S* b, S* out) {
-  out[0] = a[1] * b[2] - a[2] * b[1];
-  out[1] = a[2] * b[0] - a[0] * b[2];
-  out[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-template <typename T>
-T sqrt_epsilon() {
-  return T(std::sqrt(std::numeric_limits<T>::epsilon()));
-}
-// The floor of every clamped square (float's smallest normal, in both types, as the tensor-op
-// version uses).
-template <typename T>
-T tiny() {
-  return T(std::numeric_limits<float>::min());
-}
-
-// One view of a pack: its inputs (unused views replaced by a harmless camera, as in
-// triangulation.cpp) and the intermediate values the reverse pass reuses.
-template <typename T, int W>
-struct ViewState {
-  using S = Lanes<T, W>;
-  S uv[2];
-  S p[3][4];
-  S weight;  // the confidence, 0 for an unused view
-  Mask<T, W> used;
-  S raw[2][4];       // rows pʲ - uv_j p³ of A, in the world frame
-  S adjugate[3][3];  // columns of adj(M), M the left 3x3 block: M⁻¹ = adj(M) / det
-  S minus_inverse_det;
-  S centre[3];        // camera centre -M⁻¹ p⁴
-  Mask<T, W> in_rig;  // used and not degenerate
-  S offset[3];        // centre - centroid
-  S distance;         // |offset|, its square clamped
-  Mask<T, W> distance_clamped;
-  S relative;  // confidence / the point's largest
-  S normalised_weight;
-  S q[2][4];  // rows in the normalised world frame
-  S inverse_length[2];
-  Mask<T, W> length_clamped[2];
-  S row[2][4];  // rows of the conditioned A
-};
-
-// Solves a pack of W points (Algorithm 1 on the conditioned system of triangulation.cpp),
-// keeping what its reverse pass needs.
-template <typename T, int W>
-class PackSolver {
- public:
-  using S = Lanes<T, W>;
-  using M = Mask<T, W>;
-
-  PackSolver(const DltProblem<T>& problem)
-      : problem_(problem),
-        views_(static_cast<size_t>(problem.views)),
-        view_bars_(static_cast<size_t>(problem.views)),
-        iterates_(static_cast<size_t>(problem.iterations)) {}
-
-  void solve(int64_t first) {
-    load_views(first);
-    if (problem_.condition)
-      condition();
-    else
-      plain_rows();
-    factor_normal_matrix();
-    iterate();
-  }
-
-  // world[3 i + k] for the pack's points.
-  void write_world(T* world) const {
-    S x[3];
-    to_world(x);
-    const S nan = std::numeric_limits<T>::quiet_NaN();
-    for (int k = 0; k < 3; ++k) store(world + k, 3, select(ok_, x[k], nan));
-  }
-
-  // Reverse pass of the last solve, for output gradients grad_world [W, 3].
-  void backward(const T* grad_world, int64_t first, const DltGradients<T>& out) {
-    // Only the gradients asked for: a training step needs the points' alone (its cameras and
-    // view masks are data), which skips the adjoints of the conditioning and the centres.
-    want_cameras_ = out.projections != nullptr;
-    want_confidences_ = out.confidences != nullptr && problem_.confidences != nullptr;
-    S world_bar[3];
-    for (int k = 0; k < 3; ++k) world_bar[k] = load<T, W>(grad_world + k, 3);
-    S x_bar[4], scale_bar = 0.0, shift_bar[3] = {0.0, 0.0, 0.0};
-    to_world_backward(world_bar, x_bar, &scale_bar, shift_bar);
-    S h_bar[4][4];
-    iterate_backward(x_bar, h_bar);
-    rows_backward(h_bar, &scale_bar, shift_bar);
-    write_gradients(first, out);
-  }
-
- private:
-  void load_views(int64_t first) {
-    const int64_t v_count = problem_.views;
-    const bool weighted = problem_.confidences != nullptr;
-    const T* points = problem_.points + first * v_count * 2;
-    const T* projections = problem_.projections + first * v_count * 12;
-    used_count_ = 0.0;
-    for (int64_t v = 0; v < v_count; ++v) {
-      auto& view = views_[v];
-      for (int j = 0; j < 2; ++j) view.uv[j] = load<T, W>(points + v * 2 + j, v_count * 2);
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 4; ++c)
-          view.p[r][c] = load<T, W>(projections + v * 12 + r * 4 + c, v_count * 12);
-      if (weighted) {
-        view.weight = load<T, W>(problem_.confidences + first * v_count + v, v_count);
-        view.used = view.weight > S(0.0);  // false for NaN too
-        // Unused views may hold anything (NaN for a missing camera): replace them by a harmless
-        // camera before any arithmetic.
-        for (auto& coordinate : view.uv) coordinate = select(view.used, coordinate, S(0.0));
-        for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 4; ++c)
-            view.p[r][c] = select(view.used, view.p[r][c], S(r == c ? 1.0 : 0.0));
-        view.weight = select(view.used, view.weight, S(0.0));
-      } else {
-        view.used = true;
-        view.weight = 1.0;
-      }
-      used_count_ += select(view.used, S(1.0), S(0.0));
-      // Rows p¹ - u p³ and p² - v p³ (Eqs. 5-6 with the opposite sign).
-      for (int j = 0; j < 2; ++j)
-        for (int c = 0; c < 4; ++c) view.raw[j][c] = view.p[j][c] - view.uv[j] * view.p[2][c];
-    }
-    enough_ = used_count_ > S(1.5);
-  }
-
-  void plain_rows() {
-    valid_ = enough_;
-    scale_ = 1.0;
-    for (auto& s : shift_) s = 0.0;
-    for (auto& view : views_)
-      for (int j = 0; j < 2; ++j)
-        for (int c = 0; c < 4; ++c) view.row[j][c] = view.raw[j][c] * view.weight;
-  }
-
-  // The normalised world frame, unit rows and normalised confidences of triangulation.cpp.
-  void condition() {
-    const bool weighted = problem_.confidences != nullptr;
-    M any_degenerate = false;
-    S rig_count = 0.0;
-    for (auto& view : views_) {
-      const S m[3][3] = {{view.p[0][0], view.p[0][1], view.p[0][2]},
-                         {view.p[1][0], view.p[1][1], view.p[1][2]},
-                         {view.p[2][0], view.p[2][1], view.p[2][2]}};
-      cross(m[1], m[2], view.adjugate[0]);
-      cross(m[2], m[0], view.adjugate[1]);
-      cross(m[0], m[1], view.adjugate[2]);
-      const S det = dot3(m[0], view.adjugate[0]);
-      // A block singular to working precision (|det| of the row-normalised block <= √eps) has
-      // no finite centre.
-      const S row_products = dot3(m[0], m[0]) * dot3(m[1], m[1]) * dot3(m[2], m[2]);
-      M degenerate = !(det * det > S(tolerance_squared_) * row_products);
-      if (weighted) degenerate = degenerate & view.used;
-      view.minus_inverse_det = -(S(1.0) / select(degenerate, S(1.0), det));
-      view.in_rig = view.used & !degenerate;
-      for (int k = 0; k < 3; ++k)
-        view.centre[k] = (view.adjugate[0][k] * view.p[0][3] + view.adjugate[1][k] * view.p[1][3] +
-                          view.adjugate[2][k] * view.p[2][3]) *
-                         view.minus_inverse_det;
-      any_degenerate = any_degenerate | degenerate;
-      rig_count += select(view.in_rig, S(1.0), S(0.0));
-    }
-    rig_count_ = clamp_min(rig_count, S(1.0));
-    for (int k = 0; k < 3; ++k) {
-      S sum = 0.0;
-      for (const auto& view : views_) sum += select(view.in_rig, view.centre[k], S(0.0));
-      shift_[k] = sum / rig_count_;
-    }
-    S spread = 0.0;
-    for (auto& view : views_) {
-      for (int k = 0; k < 3; ++k) view.offset[k] = view.centre[k] - shift_[k];
-      const S squared = dot3(view.offset, view.offset);
-      view.distance_clamped = squared < tiny_;
-      view.distance = sqrt(clamp_min(squared, tiny_));
-      spread += select(view.in_rig, view.distance, S(0.0));
-    }
-    spread = spread / rig_count_;
-    // Coincident centres leave the point on a ray.
-    const M coincident = !(spread > S(sqrt_epsilon_) * sqrt(dot3(shift_, shift_)));
-    scale_ = select(coincident, S(1.0), spread);
-    valid_ = enough_ & !(any_degenerate | coincident);
-
-    if (weighted) {
-      S largest = 0.0;
-      for (const auto& view : views_) largest = select(view.weight > largest, view.weight, largest);
-      largest_ = select(largest > S(0.0), largest, S(1.0));
-      S sum = 0.0;
-      for (auto& view : views_) {
-        view.relative = view.weight / largest_;
-        sum += view.relative * view.relative;
-      }
-      const S mean_square = sum / clamp_min(used_count_, S(1.0));
-      mean_square_clamped_ = mean_square < tiny_;
-      weight_factor_ = rsqrt(clamp_min(mean_square, tiny_));
-      for (auto& view : views_) view.normalised_weight = view.relative * weight_factor_;
-    }
-    for (auto& view : views_)
-      for (int j = 0; j < 2; ++j) {
-        const S* r = view.raw[j];
-        S* q = view.q[j];
-        for (int c = 0; c < 3; ++c) q[c] = r[c] * scale_;
-        q[3] = r[3] + dot3(r, shift_);
-        const S squared = dot4(q, q);
-        view.length_clamped[j] = squared < tiny_;
-        view.inverse_length[j] = rsqrt(clamp_min(squared, tiny_));
-        const S factor =
-            weighted ? view.inverse_length[j] * view.normalised_weight : view.inverse_length[j];
-        for (int c = 0; c < 4; ++c) view.row[j][c] = q[c] * factor;
-      }
-  }
-
-  // Cholesky factor of AᵀA + σI (the identity's for points that cannot be triangulated, so that
-  // their arithmetic stays finite).
-  void factor_normal_matrix() {
-    S h[4][4];
-    for (int i = 0; i < 4; ++i)
-      for (int k = 0; k <= i; ++k) {
-        S sum = 0.0;
-        for (const auto& view : views_)
-          sum += view.row[0][i] * view.row[0][k] + view.row[1][i] * view.row[1][k];
-        h[i][k] = select(valid_, sum, S(i == k ? 1.0 : 0.0));
-        if (i == k) h[i][k] += S(problem_.sigma);
-      }
-    inverse_diagonal_[0] = rsqrt(h[0][0]);
-    for (int i = 1; i < 4; ++i) lower_[i][0] = h[i][0] * inverse_diagonal_[0];
-    inverse_diagonal_[1] = rsqrt(h[1][1] - lower_[1][0] * lower_[1][0]);
-    for (int i = 2; i < 4; ++i)
-      lower_[i][1] = (h[i][1] - lower_[i][0] * lower_[1][0]) * inverse_diagonal_[1];
-    inverse_diagonal_[2] =
-        rsqrt(h[2][2] - lower_[2][0] * lower_[2][0] - lower_[2][1] * lower_[2][1]);
-    lower_[3][2] = (h[3][2] - lower_[3][0] * lower_[2][0] - lower_[3][1] * lower_[2][1]) *
-                   inverse_diagonal_[2];
-    inverse_diagonal_[3] = rsqrt(h[3][3] - lower_[3][0] * lower_[3][0] -
-                                 lower_[3][1] * lower_[3][1] - lower_[3][2] * lower_[3][2]);
-  }
-
-  // L y = x.
-  MVPOSE_INLINE void forward_substitute(const S* x, S* y) const {
-    y[0] = x[0] * inverse_diagonal_[0];
-    y[1] = (x[1] - lower_[1][0] * y[0]) * inverse_diagonal_[1];
-    y[2] = (x[2] - lower_[2][0] * y[0] - lower_[2][1] * y[1]) * inverse_diagonal_[2];
-    y[3] = (x[3] - lower_[3][0] * y[0] - lower_[3][1] * y[1] - lower_[3][2] * y[2]) *
-           inverse_diagonal_[3];
-  }
-  // Lᵀ z = y.
-  MVPOSE_INLINE void back_substitute(const S* y, S* z) const {
-    z[3] = y[3] * inverse_diagonal_[3];
-    z[2] = (y[2] - lower_[3][2] * z[3]) * inverse_diagonal_[2];
-    z[1] = (y[1] - lower_[2][1] * z[2] - lower_[3][1] * z[3]) * inverse_diagonal_[1];
-    z[0] = (y[0] - lower_[1][0] * z[1] - lower_[2][0] * z[2] - lower_[3][0] * z[3]) *
-           inverse_diagonal_[0];
-  }
-  // z = (AᵀA + σI)⁻¹ x.
-  MVPOSE_INLINE void solve_shifted(const S* x, S* z) const {
-    S y[4];
-    forward_substitute(x, y);
-    back_substitute(y, z);
-  }
-  MVPOSE_INLINE static void normalise(S* z) {
-    const S inverse_norm = rsqrt(dot4(z, z));
-    for (int c = 0; c < 4; ++c) z[c] = z[c] * inverse_norm;
-  }
-
-  // Algorithm 1 from the deterministic start (0, 0, 0, 1), the rig's centroid: iterates_[t] is
-  // the start of iteration t, x_ the result.
-  void iterate() {
-    S x[4] = {0.0, 0.0, 0.0, 1.0};
-    for (int64_t t = 0; t < problem_.iterations; ++t) {
-      for (int c = 0; c < 4; ++c) iterates_[t][c] = x[c];
-      S z[4];
-      if (t == 0) {
-        // For the start, L y = x has y = (0, 0, 0, 1/l33): a back substitution alone (the
-        // factor goes with the normalisation).
-        back_substitute(x, z);
-      } else {
-        solve_shifted(x, z);
-      }
-      normalise(z);
-      for (int c = 0; c < 4; ++c) x[c] = z[c];
-    }
-    for (int c = 0; c < 4; ++c) x_[c] = x[c];
-    // |w| below √eps puts the point more than 1/√eps rig sizes away: a point at infinity.
-    ok_ = valid_ & (abs(x_[3]) > sqrt_epsilon_);
-  }
-
-  void to_world(S* world) const {
-    const S factor = scale_ / select(ok_, x_[3], S(1.0));
-    for (int k = 0; k < 3; ++k) world[k] = shift_[k] + x_[k] * factor;
-  }
-
-  void to_world_backward(const S* world_bar, S* x_bar, S* scale_bar, S* shift_bar) const {
-    const S w = select(ok_, x_[3], S(1.0));
-    const S factor = scale_ / w;
-    S factor_bar = 0.0;
-    for (int k = 0; k < 3; ++k) {
-      shift_bar[k] += world_bar[k];
-      x_bar[k] = world_bar[k] * factor;
-      factor_bar += world_bar[k] * x_[k];
-    }
-    *scale_bar += factor_bar / w;
-    x_bar[3] = -(factor_bar * factor / w);
-  }
-
-  // Through x_{t+1} = z / |z|, z = H⁻¹ x_t (H = AᵀA + σI symmetric): z̄ = (x̄ - x (x·x̄)) / |z|,
-  // x̄_t = H⁻¹ z̄ and H̄ = -x̄_t zᵀ. h_bar gets dL/dH.
-  void iterate_backward(S* x_bar, S (*h_bar)[4]) const {
-    for (int i = 0; i < 4; ++i)
-      for (int k = 0; k < 4; ++k) h_bar[i][k] = 0.0;
-    for (int64_t t = problem_.iterations - 1; t >= 0; --t) {
-      S z[4], x[4];
-      solve_shifted(iterates_[t].data(), z);
-      const S inverse_norm = rsqrt(dot4(z, z));
-      for (int c = 0; c < 4; ++c) x[c] = z[c] * inverse_norm;
-      const S along = dot4(x, x_bar);
-      S z_bar[4], previous_bar[4];
-      for (int c = 0; c < 4; ++c) z_bar[c] = (x_bar[c] - x[c] * along) * inverse_norm;
-      solve_shifted(z_bar, previous_bar);
-      for (int i = 0; i < 4; ++i)
-        for (int k = 0; k < 4; ++k) h_bar[i][k] -= previous_bar[i] * z[k];
-      for (int c = 0; c < 4; ++c) x_bar[c] = previous_bar[c];
-    }
-  }
-
-  // From dL/dH back to the views' inputs, through the rows, the conditioning and the centres.
-  void rows_backward(S (*h_bar)[4], S* scale_bar, S* shift_bar) {
-    const bool weighted = problem_.confidences != nullptr;
-    S symmetric[4][4];  // H = Σ row rowᵀ: d row = (H̄ + H̄ᵀ) row
-    for (int i = 0; i < 4; ++i)
-      for (int k = 0; k < 4; ++k) symmetric[i][k] = h_bar[i][k] + h_bar[k][i];
-    S weight_factor_bar = 0.0;
-    for (auto& view : views_) {
-      auto& bar = view_bars_[&view - views_.data()];
-      bar.weight = bar.normalised_weight = 0.0;  // what the loop below accumulates
-      if (want_cameras_)
-        for (auto& row : bar.p)
-          for (auto& entry : row) entry = 0.0;
-      for (int j = 0; j < 2; ++j) {
-        S row_bar[4];
-        for (int i = 0; i < 4; ++i) row_bar[i] = dot4(symmetric[i], view.row[j]);
-        S raw_bar[4];
-        if (!problem_.condition) {
-          for (int c = 0; c < 4; ++c) raw_bar[c] = row_bar[c] * view.weight;
-          if (want_confidences_) bar.weight += dot4(row_bar, view.raw[j]);
-        } else {
-          const S* q = view.q[j];
-          const S* r = view.raw[j];
-          const S factor =
-              weighted ? view.inverse_length[j] * view.normalised_weight : view.inverse_length[j];
-          const S factor_bar = dot4(row_bar, q);
-          S inverse_length_bar = factor_bar;
-          if (weighted) {
-            if (want_confidences_) bar.normalised_weight += factor_bar * view.inverse_length[j];
-            inverse_length_bar = factor_bar * view.normalised_weight;
-          }
-          const S il = view.inverse_length[j];
-          const S squared_bar =
-              select(view.length_clamped[j], S(0.0), S(-0.5) * inverse_length_bar * il * il * il);
-          S q_bar[4];
-          for (int c = 0; c < 4; ++c) q_bar[c] = row_bar[c] * factor + S(2.0) * squared_bar * q[c];
-          for (int c = 0; c < 3; ++c) raw_bar[c] = q_bar[c] * scale_ + q_bar[3] * shift_[c];
-          if (want_cameras_)  // the frame's shift and scale depend on the cameras alone
-            for (int c = 0; c < 3; ++c) {
-              *scale_bar += q_bar[c] * r[c];
-              shift_bar[c] += q_bar[3] * r[c];
-            }
-          raw_bar[3] = q_bar[3];
-        }
-        // raw = pʲ - uv_j p³
-        if (want_cameras_)
-          for (int c = 0; c < 4; ++c) {
-            bar.p[j][c] += raw_bar[c];
-            bar.p[2][c] -= view.uv[j] * raw_bar[c];
-          }
-        bar.uv[j] = -dot4(raw_bar, view.p[2]);
-      }
-      if (want_confidences_ && problem_.condition)
-        weight_factor_bar += bar.normalised_weight * view.relative;
-    }
-    if (!problem_.condition) return;
-
-    if (want_confidences_) {
-      // normalised = relative · m^(-1/2), m = Σ relative² / n (clamped), relative = w / largest
-      // (the largest taken as a constant, as the tensor-op version detaches it).
-      const S f = weight_factor_;
-      const S mean_square_bar =
-          select(mean_square_clamped_, S(0.0), S(-0.5) * weight_factor_bar * f * f * f);
-      const S per_view = S(2.0) * mean_square_bar / clamp_min(used_count_, S(1.0));
-      for (size_t v = 0; v < views_.size(); ++v) {
-        const auto& view = views_[v];
-        const S relative_bar = view_bars_[v].normalised_weight * f + per_view * view.relative;
-        view_bars_[v].weight = relative_bar / largest_;
-      }
-    }
-
-    if (!want_cameras_) return;
-    // spread = mean |centre - centroid| over the rig, centroid = mean centre.
-    for (size_t v = 0; v < views_.size(); ++v) {
-      const auto& view = views_[v];
-      const S distance_bar = select(view.in_rig, *scale_bar / rig_count_, S(0.0));
-      const S along = select(view.distance_clamped, S(0.0), distance_bar / view.distance);
-      for (int k = 0; k < 3; ++k) {
-        const S offset_bar = along * view.offset[k];
-        view_bars_[v].centre[k] = offset_bar;
-        shift_bar[k] -= offset_bar;
-      }
-    }
-    for (size_t v = 0; v < views_.size(); ++v) {
-      const auto& view = views_[v];
-      auto& bar = view_bars_[v];
-      for (int k = 0; k < 3; ++k)
-        bar.centre[k] += select(view.in_rig, shift_bar[k] / rig_count_, S(0.0));
-      // centre = -M⁻¹ p⁴: d centre = -M⁻¹ (dM centre + dp⁴), so with g = M⁻ᵀ centre_bar,
-      // p̄⁴ = -g and M̄ = -g centreᵀ; M⁻ᵀ's rows are adj(M)'s columns over det.
-      for (int r = 0; r < 3; ++r) {
-        const S g = -(dot3(view.adjugate[r], bar.centre) * view.minus_inverse_det);
-        bar.p[r][3] -= g;
-        for (int c = 0; c < 3; ++c) bar.p[r][c] -= g * view.centre[c];
-      }
-    }
-  }
-
-  void write_gradients(int64_t first, const DltGradients<T>& out) const {
-    const int64_t v_count = problem_.views;
-    const S zero = 0.0;
-    for (int64_t v = 0; v < v_count; ++v) {
-      const auto& bar = view_bars_[v];
-      // Unused views and points that are NaN get exactly zero, whatever their inputs hold.
-      const M keep = ok_ & views_[v].used;
-      if (out.points)
-        for (int j = 0; j < 2; ++j)
-          store(out.points + first * v_count * 2 + v * 2 + j, v_count * 2,
-                select(keep, bar.uv[j], zero));
-      if (out.projections)
-        for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 4; ++c)
-            store(out.projections + first * v_count * 12 + v * 12 + r * 4 + c, v_count * 12,
-                  select(keep, bar.p[r][c], zero));
-      if (want_confidences_)
-        store(out.confidences + first * v_count + v, v_count, select(keep, bar.weight, zero));
-    }
-  }
-
-  // Adjoints of one view's inputs and of the intermediates more than one term feeds.
-  struct ViewBar {
-    S uv[2];
-    S p[3][4];
-    S weight;
-    S normalised_weight;
-    S centre[3];
-  };
-
-  const DltProblem<T>& problem_;
-  // Constants, made once (not counted as arithmetic per point).
-  const S sqrt_epsilon_ = sqrt_epsilon<T>();
-  const T tolerance_squared_ = T(std::numeric_limits<T>::epsilon());
-  const S tiny_ = tiny<T>();
-  std::vector<ViewState<T, W>> views_;
-  std::vector<ViewBar> view_bars_;
-  std::vector<std::array<S, 4>> iterates_;  // the start of each iteration
-  S used_count_, rig_count_;
-  M enough_, valid_, ok_;
-  S shift_[3], scale_;         // x_world = shift + scale x_normalised
-  S largest_, weight_factor_;  // confidence normalisation
-  M mean_square_clamped_;
-  S lower_[4][4], inverse_diagonal_[4];  // Cholesky factor of AᵀA + σI
-  S x_[4];                               // the solution, unit length
-  bool want_cameras_ = true, want_confidences_ = true;
-};
-
-template <typename T>
-constexpr int pack_width() {
-  return 32 / sizeof(T);  // 8 floats or 4 doubles: one AVX register, two SSE ones
+const KernelEntries& entries(Isa isa) {
+  const auto& supported = supported_isas();
+  if (std::find(supported.begin(), supported.end(), isa) == supported.end())
+    throw std::invalid_argument(std::string("dlt_sii kernel: instruction set ") + isa_name(isa) +
+                                " is not in this build or not run by this CPU");
+#if defined(MVPOSE_KERNEL_AVX2)
+  if (isa == Isa::kAvx2) return kAvx2Kernel;
+#endif
+  return kBaselineKernel;
 }
 
 }  // namespace
 
 template <typename T>
-void dlt_sii_forward(const DltProblem<T>& problem, int64_t begin, int64_t end, T* world) {
-  constexpr int kWidth = pack_width<T>();
-  int64_t i = begin;
-  if (end - begin >= kWidth) {
-    PackSolver<T, kWidth> pack(problem);
-    for (; i + kWidth <= end; i += kWidth) {
-      pack.solve(i);
-      pack.write_world(world + 3 * i);
-    }
-  }
-  PackSolver<T, 1> single(problem);
-  for (; i < end; ++i) {
-    single.solve(i);
-    single.write_world(world + 3 * i);
-  }
+void dlt_sii_forward(const DltProblem<T>& problem, int64_t begin, int64_t end, T* world, Isa isa) {
+  const auto& kernel = entries(isa);
+  if constexpr (std::is_same_v<T, float>)
+    kernel.forward_float(problem, begin, end, world);
+  else
+    kernel.forward_double(problem, begin, end, world);
 }
 
 template <typename T>
 void dlt_sii_backward(const DltProblem<T>& problem, const T* grad_world, int64_t begin, int64_t end,
-                      const DltGradients<T>& gradients) {
-  constexpr int kWidth = pack_width<T>();
-  int64_t i = begin;
-  if (end - begin >= kWidth) {
-    PackSolver<T, kWidth> pack(problem);
-    for (; i + kWidth <= end; i += kWidth) {
-      pack.solve(i);
-      pack.backward(grad_world + 3 * i, i, gradients);
-    }
-  }
-  PackSolver<T, 1> single(problem);
-  for (; i < end; ++i) {
-    single.solve(i);
-    single.backward(grad_world + 3 * i, i, gradients);
-  }
+                      const DltGradients<T>& gradients, Isa isa) {
+  if (gradients.projections != nullptr && problem.points_per_rig != 1)
+    throw std::invalid_argument(
+        "dlt_sii kernel: camera gradients are per point, so they need points_per_rig 1");
+  const auto& kernel = entries(isa);
+  if constexpr (std::is_same_v<T, float>)
+    kernel.backward_float(problem, grad_world, begin, end, gradients);
+  else
+    kernel.backward_double(problem, grad_world, begin, end, gradients);
 }
 
-template void dlt_sii_forward<float>(const DltProblem<float>&, int64_t, int64_t, float*);
-template void dlt_sii_forward<double>(const DltProblem<double>&, int64_t, int64_t, double*);
+template void dlt_sii_forward<float>(const DltProblem<float>&, int64_t, int64_t, float*, Isa);
+template void dlt_sii_forward<double>(const DltProblem<double>&, int64_t, int64_t, double*, Isa);
 template void dlt_sii_backward<float>(const DltProblem<float>&, const float*, int64_t, int64_t,
-                                      const DltGradients<float>&);
+                                      const DltGradients<float>&, Isa);
 template void dlt_sii_backward<double>(const DltProblem<double>&, const double*, int64_t, int64_t,
-                                       const DltGradients<double>&);
+                                       const DltGradients<double>&, Isa);
 
-float multiply_add_probe(int64_t rounds) {
-  // 16 chains of 8 lanes, each one multiply and one add per round: enough independent work to
-  // hide the latency of both.
-  constexpr int kChains = 16;
-  constexpr int kWidth = pack_width<float>();
-  static_assert(kChains * kWidth * 2 == kProbeOperationsPerRound);
-  Lanes<float, kWidth> chain[kChains];
-  for (int i = 0; i < kChains; ++i) chain[i] = 1.0f + 0.01f * static_cast<float>(i);
-  const Lanes<float, kWidth> factor = 0.9999f, offset = 1e-4f;
-  for (int64_t round = 0; round < rounds; ++round)
-    for (auto& x : chain) x = x * factor + offset;
-  float sum = 0;
-  for (const auto& x : chain)
-    for (float lane : x.v) sum += lane;
-  return sum;
-}
+float multiply_add_probe(int64_t rounds, Isa isa) { return entries(isa).probe(rounds); }
+float divide_root_probe(int64_t rounds, Isa isa) { return entries(isa).slow_probe(rounds); }
 
 namespace {
 
 // A number that counts the arithmetic done on it: one point solved in it gives the kernel's
 // operations per point (every branch of the kernel is a select, so the count does not depend on
-// the values).
+// the values), and how many of them are divisions and square roots.
 struct Counted {
   double value = 0;
   static inline int64_t operations = 0;
+  static inline int64_t slow_operations = 0;
   Counted() = default;
   Counted(double x) : value(x) {}  // NOLINT: constants of the kernel
   Counted& operator+=(Counted b) {
@@ -693,6 +112,7 @@ struct Counted {
   }
   Counted& operator/=(Counted b) {
     ++operations;
+    ++slow_operations;
     value /= b.value;
     return *this;
   }
@@ -703,6 +123,7 @@ struct Counted {
   friend bool operator<(Counted a, Counted b) { return a.value < b.value; }
   friend Counted sqrt(Counted a) {
     ++operations;
+    ++slow_operations;
     return std::sqrt(a.value);
   }
   friend Counted abs(Counted a) { return std::abs(a.value); }
@@ -716,30 +137,40 @@ struct std::numeric_limits<mvpose::geometry::kernel::Counted> : std::numeric_lim
 
 namespace mvpose::geometry::kernel {
 
-DltFlops dlt_sii_flops(int64_t views, int64_t iterations, bool confidences, bool camera_gradients) {
-  // Any values do: the count does not depend on them.
-  std::vector<Counted> points(views * 2, 1.0), projections(views * 12, 1.0), weights(views, 1.0),
-      world(3), grad_world(3, 1.0);
+DltFlops dlt_sii_flops(int64_t views, int64_t iterations, bool confidences, bool camera_gradients,
+                       bool shared_rig) {
+  // Any values do: the count does not depend on them. Two points, of one rig when `shared_rig`:
+  // the second one's count leaves out what the first found for the rig.
+  std::vector<Counted> points(2 * views * 2, 1.0), projections(2 * views * 12, 1.0),
+      weights(2 * views, 1.0), world(2 * 3), grad_world(2 * 3, 1.0);
   std::vector<Counted> grad_points(points.size()), grad_projections(projections.size()),
       grad_weights(weights.size());
   DltProblem<Counted> problem;
   problem.points = points.data();
   problem.projections = projections.data();
+  problem.points_per_rig = shared_rig ? 2 : 1;
   problem.confidences = confidences ? weights.data() : nullptr;
   problem.views = views;
   problem.iterations = iterations;
-  PackSolver<Counted, 1> solver(problem);
+  const bool all_gradients = camera_gradients && !shared_rig;
+  const DltGradients<Counted> gradients{
+      grad_points.data(), all_gradients ? grad_projections.data() : nullptr,
+      confidences && all_gradients ? grad_weights.data() : nullptr};
   DltFlops flops;
-  Counted::operations = 0;
-  solver.solve(0);
-  solver.write_world(world.data());
+  PackSolver<Counted, 1> forward(problem), backward(problem);  // each as a range starts
+  forward.solve(0);
+  backward.solve(0);
+  backward.backward(grad_world.data(), 0, gradients);
+  Counted::operations = Counted::slow_operations = 0;
+  forward.solve(1);
+  forward.write_world(world.data() + 3);
   flops.forward = Counted::operations;
-  Counted::operations = 0;
-  solver.solve(0);
-  solver.backward(grad_world.data(), 0,
-                  {grad_points.data(), camera_gradients ? grad_projections.data() : nullptr,
-                   confidences && camera_gradients ? grad_weights.data() : nullptr});
+  flops.forward_slow = Counted::slow_operations;
+  Counted::operations = Counted::slow_operations = 0;
+  backward.solve(1);
+  backward.backward(grad_world.data() + 3, 1, gradients);
   flops.backward = Counted::operations;
+  flops.backward_slow = Counted::slow_operations;
   return flops;
 }
 

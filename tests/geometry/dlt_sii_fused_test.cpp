@@ -7,6 +7,7 @@
 #include <torch/torch.h>
 
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -217,6 +218,164 @@ TEST(DltSiiFused, SameBitsWhateverTheThreadsAndBatchShape) {
   }
 }
 
+// Frames of joints as MultiViewPose triangulates them: each frame's own rig (the H36M-like one,
+// moved a little), its cameras expanded over the frame's joints (stride 0). Views unused by some
+// joints (confidence 0 and NaN coordinates, or a NaN confidence), one frame whose view 1 is off
+// for every joint behind a NaN camera, and one frame with a degenerate camera in use (NaN).
+struct Frames {
+  torch::Tensor uv;           // [B, K, V, 2]
+  torch::Tensor rigs;         // [B, V, 3, 4]
+  torch::Tensor confidences;  // [B, K, V]
+};
+
+Frames frames(int64_t b, int64_t k, uint64_t seed) {
+  const auto base = to_tensor(h36m_like_rig(4));
+  torch::manual_seed(seed);
+  Frames f;
+  f.rigs = base.unsqueeze(0) * (1 + 1e-3 * torch::randn({b, 4, 3, 4}, torch::kDouble));
+  const auto world = box_points(b * k, seed + 1).view({b, k, 3});
+  const auto h = torch::einsum(
+      "bvij,bkj->bkvi", {f.rigs, torch::cat({world, torch::ones({b, k, 1}, world.options())}, 2)});
+  f.uv = h.narrow(3, 0, 2) / h.narrow(3, 2, 1) + 10 * torch::randn({b, k, 4, 2}, torch::kDouble);
+  f.confidences = torch::rand({b, k, 4}, torch::kDouble) + 0.2;
+  for (int64_t j = 0; j < k; j += 3) {
+    f.confidences[0][j][j % 4] = 0.0;
+    f.uv[0][j][j % 4].fill_(kNan);
+  }
+  f.confidences[3][5][2] = kNan;
+  f.rigs[1][1].fill_(kNan);
+  f.confidences[1].select(1, 1).zero_();
+  f.uv[1].select(1, 1).fill_(kNan);
+  f.rigs[2][0][2].narrow(0, 0, 3).copy_(f.rigs[2][0][0].narrow(0, 0, 3));
+  return f;
+}
+
+TEST(DltSiiFused, CamerasSharedByJointsGiveTheSameBitsAsCopies) {
+  // Expanded cameras are passed to the kernel once per frame (their centres and frame found once
+  // per pack); copied ones once per point. A point's result must not depend on which.
+  const int64_t b = 6, k = 17;  // packs that straddle frames, and some that do not
+  const auto f = frames(b, k, 90);
+  torch::manual_seed(91);
+  const auto upstream = torch::randn({b, k, 3}, torch::kDouble);
+  for (auto type : {torch::kDouble, torch::kFloat})
+    for (bool weighted : {true, false}) {
+      // Without confidences every view is used: frames 0 and 1 get finite inputs there.
+      const auto uv = (weighted ? f.uv : f.uv.nan_to_num(0)).to(type);
+      auto rigs = f.rigs.to(type);
+      if (!weighted) rigs[1][1].copy_(rigs[0][1]);
+      const auto confidences = weighted ? f.confidences.to(type) : torch::Tensor();
+      const auto shared = rigs.unsqueeze(1).expand({b, k, 4, 3, 4});
+      const std::string tag = std::string(type == torch::kDouble ? "float64" : "float32") +
+                              (weighted ? " weighted" : " unweighted");
+      const auto solve_with = [&](const torch::Tensor& cameras) {
+        auto x = uv.clone().requires_grad_();
+        auto w = weighted ? confidences.clone().requires_grad_() : torch::Tensor();
+        const auto world = dlt_sii_fused(x, cameras, w);
+        std::vector<torch::Tensor> inputs = {x};
+        if (weighted) inputs.push_back(w);
+        auto grads =
+            torch::autograd::grad({(world.nan_to_num(0) * upstream.to(type)).sum()}, inputs);
+        grads.insert(grads.begin(), world.detach());
+        return grads;
+      };
+      const auto by_frame = solve_with(shared);
+      const auto by_point = solve_with(shared.contiguous());
+      ASSERT_EQ(by_frame.size(), by_point.size());
+      for (size_t i = 0; i < by_frame.size(); ++i)
+        EXPECT_TRUE(torch::equal(by_frame[i].nan_to_num(0), by_point[i].nan_to_num(0)))
+            << tag << " output " << i;
+      EXPECT_TRUE(torch::isnan(by_frame[0][2]).all().item<bool>()) << tag;  // degenerate camera
+      EXPECT_TRUE(torch::isfinite(by_frame[0][1]).all().item<bool>()) << tag;
+      // One rig for every point of the batch.
+      const auto one_rig = rigs[3].expand({b, k, 4, 3, 4});
+      EXPECT_TRUE(torch::equal(solve_with(one_rig)[0], solve_with(one_rig.contiguous())[0]))
+          << tag << " one rig";
+    }
+  // Cameras that need a gradient go per point; autograd sums it over the expanded joints.
+  auto rigs = f.rigs.narrow(0, 3, 3).clone().requires_grad_();
+  const auto uv = f.uv.narrow(0, 3, 3), w = f.confidences.narrow(0, 3, 3);
+  const auto gradient = [&](Solver solver) {
+    const auto world = solver(uv, rigs.unsqueeze(1).expand({3, k, 4, 3, 4}), w, DltOptions{});
+    return torch::autograd::grad({(world * upstream.narrow(0, 3, 3)).sum()}, {rigs})[0];
+  };
+  expect_close(gradient(&dlt_sii_fused), gradient(&dlt_sii_composite), 1e-9, "d/d shared cameras");
+}
+
+template <typename T>
+std::vector<torch::Tensor> kernel_run(const Batch& batch, bool weighted, bool shared,
+                                      kernel::Isa isa) {
+  const torch::ScalarType type = c10::CppTypeToScalarType<T>::value;
+  const torch::Tensor uv = batch.uv.to(type).contiguous();
+  // Shared: point 4's cameras (no garbage there) for every point.
+  const torch::Tensor p =
+      (shared ? batch.projections.narrow(0, 4, 1) : batch.projections).to(type).contiguous();
+  const torch::Tensor w = batch.confidences.to(type).contiguous();
+  const int64_t n = uv.size(0), views = uv.size(1);
+  kernel::DltProblem<T> problem;
+  problem.points = uv.data_ptr<T>();
+  problem.projections = p.data_ptr<T>();
+  problem.points_per_rig = shared ? n : 1;
+  problem.confidences = weighted ? w.data_ptr<T>() : nullptr;
+  problem.views = views;
+  torch::Tensor world = torch::empty({n, 3}, uv.options());
+  kernel::dlt_sii_forward(problem, 0, n, world.data_ptr<T>(), isa);
+  torch::manual_seed(96);
+  const torch::Tensor upstream = torch::randn({n, 3}, uv.options());
+  torch::Tensor grad_points = torch::empty_like(uv), grad_projections = torch::empty_like(p),
+                grad_weights = torch::empty_like(w);
+  // Camera gradients are per point: not of shared cameras.
+  kernel::DltGradients<T> gradients{grad_points.data_ptr<T>(),
+                                    shared ? nullptr : grad_projections.data_ptr<T>(),
+                                    weighted ? grad_weights.data_ptr<T>() : nullptr};
+  kernel::dlt_sii_backward(problem, upstream.data_ptr<T>(), 0, n, gradients, isa);
+  std::vector<torch::Tensor> out = {world, grad_points};
+  if (!shared) out.push_back(grad_projections);
+  if (weighted) out.push_back(grad_weights);
+  return out;
+}
+
+template <typename T>
+void expect_same_bits_on_every_isa(const Batch& batch) {
+  const auto& isas = kernel::supported_isas();
+  for (bool weighted : {true, false})
+    for (bool shared : {true, false}) {
+      const auto reference = kernel_run<T>(batch, weighted, shared, isas.front());
+      for (auto isa : isas) {
+        const auto other = kernel_run<T>(batch, weighted, shared, isa);
+        for (size_t i = 0; i < reference.size(); ++i)
+          EXPECT_TRUE(torch::equal(other[i].nan_to_num(0), reference[i].nan_to_num(0)))
+              << kernel::isa_name(isa) << (weighted ? " weighted" : "") << (shared ? " shared" : "")
+              << " output " << i << " " << sizeof(T) * 8 << " bit";
+      }
+    }
+}
+
+TEST(DltSiiFused, EveryInstructionSetGivesTheSameBits) {
+  const auto& isas = kernel::supported_isas();
+  ASSERT_EQ(isas.front(), kernel::Isa::kBaseline);
+  EXPECT_EQ(kernel::fastest_isa(), isas.back());
+  if (isas.size() < 2) GTEST_SKIP() << "this build or CPU runs the portable kernel only";
+  auto batch = mixed_batch(37, 4, 95);
+  expect_same_bits_on_every_isa<float>(batch);
+  expect_same_bits_on_every_isa<double>(batch);
+  // Every view used (no garbage to ignore), as without confidences.
+  batch.uv = batch.uv.nan_to_num(0);
+  batch.projections = expand_rig(to_tensor(h36m_like_rig(4)), 37);
+  expect_same_bits_on_every_isa<float>(batch);
+}
+
+TEST(DltSiiFused, KernelRefusesCameraGradientsOfSharedCameras) {
+  std::vector<float> uv(2 * 4 * 2, 1), p(4 * 12, 1), upstream(6, 1), grad_uv(16), grad_p(96);
+  kernel::DltProblem<float> problem;
+  problem.points = uv.data();
+  problem.projections = p.data();
+  problem.points_per_rig = 2;
+  problem.views = 4;
+  EXPECT_THROW(kernel::dlt_sii_backward(problem, upstream.data(), 0, 2,
+                                        kernel::DltGradients<float>{grad_uv.data(), grad_p.data()}),
+               std::invalid_argument);
+}
+
 TEST(DltSiiFused, IsWhatDltSiiRunsOnCpu) {
   const auto batch = mixed_batch(9, 4, 80);
   EXPECT_TRUE(
@@ -256,6 +415,18 @@ TEST(DltSiiFused, CountsItsArithmetic) {
   EXPECT_GE(per_iteration, 30);
   EXPECT_LE(per_iteration, 60);
   EXPECT_GT(kernel::dlt_sii_flops(4, 2, false).forward, 0);
+  // A point of a shared rig skips its cameras' centres and frame; of the divisions and square
+  // roots (counted apart, the floor takes them at their own rate) it keeps the rows', the
+  // factorisation's and the iterations'.
+  const auto own = kernel::dlt_sii_flops(4, 2, false, false, false);
+  const auto shared = kernel::dlt_sii_flops(4, 2, false, false, true);
+  EXPECT_LT(shared.forward, own.forward - 4 * 30);
+  EXPECT_LT(shared.forward_slow, own.forward_slow);
+  // Reciprocal roots (a root and a division each): two rows per view, four in the
+  // factorisation, one per iteration; and the final division: 2·2·4 + 2·4 + 2·2 + 1 = 29.
+  EXPECT_EQ(shared.forward_slow, 29);
+  EXPECT_GT(shared.backward_slow, shared.forward_slow);
+  EXPECT_LT(shared.backward_slow, shared.backward / 10);
 }
 
 }  // namespace
