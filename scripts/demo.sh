@@ -7,11 +7,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out="${1:-demo}"
-mvpose=build/mvpose
-python=/usr/bin/python3
+# shellcheck source=lib/tools.sh
+source scripts/lib/tools.sh
 started=$(date +%s)
 
-[ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
+small_dataset
 rm -rf "$out/run"
 mkdir -p "$out"
 "$mvpose" train --config configs/train/demo.yaml --out "$out/run"

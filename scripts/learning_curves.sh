@@ -16,10 +16,10 @@
 # meanwhile: the x axis is wall-clock time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-mvpose=build/mvpose
+# shellcheck source=lib/tools.sh
+source scripts/lib/tools.sh
 # shellcheck source=lib/runs.sh
 source scripts/lib/runs.sh
-python=/usr/bin/python3
 work=experiments/work/learning_curves
 out=experiments/learning_curves
 mkdir -p "$work" "$out"
@@ -45,7 +45,7 @@ order=(demo64 old_model kernel3 subjects8 subjects40 beta100 old_decoder constan
        width64 input96 input96_long demo)
 selected=("${@:-${order[@]}}")
 
-[ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
+small_dataset
 
 for name in "${selected[@]}"; do
   [[ -v "runs[$name]" ]] || { echo "unknown run '$name' (known: ${order[*]})" >&2; exit 2; }

@@ -11,16 +11,16 @@
 # Run nothing else on the machine meanwhile: the x axis is wall-clock time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-mvpose=build/mvpose
+# shellcheck source=lib/tools.sh
+source scripts/lib/tools.sh
 # shellcheck source=lib/runs.sh
 source scripts/lib/runs.sh
-python=/usr/bin/python3
 run="${1:-experiments/work/long_run/canonical}"
 config=experiments/long_run/train.yaml
 out=experiments/long_run
 mkdir -p "$(dirname "$run")" "$out"
 
-[ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
+small_dataset
 train_run "$run" "$config"
 
 machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1)"

@@ -27,8 +27,8 @@ shift || true
 selected=("${@:-1 2 3 4}")
 selected=(${selected[*]})
 want() { [[ " ${selected[*]} " == *" $1 "* ]]; }
-mvpose=build/mvpose
-python=/usr/bin/python3
+# shellcheck source=lib/tools.sh
+source scripts/lib/tools.sh
 work="experiments/work/$variant"
 mkdir -p "$work"
 

@@ -11,10 +11,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 steps="${1:-60}"
-mvpose=build/mvpose
-python=/usr/bin/python3
+# shellcheck source=../../scripts/lib/tools.sh
+source scripts/lib/tools.sh
 out=experiments/data_parallel/work
-[ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
+small_dataset
 rm -rf "$out"
 mkdir -p "$out"
 common=(train.stage2.enabled=false train.stage1.epochs=1 "train.max_batches=$steps"

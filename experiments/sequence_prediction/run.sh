@@ -14,13 +14,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 frames="${1:-100}"
-mvpose=build/mvpose
-python=/usr/bin/python3
+# shellcheck source=../../scripts/lib/tools.sh
+source scripts/lib/tools.sh
 work=experiments/sequence_prediction/work
 threads=$(nproc)
 mkdir -p "$work"
 
-[ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
+small_dataset
 # demo_jitter and demo_jitter_small: the same training with crops jittered in scale and position
 # (data.augment.scale/shift), so the model also sees people off-centre and at other scales, as
 # the crops of a track that is slightly off show them.

@@ -65,12 +65,19 @@ const JointSet& joint_set(const std::string& name) {
   throw Error("unknown joint set '" + name + "' (h36m17|totalcapture16)");
 }
 
+const std::vector<double>& typical_bone_lengths_mm(const JointSet& set) {
+  // In the order of h36m17's bones: the right leg from the ankle (shin, thigh, hip), the left leg
+  // from the hip, spine, thorax to nose, nose to head top, then each arm from the shoulder.
+  static const std::vector<double> h36m = {454, 442, 132, 132, 442, 454, 233, 257,
+                                           121, 115, 151, 278, 252, 151, 278, 252};
+  static const std::vector<double> none;
+  return set.name == "h36m17" ? h36m : none;
+}
+
 double typical_skeleton_length_mm(const JointSet& set) {
-  // Legs 2 x (hip 132 + thigh 442 + shin 454), spine 233 + 257, neck to nose 121, nose to head
-  // top 115, arms 2 x (shoulder 151 + upper arm 278 + forearm 252).
-  if (set.name == "h36m17")
-    return 2 * (132 + 442 + 454) + 233 + 257 + 121 + 115 + 2 * (151 + 278 + 252);
-  return 0.0;
+  double total = 0.0;
+  for (const double length : typical_bone_lengths_mm(set)) total += length;
+  return total;
 }
 
 std::vector<int> map_joints(const JointSet& from, const JointSet& to) {

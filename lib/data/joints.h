@@ -30,9 +30,11 @@ const JointSet& totalcapture16();
 /// Looks up a set by name ("h36m17", "totalcapture16"); throws mvpose::Error otherwise.
 const JointSet& joint_set(const std::string& name);
 
-/// The sum of a typical adult's bone lengths over the set's bones, in millimetres: Human3.6M's
-/// mean bone lengths (those synth::mean_body_shape gives its mean subject) for h36m17; 0 for a
-/// set without one.
+/// A typical adult's length of each of the set's bones (in the order of `bones`), in millimetres:
+/// Human3.6M's mean bone lengths, rounded, for h36m17 (synth::mean_body_shape's subject has
+/// them); empty for a set without a table.
+const std::vector<double>& typical_bone_lengths_mm(const JointSet& set);
+/// Their sum; 0 for a set without a table.
 double typical_skeleton_length_mm(const JointSet& set);
 
 /// For each joint of `to`, its index in `from`; throws mvpose::Error naming missing joints.

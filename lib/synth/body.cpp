@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/random.h"
+#include "data/joints.h"
 
 namespace mvpose::synth {
 namespace {
@@ -91,19 +92,15 @@ const std::array<int, joint::kCount>& joint_parents() {
 }
 
 BodyShape mean_body_shape() {
-  using namespace joint;
+  // data's typical bone lengths, each set on the bone's end away from the pelvis.
+  const auto& set = data::h36m17();
+  const auto& lengths = data::typical_bone_lengths_mm(set);
+  const auto& parents = joint_parents();
   BodyShape shape;
-  auto& l = shape.bone_length;
-  l[kRHip] = l[kLHip] = 132.0;
-  l[kRKnee] = l[kLKnee] = 442.0;
-  l[kRAnkle] = l[kLAnkle] = 454.0;
-  l[kSpine] = 233.0;
-  l[kThorax] = 257.0;
-  l[kNose] = 121.0;
-  l[kHeadTop] = 115.0;
-  l[kRShoulder] = l[kLShoulder] = 151.0;
-  l[kRElbow] = l[kLElbow] = 278.0;
-  l[kRWrist] = l[kLWrist] = 252.0;
+  for (size_t i = 0; i < set.bones.size(); ++i) {
+    const auto [a, b] = set.bones[i];
+    shape.bone_length[parents[a] == b ? a : b] = lengths[i];
+  }
   return shape;
 }
 

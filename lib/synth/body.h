@@ -37,7 +37,7 @@ struct BodyShape {
   double ankle_height = 80.0;
 };
 
-/// An adult of average proportions (Human3.6M's mean bone lengths, rounded).
+/// An adult of average proportions: data::typical_bone_lengths_mm, Human3.6M's mean bones.
 BodyShape mean_body_shape();
 /// A subject: overall scale ~ N(1, scale_sd) and each bone (left and right together) ~ N(1,
 /// bone_sd).

@@ -1,5 +1,6 @@
 # Run folders for the experiment scripts (sourced by run_experiments.sh and learning_curves.sh):
-# train, resume or keep one run, fork a finished first stage into a second one. Expects $mvpose.
+# train, resume or keep one run, fork a finished first stage into a second one. Expects $mvpose
+# (lib/tools.sh).
 # A run folder with summary.json is finished and kept; one with a step checkpoint is resumed;
 # anything else is started again.
 

@@ -10,8 +10,8 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-experiments/work/peers}
 threads=${2:-2}
-mvpose=build/mvpose
-python=/usr/bin/python3
+# shellcheck source=../lib/tools.sh
+source scripts/lib/tools.sh
 mkdir -p "$out"
 {
   echo "# $(date -u '+%Y-%m-%d %H:%M UTC'), commit $(git rev-parse --short HEAD 2>/dev/null || echo '?')"

@@ -6,7 +6,6 @@
 #include "data/rig_import.h"
 
 #include <gtest/gtest.h>
-#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <filesystem>
@@ -14,6 +13,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/persistence.hpp>
 
+#include "../panoptic_calibration.h"
 #include "../test_support.h"
 #include "core/error.h"
 
@@ -231,27 +231,17 @@ TEST(RigImport, PanopticRealCalibrationProjectsAsOpenCVDoes) {
   const auto rig = import_panoptic(file, names);
   ASSERT_EQ(rig.cameras.size(), names.size());
   EXPECT_EQ(import_panoptic(file, {}, "hd").cameras.size(), 31u);
-  // The file's own values, read here with yaml-cpp (JSON is YAML), through projectPoints in cm.
-  const YAML::Node json = YAML::LoadFile(file);
+  // The file's own values, read independently of the importer, through projectPoints in cm.
+  const auto panoptic = testing::read_panoptic_cameras(file, names);
   std::vector<cv::Point3d> points;  // around the dome's centre, cm (y down)
   for (int i = 0; i < 20; ++i)
     points.emplace_back(40 * std::sin(1.3 * i), -100 + 80 * std::cos(0.7 * i), 30 * std::sin(i));
   for (size_t c = 0; c < names.size(); ++c) {
-    YAML::Node entry;
-    for (const auto& camera : json["cameras"])
-      if (camera["name"].as<std::string>() == names[c]) entry.reset(camera);
-    ASSERT_TRUE(entry) << names[c];
     SourceCamera source;
-    cv::Matx33d R;
-    for (int r = 0; r < 3; ++r) {
-      for (int k = 0; k < 3; ++k) {
-        source.K(r, k) = entry["K"][r][k].as<double>();
-        R(r, k) = entry["R"][r][k].as<double>();
-      }
-      source.tvec[r] = entry["t"][r][0].as<double>();
-    }
-    cv::Rodrigues(R, source.rvec);
-    source.dist = entry["distCoef"].as<std::vector<double>>();
+    source.K = panoptic[c].K;
+    source.rvec = panoptic[c].rvec;
+    source.tvec = panoptic[c].tvec;
+    source.dist = panoptic[c].dist;
     EXPECT_EQ(rig.cameras[c].name, names[c]);
     EXPECT_EQ(rig.cameras[c].width, 1920);
     EXPECT_LT(worst_pixel_error(rig.cameras[c], points, 10.0, opencv_pixels(source, points)),

@@ -14,6 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "../panoptic_calibration.h"
 #include "core/error.h"
 #include "core/math.h"
 #include "data/joints.h"
@@ -826,31 +827,9 @@ TEST(PredictSequence, RunsOnThePanopticStudiosImagesAndCalibration) {
   ASSERT_EQ(json["frames"].size(), 5u);
   ASSERT_EQ(json["unit"], "mm");
   ASSERT_EQ(json["cameras"], nlohmann::json(cameras));
-  // The cameras as the Panoptic file states them (cm, x = K (R X + t), OpenCV's distortion), read
-  // here with nlohmann and projected by OpenCV: independent of the importer and of mvpose's
-  // cameras.
-  const auto calibration = nlohmann::json::parse(read_bytes(data + "/camera_parameters.json"));
-  struct SourceView {
-    cv::Matx33d K, R;
-    cv::Vec3d rvec, tvec;
-    std::vector<double> dist;
-  };
-  std::vector<SourceView> source(cameras.size());
-  for (size_t c = 0; c < cameras.size(); ++c) {
-    const nlohmann::json* entry = nullptr;
-    for (const auto& camera : calibration["cameras"])
-      if (camera["name"] == cameras[c]) entry = &camera;
-    ASSERT_NE(entry, nullptr) << cameras[c];
-    for (int r = 0; r < 3; ++r) {
-      for (int k = 0; k < 3; ++k) {
-        source[c].K(r, k) = (*entry)["K"][r][k].get<double>();
-        source[c].R(r, k) = (*entry)["R"][r][k].get<double>();
-      }
-      source[c].tvec[r] = (*entry)["t"][r][0].get<double>();
-    }
-    cv::Rodrigues(source[c].R, source[c].rvec);
-    source[c].dist = (*entry)["distCoef"].get<std::vector<double>>();
-  }
+  // The cameras as the Panoptic file states them, projected by OpenCV: independent of the
+  // importer and of mvpose's cameras.
+  const auto source = testing::read_panoptic_cameras(data + "/camera_parameters.json", cameras);
   for (const auto& frame : json["frames"]) {
     EXPECT_NE(frame["status"], "skipped");
     std::vector<std::string> joints;

@@ -1,0 +1,11 @@
+# What the repository's scripts run, from the repository root (sourced by demo.sh,
+# run_experiments.sh, learning_curves.sh, long_run.sh, peers/compare.sh and the experiments'
+# run.sh): mvpose's build and the Debian python that has torch, numpy and matplotlib.
+mvpose=build/mvpose
+python=/usr/bin/python3
+
+# small_dataset: the small synthetic dataset (configs/data/small.yaml) in data/small, generated
+# unless it is there.
+small_dataset() {
+  [ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
+}
