@@ -7,6 +7,9 @@
 #
 #   scripts/learning_curves.sh [run names...]      (default: all, in the order below)
 #
+# The figure and table show the runs whose folders are present. LEARNING_CURVES_OUT=DIR writes
+# them to DIR instead (for a few runs measured apart from the rest).
+#
 # Every run validates after each epoch, so its metrics_epochs.csv is its curve (`seconds` since the
 # run started, validation passes included). Variants that cost more per step get fewer epochs, so
 # that every run takes about the base's time: the table compares them at a matched budget. The run
@@ -21,7 +24,7 @@ source scripts/lib/tools.sh
 # shellcheck source=lib/runs.sh
 source scripts/lib/runs.sh
 work=experiments/work/learning_curves
-out=experiments/learning_curves
+out=${LEARNING_CURVES_OUT:-experiments/learning_curves}
 mkdir -p "$work" "$out"
 
 base=experiments/learning_curves/demo64.yaml
