@@ -75,24 +75,11 @@ DltFlops dlt_sii_flops(int64_t views, int64_t iterations, bool confidences,
 /// Independent float operations per round of multiply_add_probe and of divide_root_probe.
 constexpr int64_t kProbeOperationsPerRound = 192;
 /// Runs `rounds` rounds of independent float multiplies and adds in the kernel's SIMD packs, on
-/// the calling thread: the best rate this build's kernel arithmetic could reach (every operation
-/// of the kernel, square roots and divisions included, counted as one of these). Returns a value
-/// that depends on every operation, so that none is optimised away.
+/// the calling thread: the best rate this build's multiply-adds could reach. Returns a value that
+/// depends on every operation, so that none is optimised away.
 float multiply_add_probe(int64_t rounds, Isa isa = fastest_isa());
 /// The same for divisions and square roots (x = c / √x on independent packs: the kernel's
 /// reciprocal square roots), which the CPU runs on units of their own at a far lower rate.
 float divide_root_probe(int64_t rounds, Isa isa = fastest_isa());
-
-/// One build's entry points (dlt_sii_kernel_impl.h), for the dispatch in dlt_sii_kernel.cpp.
-struct KernelEntries {
-  void (*forward_float)(const DltProblem<float>&, int64_t, int64_t, float*);
-  void (*forward_double)(const DltProblem<double>&, int64_t, int64_t, double*);
-  void (*backward_float)(const DltProblem<float>&, const float*, int64_t, int64_t,
-                         const DltGradients<float>&);
-  void (*backward_double)(const DltProblem<double>&, const double*, int64_t, int64_t,
-                          const DltGradients<double>&);
-  float (*probe)(int64_t rounds);
-  float (*slow_probe)(int64_t rounds);
-};
 
 }  // namespace mvpose::geometry::kernel

@@ -789,40 +789,51 @@ void backward_range(const DltProblem<T>& problem, const T* grad_world, int64_t b
   }
 }
 
-float probe(int64_t rounds) {
-  // 12 chains of 8 lanes, each one multiply and one add per round: enough independent work to
-  // hide the latency of both, and with the two constants 14 AVX registers (of 16), none spilled.
+// Runs `rounds` rounds of `step` on 12 independent chains of 8 lanes (2 operations each per
+// round): enough independent work to hide each operation's latency, and with two constants 14
+// AVX registers (of 16), none spilled.
+template <typename Step>
+float run_chains(int64_t rounds, const Step& step) {
   constexpr int kChains = 12;
   constexpr int kWidth = pack_width<float>();
   static_assert(kChains * kWidth * 2 == kProbeOperationsPerRound);
   Lanes<float, kWidth> chain[kChains];
   for (int i = 0; i < kChains; ++i) chain[i] = 1.0f + 0.01f * static_cast<float>(i);
-  const Lanes<float, kWidth> factor = 0.9999f, offset = 1e-4f;
   for (int64_t round = 0; round < rounds; ++round)
-    for (auto& x : chain) x = x * factor + offset;
+    for (auto& x : chain) x = step(x);
   float sum = 0;
   for (const auto& x : chain)
     for (int l = 0; l < kWidth; ++l) sum += x.v[l];
   return sum;
 }
 
+// A multiply and an add per chain and round.
+float probe(int64_t rounds) {
+  using S = Lanes<float, pack_width<float>()>;
+  const S factor = 0.9999f, offset = 1e-4f;
+  return run_chains(rounds, [&](const S& x) { return x * factor + offset; });
+}
+
+// A square root and a division per chain and round.
 float slow_probe(int64_t rounds) {
-  // 12 chains of 8 lanes, each one square root and one division per round.
-  constexpr int kChains = 12;
-  constexpr int kWidth = pack_width<float>();
-  static_assert(kChains * kWidth * 2 == kProbeOperationsPerRound);
-  Lanes<float, kWidth> chain[kChains];
-  for (int i = 0; i < kChains; ++i) chain[i] = 1.0f + 0.01f * static_cast<float>(i);
-  const Lanes<float, kWidth> numerator = 1.5f;
-  for (int64_t round = 0; round < rounds; ++round)
-    for (auto& x : chain) x = numerator / sqrt(x);
-  float sum = 0;
-  for (const auto& x : chain)
-    for (int l = 0; l < kWidth; ++l) sum += x.v[l];
-  return sum;
+  using S = Lanes<float, pack_width<float>()>;
+  const S numerator = 1.5f;
+  return run_chains(rounds, [&](const S& x) { return numerator / sqrt(x); });
 }
 
 }  // namespace
+
+/// One build's entry points (dlt_sii_kernel_impl.h), for the dispatch in dlt_sii_kernel.cpp.
+struct KernelEntries {
+  void (*forward_float)(const DltProblem<float>&, int64_t, int64_t, float*);
+  void (*forward_double)(const DltProblem<double>&, int64_t, int64_t, double*);
+  void (*backward_float)(const DltProblem<float>&, const float*, int64_t, int64_t,
+                         const DltGradients<float>&);
+  void (*backward_double)(const DltProblem<double>&, const double*, int64_t, int64_t,
+                          const DltGradients<double>&);
+  float (*probe)(int64_t rounds);
+  float (*slow_probe)(int64_t rounds);
+};
 
 extern const KernelEntries MVPOSE_KERNEL_ENTRIES;
 const KernelEntries MVPOSE_KERNEL_ENTRIES = {&forward_range<float>,

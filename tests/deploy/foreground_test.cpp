@@ -28,6 +28,14 @@ cv::Mat with_person(const cv::Mat& background, int x) {
   return image;
 }
 
+// Each side of `box` within `tolerance` pixels of the expected one.
+void expect_box_near(const data::Box& box, const data::Box& expected, double tolerance) {
+  EXPECT_NEAR(box.top, expected.top, tolerance);
+  EXPECT_NEAR(box.left, expected.left, tolerance);
+  EXPECT_NEAR(box.bottom, expected.bottom, tolerance);
+  EXPECT_NEAR(box.right, expected.right, tolerance);
+}
+
 TEST(Foreground, TheMedianOfFramesOfAWalkingPersonIsTheBackground) {
   const cv::Mat background = background_texture();
   std::vector<cv::Mat> frames;
@@ -52,19 +60,11 @@ TEST(Foreground, TheBoxHoldsThePersonsPartsAndNotTheSpecks) {
   cv::Mat large_image, large_background;
   cv::resize(image, large_image, cv::Size(), 5, 5, cv::INTER_NEAREST);
   cv::resize(background, large_background, cv::Size(), 5, 5, cv::INTER_NEAREST);
-  const data::Box large = foreground_box(large_image, large_background);
-  EXPECT_NEAR(large.top, 200, 4);
-  EXPECT_NEAR(large.left, 300, 4);
-  EXPECT_NEAR(large.bottom, 499, 4);
-  EXPECT_NEAR(large.right, 449, 4);
+  expect_box_near(foreground_box(large_image, large_background), {200, 300, 499, 449}, 4);
   // At a coarser working size, as sequence prediction finds every frame's: within its pixels.
   ForegroundOptions coarser;
   coarser.max_side = 160;
-  const data::Box coarse = foreground_box(large_image, large_background, coarser);
-  EXPECT_NEAR(coarse.top, 200, 8);
-  EXPECT_NEAR(coarse.left, 300, 8);
-  EXPECT_NEAR(coarse.bottom, 499, 8);
-  EXPECT_NEAR(coarse.right, 449, 8);
+  expect_box_near(foreground_box(large_image, large_background, coarser), {200, 300, 499, 449}, 8);
   ForegroundOptions too_coarse;
   too_coarse.max_side = 8;
   EXPECT_THROW(foreground_box(image, background, too_coarse), Error);
