@@ -8,8 +8,9 @@ their standard deviation and its share of the mean, a 95% bootstrap interval for
 resamples the test sequences (subject x action: frames of one sequence are not independent, so
 they are resampled together), the root-relative and 2D errors and, with --train, the
 training-set error; then the errors per action and/or per split (seen / unseen subjects), one
-table per --layout (default: actions); then every
-pair of methods: the difference of their means, whether it exceeds the seed spread
+table per --layout (default: actions); then where each method's seed spread comes from (seeds that
+differ sequence by sequence, which a larger test set averages out, against seeds that differ on
+every sequence alike); then every pair of methods: the difference of their means, whether it exceeds the seed spread
 (|d| > 2 sqrt(s_a^2/n_a + s_b^2/n_b)), and a paired bootstrap interval over the sequences.
 Uses only the standard library and numpy.
 """
@@ -89,9 +90,11 @@ class Method:
             keys = {k for k, s in per_sequence.items() if s["count"] > 0}
             sequences = keys if sequences is None else sequences & keys
         self.sequences = sorted(sequences)
-        self.sequence_error = np.array([
-            statistics.mean(r["metrics"]["mpjpe"]["per_sequence"][q]["mean"] for r in self.results)
-            for q in self.sequences])
+        # Seeds x sequences.
+        self.seed_sequence_error = np.array([
+            [r["metrics"]["mpjpe"]["per_sequence"][q]["mean"] for q in self.sequences]
+            for r in self.results])
+        self.sequence_error = self.seed_sequence_error.mean(axis=0)
         self.sequence_count = np.array([
             self.results[0]["metrics"]["mpjpe"]["per_sequence"][q]["count"]
             for q in self.sequences], dtype=float)
@@ -105,6 +108,51 @@ def bootstrap_interval(errors, counts, draws):
 
 def draws_for(n):
     return np.random.default_rng(0).integers(0, n, size=(BOOTSTRAP_DRAWS, n))
+
+
+def seed_variance_parts(errors, counts):
+    """Splits the variance over seeds of the count-weighted mean error into two parts, under the
+    model e[s, q] = mu_q + a_s + g_sq (seed effect a, seed-by-sequence effect g, independent).
+    The mean of seed s is m_s = sum_q w_q e[s, q] with w = counts / counts.sum(), so
+    Var(m_s) = var(a) + var(g) sum_q w_q^2: the second part shrinks as the test set grows.
+    var(g) is estimated from the residuals r = e - mean_s e - (m_s - mean_s m_s), whose sum of
+    squares has expectation var(g) (S - 1)(Q - 2 + Q sum_q w_q^2).
+    Returns (Var(m_s) over seeds with ddof 1, its part from g), or None when there is too little
+    to tell them apart (one seed, or a single sequence)."""
+    seeds, sequences = errors.shape
+    if seeds < 2 or sequences < 2:
+        return None
+    w = counts / counts.sum()
+    seed_means = errors @ w
+    residual = errors - errors.mean(axis=0) - (seed_means - seed_means.mean())[:, None]
+    degrees = (seeds - 1) * (sequences - 2 + sequences * (w ** 2).sum())
+    per_sequence_part = (residual ** 2).sum() / degrees * (w ** 2).sum()
+    return float(np.var(seed_means, ddof=1)), float(per_sequence_part)
+
+
+def spread_sources(methods):
+    lines = []
+    for m in methods:
+        parts = seed_variance_parts(m.seed_sequence_error, m.sequence_count)
+        if parts is None:
+            continue
+        total, per_sequence = parts
+        if total <= 0.0:
+            lines.append(f"- {m.name}: no spread between the seeds' means")
+            continue
+        share = min(per_sequence / total, 1.0)
+        common = math.sqrt(max(total - per_sequence, 0.0))
+        lines.append(f"- {m.name}: {100.0 * share:.0f}% of the seed variance "
+                     f"({math.sqrt(total):.1f} mm std) is seeds differing sequence by sequence; "
+                     f"seeds differing on every sequence alike leave {common:.1f} mm std")
+    if not lines:
+        return
+    print()
+    print(f"Where the seed spread comes from ({len(methods[0].sequences)} test sequences): the "
+          "part from seeds that differ sequence by sequence falls as the test set grows; the "
+          "rest does not:")
+    print()
+    print("\n".join(lines))
 
 
 def breakdown_table(methods, group):
@@ -153,6 +201,8 @@ def main():
         print(f"| {m.name} | {len(m.mpjpe)} | {plus_minus(m.mpjpe)} | {share} | "
               f"{lo:.1f}-{hi:.1f} | {plus_minus(m.root_relative)} | "
               f"{plus_minus(m.mpjpe_2d, 2)} | {train} |")
+
+    spread_sources(methods)
 
     for layout in args.layout or ["actions"]:
         breakdown_table(methods, "per_action" if layout == "actions" else "per_split")

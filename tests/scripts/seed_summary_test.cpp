@@ -95,6 +95,30 @@ TEST_F(SeedSummary, ADifferenceWithinTheSpreadIsSaidToBe) {
       << result.output;
 }
 
+TEST_F(SeedSummary, SplitsTheSeedSpreadIntoPerSequenceAndCommonParts) {
+  // a: seeds 8/12 and 10/16 (means 10 and 13: variance 4.5). Residuals after the sequence means
+  // (9, 14) and the seed means: +-0.5 in every cell, sum of squares 1 over (2 - 1)(2 - 2 + 2 * 0.5)
+  // = 1 degree of freedom, times sum w^2 = 0.5: 0.5 of the 4.5 (11%) is per sequence, and
+  // sqrt(4.5 - 0.5) = 2.0 mm is common to every sequence.
+  const std::string a =
+      write("a0.json", result_json("a", 8, 12)) + "," + write("a1.json", result_json("a", 10, 16));
+  // b: the seeds differ by 4 mm on both sequences alike: nothing per sequence.
+  const std::string b =
+      write("b0.json", result_json("b", 8, 12)) + "," + write("b1.json", result_json("b", 12, 16));
+  const auto result = summarise("a=" + a + " b=" + b);
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_NE(result.output.find("- a: 11% of the seed variance (2.1 mm std) is seeds differing "
+                               "sequence by sequence; seeds differing on every sequence alike "
+                               "leave 2.0 mm std"),
+            std::string::npos)
+      << result.output;
+  EXPECT_NE(result.output.find("- b: 0% of the seed variance (2.8 mm std) is seeds differing "
+                               "sequence by sequence; seeds differing on every sequence alike "
+                               "leave 2.8 mm std"),
+            std::string::npos)
+      << result.output;
+}
+
 TEST_F(SeedSummary, AFileWithoutSequencesOrAMissingFileIsAnErrorNamingIt) {
   std::string old = result_json("a", 8, 12);
   const auto at = old.find(", \"per_sequence\"");
