@@ -7,8 +7,9 @@
 # Writes experiments/RESULTS.md, or experiments/generalisation/RESULTS.md for experiment 5 alone.
 #
 # small: the demo's narrow ResNet-18 at 64 px on a synthetic TotalCapture studio of 80 training
-#        subjects, sized for a 2-core CPU; every method with seeds 0 1 2 (SEEDS="0 1 2 3" for
-#        more). Experiments 1-4 share one set of models. Experiment 5 (one seed per variant) is
+#        subjects, sized for a 2-core CPU; every method with seeds 0-4 (SEEDS="0 1 2" for fewer,
+#        though from three seeds a standard deviation is known only to about half of itself, from
+#        five to about a third). Experiments 1-4 share one set of models. Experiment 5 (one seed per variant) is
 #        run only when named.
 # full:  the paper's settings (ResNet-152 at 256 px, 20 + 30 epochs, SGD 2.5e-2) on the default
 #        synthetic presets, for a GPU; seed 0 unless SEEDS says otherwise.
@@ -34,7 +35,7 @@ mkdir -p "$work"
 
 case "$variant" in
   small)
-    seeds=(${SEEDS:-0 1 2})
+    seeds=(${SEEDS:-0 1 2 3 4})
     data_tc=experiments/ablation_totalcapture/data.yaml
     data_random=experiments/generalisation/data_random_rigs.yaml
     config_tc=experiments/ablation_totalcapture/train.yaml
