@@ -9,8 +9,8 @@
 # small: the demo's narrow ResNet-18 at 64 px on a synthetic TotalCapture studio of 80 training
 #        subjects, sized for a 2-core CPU; every method with seeds 0-4 (SEEDS="0 1 2" for fewer,
 #        though from three seeds a standard deviation is known only to about half of itself, from
-#        five to about a third). Experiments 1-4 share one set of models. Experiment 5 (one seed per variant) is
-#        run only when named.
+#        five to about a third). Experiments 1-4 share one set of models. Experiment 5 (one seed
+#        per variant) is run only when named.
 # full:  the paper's settings (ResNet-152 at 256 px, 20 + 30 epochs, SGD 2.5e-2) on the default
 #        synthetic presets, for a GPU; seed 0 unless SEEDS says otherwise.
 #

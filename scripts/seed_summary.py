@@ -8,10 +8,11 @@ their standard deviation and its share of the mean, a 95% bootstrap interval for
 resamples the test sequences (subject x action: frames of one sequence are not independent, so
 they are resampled together), the root-relative and 2D errors and, with --train, the
 training-set error; then the errors per action and/or per split (seen / unseen subjects), one
-table per --layout (default: actions); then where each method's seed spread comes from (seeds that
-differ sequence by sequence, which a larger test set averages out, against seeds that differ on
-every sequence alike); then every pair of methods: the difference of their means, whether it exceeds the seed spread
-(|d| > 2 sqrt(s_a^2/n_a + s_b^2/n_b)), and a paired bootstrap interval over the sequences.
+table per --layout (default: actions); then where each method's seed spread comes from (seeds
+that differ sequence by sequence, which a larger test set averages out, against seeds that
+differ on every sequence alike); then every pair of methods: the difference of their means,
+whether it exceeds the seed spread (|d| > 2 sqrt(s_a^2/n_a + s_b^2/n_b)), and a paired bootstrap
+interval over the sequences.
 Uses only the standard library and numpy.
 """
 import argparse

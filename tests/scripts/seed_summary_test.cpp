@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <initializer_list>
 #include <string>
+#include <utility>
 
 #include "../test_support.h"
 
@@ -48,6 +50,17 @@ class SeedSummary : public ::testing::Test {
     testing::write_bytes(dir_ + "/" + file, text);
     return dir_ + "/" + file;
   }
+  // "NAME=F0,F1": one file per seed, each seed's (Walking, Waving) errors, named PREFIX0.json...
+  std::string method(const std::string& name, const std::string& prefix,
+                     std::initializer_list<std::pair<double, double>> seeds) {
+    std::string files;
+    int seed = 0;
+    for (const auto& [walking, waving] : seeds) {
+      const std::string file = prefix + std::to_string(seed) + ".json";
+      files += (seed++ ? "," : "") + write(file, result_json(name, walking, waving));
+    }
+    return name + "=" + files;
+  }
   testing::CommandResult summarise(const std::string& arguments) {
     return testing::run_command(std::string(testing::kPython) +
                                 " " MVPOSE_SOURCE_DIR "/scripts/seed_summary.py " + arguments);
@@ -57,13 +70,9 @@ class SeedSummary : public ::testing::Test {
 
 TEST_F(SeedSummary, MeansSpreadsIntervalsAndWhichDifferencesExceedTheSpread) {
   // a: seeds at 10 and 14 mm (per sequence 8/12 and 12/16); b: 30 and 31 (28/32 and 29/33).
-  const std::string a =
-      write("a0.json", result_json("a", 8, 12)) + "," + write("a1.json", result_json("a", 12, 16));
-  const std::string b =
-      write("b0.json", result_json("b", 28, 32)) + "," + write("b1.json", result_json("b", 29, 33));
-  const std::string train =
-      write("t0.json", result_json("a", 4, 6)) + "," + write("t1.json", result_json("a", 6, 8));
-  const auto result = summarise("--train a=" + train + " a=" + a + " b=" + b);
+  const auto result = summarise("--train " + method("a", "t", {{4, 6}, {6, 8}}) + " " +
+                                method("a", "a", {{8, 12}, {12, 16}}) + " " +
+                                method("b", "b", {{28, 32}, {29, 33}}));
   ASSERT_EQ(result.status, 0) << result.output;
   // mean 12, sample std sqrt(8) = 2.83 (23.6% of the mean); the sequences average 10 and 14 over
   // the seeds, so resampling them spans 10 to 14; the training set 5 and 7 mm.
@@ -83,11 +92,8 @@ TEST_F(SeedSummary, MeansSpreadsIntervalsAndWhichDifferencesExceedTheSpread) {
 }
 
 TEST_F(SeedSummary, ADifferenceWithinTheSpreadIsSaidToBe) {
-  const std::string a =
-      write("a0.json", result_json("a", 8, 12)) + "," + write("a1.json", result_json("a", 12, 16));
-  const std::string b =
-      write("b0.json", result_json("b", 10, 12)) + "," + write("b1.json", result_json("b", 12, 14));
-  const auto result = summarise("a=" + a + " b=" + b);
+  const auto result = summarise(method("a", "a", {{8, 12}, {12, 16}}) + " " +
+                                method("b", "b", {{10, 12}, {12, 14}}));
   ASSERT_EQ(result.status, 0) << result.output;
   // d = 12 - 12 = 0 against 2 sqrt(8/2 + 2/2) = 4.5.
   EXPECT_NE(result.output.find("- b − a: +0.0 mm (+0.0%), within the seed spread (bound 4.5)"),
@@ -100,12 +106,9 @@ TEST_F(SeedSummary, SplitsTheSeedSpreadIntoPerSequenceAndCommonParts) {
   // (9, 14) and the seed means: +-0.5 in every cell, sum of squares 1 over (2 - 1)(2 - 2 + 2 * 0.5)
   // = 1 degree of freedom, times sum w^2 = 0.5: 0.5 of the 4.5 (11%) is per sequence, and
   // sqrt(4.5 - 0.5) = 2.0 mm is common to every sequence.
-  const std::string a =
-      write("a0.json", result_json("a", 8, 12)) + "," + write("a1.json", result_json("a", 10, 16));
   // b: the seeds differ by 4 mm on both sequences alike: nothing per sequence.
-  const std::string b =
-      write("b0.json", result_json("b", 8, 12)) + "," + write("b1.json", result_json("b", 12, 16));
-  const auto result = summarise("a=" + a + " b=" + b);
+  const auto result = summarise(method("a", "a", {{8, 12}, {10, 16}}) + " " +
+                                method("b", "b", {{8, 12}, {12, 16}}));
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_NE(result.output.find("- a: 11% of the seed variance (2.1 mm std) is seeds differing "
                                "sequence by sequence; seeds differing on every sequence alike "
