@@ -141,11 +141,17 @@ def spread_sources(methods):
         if total <= 0.0:
             lines.append(f"- {m.name}: no spread between the seeds' means")
             continue
-        share = min(per_sequence / total, 1.0)
-        common = math.sqrt(max(total - per_sequence, 0.0))
-        lines.append(f"- {m.name}: {100.0 * share:.0f}% of the seed variance "
+        if per_sequence >= total:
+            # Both parts are estimates: with few seeds the per-sequence one can exceed the whole.
+            lines.append(f"- {m.name}: all of the seed variance ({math.sqrt(total):.1f} mm std) "
+                         "is seeds differing sequence by sequence (that part is estimated at "
+                         f"{100.0 * per_sequence / total:.0f}% of it); nothing is left to seeds "
+                         "differing on every sequence alike")
+            continue
+        lines.append(f"- {m.name}: {100.0 * per_sequence / total:.0f}% of the seed variance "
                      f"({math.sqrt(total):.1f} mm std) is seeds differing sequence by sequence; "
-                     f"seeds differing on every sequence alike leave {common:.1f} mm std")
+                     f"seeds differing on every sequence alike leave "
+                     f"{math.sqrt(total - per_sequence):.1f} mm std")
     if not lines:
         return
     print()

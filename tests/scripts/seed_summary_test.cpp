@@ -122,6 +122,19 @@ TEST_F(SeedSummary, SplitsTheSeedSpreadIntoPerSequenceAndCommonParts) {
       << result.output;
 }
 
+TEST_F(SeedSummary, APerSequencePartAboveTheWholeIsSaidToBeAnEstimate) {
+  // Seeds 8/12 and 12/10: means 10 and 11 (variance 0.5). Residuals after the sequence means
+  // (10, 11) and the seed means: +-1.5, sum of squares 9 over 1 degree of freedom, times
+  // sum w^2 = 0.5: 4.5, nine times the whole.
+  const auto result = summarise(method("a", "a", {{8, 12}, {12, 10}}));
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_NE(result.output.find("- a: all of the seed variance (0.7 mm std) is seeds differing "
+                               "sequence by sequence (that part is estimated at 900% of it); "
+                               "nothing is left to seeds differing on every sequence alike"),
+            std::string::npos)
+      << result.output;
+}
+
 TEST_F(SeedSummary, AFileWithoutSequencesOrAMissingFileIsAnErrorNamingIt) {
   std::string old = result_json("a", 8, 12);
   const auto at = old.find(", \"per_sequence\"");
