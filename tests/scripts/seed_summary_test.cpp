@@ -38,6 +38,11 @@ std::string result_json(const std::string& name, double walking, double waving) 
          ", \"mpjpe_root_relative\": " + breakdown + ", \"mpjpe_2d\": " + breakdown + "}}]}";
 }
 
+// Fails the test, showing the whole output, unless `text` stands in it.
+void expect_in_output(const testing::CommandResult& result, const std::string& text) {
+  EXPECT_NE(result.output.find(text), std::string::npos) << result.output;
+}
+
 class SeedSummary : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -76,19 +81,15 @@ TEST_F(SeedSummary, MeansSpreadsIntervalsAndWhichDifferencesExceedTheSpread) {
   ASSERT_EQ(result.status, 0) << result.output;
   // mean 12, sample std sqrt(8) = 2.83 (23.6% of the mean); the sequences average 10 and 14 over
   // the seeds, so resampling them spans 10 to 14; the training set 5 and 7 mm.
-  EXPECT_NE(result.output.find("| a | 2 | 12.0 ± 2.8 | 23.6% | 10.0-14.0 |"), std::string::npos)
-      << result.output;
-  EXPECT_NE(result.output.find("| 6.0 ± 1.4 |"), std::string::npos) << result.output;
-  EXPECT_NE(result.output.find("| b | 2 | 30.5 ± 0.7 | 2.3% | 28.5-32.5 |"), std::string::npos)
-      << result.output;
+  expect_in_output(result, "| a | 2 | 12.0 ± 2.8 | 23.6% | 10.0-14.0 |");
+  expect_in_output(result, "| 6.0 ± 1.4 |");
+  expect_in_output(result, "| b | 2 | 30.5 ± 0.7 | 2.3% | 28.5-32.5 |");
   // Per action: Walking 8 and 12 -> 10.0 ± 2.8.
-  EXPECT_NE(result.output.find("| a | 10.0 ± 2.8 | 14.0 ± 2.8 |"), std::string::npos)
-      << result.output;
+  expect_in_output(result, "| a | 10.0 ± 2.8 | 14.0 ± 2.8 |");
   // d = 18.5 against 2 sqrt(8/2 + 0.5/2) = 4.1; every sequence differs by 18.5.
-  EXPECT_NE(result.output.find("- b − a: +18.5 mm (+154.2%), **exceeds** the seed spread "
-                               "(bound 4.1); sequences +18.5 to +18.5"),
-            std::string::npos)
-      << result.output;
+  expect_in_output(result,
+                   "- b − a: +18.5 mm (+154.2%), **exceeds** the seed spread "
+                   "(bound 4.1); sequences +18.5 to +18.5");
 }
 
 TEST_F(SeedSummary, ADifferenceWithinTheSpreadIsSaidToBe) {
@@ -96,9 +97,7 @@ TEST_F(SeedSummary, ADifferenceWithinTheSpreadIsSaidToBe) {
                                 method("b", "b", {{10, 12}, {12, 14}}));
   ASSERT_EQ(result.status, 0) << result.output;
   // d = 12 - 12 = 0 against 2 sqrt(8/2 + 2/2) = 4.5.
-  EXPECT_NE(result.output.find("- b − a: +0.0 mm (+0.0%), within the seed spread (bound 4.5)"),
-            std::string::npos)
-      << result.output;
+  expect_in_output(result, "- b − a: +0.0 mm (+0.0%), within the seed spread (bound 4.5)");
 }
 
 TEST_F(SeedSummary, SplitsTheSeedSpreadIntoPerSequenceAndCommonParts) {
@@ -110,16 +109,14 @@ TEST_F(SeedSummary, SplitsTheSeedSpreadIntoPerSequenceAndCommonParts) {
   const auto result = summarise(method("a", "a", {{8, 12}, {10, 16}}) + " " +
                                 method("b", "b", {{8, 12}, {12, 16}}));
   ASSERT_EQ(result.status, 0) << result.output;
-  EXPECT_NE(result.output.find("- a: 11% of the seed variance (2.1 mm std) is seeds differing "
-                               "sequence by sequence; seeds differing on every sequence alike "
-                               "leave 2.0 mm std"),
-            std::string::npos)
-      << result.output;
-  EXPECT_NE(result.output.find("- b: 0% of the seed variance (2.8 mm std) is seeds differing "
-                               "sequence by sequence; seeds differing on every sequence alike "
-                               "leave 2.8 mm std"),
-            std::string::npos)
-      << result.output;
+  expect_in_output(result,
+                   "- a: 11% of the seed variance (2.1 mm std) is seeds differing "
+                   "sequence by sequence; seeds differing on every sequence alike "
+                   "leave 2.0 mm std");
+  expect_in_output(result,
+                   "- b: 0% of the seed variance (2.8 mm std) is seeds differing "
+                   "sequence by sequence; seeds differing on every sequence alike "
+                   "leave 2.8 mm std");
 }
 
 TEST_F(SeedSummary, APerSequencePartAboveTheWholeIsSaidToBeAnEstimate) {
@@ -128,11 +125,10 @@ TEST_F(SeedSummary, APerSequencePartAboveTheWholeIsSaidToBeAnEstimate) {
   // sum w^2 = 0.5: 4.5, nine times the whole.
   const auto result = summarise(method("a", "a", {{8, 12}, {12, 10}}));
   ASSERT_EQ(result.status, 0) << result.output;
-  EXPECT_NE(result.output.find("- a: all of the seed variance (0.7 mm std) is seeds differing "
-                               "sequence by sequence (that part is estimated at 900% of it); "
-                               "nothing is left to seeds differing on every sequence alike"),
-            std::string::npos)
-      << result.output;
+  expect_in_output(result,
+                   "- a: all of the seed variance (0.7 mm std) is seeds differing "
+                   "sequence by sequence (that part is estimated at 900% of it); "
+                   "nothing is left to seeds differing on every sequence alike");
 }
 
 TEST_F(SeedSummary, AFileWithoutSequencesOrAMissingFileIsAnErrorNamingIt) {
@@ -142,11 +138,10 @@ TEST_F(SeedSummary, AFileWithoutSequencesOrAMissingFileIsAnErrorNamingIt) {
   const std::string path = write("old.json", old);
   const auto result = summarise("a=" + path);
   EXPECT_NE(result.status, 0);
-  EXPECT_NE(result.output.find(path + ": no per_sequence breakdown"), std::string::npos)
-      << result.output;
+  expect_in_output(result, path + ": no per_sequence breakdown");
   const auto missing = summarise("a=" + dir_ + "/none.json");
   EXPECT_NE(missing.status, 0);
-  EXPECT_NE(missing.output.find(dir_ + "/none.json"), std::string::npos) << missing.output;
+  expect_in_output(missing, dir_ + "/none.json");
 }
 
 }  // namespace
