@@ -48,7 +48,8 @@ case "$variant" in
     # Test on trial 2 of 9 seen subjects (S1-S3, T01-T06: 27 sequences of 20 frames) and of the
     # 18 unseen S4-S21 (54 sequences of 10 frames); the training-set error on trial 1 (the
     # training frames) of 12 of the 80 training subjects.
-    test_1=("val.subjects=[S1,S2,S3,T01,T02,T03,T04,T05,T06,S4,S5,S6,S7,S8,S9,S10,S11,S12,S13,S14,S15,S16,S17,S18,S19,S20,S21]")
+    test_subjects=(S1 S2 S3 T0{1..6} S{4..21})
+    test_1=("val.subjects=[$(IFS=,; echo "${test_subjects[*]}")]")
     test_2=("${test_1[@]}")
     train_set=("val.subjects=[S1,S2,S3,T01,T02,T03,T04,T05,T06,T07,T08,T09]"
                "val.actions=[Walking-1,Reaching-1,Waving-1]")
