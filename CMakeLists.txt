@@ -90,16 +90,26 @@ endforeach()
 # multiply-adds both give the same bits, so a result does not depend on the machine. (-Wno-psabi:
 # GCC notes that 32-byte packs pass differently with and without AVX; they never leave the file.)
 set(MVPOSE_KERNEL_SOURCES ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel.cpp
-                          ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel_avx2.cpp)
+                          ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel_avx2.cpp
+                          ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel_avx512.cpp)
 set_source_files_properties(${MVPOSE_KERNEL_SOURCES} PROPERTIES
   COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off;-Wno-psabi" SKIP_PRECOMPILE_HEADERS ON)
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-mavx2 MVPOSE_COMPILER_HAS_AVX2)
+check_cxx_compiler_flag(-mavx512f MVPOSE_COMPILER_HAS_AVX512)
 if(MVPOSE_COMPILER_HAS_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
-  set_source_files_properties(${MVPOSE_KERNEL_SOURCES} PROPERTIES
+  set_property(SOURCE ${MVPOSE_KERNEL_SOURCES} APPEND PROPERTY
     COMPILE_DEFINITIONS MVPOSE_KERNEL_AVX2)
   set_property(SOURCE ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel_avx2.cpp APPEND PROPERTY
     COMPILE_OPTIONS -mavx2)
+  # AVX-512 halves the instructions of a pack (registers of 16 floats, and 32 of them, so fewer
+  # spills), which pays even where the CPU runs them on 256-bit units.
+  if(MVPOSE_COMPILER_HAS_AVX512)
+    set_property(SOURCE ${MVPOSE_KERNEL_SOURCES} APPEND PROPERTY
+      COMPILE_DEFINITIONS MVPOSE_KERNEL_AVX512)
+    set_property(SOURCE ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel_avx512.cpp APPEND
+      PROPERTY COMPILE_OPTIONS -mavx512f)
+  endif()
 endif()
 # The calibration importers include no LibTorch either: they compile faster without its header.
 set_source_files_properties(${PROJECT_SOURCE_DIR}/lib/data/rig_import.cpp PROPERTIES

@@ -152,7 +152,8 @@ double cpu_operations_per_second(bool slow) {
                           : geometry::kernel::multiply_add_probe(rounds);
     });
     const double seconds = now_seconds() - start;
-    best = std::max(best, threads * rounds * geometry::kernel::kProbeOperationsPerRound / seconds);
+    best =
+        std::max(best, threads * rounds * geometry::kernel::probe_operations_per_round() / seconds);
   }
   return best;
 }

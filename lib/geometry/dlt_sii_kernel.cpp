@@ -13,12 +13,18 @@ namespace mvpose::geometry::kernel {
 #if defined(MVPOSE_KERNEL_AVX2)
 extern const KernelEntries kAvx2Kernel;  // dlt_sii_kernel_avx2.cpp
 #endif
+#if defined(MVPOSE_KERNEL_AVX512)
+extern const KernelEntries kAvx512Kernel;  // dlt_sii_kernel_avx512.cpp
+#endif
 
 const std::vector<Isa>& supported_isas() {
   static const std::vector<Isa> isas = [] {
     std::vector<Isa> found = {Isa::kBaseline};
 #if defined(MVPOSE_KERNEL_AVX2)
     if (__builtin_cpu_supports("avx2")) found.push_back(Isa::kAvx2);
+#endif
+#if defined(MVPOSE_KERNEL_AVX512)
+    if (__builtin_cpu_supports("avx512f")) found.push_back(Isa::kAvx512);
 #endif
     return found;
   }();
@@ -33,6 +39,8 @@ const char* isa_name(Isa isa) {
       return "baseline";
     case Isa::kAvx2:
       return "avx2";
+    case Isa::kAvx512:
+      return "avx512";
   }
   return "unknown";
 }
@@ -46,6 +54,9 @@ const KernelEntries& entries(Isa isa) {
                                 " is not in this build or not run by this CPU");
 #if defined(MVPOSE_KERNEL_AVX2)
   if (isa == Isa::kAvx2) return kAvx2Kernel;
+#endif
+#if defined(MVPOSE_KERNEL_AVX512)
+  if (isa == Isa::kAvx512) return kAvx512Kernel;
 #endif
   return kBaselineKernel;
 }
@@ -83,6 +94,7 @@ template void dlt_sii_backward<double>(const DltProblem<double>&, const double*,
 
 float multiply_add_probe(int64_t rounds, Isa isa) { return entries(isa).probe(rounds); }
 float divide_root_probe(int64_t rounds, Isa isa) { return entries(isa).slow_probe(rounds); }
+int64_t probe_operations_per_round(Isa isa) { return entries(isa).probe_operations_per_round; }
 
 namespace {
 

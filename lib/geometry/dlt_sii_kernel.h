@@ -39,7 +39,7 @@ struct DltGradients {
 
 /// The instruction sets the kernel is built for. Every one computes the same bits (the same IEEE
 /// operations in the same order, no fused multiply-adds): only the speed differs.
-enum class Isa { kBaseline, kAvx2 };
+enum class Isa { kBaseline, kAvx2, kAvx512 };
 /// Those in this build that this CPU runs, the portable one first.
 const std::vector<Isa>& supported_isas();
 /// The last of supported_isas(): what runs unless a caller asks for another.
@@ -72,8 +72,9 @@ struct DltFlops {
 DltFlops dlt_sii_flops(int64_t views, int64_t iterations, bool confidences,
                        bool camera_gradients = true, bool shared_rig = false);
 
-/// Independent float operations per round of multiply_add_probe and of divide_root_probe.
-constexpr int64_t kProbeOperationsPerRound = 192;
+/// Independent float operations per round of multiply_add_probe and of divide_root_probe (in
+/// registers of the instruction set's width).
+int64_t probe_operations_per_round(Isa isa = fastest_isa());
 /// Runs `rounds` rounds of independent float multiplies and adds in the kernel's SIMD packs, on
 /// the calling thread: the best rate this build's multiply-adds could reach. Returns a value that
 /// depends on every operation, so that none is optimised away.

@@ -8,8 +8,10 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "geometry/dlt_sii_kernel.h"
@@ -33,16 +35,30 @@ namespace {
 // scalars, every operation a loop over them that the compiler turns into SIMD instructions, and
 // every branch on a point's data a select. With W = 1 the same code solves one point (the tail
 // of a range).
-// Packs of float or double have a native version below.
-template <typename T, int W>
-constexpr bool kNativePack =
-#if defined(__GNUC__) && defined(__SSE2__)
-    (std::is_same_v<T, float> || std::is_same_v<T, double>)&&W * sizeof(T) == 32;
+// Packs of float or double one SIMD register wide (32 bytes) have a native version below, and
+// packs two registers wide a paired one: two native halves, so that every step of the solve
+// issues two independent instructions. The solve is a chain of dependent divisions and square
+// roots (the Cholesky factor, the normalisations): one register's chain leaves the arithmetic
+// units idle much of the time, two fill more of them.
+enum PackKind { kLoopPack, kNativePack, kPairedPack };
+// Bytes of the widest SIMD register this build of the kernel uses.
+#if defined(__AVX512F__)
+constexpr size_t kRegisterBytes = 64;
 #else
-    false;
+constexpr size_t kRegisterBytes = 32;
+#endif
+template <typename T, int W>
+constexpr PackKind kPackKind =
+#if defined(__GNUC__) && defined(__SSE2__)
+    !(std::is_same_v<T, float> || std::is_same_v<T, double>) ? kLoopPack
+    : W * sizeof(T) == 32 || W * sizeof(T) == kRegisterBytes ? kNativePack
+    : W * sizeof(T) == 2 * kRegisterBytes                    ? kPairedPack
+                                                             : kLoopPack;
+#else
+    kLoopPack;
 #endif
 
-template <typename T, int W, bool Native = kNativePack<T, W>>
+template <typename T, int W, PackKind Kind = kPackKind<T, W>>
 struct Mask {
   // Integers as wide as T (0 or 1), not bools: a select then compiles to one blend per register.
   using Bits = std::conditional_t<sizeof(T) == 4, int32_t, int64_t>;
@@ -65,7 +81,7 @@ struct Mask {
   }
 };
 
-template <typename T, int W, bool Native = kNativePack<T, W>>
+template <typename T, int W, PackKind Kind = kPackKind<T, W>>
 struct Lanes {
   T v[W];
   Lanes() = default;
@@ -131,19 +147,19 @@ struct Lanes {
 };
 
 #if defined(__GNUC__) && defined(__SSE2__)
-// The packs the kernel solves in (pack_width below) as the compiler's own vector types: each
+// Packs one register wide (register_width below) as the compiler's own vector types: each
 // operation is then one SIMD instruction (two where only SSE is enabled), whatever the optimiser
 // would make of the loops over lanes above. The same IEEE operations on each lane: the same bits.
 template <typename T, int W>
 struct NativeVectors {
-  using Bits = typename Mask<T, W, false>::Bits;
+  using Bits = typename Mask<T, W, kLoopPack>::Bits;
   typedef T Values __attribute__((vector_size(W * sizeof(T))));
   typedef Bits Masks __attribute__((vector_size(W * sizeof(T))));
 };
 
 template <typename T, int W>
-struct Mask<T, W, true> {
-  using Bits = typename Mask<T, W, false>::Bits;
+struct Mask<T, W, kNativePack> {
+  using Bits = typename Mask<T, W, kLoopPack>::Bits;
   using Masks = typename NativeVectors<T, W>::Masks;
   Masks v;  // 0 or -1 (every bit set) per lane, as vector comparisons give
   Mask() = default;
@@ -155,7 +171,7 @@ struct Mask<T, W, true> {
 };
 
 template <typename T, int W>
-struct Lanes<T, W, true> {
+struct Lanes<T, W, kNativePack> {
   using Values = typename NativeVectors<T, W>::Values;
   using Masks = typename NativeVectors<T, W>::Masks;
   Values v;
@@ -197,29 +213,247 @@ struct Lanes<T, W, true> {
     return Lanes(m.v ? a.v : b.v);
   }
 };
+
+// Two native packs side by side (the compiler's own 64-byte vectors compile to far slower code).
+template <typename T, int W>
+struct Mask<T, W, kPairedPack> {
+  using Half = Mask<T, W / 2>;
+  Half low, high;
+  Mask() = default;
+  Mask(bool x) : low(x), high(x) {}  // NOLINT: implicit, a constant broadcast to every lane
+  Mask(const Half& l, const Half& h) : low(l), high(h) {}
+  MVPOSE_INLINE friend Mask operator&(const Mask& a, const Mask& b) {
+    return {a.low & b.low, a.high & b.high};
+  }
+  MVPOSE_INLINE friend Mask operator|(const Mask& a, const Mask& b) {
+    return {a.low | b.low, a.high | b.high};
+  }
+  MVPOSE_INLINE friend Mask operator!(const Mask& a) { return {!a.low, !a.high}; }
+};
+
+template <typename T, int W>
+struct Lanes<T, W, kPairedPack> {
+  using Half = Lanes<T, W / 2>;
+  Half low, high;
+  Lanes() = default;
+  template <typename U, typename = std::enable_if_t<std::is_arithmetic_v<U>>>
+  Lanes(U x) : low(x), high(x) {}  // NOLINT: implicit, so that constants read as numbers
+  Lanes(const Half& l, const Half& h) : low(l), high(h) {}
+  MVPOSE_INLINE Lanes& operator+=(const Lanes& b) {
+    low += b.low;
+    high += b.high;
+    return *this;
+  }
+  MVPOSE_INLINE Lanes& operator-=(const Lanes& b) {
+    low -= b.low;
+    high -= b.high;
+    return *this;
+  }
+  MVPOSE_INLINE friend Lanes operator+(const Lanes& a, const Lanes& b) {
+    return {a.low + b.low, a.high + b.high};
+  }
+  MVPOSE_INLINE friend Lanes operator-(const Lanes& a, const Lanes& b) {
+    return {a.low - b.low, a.high - b.high};
+  }
+  MVPOSE_INLINE friend Lanes operator*(const Lanes& a, const Lanes& b) {
+    return {a.low * b.low, a.high * b.high};
+  }
+  MVPOSE_INLINE friend Lanes operator/(const Lanes& a, const Lanes& b) {
+    return {a.low / b.low, a.high / b.high};
+  }
+  MVPOSE_INLINE friend Lanes operator-(const Lanes& a) { return {-a.low, -a.high}; }
+  MVPOSE_INLINE friend Mask<T, W> operator>(const Lanes& a, const Lanes& b) {
+    return {a.low > b.low, a.high > b.high};
+  }
+  MVPOSE_INLINE friend Mask<T, W> operator<(const Lanes& a, const Lanes& b) { return b > a; }
+  MVPOSE_INLINE friend Lanes sqrt(const Lanes& a) { return {sqrt(a.low), sqrt(a.high)}; }
+  MVPOSE_INLINE friend Lanes rsqrt(const Lanes& a) { return {rsqrt(a.low), rsqrt(a.high)}; }
+  MVPOSE_INLINE friend Lanes abs(const Lanes& a) { return {abs(a.low), abs(a.high)}; }
+  MVPOSE_INLINE friend Lanes clamp_min(const Lanes& a, const Lanes& floor) {
+    return {clamp_min(a.low, floor.low), clamp_min(a.high, floor.high)};
+  }
+  MVPOSE_INLINE friend Lanes select(const Mask<T, W>& m, const Lanes& a, const Lanes& b) {
+    return {select(m.low, a.low, b.low), select(m.high, a.high, b.high)};
+  }
+};
 #endif
+
+// Lane l of a pack or mask of any kind: loads, stores and tests go lane by lane.
+template <typename T, int W, PackKind Kind>
+MVPOSE_INLINE T get_lane(const Lanes<T, W, Kind>& x, int l) {
+  if constexpr (Kind == kPairedPack)
+    return l < W / 2 ? get_lane(x.low, l) : get_lane(x.high, l - W / 2);
+  else
+    return x.v[l];
+}
+template <typename T, int W, PackKind Kind>
+MVPOSE_INLINE void set_lane(Lanes<T, W, Kind>& x, int l, T value) {
+  if constexpr (Kind == kPairedPack) {
+    if (l < W / 2)
+      set_lane(x.low, l, value);
+    else
+      set_lane(x.high, l - W / 2, value);
+  } else {
+    x.v[l] = value;
+  }
+}
+template <typename T, int W, PackKind Kind>
+MVPOSE_INLINE bool lane_set(const Mask<T, W, Kind>& m, int l) {
+  if constexpr (Kind == kPairedPack)
+    return l < W / 2 ? lane_set(m.low, l) : lane_set(m.high, l - W / 2);
+  else
+    return m.v[l] != 0;
+}
 
 template <typename T, int W>
 MVPOSE_INLINE Lanes<T, W> load(const T* first, int64_t stride) {
   Lanes<T, W> x;
-  for (int l = 0; l < W; ++l) x.v[l] = first[l * stride];
+  for (int l = 0; l < W; ++l) set_lane(x, l, first[l * stride]);
   return x;
 }
 template <typename T, int W>
 MVPOSE_INLINE Lanes<T, W> gather(const T* base, const int64_t* offsets) {
   Lanes<T, W> x;
-  for (int l = 0; l < W; ++l) x.v[l] = base[offsets[l]];
+  for (int l = 0; l < W; ++l) set_lane(x, l, base[offsets[l]]);
   return x;
 }
-template <typename T, int W, bool Native>
-MVPOSE_INLINE bool every_lane(const Mask<T, W, Native>& m) {
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_shufflevector)
+#define MVPOSE_KERNEL_SHUFFLES 1
+#endif
+#endif
+
+#if defined(MVPOSE_KERNEL_SHUFFLES)
+// (a0, b0, a1, b1, ...) from the first halves of registers a and b, and from their second halves.
+template <typename V, size_t... I>
+MVPOSE_INLINE V interleave_first(V a, V b, std::index_sequence<I...>) {
+  constexpr size_t R = sizeof...(I);
+  return __builtin_shufflevector(a, b, (I % 2 == 0 ? I / 2 : R + I / 2)...);
+}
+template <typename V, size_t... I>
+MVPOSE_INLINE V interleave_second(V a, V b, std::index_sequence<I...>) {
+  constexpr size_t R = sizeof...(I);
+  return __builtin_shufflevector(a, b, (I % 2 == 0 ? R / 2 + I / 2 : R + R / 2 + I / 2)...);
+}
+// An R x R block held in R registers of R lanes, transposed in them: log2 R rounds of
+// interleaving register i with register i + R/2.
+template <int R, typename V>
+MVPOSE_INLINE void transpose(V* m) {
+  for (int round = 1; round < R; round *= 2) {
+    V out[R];
+    for (int i = 0; i < R / 2; ++i) {
+      out[2 * i] = interleave_first(m[i], m[i + R / 2], std::make_index_sequence<R>());
+      out[2 * i + 1] = interleave_second(m[i], m[i + R / 2], std::make_index_sequence<R>());
+    }
+    for (int i = 0; i < R; ++i) m[i] = out[i];
+  }
+}
+#endif
+
+template <typename T, int W, PackKind Kind>
+MVPOSE_INLINE bool every_lane(const Mask<T, W, Kind>& m) {
   bool all = true;
-  for (int l = 0; l < W; ++l) all = all && m.v[l] != 0;
+  for (int l = 0; l < W; ++l) all = all && lane_set(m, l);
   return all;
 }
 template <typename T, int W>
 MVPOSE_INLINE void store(T* first, int64_t stride, const Lanes<T, W>& x) {
-  for (int l = 0; l < W; ++l) first[l * stride] = x.v[l];
+  for (int l = 0; l < W; ++l) first[l * stride] = get_lane(x, l);
+}
+
+// One register of the build: 8 floats or 4 doubles (one AVX register, two SSE ones), 16 floats
+// or 8 doubles with AVX-512.
+template <typename T>
+constexpr int register_width() {
+  return kRegisterBytes / sizeof(T);
+}
+
+// Whether a pack's W consecutive rows (its points' coordinates, or cameras) are loaded and stored
+// as blocks of whole registers transposed in them, instead of lane by lane: where the pack is
+// made of native registers (and then where a row is a whole number of them).
+template <typename T, int W>
+constexpr bool kBlockTransposes =
+#if defined(MVPOSE_KERNEL_SHUFFLES)
+    kPackKind<T, W> == kNativePack || kPackKind<T, W> == kPairedPack;
+#else
+    false;
+#endif
+
+#if defined(MVPOSE_KERNEL_SHUFFLES)
+// Lanes of one register of a pack that block_transposes.
+template <typename T, int W>
+constexpr int kBlockLanes = kPackKind<T, W> == kPairedPack ? W / 2 : W;
+
+// Columns [block, block + R) of the pack's W rows, R = kBlockLanes: loaded as one register per
+// row and R rows, transposed in them (a paired pack: each half's rows).
+template <typename T, int W>
+MVPOSE_INLINE void load_block(const T* rows, int64_t row_length, int64_t block,
+                              Lanes<T, W>* columns) {
+  constexpr int R = kBlockLanes<T, W>;
+  if constexpr (kPackKind<T, W> == kPairedPack) {
+    Lanes<T, R> low[R], high[R];
+    load_block(rows, row_length, block, low);
+    load_block(rows + R * row_length, row_length, block, high);
+    for (int c = 0; c < R; ++c) columns[c] = {low[c], high[c]};
+  } else {
+    using Values = typename Lanes<T, R>::Values;
+    Values m[R];
+    for (int l = 0; l < R; ++l) std::memcpy(&m[l], rows + l * row_length + block, sizeof(Values));
+    transpose<R>(m);
+    for (int c = 0; c < R; ++c) columns[c] = Lanes<T, R>(m[c]);
+  }
+}
+template <typename T, int W>
+MVPOSE_INLINE void store_block(T* rows, int64_t row_length, int64_t block,
+                               const Lanes<T, W>* columns) {
+  constexpr int R = kBlockLanes<T, W>;
+  if constexpr (kPackKind<T, W> == kPairedPack) {
+    Lanes<T, R> low[R], high[R];
+    for (int c = 0; c < R; ++c) {
+      low[c] = columns[c].low;
+      high[c] = columns[c].high;
+    }
+    store_block(rows, row_length, block, low);
+    store_block(rows + R * row_length, row_length, block, high);
+  } else {
+    using Values = typename Lanes<T, R>::Values;
+    Values m[R];
+    for (int c = 0; c < R; ++c) m[c] = columns[c].v;
+    transpose<R>(m);
+    for (int l = 0; l < R; ++l) std::memcpy(rows + l * row_length + block, &m[l], sizeof(Values));
+  }
+}
+#endif
+
+// Moves a pack's W rows of `row_length` entries to or from columns: `block(first column)` for
+// each block of whole registers where the pack and the row length allow it, else `entry(c)` for
+// each column. (Generic lambdas: a block is compiled only for the packs that move blocks.)
+template <typename T, int W, typename Block, typename Entry>
+MVPOSE_INLINE void by_columns(int64_t row_length, const Block& block, const Entry& entry) {
+#if defined(MVPOSE_KERNEL_SHUFFLES)
+  if constexpr (kBlockTransposes<T, W>) {
+    if (row_length % kBlockLanes<T, W> == 0) {
+      for (int64_t first = 0; first < row_length; first += kBlockLanes<T, W>) block(first);
+      return;
+    }
+  }
+#endif
+  for (int64_t c = 0; c < row_length; ++c) entry(c);
+}
+
+// columns[c] gets entry c of each of the W rows (row l in lane l), c < row_length.
+template <typename T, int W>
+MVPOSE_INLINE void load_columns(const T* rows, int64_t row_length, Lanes<T, W>* columns) {
+  by_columns<T, W>(
+      row_length, [&](auto first) { load_block(rows, row_length, first, columns + first); },
+      [&](int64_t c) { columns[c] = load<T, W>(rows + c, row_length); });
+}
+// The inverse: lane l of every column to row l.
+template <typename T, int W>
+MVPOSE_INLINE void store_columns(T* rows, int64_t row_length, const Lanes<T, W>* columns) {
+  by_columns<T, W>(
+      row_length, [&](auto first) { store_block(rows, row_length, first, columns + first); },
+      [&](int64_t c) { store(rows + c, row_length, columns[c]); });
 }
 
 template <typename S>
@@ -293,6 +527,8 @@ class PackSolver {
       : problem_(problem),
         views_(static_cast<size_t>(problem.views)),
         view_bars_(static_cast<size_t>(problem.views)),
+        point_columns_(static_cast<size_t>(problem.views * 2)),
+        camera_columns_(static_cast<size_t>(problem.points_per_rig == 1 ? problem.views * 12 : 0)),
         iterates_(static_cast<size_t>(problem.iterations)) {}
 
   void solve(int64_t first) {
@@ -344,17 +580,21 @@ class PackSolver {
     if (rig_ < 0 && per_rig > 1)
       for (int l = 0; l < W; ++l) camera_offsets[l] = (first + l) / per_rig * v_count * 12;
     used_count_ = 0.0;
+    load_columns(points, v_count * 2, point_columns_.data());
+    const bool own_cameras = rig_ < 0 && per_rig == 1;
+    if (own_cameras)
+      load_columns(problem_.projections + first * v_count * 12, v_count * 12,
+                   camera_columns_.data());
     for (int64_t v = 0; v < v_count; ++v) {
       auto& view = views_[v];
-      for (int j = 0; j < 2; ++j) view.uv[j] = load<T, W>(points + v * 2 + j, v_count * 2);
+      for (int j = 0; j < 2; ++j) view.uv[j] = point_columns_[v * 2 + j];
       if (!same_cameras)
         for (int r = 0; r < 3; ++r)
           for (int c = 0; c < 4; ++c) {
             const T* entry = problem_.projections + v * 12 + r * 4 + c;
-            view.camera[r][c] = rig_ >= 0 ? S(entry[rig_ * v_count * 12])
-                                : per_rig == 1
-                                    ? load<T, W>(entry + first * v_count * 12, v_count * 12)
-                                    : gather<T, W>(entry, camera_offsets);
+            view.camera[r][c] = rig_ >= 0     ? S(entry[rig_ * v_count * 12])
+                                : own_cameras ? camera_columns_[v * 12 + r * 4 + c]
+                                              : gather<T, W>(entry, camera_offsets);
           }
       if (weighted) {
         view.weight = load<T, W>(problem_.confidences + first * v_count + v, v_count);
@@ -696,7 +936,7 @@ class PackSolver {
     }
   }
 
-  void write_gradients(int64_t first, const DltGradients<T>& out) const {
+  void write_gradients(int64_t first, const DltGradients<T>& out) {
     const int64_t v_count = problem_.views;
     const S zero = 0.0;
     for (int64_t v = 0; v < v_count; ++v) {
@@ -704,17 +944,18 @@ class PackSolver {
       // Unused views and points that are NaN get exactly zero, whatever their inputs hold.
       const M keep = ok_ & views_[v].used;
       if (out.points)
-        for (int j = 0; j < 2; ++j)
-          store(out.points + first * v_count * 2 + v * 2 + j, v_count * 2,
-                select(keep, bar.uv[j], zero));
+        for (int j = 0; j < 2; ++j) point_columns_[v * 2 + j] = select(keep, bar.uv[j], zero);
       if (out.projections)
         for (int r = 0; r < 3; ++r)
           for (int c = 0; c < 4; ++c)
-            store(out.projections + first * v_count * 12 + v * 12 + r * 4 + c, v_count * 12,
-                  select(keep, bar.p[r][c], zero));
+            camera_columns_[v * 12 + r * 4 + c] = select(keep, bar.p[r][c], zero);
       if (want_confidences_)
         store(out.confidences + first * v_count + v, v_count, select(keep, bar.weight, zero));
     }
+    if (out.points)
+      store_columns(out.points + first * v_count * 2, v_count * 2, point_columns_.data());
+    if (out.projections)
+      store_columns(out.projections + first * v_count * 12, v_count * 12, camera_columns_.data());
   }
 
   // Adjoints of one view's inputs and of the intermediates more than one term feeds.
@@ -733,6 +974,9 @@ class PackSolver {
   const S tiny_ = tiny<T>();
   std::vector<ViewState<T, W>> views_;
   std::vector<ViewBar> view_bars_;
+  // A pack's rows of inputs or gradients as columns, one per coordinate (load_columns): its
+  // points' [V, 2], and its cameras' [V, 3, 4] where each point has its own.
+  std::vector<S> point_columns_, camera_columns_;
   std::vector<std::array<S, 4>> iterates_;  // the start of each iteration
   S used_count_, rig_count_;
   M enough_, frame_valid_, valid_, ok_;
@@ -747,76 +991,64 @@ class PackSolver {
   bool want_cameras_ = true, want_confidences_ = true;
 };
 
-template <typename T>
-constexpr int pack_width() {
-  return 32 / sizeof(T);  // 8 floats or 4 doubles: one AVX register, two SSE ones
+// Solves points [begin, end) in packs of two registers, then of halving widths down to 32 bytes,
+// then one by one, and hands each pack to `use(solver, first point)`.
+template <typename T, int W = 2 * register_width<T>(), typename Use>
+void solve_range(const DltProblem<T>& problem, int64_t begin, int64_t end, const Use& use) {
+  int64_t i = begin;
+  if (end - begin >= W) {
+    PackSolver<T, W> pack(problem);
+    for (; i + W <= end; i += W) {
+      pack.solve(i);
+      use(pack, i);
+    }
+  }
+  if constexpr (W > 1) solve_range<T, (W * sizeof(T) > 32 ? W / 2 : 1)>(problem, i, end, use);
 }
 
 template <typename T>
 void forward_range(const DltProblem<T>& problem, int64_t begin, int64_t end, T* world) {
-  constexpr int kWidth = pack_width<T>();
-  int64_t i = begin;
-  if (end - begin >= kWidth) {
-    PackSolver<T, kWidth> pack(problem);
-    for (; i + kWidth <= end; i += kWidth) {
-      pack.solve(i);
-      pack.write_world(world + 3 * i);
-    }
-  }
-  PackSolver<T, 1> single(problem);
-  for (; i < end; ++i) {
-    single.solve(i);
-    single.write_world(world + 3 * i);
-  }
+  solve_range(problem, begin, end,
+              [&](const auto& pack, int64_t first) { pack.write_world(world + 3 * first); });
 }
 
 template <typename T>
 void backward_range(const DltProblem<T>& problem, const T* grad_world, int64_t begin, int64_t end,
                     const DltGradients<T>& gradients) {
-  constexpr int kWidth = pack_width<T>();
-  int64_t i = begin;
-  if (end - begin >= kWidth) {
-    PackSolver<T, kWidth> pack(problem);
-    for (; i + kWidth <= end; i += kWidth) {
-      pack.solve(i);
-      pack.backward(grad_world + 3 * i, i, gradients);
-    }
-  }
-  PackSolver<T, 1> single(problem);
-  for (; i < end; ++i) {
-    single.solve(i);
-    single.backward(grad_world + 3 * i, i, gradients);
-  }
+  solve_range(problem, begin, end, [&](auto& pack, int64_t first) {
+    pack.backward(grad_world + 3 * first, first, gradients);
+  });
 }
 
-// Runs `rounds` rounds of `step` on 12 independent chains of 8 lanes (2 operations each per
+// Runs `rounds` rounds of `step` on 12 independent chains of one register (2 operations each per
 // round): enough independent work to hide each operation's latency, and with two constants 14
-// AVX registers (of 16), none spilled.
+// registers (of 16 with AVX, 32 with AVX-512), none spilled.
+constexpr int kProbeChains = 12;
+constexpr int64_t kOperationsPerProbeRound = kProbeChains * register_width<float>() * 2;
 template <typename Step>
 float run_chains(int64_t rounds, const Step& step) {
-  constexpr int kChains = 12;
-  constexpr int kWidth = pack_width<float>();
-  static_assert(kChains * kWidth * 2 == kProbeOperationsPerRound);
+  constexpr int kChains = kProbeChains;
+  constexpr int kWidth = register_width<float>();
   Lanes<float, kWidth> chain[kChains];
   for (int i = 0; i < kChains; ++i) chain[i] = 1.0f + 0.01f * static_cast<float>(i);
   for (int64_t round = 0; round < rounds; ++round)
     for (auto& x : chain) x = step(x);
   float sum = 0;
   for (const auto& x : chain)
-    for (int l = 0; l < kWidth; ++l) sum += x.v[l];
+    for (int l = 0; l < kWidth; ++l) sum += get_lane(x, l);
   return sum;
 }
 
 // A multiply and an add per chain and round.
 float probe(int64_t rounds) {
-  using S = Lanes<float, pack_width<float>()>;
+  using S = Lanes<float, register_width<float>()>;
   const S factor = 0.9999f, offset = 1e-4f;
   return run_chains(rounds, [&](const S& x) { return x * factor + offset; });
 }
 
 // A square root and a division per chain and round.
 float slow_probe(int64_t rounds) {
-  using S = Lanes<float, pack_width<float>()>;
+  using S = Lanes<float, register_width<float>()>;
   const S numerator = 1.5f;
   return run_chains(rounds, [&](const S& x) { return numerator / sqrt(x); });
 }
@@ -833,6 +1065,7 @@ struct KernelEntries {
                           const DltGradients<double>&);
   float (*probe)(int64_t rounds);
   float (*slow_probe)(int64_t rounds);
+  int64_t probe_operations_per_round;
 };
 
 extern const KernelEntries MVPOSE_KERNEL_ENTRIES;
@@ -841,6 +1074,7 @@ const KernelEntries MVPOSE_KERNEL_ENTRIES = {&forward_range<float>,
                                              &backward_range<float>,
                                              &backward_range<double>,
                                              &probe,
-                                             &slow_probe};
+                                             &slow_probe,
+                                             kOperationsPerProbeRound};
 
 }  // namespace mvpose::geometry::kernel

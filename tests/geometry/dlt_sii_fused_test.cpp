@@ -87,7 +87,9 @@ void expect_close(const torch::Tensor& fused, const torch::Tensor& composite, do
 }
 
 TEST(DltSiiFused, MatchesCompositeValuesAndGradients) {
-  const int64_t n = 37;  // four packs of 8 floats (nine of 4 doubles) and a tail
+  // Every width of pack the kernel solves in (two registers, halving to 32 bytes) and a tail, with
+  // AVX2 and with AVX-512.
+  const int64_t n = 63;
   for (int views : {2, 4, 5}) {
     const auto batch = mixed_batch(n, views, 30 + views);
     torch::manual_seed(40);
@@ -355,12 +357,12 @@ TEST(DltSiiFused, EveryInstructionSetGivesTheSameBits) {
   ASSERT_EQ(isas.front(), kernel::Isa::kBaseline);
   EXPECT_EQ(kernel::fastest_isa(), isas.back());
   if (isas.size() < 2) GTEST_SKIP() << "this build or CPU runs the portable kernel only";
-  auto batch = mixed_batch(37, 4, 95);
+  auto batch = mixed_batch(63, 4, 95);
   expect_same_bits_on_every_isa<float>(batch);
   expect_same_bits_on_every_isa<double>(batch);
   // Every view used (no garbage to ignore), as without confidences.
   batch.uv = batch.uv.nan_to_num(0);
-  batch.projections = expand_rig(to_tensor(h36m_like_rig(4)), 37);
+  batch.projections = expand_rig(to_tensor(h36m_like_rig(4)), 63);
   expect_same_bits_on_every_isa<float>(batch);
 }
 
