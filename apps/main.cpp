@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <iostream>
+#include <vector>
 
 #include "commands.h"
 #include "core/device.h"
@@ -14,32 +15,34 @@
 
 namespace mvpose::apps {
 
+// One row of the command table: commands at the top level, or a group of them under a parent
+// that needs one of them.
+struct CommandRow {
+  const char* group;        // the parent's name, nullptr at the top level
+  const char* description;  // the parent's
+  std::vector<void (*)(CLI::App&)> setups;
+};
+
 void setup_commands(CLI::App& app) {
-  // A group parent needs one of its subcommands.
-  const auto group = [&app](const char* name, const char* description) -> CLI::App& {
-    CLI::App* parent = app.add_subcommand(name, description);
-    parent->require_subcommand(1);
-    return *parent;
+  const std::vector<CommandRow> table = {
+      {nullptr, nullptr, {setup_triangulate}},
+      {"rig", "Import other tools' calibrations as rig files, and show a rig", {setup_rig}},
+      {nullptr, nullptr, {setup_synth}},
+      {"prepare", "Prepare a dataset for mvpose's loaders", {setup_prepare_totalcapture}},
+      {nullptr, nullptr, {setup_train, setup_eval, setup_tables, setup_export, setup_predict}},
+      {"viz", "Draw samples, predictions and rigs to PNG", {setup_viz_sample, setup_viz_model}},
+      {"bench",
+       "Benchmarks: speed and accuracy, written as CSV",
+       {setup_bench_model, setup_bench_train, setup_bench_dlt, setup_bench_data}},
   };
-  setup_triangulate(app);
-  CLI::App& rig = group("rig", "Import other tools' calibrations as rig files, and show a rig");
-  setup_rig(rig);
-  setup_synth(app);
-  CLI::App& prepare = group("prepare", "Prepare a dataset for mvpose's loaders");
-  setup_prepare_totalcapture(prepare);
-  setup_train(app);
-  setup_eval(app);
-  setup_tables(app);
-  setup_export(app);
-  setup_predict(app);
-  CLI::App& viz = group("viz", "Draw samples, predictions and rigs to PNG");
-  setup_viz_sample(viz);
-  setup_viz_model(viz);
-  CLI::App& bench = group("bench", "Benchmarks: speed and accuracy, written as CSV");
-  setup_bench_model(bench);
-  setup_bench_train(bench);
-  setup_bench_dlt(bench);
-  setup_bench_data(bench);
+  for (const auto& row : table) {
+    CLI::App* parent = &app;
+    if (row.group != nullptr) {
+      parent = app.add_subcommand(row.group, row.description);
+      parent->require_subcommand(1);
+    }
+    for (const auto setup : row.setups) setup(*parent);
+  }
 }
 
 }  // namespace mvpose::apps

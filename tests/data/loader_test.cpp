@@ -36,6 +36,23 @@ std::vector<Batch> epoch(Loader* loader, int e) {
   return batches;
 }
 
+// Batches of `batch_size` from `workers` threads, in a new order every epoch or in the
+// dataset's.
+LoaderOptions batches_of(int batch_size, int workers, bool shuffled) {
+  LoaderOptions o;
+  o.batch_size = batch_size;
+  o.workers = workers;
+  o.shuffle = shuffled;
+  return o;
+}
+
+// Crops of `size` px, not augmented.
+Pipeline crops_of(int size) {
+  PipelineOptions p;
+  p.input_size = size;
+  return Pipeline(p);
+}
+
 PipelineOptions small_augmented() {
   PipelineOptions p;
   p.input_size = 32;
@@ -75,13 +92,9 @@ TEST(Loader, SameSeedSameBatchesForAnyWorkerCount) {
 
 TEST(Loader, EveryEpochVisitsEverySampleOnceInANewOrder) {
   const auto dataset = fixture_dataset("mvpose_loader_order_test", 9);
-  LoaderOptions o;
-  o.batch_size = 2;
-  o.workers = 2;
+  LoaderOptions o = batches_of(2, 2, /*shuffled=*/true);
   o.seed = 5;
-  PipelineOptions p;
-  p.input_size = 16;
-  Loader loader(dataset, Pipeline(p), o);
+  Loader loader(dataset, crops_of(16), o);
   std::vector<std::vector<int>> orders;
   for (int e = 0; e < 3; ++e) {
     std::vector<int> frames;
@@ -99,17 +112,12 @@ TEST(Loader, EveryEpochVisitsEverySampleOnceInANewOrder) {
 // and 3, and every batch's labels and cameras, as the whole loader does.
 TEST(Loader, AnImageShardLoadsItsOwnBatchesImagesAndEveryBatchsLabels) {
   const auto dataset = fixture_dataset("mvpose_loader_image_shard_test", 7);
-  LoaderOptions o;
-  o.batch_size = 2;
-  o.workers = 0;
-  o.shuffle = false;
-  PipelineOptions p;
-  p.input_size = 32;
-  Loader whole(dataset, Pipeline(p), o);
+  LoaderOptions o = batches_of(2, 0, /*shuffled=*/false);
+  Loader whole(dataset, crops_of(32), o);
   o.image_shard_index = 1;
   o.image_shard_count = 2;
   o.workers = 2;
-  Loader shard(dataset, Pipeline(p), o);
+  Loader shard(dataset, crops_of(32), o);
   const auto all = epoch(&whole, 0), part = epoch(&shard, 0);
   ASSERT_EQ(all.size(), 4u);  // 2 + 2 + 2 + 1
   ASSERT_EQ(part.size(), all.size());
@@ -127,21 +135,16 @@ TEST(Loader, AnImageShardLoadsItsOwnBatchesImagesAndEveryBatchsLabels) {
       EXPECT_EQ(part[i].images.abs().max().item<float>(), 0.0f);
   }
   o.image_shard_index = 2;
-  EXPECT_THROW((Loader{dataset, Pipeline(p), o}), Error);
+  EXPECT_THROW((Loader{dataset, crops_of(32), o}), Error);
 }
 
 TEST(Loader, BadSampleIsAnErrorOrASkipThatIsCounted) {
   const auto dataset = fixture_dataset("mvpose_loader_bad_test", 4);
   const RawSample raw = dataset->get(2);
   std::ofstream(raw.views[1].image_path, std::ios::trunc) << "garbage, not a JPEG";
-  LoaderOptions o;
-  o.batch_size = 2;
-  o.workers = 2;
-  o.shuffle = false;
-  PipelineOptions p;
-  p.input_size = 16;
+  LoaderOptions o = batches_of(2, 2, /*shuffled=*/false);
   {
-    Loader loader(dataset, Pipeline(p), o);
+    Loader loader(dataset, crops_of(16), o);
     try {
       epoch(&loader, 0);
       FAIL() << "no error";
@@ -152,7 +155,7 @@ TEST(Loader, BadSampleIsAnErrorOrASkipThatIsCounted) {
     }
   }
   o.skip_bad_samples = true;
-  Loader loader(dataset, Pipeline(p), o);
+  Loader loader(dataset, crops_of(16), o);
   size_t samples = 0;
   for (const auto& batch : epoch(&loader, 0)) samples += batch.ids.size();
   EXPECT_EQ(samples, 3u);

@@ -35,6 +35,15 @@ RenderOptions clean() {
   return options;
 }
 
+// The body `standing` on a black background, plainly dressed and rendered without blur or noise.
+RenderedView render_plain(const geometry::Camera& camera, const Joints& joints, uint64_t seed,
+                          LimbColourMode mode = LimbColourMode::kClothing,
+                          const std::vector<Occluder>& occluders = {}) {
+  const cv::Mat background(camera.height, camera.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  Random rng(seed);
+  return render_view(camera, background, joints, plain_look(), mode, occluders, clean(), rng);
+}
+
 Eigen::Matrix2Xd project_joints(const geometry::Camera& camera, const Joints& joints) {
   Eigen::Matrix3Xd world(3, joints.size());
   for (size_t j = 0; j < joints.size(); ++j) world.col(j) = joints[j];
@@ -48,10 +57,7 @@ TEST(Render, JointsProjectedWithDistortionLandOnBodyPixels) {
       look_at_camera("c", Vector3d(4000, 1500, 1400), Vector3d(0, 0, 900), 0.0, 700, 400, 300);
   camera.distortion.coefficients = {-0.3, 0.08, 0, 0, 0};
   const Joints joints = standing(0.4);
-  const cv::Mat background(300, 400, CV_8UC3, cv::Scalar(0, 0, 0));
-  Random rng(1);
-  const auto view = render_view(camera, background, joints, plain_look(), LimbColourMode::kClothing,
-                                {}, clean(), rng);
+  const auto view = render_plain(camera, joints, 1);
   const Eigen::Matrix2Xd uv = project_joints(camera, joints);
   int on_body = 0;
   for (int j = 0; j < joint::kCount; ++j) {
@@ -69,10 +75,7 @@ TEST(Render, SideViewHidesTheFarLeg) {
   const auto camera =
       look_at_camera("side", Vector3d(0, 4000, 900), Vector3d(0, 0, 900), 0.0, 500, 320, 320);
   const Joints joints = standing(0.0);
-  const cv::Mat background(320, 320, CV_8UC3, cv::Scalar(0, 0, 0));
-  Random rng(2);
-  const auto view = render_view(camera, background, joints, plain_look(), LimbColourMode::kClothing,
-                                {}, clean(), rng);
+  const auto view = render_plain(camera, joints, 2);
   EXPECT_TRUE(view.visible[joint::kLKnee]);
   EXPECT_TRUE(view.visible[joint::kLAnkle]);
   EXPECT_FALSE(view.visible[joint::kRKnee]);
@@ -87,10 +90,7 @@ TEST(Render, BoxBetweenCameraAndBodyHidesJoints) {
   box.centre = Vector3d(2000, 0, 0);
   box.size = Vector3d(400, 900, 1100);  // hides the legs and pelvis, not the head
   box.bgr = {90, 90, 200};
-  const cv::Mat background(320, 320, CV_8UC3, cv::Scalar(0, 0, 0));
-  Random rng(3);
-  const auto view = render_view(camera, background, joints, plain_look(), LimbColourMode::kClothing,
-                                {box}, clean(), rng);
+  const auto view = render_plain(camera, joints, 3, LimbColourMode::kClothing, {box});
   EXPECT_FALSE(view.visible[joint::kRKnee]);
   EXPECT_FALSE(view.visible[joint::kPelvis]);
   EXPECT_TRUE(view.visible[joint::kHeadTop]);
@@ -100,10 +100,8 @@ TEST(Render, ClothingModeMakesLeftAndRightAlikeAndPerLimbModeDoesNot) {
   const auto camera =
       look_at_camera("front", Vector3d(4000, 0, 900), Vector3d(0, 0, 900), 0.0, 900, 320, 320);
   const Joints joints = standing(0.0);
-  const cv::Mat background(320, 320, CV_8UC3, cv::Scalar(0, 0, 0));
   const auto difference = [&](LimbColourMode mode) {
-    Random rng(4);
-    const auto view = render_view(camera, background, joints, plain_look(), mode, {}, clean(), rng);
+    const auto view = render_plain(camera, joints, 4, mode);
     const Eigen::Matrix2Xd uv = project_joints(camera, joints);
     // Mid-thigh pixels of both legs.
     const auto at = [&](int hip, int knee) {
