@@ -133,10 +133,12 @@ def seed_variance_parts(errors, counts):
 
 def spread_sources(methods):
     lines = []
+    counts = set()
     for m in methods:
         parts = seed_variance_parts(m.seed_sequence_error, m.sequence_count)
         if parts is None:
             continue
+        counts.add(len(m.sequences))
         total, per_sequence = parts
         if total <= 0.0:
             lines.append(f"- {m.name}: no spread between the seeds' means")
@@ -155,9 +157,10 @@ def spread_sources(methods):
     if not lines:
         return
     print()
-    print(f"Where the seed spread comes from ({len(methods[0].sequences)} test sequences): the "
-          "part from seeds that differ sequence by sequence falls as the test set grows; the "
-          "rest does not:")
+    tested = (f"{counts.pop()} test sequences" if len(counts) == 1 else
+              "methods tested on " + ", ".join(str(c) for c in sorted(counts)) + " sequences")
+    print(f"Where the seed spread comes from ({tested}): the part from seeds that differ sequence "
+          "by sequence falls as the test set grows; the rest does not:")
     print()
     print("\n".join(lines))
 

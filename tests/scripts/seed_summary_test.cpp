@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <initializer_list>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -22,20 +23,24 @@ std::string stat(double mean, int count) {
 }
 
 // An `mvpose eval --json` file of one method with two sequences of 10 frames each (S9/Walking,
-// S9/Waving), both unseen.
-std::string result_json(const std::string& name, double walking, double waving) {
-  const double overall = (walking + waving) / 2.0;
+// S9/Waving), both unseen, and a third (S9/Reaching) where `reaching` is given.
+std::string result_json(const std::string& name, double walking, double waving,
+                        std::optional<double> reaching = std::nullopt) {
+  const int frames = reaching ? 30 : 20;
+  const double overall = (walking + waving + reaching.value_or(0.0)) / (reaching ? 3.0 : 2.0);
+  const std::string third_action = reaching ? ", \"Reaching\": " + stat(*reaching, 10) : "";
+  const std::string third_sequence = reaching ? ", \"S9/Reaching\": " + stat(*reaching, 10) : "";
   const std::string breakdown =
-      "{\"unit\": \"mm\", \"overall\": " + stat(overall, 20) +
+      "{\"unit\": \"mm\", \"overall\": " + stat(overall, frames) +
       ", \"per_action\": {\"Walking\": " + stat(walking, 10) + ", \"Waving\": " + stat(waving, 10) +
-      "}, \"per_subject\": {\"S9\": " + stat(overall, 20) +
+      third_action + "}, \"per_subject\": {\"S9\": " + stat(overall, frames) +
       "}, \"per_sequence\": {\"S9/Walking\": " + stat(walking, 10) +
-      ", \"S9/Waving\": " + stat(waving, 10) +
-      "}, \"per_split\": {\"unseen\": " + stat(overall, 20) +
+      ", \"S9/Waving\": " + stat(waving, 10) + third_sequence +
+      "}, \"per_split\": {\"unseen\": " + stat(overall, frames) +
       "}, \"per_split_action\": {}, \"per_camera\": {}, \"per_joint\": {}}";
-  return "{\"results\": [{\"name\": \"" + name +
-         "\", \"samples\": 20, \"metrics\": {\"mpjpe\": " + breakdown +
-         ", \"mpjpe_root_relative\": " + breakdown + ", \"mpjpe_2d\": " + breakdown + "}}]}";
+  return "{\"results\": [{\"name\": \"" + name + "\", \"samples\": " + std::to_string(frames) +
+         ", \"metrics\": {\"mpjpe\": " + breakdown + ", \"mpjpe_root_relative\": " + breakdown +
+         ", \"mpjpe_2d\": " + breakdown + "}}]}";
 }
 
 // Fails the test, showing the whole output, unless `text` stands in it.
@@ -117,6 +122,19 @@ TEST_F(SeedSummary, SplitsTheSeedSpreadIntoPerSequenceAndCommonParts) {
                    "- b: 0% of the seed variance (2.8 mm std) is seeds differing "
                    "sequence by sequence; seeds differing on every sequence alike "
                    "leave 2.8 mm std");
+}
+
+TEST_F(SeedSummary, SaysHowManySequencesEachMethodWasTestedOn) {
+  const auto same = summarise(method("a", "a", {{8, 12}, {10, 16}}) + " " +
+                              method("b", "b", {{8, 12}, {12, 16}}));
+  ASSERT_EQ(same.status, 0) << same.output;
+  expect_in_output(same, "Where the seed spread comes from (2 test sequences):");
+  // b on a third sequence as well.
+  const std::string b = "b=" + write("b0.json", result_json("b", 8, 12, 9)) + "," +
+                        write("b1.json", result_json("b", 12, 16, 14));
+  const auto mixed = summarise(method("a", "a", {{8, 12}, {10, 16}}) + " " + b);
+  ASSERT_EQ(mixed.status, 0) << mixed.output;
+  expect_in_output(mixed, "Where the seed spread comes from (methods tested on 2, 3 sequences):");
 }
 
 TEST_F(SeedSummary, APerSequencePartAboveTheWholeIsSaidToBeAnEstimate) {
