@@ -108,71 +108,54 @@ void ResNetOptions::check() const {
                 std::to_string(width));
 }
 
-BasicBlockImpl::BasicBlockImpl(int64_t in_channels, int64_t planes, int64_t stride) {
-  conv1 = register_module("conv1", conv(in_channels, planes, 3, stride));
-  bn1 = register_module("bn1", torch::nn::BatchNorm2d(planes));
-  conv2 = register_module("conv2", conv(planes, planes, 3, 1));
-  bn2 = register_module("bn2", torch::nn::BatchNorm2d(planes));
-  downsample = make_downsample(in_channels, planes * kExpansion, stride);
+ResidualBlockImpl::ResidualBlockImpl(int64_t in_channels, int64_t planes, int64_t stride,
+                                     bool bottleneck) {
+  struct Stage {
+    int64_t in, out, kernel, stride;
+  };
+  const int64_t out_channels = planes * expansion(bottleneck);
+  const std::vector<Stage> stages =
+      bottleneck ? std::vector<Stage>{{in_channels, planes, 1, 1},
+                                      {planes, planes, 3, stride},
+                                      {planes, out_channels, 1, 1}}
+                 : std::vector<Stage>{{in_channels, planes, 3, stride}, {planes, planes, 3, 1}};
+  for (size_t i = 0; i < stages.size(); ++i) {
+    const Stage& stage = stages[i];
+    const std::string number = std::to_string(i + 1);
+    convs.push_back(
+        register_module("conv" + number, conv(stage.in, stage.out, stage.kernel, stage.stride)));
+    bns.push_back(register_module("bn" + number, torch::nn::BatchNorm2d(stage.out)));
+  }
+  downsample = make_downsample(in_channels, out_channels, stride);
   if (!downsample.is_empty()) register_module("downsample", downsample);
 }
 
-torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
-  auto y = F::relu(conv_bn(conv1, bn1, folded_, x, batchnorm_group));
-  y = conv_bn(conv2, bn2, folded_, y, batchnorm_group);
+torch::Tensor ResidualBlockImpl::forward(const torch::Tensor& x) {
+  torch::Tensor y = x;
+  for (size_t i = 0; i < convs.size(); ++i) {
+    y = conv_bn(convs[i], bns[i], folded_, y, batchnorm_group);
+    if (i + 1 < convs.size()) y = F::relu(y);
+  }
   return F::relu(y + shortcut(downsample, downsample_folded, folded_, x, batchnorm_group));
 }
 
-void BasicBlockImpl::fold_batchnorm() {
+void ResidualBlockImpl::fold_batchnorm() {
   if (folded_) return;
-  conv1 = replace_module("conv1", folded(conv1, *bn1));
-  conv2 = replace_module("conv2", folded(conv2, *bn2));
+  for (size_t i = 0; i < convs.size(); ++i)
+    convs[i] = replace_module("conv" + std::to_string(i + 1), folded(convs[i], *bns[i]));
   if (!downsample.is_empty())
     downsample_folded = register_module("downsample_folded", folded_downsample(downsample));
   folded_ = true;
 }
 
-int64_t BasicBlockImpl::macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const {
-  int64_t h1 = 0, w1 = 0;
-  int64_t total = conv2d_macs(conv1, h, w, &h1, &w1);
-  total += conv2d_macs(conv2, h1, w1, out_h, out_w);
-  return total + downsample_macs(downsample, h, w);
-}
-
-BottleneckImpl::BottleneckImpl(int64_t in_channels, int64_t planes, int64_t stride) {
-  conv1 = register_module("conv1", conv(in_channels, planes, 1, 1));
-  bn1 = register_module("bn1", torch::nn::BatchNorm2d(planes));
-  conv2 = register_module("conv2", conv(planes, planes, 3, stride));
-  bn2 = register_module("bn2", torch::nn::BatchNorm2d(planes));
-  conv3 = register_module("conv3", conv(planes, planes * kExpansion, 1, 1));
-  bn3 = register_module("bn3", torch::nn::BatchNorm2d(planes * kExpansion));
-  downsample = make_downsample(in_channels, planes * kExpansion, stride);
-  if (!downsample.is_empty()) register_module("downsample", downsample);
-}
-
-torch::Tensor BottleneckImpl::forward(const torch::Tensor& x) {
-  auto y = F::relu(conv_bn(conv1, bn1, folded_, x, batchnorm_group));
-  y = F::relu(conv_bn(conv2, bn2, folded_, y, batchnorm_group));
-  y = conv_bn(conv3, bn3, folded_, y, batchnorm_group);
-  return F::relu(y + shortcut(downsample, downsample_folded, folded_, x, batchnorm_group));
-}
-
-void BottleneckImpl::fold_batchnorm() {
-  if (folded_) return;
-  conv1 = replace_module("conv1", folded(conv1, *bn1));
-  conv2 = replace_module("conv2", folded(conv2, *bn2));
-  conv3 = replace_module("conv3", folded(conv3, *bn3));
-  if (!downsample.is_empty())
-    downsample_folded = register_module("downsample_folded", folded_downsample(downsample));
-  folded_ = true;
-}
-
-int64_t BottleneckImpl::macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const {
-  int64_t h1 = 0, w1 = 0, h2 = 0, w2 = 0;
-  int64_t total = conv2d_macs(conv1, h, w, &h1, &w1);
-  total += conv2d_macs(conv2, h1, w1, &h2, &w2);
-  total += conv2d_macs(conv3, h2, w2, out_h, out_w);
-  return total + downsample_macs(downsample, h, w);
+int64_t ResidualBlockImpl::macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const {
+  int64_t total = downsample_macs(downsample, h, w);
+  for (const auto& convolution : convs) {
+    total += conv2d_macs(convolution, h, w, out_h, out_w);
+    h = *out_h;
+    w = *out_w;
+  }
+  return total;
 }
 
 ResNetImpl::ResNetImpl(const ResNetOptions& options) : options_(options) {
@@ -180,8 +163,6 @@ ResNetImpl::ResNetImpl(const ResNetOptions& options) : options_(options) {
   const DepthSpec spec = depth_spec(options.depth);
   conv1 = register_module("conv1", conv(3, options.width, 7, 2));
   bn1 = register_module("bn1", torch::nn::BatchNorm2d(options.width));
-  const int64_t expansion =
-      spec.bottleneck ? BottleneckImpl::kExpansion : BasicBlockImpl::kExpansion;
   int64_t in_channels = options.width;
   torch::nn::Sequential* layers[] = {&layer1, &layer2, &layer3, &layer4};
   for (int64_t stage = 0; stage < 4; ++stage) {
@@ -189,12 +170,8 @@ ResNetImpl::ResNetImpl(const ResNetOptions& options) : options_(options) {
     torch::nn::Sequential layer;
     for (int64_t block = 0; block < spec.blocks[stage]; ++block) {
       const int64_t stride = (stage > 0 && block == 0) ? 2 : 1;
-      if (spec.bottleneck) {
-        layer->push_back(Bottleneck(in_channels, planes, stride));
-      } else {
-        layer->push_back(BasicBlock(in_channels, planes, stride));
-      }
-      in_channels = planes * expansion;
+      layer->push_back(ResidualBlock(in_channels, planes, stride, spec.bottleneck));
+      in_channels = planes * ResidualBlockImpl::expansion(spec.bottleneck);
     }
     *layers[stage] = register_module("layer" + std::to_string(stage + 1), layer);
   }
@@ -240,11 +217,7 @@ int64_t ResNetImpl::macs(int64_t h, int64_t w) const {
   w = (ow + 1) / 2;
   for (const auto* layer : {&layer1, &layer2, &layer3, &layer4}) {
     for (const auto& block : (*layer)->children()) {
-      if (const auto* basic = block->as<BasicBlockImpl>()) {
-        total += basic->macs(h, w, &oh, &ow);
-      } else {
-        total += block->as<BottleneckImpl>()->macs(h, w, &oh, &ow);
-      }
+      total += block->as<ResidualBlockImpl>()->macs(h, w, &oh, &ow);
       h = oh;
       w = ow;
     }
@@ -265,13 +238,7 @@ void ResNetImpl::fold_batchnorm() {
   eval();
   conv1 = replace_module("conv1", folded(conv1, *bn1));
   for (const auto* layer : {&layer1, &layer2, &layer3, &layer4}) {
-    for (const auto& block : (*layer)->children()) {
-      if (auto* basic = block->as<BasicBlockImpl>()) {
-        basic->fold_batchnorm();
-      } else {
-        block->as<BottleneckImpl>()->fold_batchnorm();
-      }
-    }
+    for (const auto& block : (*layer)->children()) block->as<ResidualBlockImpl>()->fold_batchnorm();
   }
   folded_ = true;
 }

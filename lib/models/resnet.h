@@ -47,20 +47,26 @@ struct ResNetOptions {
   void check() const;
 };
 
-/// torchvision's BasicBlock (ResNet-18/34): two 3x3 convolutions and an identity shortcut.
-class BasicBlockImpl : public torch::nn::Module, public ReplicaBatchNorm {
+/// torchvision's residual blocks: a BasicBlock (ResNet-18/34: two 3x3 convolutions) or a
+/// Bottleneck (ResNet-50/101/152, "v1.5": 1x1, a 3x3 that carries the stride, 1x1 to 4 planes),
+/// each convolution followed by BatchNorm, and a shortcut that is a strided 1x1 convolution with
+/// BatchNorm where the shape changes. Modules are named as torchvision's (conv1, bn1, ...,
+/// downsample.0 and .1), so its weights load.
+class ResidualBlockImpl : public torch::nn::Module, public ReplicaBatchNorm {
  public:
-  static constexpr int64_t kExpansion = 1;
-  BasicBlockImpl(int64_t in_channels, int64_t planes, int64_t stride);
-  // x: [N, in_channels, H, W] -> [N, planes, H / stride, W / stride]
+  ResidualBlockImpl(int64_t in_channels, int64_t planes, int64_t stride, bool bottleneck);
+  /// Output channels per plane: 4 for a bottleneck, 1 for a basic block.
+  static int64_t expansion(bool bottleneck) { return bottleneck ? 4 : 1; }
+  // x: [N, in_channels, H, W] -> [N, expansion * planes, H / stride, W / stride]
   torch::Tensor forward(const torch::Tensor& x);
   /// Multiply-accumulates for one image of h x w pixels at the block input; sets *out_h, *out_w.
   int64_t macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const;
   /// Folds every BatchNorm into its convolution (batchnorm_fold.h); inference only after it.
   void fold_batchnorm();
 
-  torch::nn::Conv2d conv1{nullptr}, conv2{nullptr};
-  torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr};
+  /// conv1, conv2 (and conv3 in a bottleneck) and the BatchNorm after each.
+  std::vector<torch::nn::Conv2d> convs;
+  std::vector<torch::nn::BatchNorm2d> bns;
   torch::nn::Sequential downsample{nullptr};
   /// The shortcut's convolution with its BatchNorm folded in, once folded.
   torch::nn::Conv2d downsample_folded{nullptr};
@@ -68,27 +74,7 @@ class BasicBlockImpl : public torch::nn::Module, public ReplicaBatchNorm {
  private:
   bool folded_ = false;
 };
-TORCH_MODULE(BasicBlock);
-
-/// torchvision's Bottleneck (ResNet-50/101/152, "v1.5": the stride sits on the 3x3 conv).
-class BottleneckImpl : public torch::nn::Module, public ReplicaBatchNorm {
- public:
-  static constexpr int64_t kExpansion = 4;
-  BottleneckImpl(int64_t in_channels, int64_t planes, int64_t stride);
-  // x: [N, in_channels, H, W] -> [N, 4 planes, H / stride, W / stride]
-  torch::Tensor forward(const torch::Tensor& x);
-  int64_t macs(int64_t h, int64_t w, int64_t* out_h, int64_t* out_w) const;
-  void fold_batchnorm();
-
-  torch::nn::Conv2d conv1{nullptr}, conv2{nullptr}, conv3{nullptr};
-  torch::nn::BatchNorm2d bn1{nullptr}, bn2{nullptr}, bn3{nullptr};
-  torch::nn::Sequential downsample{nullptr};
-  torch::nn::Conv2d downsample_folded{nullptr};
-
- private:
-  bool folded_ = false;
-};
-TORCH_MODULE(Bottleneck);
+TORCH_MODULE(ResidualBlock);
 
 class ResNetImpl : public torch::nn::Module, public ReplicaBatchNorm {
  public:
