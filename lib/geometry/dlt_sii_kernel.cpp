@@ -129,7 +129,6 @@ struct Counted {
     return *this;
   }
   friend Counted operator/(Counted a, Counted b) { return a /= b; }
-  friend Counted operator*(Counted a, Counted b) { return a *= b; }
   friend Counted operator-(Counted a) { return -a.value; }
   friend bool operator>(Counted a, Counted b) { return a.value > b.value; }
   friend bool operator<(Counted a, Counted b) { return a.value < b.value; }
