@@ -35,11 +35,11 @@ namespace {
 // scalars, every operation a loop over them that the compiler turns into SIMD instructions, and
 // every branch on a point's data a select. With W = 1 the same code solves one point (the tail
 // of a range).
-// Packs of float or double one SIMD register wide (32 bytes) have a native version below, and
-// packs two registers wide a paired one: two native halves, so that every step of the solve
-// issues two independent instructions. The solve is a chain of dependent divisions and square
-// roots (the Cholesky factor, the normalisations): one register's chain leaves the arithmetic
-// units idle much of the time, two fill more of them.
+// Packs of float or double one SIMD register wide (32 bytes, or 64 in the AVX-512 build) have a
+// native version below, and packs two registers wide a paired one: two native halves, so that
+// every step of the solve issues two independent instructions. The solve is a chain of dependent
+// divisions and square roots (the Cholesky factor, the normalisations): one register's chain leaves
+// the arithmetic units idle much of the time, two fill more of them.
 enum PackKind { kLoopPack, kNativePack, kPairedPack };
 // Bytes of the widest SIMD register this build of the kernel uses.
 #if defined(__AVX512F__)
