@@ -102,8 +102,8 @@ if(MVPOSE_COMPILER_HAS_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd
     COMPILE_DEFINITIONS MVPOSE_KERNEL_AVX2)
   set_property(SOURCE ${PROJECT_SOURCE_DIR}/lib/geometry/dlt_sii_kernel_avx2.cpp APPEND PROPERTY
     COMPILE_OPTIONS -mavx2)
-  # AVX-512 halves the instructions of a pack (registers of 16 floats, and 32 of them, so fewer
-  # spills), which pays even where the CPU runs them on 256-bit units.
+  # AVX-512 halves the instructions of a pack: registers of 16 floats, and 32 of them, so fewer
+  # spills.
   if(MVPOSE_COMPILER_HAS_AVX512)
     set_property(SOURCE ${MVPOSE_KERNEL_SOURCES} APPEND PROPERTY
       COMPILE_DEFINITIONS MVPOSE_KERNEL_AVX512)

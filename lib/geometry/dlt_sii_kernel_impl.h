@@ -298,9 +298,9 @@ MVPOSE_INLINE void set_lane(Lanes<T, W, Kind>& x, int l, T value) {
   }
 }
 template <typename T, int W, PackKind Kind>
-MVPOSE_INLINE bool lane_set(const Mask<T, W, Kind>& m, int l) {
+MVPOSE_INLINE bool lane_is_set(const Mask<T, W, Kind>& m, int l) {
   if constexpr (Kind == kPairedPack)
-    return l < W / 2 ? lane_set(m.low, l) : lane_set(m.high, l - W / 2);
+    return l < W / 2 ? lane_is_set(m.low, l) : lane_is_set(m.high, l - W / 2);
   else
     return m.v[l] != 0;
 }
@@ -353,7 +353,7 @@ MVPOSE_INLINE void transpose(V* m) {
 template <typename T, int W, PackKind Kind>
 MVPOSE_INLINE bool every_lane(const Mask<T, W, Kind>& m) {
   bool all = true;
-  for (int l = 0; l < W; ++l) all = all && lane_set(m, l);
+  for (int l = 0; l < W; ++l) all = all && lane_is_set(m, l);
   return all;
 }
 template <typename T, int W>
@@ -380,7 +380,7 @@ constexpr bool kBlockTransposes =
 #endif
 
 #if defined(MVPOSE_KERNEL_SHUFFLES)
-// Lanes of one register of a pack that block_transposes.
+// Lanes of one register of a pack that kBlockTransposes moves in blocks.
 template <typename T, int W>
 constexpr int kBlockLanes = kPackKind<T, W> == kPairedPack ? W / 2 : W;
 

@@ -122,13 +122,10 @@ TEST_F(SeedSummary, SplitsTheSeedSpreadIntoPerSequenceAndCommonParts) {
                    "- b: 0% of the seed variance (2.8 mm std) is seeds differing "
                    "sequence by sequence; seeds differing on every sequence alike "
                    "leave 2.8 mm std");
+  expect_in_output(result, "Where the seed spread comes from (2 test sequences):");
 }
 
 TEST_F(SeedSummary, SaysHowManySequencesEachMethodWasTestedOn) {
-  const auto same = summarise(method("a", "a", {{8, 12}, {10, 16}}) + " " +
-                              method("b", "b", {{8, 12}, {12, 16}}));
-  ASSERT_EQ(same.status, 0) << same.output;
-  expect_in_output(same, "Where the seed spread comes from (2 test sequences):");
   // b on a third sequence as well.
   const std::string b = "b=" + write("b0.json", result_json("b", 8, 12, 9)) + "," +
                         write("b1.json", result_json("b", 12, 16, 14));
