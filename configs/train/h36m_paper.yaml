@@ -1,4 +1,4 @@
-# Human3.6M with the paper's settings (Remelli et al. 2020, section 4; ../shared/PAPER.md): train on
+# Human3.6M with the paper's settings (Remelli et al. 2020, section 4): train on
 # S1, S5, S6, S7, S8, test on S9 and S11, four cameras, canonical fusion (model.fusion=baseline
 # or fusion for the other rows of Table 3), ResNet-152 at 256 px, 20 epochs of 2D-MPJPE then 30
 # of 3D-MPJPE through DLT-SII, SGD. Expects the plain format at data/h36m (data/README.md: from

@@ -1,4 +1,4 @@
-# TotalCapture with the paper's protocol (Remelli et al. 2020, section 4; ../shared/PAPER.md):
+# TotalCapture with the paper's protocol (Remelli et al. 2020, section 4):
 # train on subjects 1-3, sequences ROM1-3, Walking1 and 3, Freestyle1 and 2, Acting1 and 2,
 # Running1, seen by cameras 1, 3, 5, 7; test on Walking2, Freestyle3 and Acting3 of subjects 1-5
 # (seen subjects s1-s3 and unseen s4-s5, Table 1), and on cameras 2, 4, 6, 8 for the unseen-camera
