@@ -1,8 +1,8 @@
 # The small experiment set (experiments 1-4 of scripts/run_experiments.sh small): baseline, fusion
 # and canonical fusion trained on cameras 1,3,5,7 of the synthetic TotalCapture studio, tested on
 # trial 2 of seen (S1-S3, T01-T06) and unseen (S4-S21) subjects, on those cameras and on 2,4,6,8.
-# The demo's settings (configs/train/demo.yaml, from experiments/learning_curves/): a narrow
-# ResNet-18 from random weights at 64 px, soft-argmax beta 1, Adam with warm-up and cosine decay;
+# The demo's settings (configs/train/demo.yaml, from experiments/learning_curves/) at 64 px crops
+# instead of its 96: a narrow ResNet-18 from random weights, soft-argmax beta 1, Adam with warm-up and cosine decay;
 # 3 epochs of 2D-MPJPE and 1 of 3D-MPJPE through the DLT (1200 steps of 16 frames x 4 views).
 # run_experiments.sh sets model.fusion, train.seed and, for its variants, the second stage.
 data:
