@@ -70,7 +70,9 @@ void setup_predict(CLI::App& app) {
   recording_option("--start", sequence.range.start, "first frame (0-based)");
   recording_option("--frames", sequence.range.frames, "frames to predict (0: to the end)");
   recording_option("--step", sequence.range.step, "predict every step-th frame");
-  command->add_option("--fps", sequence.fps, "frame rate of image folders (videos state theirs)")
+  command
+      ->add_option("--fps", sequence.fps,
+                   "frame rate of image folders and of videos that state none")
       ->group(recording);
   command
       ->add_option("--boxes", sequence.boxes_csv,

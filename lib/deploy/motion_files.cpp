@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <optional>
 #include <ostream>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/io.h"
@@ -215,38 +216,43 @@ void write_joint(std::ostream& out, const data::JointSet& skeleton, const Tree& 
 
 }  // namespace
 
-void write_trc(const MotionSequence& motion, const std::string& path) {
+std::string trc_text(const MotionSequence& motion, const std::string& path) {
   check_motion(motion, path);
   const std::string unit = motion.unit.empty() ? "mm" : motion.unit;
   if (unit != "mm" && unit != "cm" && unit != "m")
     throw Error(path + ": TRC unit must be mm, cm or m, got '" + unit + "'");
   const auto& names = motion.skeleton.joints;
   const size_t frames = motion.frames.size();
-  core::write_file_atomic(path, [&](std::ostream& out) {
-    out << "PathFileType\t4\t(X/Y/Z)\t" << std::filesystem::path(path).filename().string() << "\n"
-        << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
-           "OrigDataStartFrame\tOrigNumFrames\n"
-        << fmt::format("{}\t{}\t{}\t{}\t{}\t{}\t1\t{}\n", motion.fps, motion.fps, frames,
-                       names.size(), unit, motion.fps, frames);
-    // Every value is followed by a tab, as OpenSim writes: its reader counts fields up to the
-    // last tab, so a missing last marker still has its three (empty) fields.
-    out << "Frame#\tTime\t";
-    for (const auto& name : names) out << name << "\t\t\t";
-    out << "\n\t\t";
-    for (size_t m = 1; m <= names.size(); ++m) out << fmt::format("X{0}\tY{0}\tZ{0}\t", m);
-    out << "\n\n";
-    for (size_t f = 0; f < frames; ++f) {
-      out << f + 1 << "\t" << fmt::format("{:.6f}", f / motion.fps) << "\t";
-      for (const Vector3d& joint : motion.frames[f])
-        out << (joint.allFinite()
-                    ? fmt::format("{:.6f}\t{:.6f}\t{:.6f}\t", joint.x(), joint.y(), joint.z())
-                    : "\t\t\t");
-      out << "\n";
-    }
-  });
+  std::ostringstream out;
+  out << "PathFileType\t4\t(X/Y/Z)\t" << std::filesystem::path(path).filename().string() << "\n"
+      << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
+         "OrigDataStartFrame\tOrigNumFrames\n"
+      << fmt::format("{}\t{}\t{}\t{}\t{}\t{}\t1\t{}\n", motion.fps, motion.fps, frames,
+                     names.size(), unit, motion.fps, frames);
+  // Every value is followed by a tab, as OpenSim writes: its reader counts fields up to the
+  // last tab, so a missing last marker still has its three (empty) fields.
+  out << "Frame#\tTime\t";
+  for (const auto& name : names) out << name << "\t\t\t";
+  out << "\n\t\t";
+  for (size_t m = 1; m <= names.size(); ++m) out << fmt::format("X{0}\tY{0}\tZ{0}\t", m);
+  out << "\n\n";
+  for (size_t f = 0; f < frames; ++f) {
+    out << f + 1 << "\t" << fmt::format("{:.6f}", f / motion.fps) << "\t";
+    for (const Vector3d& joint : motion.frames[f])
+      out << (joint.allFinite()
+                  ? fmt::format("{:.6f}\t{:.6f}\t{:.6f}\t", joint.x(), joint.y(), joint.z())
+                  : "\t\t\t");
+    out << "\n";
+  }
+  return out.str();
 }
 
-void write_bvh(const MotionSequence& motion, const std::string& path) {
+void write_trc(const MotionSequence& motion, const std::string& path) {
+  const std::string text = trc_text(motion, path);
+  core::write_file_atomic(path, [&](std::ostream& out) { out << text; });
+}
+
+std::string bvh_text(const MotionSequence& motion, const std::string& path) {
   check_motion(motion, path);
   const data::JointSet& skeleton = motion.skeleton;
   const Tree tree = build_tree(skeleton, path);
@@ -276,17 +282,22 @@ void write_bvh(const MotionSequence& motion, const std::string& path) {
     lines.push_back(values);
   }
 
-  core::write_file_atomic(path, [&](std::ostream& out) {
-    out << "HIERARCHY\n";
-    write_joint(out, skeleton, tree, offsets, root, 0);
-    out << "MOTION\n"
-        << "Frames: " << lines.size() << "\n"
-        << "Frame Time: " << number(1.0 / motion.fps) << "\n";
-    for (const auto& line : lines) {
-      for (size_t v = 0; v < line.size(); ++v) out << (v > 0 ? " " : "") << number(line[v]);
-      out << "\n";
-    }
-  });
+  std::ostringstream out;
+  out << "HIERARCHY\n";
+  write_joint(out, skeleton, tree, offsets, root, 0);
+  out << "MOTION\n"
+      << "Frames: " << lines.size() << "\n"
+      << "Frame Time: " << number(1.0 / motion.fps) << "\n";
+  for (const auto& line : lines) {
+    for (size_t v = 0; v < line.size(); ++v) out << (v > 0 ? " " : "") << number(line[v]);
+    out << "\n";
+  }
+  return out.str();
+}
+
+void write_bvh(const MotionSequence& motion, const std::string& path) {
+  const std::string text = bvh_text(motion, path);
+  core::write_file_atomic(path, [&](std::ostream& out) { out << text; });
 }
 
 }  // namespace mvpose::deploy

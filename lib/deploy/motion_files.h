@@ -36,17 +36,23 @@ struct MotionSequence {
   std::string unit;
 };
 
-/// Writes an OpenSim TRC marker file (tab-separated, laid out as OpenSim's own writer does:
-/// every value followed by a tab). Frames are numbered from 1, time = (frame - 1) / fps.
+/// An OpenSim TRC marker file (tab-separated, laid out as OpenSim's own writer does: every value
+/// followed by a tab). Frames are numbered from 1, time = (frame - 1) / fps. `path` is the file
+/// the text is for: its name goes in the header, and errors name it.
+std::string trc_text(const MotionSequence& motion, const std::string& path);
+/// Writes trc_text(motion, path) to `path`.
 void write_trc(const MotionSequence& motion, const std::string& path);
 
-/// Writes a BVH file: ROOT = the skeleton's root with channels "Xposition Yposition Zposition
+/// A BVH file: ROOT = the skeleton's root with channels "Xposition Yposition Zposition
 /// Zrotation Xrotation Yrotation" (root position = the frame's root joint), every other joint a
 /// JOINT with "Zrotation Xrotation Yrotation" (R = Rz Rx Ry, degrees), each leaf closed by an End
 /// Site at the leaf itself (offset 0). Axes and units are the input's. A joint with one child is
 /// turned by the smallest rotation that points its bone (no twist added); a joint with several
 /// children by the rotation that best fits all of them (Kabsch). Throws mvpose::Error also when
-/// the bones do not form a tree over all joints from the root, or no frame is all finite.
+/// the bones do not form a tree over all joints from the root, or no frame is all finite; errors
+/// name `path`.
+std::string bvh_text(const MotionSequence& motion, const std::string& path);
+/// Writes bvh_text(motion, path) to `path`.
 void write_bvh(const MotionSequence& motion, const std::string& path);
 
 }  // namespace mvpose::deploy

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -14,6 +15,7 @@
 #include "core/json.h"
 #include "data/joints.h"
 #include "data/pipeline.h"
+#include "data/rig_import.h"
 #include "data/transforms.h"
 #include "data/visualize.h"
 #include "eval/evaluator.h"
@@ -51,9 +53,15 @@ data::Box parse_box(const std::string& text) {
     }
   }
   if (values.size() != 4) throw Error("--bbox '" + text + "': expected top,left,bottom,right");
+  for (const double value : values)
+    if (!std::isfinite(value)) throw Error("--bbox '" + text + "': values must be finite");
   data::Box box{values[0], values[1], values[2], values[3]};
   if (box.empty()) throw Error("--bbox '" + text + "': bottom must exceed top, right left");
   return box;
+}
+
+bool overlaps_image(const data::Box& box, const geometry::Camera& camera) {
+  return box.bottom > 0 && box.right > 0 && box.top < camera.height && box.left < camera.width;
 }
 
 data::RawSample raw_sample_of(const PredictRequest& request, const geometry::Rig& rig,
@@ -90,8 +98,7 @@ data::RawSample raw_sample_of(const PredictRequest& request, const geometry::Rig
                                static_cast<double>(view.camera.width - 1)}
                    : request.boxes[v];
     const data::Box& box = view.box;
-    if (box.bottom <= 0 || box.right <= 0 || box.top >= view.camera.height ||
-        box.left >= view.camera.width)
+    if (!overlaps_image(box, view.camera))
       throw Error(fmt::format("--bbox {} ({},{},{},{}) lies outside {} ({}x{} pixels)", v + 1,
                               box.top, box.left, box.bottom, box.right, view.image_path,
                               view.camera.width, view.camera.height));
@@ -101,15 +108,35 @@ data::RawSample raw_sample_of(const PredictRequest& request, const geometry::Rig
   return raw;
 }
 
-CropPredictor model_predictor(LoadedModel& model, torch::Device device, models::PartMarker mark) {
+double millimetres_per_rig_unit(const geometry::Rig& rig, const std::string& path) {
+  if (rig.unit.empty()) {
+    spdlog::warn("{} states no unit: taking its world unit to be millimetres", path);
+    return 1.0;
+  }
+  return data::millimetres_per(core::parse_enum<data::LengthUnit>(rig.unit, path + ": unit"));
+}
+
+CropPredictor model_predictor(LoadedModel& model, torch::Device device, double millimetres_per_unit,
+                              models::PartMarker mark) {
+  if (!(millimetres_per_unit > 0.0 && std::isfinite(millimetres_per_unit)))
+    throw Error("model_predictor: millimetres per unit must be positive, got " +
+                std::to_string(millimetres_per_unit));
   model.model->to(device);
   model.model->fold_batchnorm();  // eval mode, BatchNorm folded: the same outputs, faster
   if (device.is_cpu()) model.model->use_channels_last();
-  return [network = model.model, device, mark](const data::Sample& sample) mutable {
+  return [network = model.model, device, mark,
+          millimetres_per_unit](const data::Sample& sample) mutable {
     const data::Batch batch = eval::batch_to(data::collate({sample}), device);
     torch::NoGradGuard no_grad;
-    const models::ModelOutput out = network->forward(batch.images, batch.proj, batch.valid, mark);
-    return CropPrediction{out.joints_2d[0].cpu(), out.confidence[0].cpu(), out.joints_3d[0].cpu()};
+    // P [x; 1] with x in the rig's unit is P' [x_mm; 1] up to scale, P' = [M | p4 · mm per unit].
+    torch::Tensor proj = batch.proj;
+    if (millimetres_per_unit != 1.0) {
+      proj = proj.clone();
+      proj.narrow(-1, 3, 1).mul_(millimetres_per_unit);
+    }
+    const models::ModelOutput out = network->forward(batch.images, proj, batch.valid, mark);
+    return CropPrediction{out.joints_2d[0].cpu(), out.confidence[0].cpu(),
+                          out.joints_3d[0].cpu() / millimetres_per_unit};
   };
 }
 
@@ -130,10 +157,12 @@ Prediction predict(const CropPredictor& predictor, const data::Pipeline& pipelin
   return prediction;
 }
 
-Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device) {
+Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device,
+                   double millimetres_per_unit) {
   data::PipelineOptions pipeline = model.pipeline;
   pipeline.augment = false;
-  Prediction prediction = predict(model_predictor(model, device), data::Pipeline(pipeline), raw);
+  Prediction prediction =
+      predict(model_predictor(model, device, millimetres_per_unit), data::Pipeline(pipeline), raw);
   prediction.joints = model.joints;
   if (!torch::isfinite(prediction.joints_3d).all().item<bool>())
     spdlog::warn(
@@ -223,20 +252,22 @@ Prediction run_predict(const PredictRequest& request) {
   const torch::Device device = core::resolve_device(request.device);
   LoadedModel model = load_model(request.model);
   const geometry::Rig rig = geometry::read_rig_yaml(request.rig);
+  const double millimetres_per_unit = millimetres_per_rig_unit(rig, request.rig);
   const data::RawSample raw = raw_sample_of(request, rig, model.model->options().joints);
-  Prediction prediction = predict(model, raw, device);
+  Prediction prediction = predict(model, raw, device, millimetres_per_unit);
   prediction.unit = rig.unit;
   const std::string json = prediction_json(prediction);
-  if (!request.json_out.empty())
-    core::write_file_atomic(request.json_out, [&](std::ostream& out) { out << json; });
-  else
-    std::cout << json;
+  // The picture first: a PNG that cannot be written stops the command before the JSON is out.
   if (!request.png_out.empty()) {
     data::Sample drawn = prediction.sample;
     drawn.joints_2d = prediction.joints_2d_crop;
     data::write_sample_png(drawn, joint_set_named(prediction.joints), model.pipeline,
                            request.png_out);
   }
+  if (!request.json_out.empty())
+    core::write_file_atomic(request.json_out, [&](std::ostream& out) { out << json; });
+  else
+    std::cout << json;
   return prediction;
 }
 

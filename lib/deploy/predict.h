@@ -65,11 +65,21 @@ struct CropPrediction {
 /// A model, or anything standing in for one, seen from the crops of one sample.
 using CropPredictor = std::function<CropPrediction(const data::Sample&)>;
 
+/// Millimetres per world unit of `rig` (read from `path`): its `unit`, or 1 with a warning where
+/// it states none. Throws mvpose::Error naming the file for a unit that is not mm, cm or m.
+double millimetres_per_rig_unit(const geometry::Rig& rig, const std::string& path);
+
 /// The predictor of `model` on `device`: moves the model there, folds its BatchNorm (the same
-/// outputs, faster) and, on the CPU, lays the encoder out channels-last, once. `mark` is called
-/// at the end of each part of the forward pass (models::PartMarker), for timings.
-CropPredictor model_predictor(LoadedModel& model, torch::Device device,
+/// outputs, faster) and, on the CPU, lays the encoder out channels-last, once. The network sees
+/// the world in millimetres, as in training: cameras whose world unit is `millimetres_per_unit`
+/// mm go in scaled to millimetres (the last column of P times it) and the 3D joints come back in
+/// their unit. (The FTL's pseudo-inverse transform and the unconditioned DLT depend on the unit.)
+/// `mark` is called at the end of each part of the forward pass (models::PartMarker), for timings.
+CropPredictor model_predictor(LoadedModel& model, torch::Device device, double millimetres_per_unit,
                               models::PartMarker mark = {});
+
+/// Whether `box` (finite) holds any pixel of `camera`'s image.
+bool overlaps_image(const data::Box& box, const geometry::Camera& camera);
 
 /// A RawSample of the request's images and the cameras of `rig` (request.rig read) they name
 /// (labels unknown: zero joints).
@@ -80,8 +90,10 @@ data::RawSample raw_sample_of(const PredictRequest& request, const geometry::Rig
 /// and maps the 2D joints back to the original images. Its labels are ignored.
 Prediction predict(const CropPredictor& predictor, const data::Pipeline& pipeline,
                    const data::RawSample& raw);
-/// Runs `model` on one raw sample (its labels are ignored).
-Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device);
+/// Runs `model` on one raw sample (its labels are ignored) whose world unit is
+/// `millimetres_per_unit` mm (model_predictor).
+Prediction predict(LoadedModel& model, const data::RawSample& raw, torch::Device device,
+                   double millimetres_per_unit);
 
 /// [V] per view, the mean distance in original pixels between the detections and the 3D joints
 /// reprojected by the view's camera (with its distortion), over the joints where both are

@@ -341,14 +341,6 @@ std::vector<geometry::Camera> input_cameras(const SequenceRequest& request,
   return cameras;
 }
 
-double millimetres_per_rig_unit(const geometry::Rig& rig, const std::string& path) {
-  if (rig.unit.empty()) {
-    spdlog::warn("{} states no unit: taking its world unit to be millimetres", path);
-    return 1.0;
-  }
-  return data::millimetres_per(core::parse_enum<data::LengthUnit>(rig.unit, path + ": unit"));
-}
-
 }  // namespace
 
 void TrackingOptions::check() const {
@@ -417,12 +409,22 @@ FrameResult SequenceTracker::pass(const data::RawSample& raw, FrameStatus status
   result.status = status;
   result.passes = passes;
   result.prediction = predict(predictor_, pipeline_, raw);
+  // The crops are not part of a frame's result (nothing written from a recording draws them),
+  // and kept for every frame they would grow without bound: 3 MB a frame at 4 x 256 px.
+  result.prediction.sample.images = torch::Tensor();
   result.prediction.joints = skeleton_.joints;
   result.reprojection_px = reprojection_errors(result.prediction, raw);
   for (size_t v = 0; v < raw.views.size(); ++v) {
     result.boxes.push_back(raw.views[v].valid ? raw.views[v].box : data::Box{});
-    // A view left out has a black crop: its detections mean nothing.
-    if (!raw.views[v].valid) result.reprojection_px[v] = kNaN;
+    // A view left out has a black crop: its detections mean nothing, and are NaN (null in
+    // sequence.json, absent from detections_2d.csv and the overlays).
+    if (!raw.views[v].valid) {
+      const auto view = static_cast<int64_t>(v);
+      result.reprojection_px[v] = kNaN;
+      result.prediction.joints_2d_crop[view].fill_(kNaN);
+      result.prediction.joints_2d_image[view].fill_(kNaN);
+      result.prediction.confidence[view].fill_(kNaN);
+    }
   }
   result.mean_reprojection_px = mean_of_finite(result.reprojection_px);
   return result;
@@ -630,22 +632,30 @@ const data::Box* FrameBoxes::find(int64_t frame, size_t camera) const {
   return it != boxes.end() ? &it->second : nullptr;
 }
 
-FrameBoxes read_boxes_csv(const std::string& path, const std::vector<std::string>& cameras) {
+FrameBoxes read_boxes_csv(const std::string& path, const std::vector<geometry::Camera>& cameras) {
   const auto table =
       core::CsvTable::read(path, {"frame", "camera", "top", "left", "bottom", "right"});
   FrameBoxes out;
   std::map<std::pair<int64_t, size_t>, size_t> line_of;
   for (size_t row = 0; row < table.rows(); ++row) {
     const std::string camera = table.text(row, "camera");
-    const auto found = std::find(cameras.begin(), cameras.end(), camera);
+    const auto found = std::find_if(cameras.begin(), cameras.end(),
+                                    [&](const geometry::Camera& c) { return c.name == camera; });
     if (found == cameras.end())
       throw Error(table.where(row) + ": camera '" + camera + "' is not one of the inputs' cameras");
     const int64_t frame = table.integer(row, "frame");
     if (frame < 0) throw Error(table.where(row) + ": frame must be >= 0");
     const data::Box box{table.number(row, "top"), table.number(row, "left"),
                         table.number(row, "bottom"), table.number(row, "right")};
+    if (!(std::isfinite(box.top) && std::isfinite(box.left) && std::isfinite(box.bottom) &&
+          std::isfinite(box.right)))
+      throw Error(table.where(row) + ": the box's values must be finite");
     if (box.empty())
       throw Error(table.where(row) + ": the box needs bottom > top and right > left");
+    if (!overlaps_image(box, *found))
+      throw Error(fmt::format(
+          "{}: the box ({},{},{},{}) lies outside the {}x{} image of camera '{}'", table.where(row),
+          box.top, box.left, box.bottom, box.right, found->width, found->height, camera));
     const auto key = std::make_pair(frame, static_cast<size_t>(found - cameras.begin()));
     if (!line_of.emplace(key, table.line(row)).second)
       throw Error(table.where(row) + ": a second box for frame " + std::to_string(frame) +
@@ -724,6 +734,7 @@ SequenceResult run_sequence(const SequenceRequest& request) {
   core::set_threads(request.threads);
   const torch::Device device = core::resolve_device(request.device);
   const geometry::Rig rig = geometry::read_rig_yaml(request.rig);
+  const double millimetres_per_unit = millimetres_per_rig_unit(rig, request.rig);
   const bool videos = !request.videos.empty();
   const auto& inputs = videos ? request.videos : request.folders;
   const std::vector<geometry::Camera> cameras = input_cameras(request, rig, inputs.size());
@@ -732,16 +743,20 @@ SequenceResult run_sequence(const SequenceRequest& request) {
     sources.push_back(videos ? open_video(input) : open_image_folder(input));
   check_synchronised(sources);
   const std::vector<int64_t> frames = request.range.indices(sources.front()->frames());
-  if (!videos && request.fps == 0 && (request.bvh || request.trc))
-    throw Error("--bvh and --trc need the frame rate: give --fps for image folders");
 
   SequenceResult result;
   for (const auto& camera : cameras) result.cameras.push_back(camera.name);
   result.unit = rig.unit;
-  result.fps = videos ? sources.front()->fps() : request.fps;
+  // A video's own frame rate, or --fps for image folders and videos that state none.
+  const double video_fps = videos ? sources.front()->fps() : 0.0;
+  result.fps = video_fps > 0.0 ? video_fps : request.fps;
+  if (!(result.fps > 0.0) && (request.bvh || request.trc))
+    throw Error(videos ? "--bvh and --trc need the frame rate: " + inputs.front() +
+                             " states none, give --fps"
+                       : "--bvh and --trc need the frame rate: give --fps for image folders");
   result.step = request.range.step;
   const FrameBoxes boxes =
-      request.boxes_csv.empty() ? FrameBoxes{} : read_boxes_csv(request.boxes_csv, result.cameras);
+      request.boxes_csv.empty() ? FrameBoxes{} : read_boxes_csv(request.boxes_csv, cameras);
 
   LoadedModel model = load_model(request.model);
   result.joints = model.joints;
@@ -753,9 +768,9 @@ SequenceResult run_sequence(const SequenceRequest& request) {
   core::make_directories(request.out_dir);
 
   clock.synchronise_cuda(device.is_cuda());
-  CropPredictor network = model_predictor(model, device, [&clock](const char* part) {
-    clock.lap(std::string(part) == "dlt" ? "dlt" : "network");
-  });
+  CropPredictor network = model_predictor(
+      model, device, millimetres_per_unit,
+      [&clock](const char* part) { clock.lap(std::string(part) == "dlt" ? "dlt" : "network"); });
   clock.lap("load");
   CropPredictor timed = [&clock, &network](const data::Sample& sample) {
     clock.lap("crop");
@@ -763,7 +778,7 @@ SequenceResult run_sequence(const SequenceRequest& request) {
   };
   SequenceTracker tracker(timed, model.pipeline, request.tracking,
                           skeleton ? *skeleton : data::JointSet{"", model.joints, {}, -1},
-                          millimetres_per_rig_unit(rig, request.rig));
+                          millimetres_per_unit);
   std::vector<cv::Mat> images(cameras.size());
   std::unique_ptr<OverlayVideos> overlays;
   if (request.overlay)
@@ -865,12 +880,21 @@ SequenceResult run_sequence(const SequenceRequest& request) {
   }
   if (progress) progress->finish();
 
+  // The motion files are made before anything is written: one that cannot be (a BVH needs a
+  // frame with every joint triangulated) leaves the folder as it was.
   const std::string dir = request.out_dir + "/";
+  const std::string trc =
+      request.trc ? trc_text(motion_of(result, skeleton), dir + "motion.trc") : std::string();
+  const std::string bvh =
+      request.bvh ? bvh_text(motion_of(result, skeleton), dir + "motion.bvh") : std::string();
+  const auto write_text = [](const std::string& path, const std::string& text) {
+    core::write_file_atomic(path, [&](std::ostream& out) { out << text; });
+  };
   write_joints_csv(result, dir + "joints_3d.csv");
   write_detections_csv(result, cameras, dir + "detections_2d.csv");
   write_boxes_csv(result, dir + "boxes.csv");
-  if (request.trc) write_trc(motion_of(result, skeleton), dir + "motion.trc");
-  if (request.bvh) write_bvh(motion_of(result, skeleton), dir + "motion.bvh");
+  if (request.trc) write_text(dir + "motion.trc", trc);
+  if (request.bvh) write_text(dir + "motion.bvh", bvh);
   if (overlays) overlays->finish();
   clock.lap("write");
   result.stages = clock.times();

@@ -88,7 +88,8 @@ struct FrameResult {
   std::string note;
   /// Model passes spent on the frame (tracking 1; detection 2 to 2 + refine_passes more).
   int passes = 0;
-  /// The final pass (tensors undefined when skipped).
+  /// The final pass (tensors undefined when skipped), without its crops' images
+  /// (`prediction.sample.images` undefined; their cameras are kept).
   Prediction prediction;
   /// The boxes of the final pass per view (empty box: the person is not in that view).
   std::vector<data::Box> boxes;
@@ -163,13 +164,14 @@ class SequenceTracker {
 };
 
 /// Boxes per (frame, camera index): the CSV `frame,camera,top,left,bottom,right` (header line,
-/// original pixels). Errors name the file and line: unknown camera, a repeated (frame, camera),
-/// a box with bottom <= top or right <= left.
+/// original pixels), camera indices into `cameras`. Errors name the file and line: unknown camera,
+/// a repeated (frame, camera), a box with bottom <= top or right <= left, a value that is not
+/// finite, a box outside its camera's image.
 struct FrameBoxes {
   std::map<std::pair<int64_t, size_t>, data::Box> boxes;
   const data::Box* find(int64_t frame, size_t camera) const;
 };
-FrameBoxes read_boxes_csv(const std::string& path, const std::vector<std::string>& cameras);
+FrameBoxes read_boxes_csv(const std::string& path, const std::vector<geometry::Camera>& cameras);
 
 struct SequenceRequest {
   /// An export (or a checkpoint).

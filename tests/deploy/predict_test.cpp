@@ -92,6 +92,39 @@ TEST(Predict, AnExportPredictsWhatEvalMeasuresOnTheSameSample) {
   fs::remove_all(dir);
 }
 
+// The network sees the world in millimetres whatever the rig's unit: the same sample given by a
+// rig in metres predicts the same 2D joints and the same 3D joints in metres. The pseudo-inverse
+// FTL depends on the unit (its P is scaled to metres from millimetres), so without the conversion
+// the metre rig's features and detections would differ.
+TEST(Predict, ARigInMetresPredictsWhatTheSameRigInMillimetresDoes) {
+  const std::string dir = fresh_dir("predict_units");
+  const core::Config config = tiny_training_config(
+      {"model.fusion=canonical", "model.ftl.transform=pseudo_inverse", "val.stride=100"});
+  write_untrained_checkpoint(config, dir + "/model.ckpt");
+  const auto dataset = data::make_dataset(train::validation_dataset_options(config));
+  const data::RawSample raw = dataset->get(0);
+  PredictRequest request = request_for(raw, dir, dir + "/model.ckpt");
+  geometry::Rig rig = geometry::read_rig_yaml(request.rig);
+  rig.unit = "mm";
+  geometry::write_rig_yaml(rig, request.rig);
+  const Prediction in_millimetres = run_predict(request);
+
+  for (auto& camera : rig.cameras) camera.t /= 1000.0;
+  rig.unit = "m";
+  geometry::write_rig_yaml(rig, request.rig);
+  const Prediction in_metres = run_predict(request);
+
+  const auto detections_mm = in_millimetres.joints_2d_image.to(torch::kDouble);
+  const auto detections_m = in_metres.joints_2d_image.to(torch::kDouble);
+  EXPECT_LT((detections_m - detections_mm).abs().max().item<double>(), 1e-3);
+  const auto joints_mm = in_millimetres.joints_3d.to(torch::kDouble);
+  const auto joints_m = in_metres.joints_3d.to(torch::kDouble);
+  ASSERT_TRUE(torch::isfinite(joints_mm).all().item<bool>());
+  EXPECT_LT((1000.0 * joints_m - joints_mm).abs().max().item<double>(),
+            1e-4 * joints_mm.abs().max().item<double>() + 1e-2);
+  fs::remove_all(dir);
+}
+
 std::string hex_of(const std::string& text) {
   std::string hex;
   for (const unsigned char c : text) {
@@ -169,6 +202,8 @@ TEST(Predict, BadInputsExitNonZeroWithAMessage) {
            raw.id.cameras[0],
        "--cameras lists '" + raw.id.cameras[0] + "' twice"},
       {" --images " + images + " --bbox 1,2,3", "--bbox"},
+      {" --images " + images + " --bbox 10,10,50,50 10,10,50,50 0,0,inf,50",
+       "--bbox '0,0,inf,50': values must be finite"},
       {" --images " + images + " --bbox 10,10,50,50", "1 --bbox for 3 images"},
       {" --images " + images + " --bbox 10,10,50,50 10,10,50,50 5000,10,5050,50",
        "--bbox 3 (5000,10,5050,50) lies outside " + request.images[2]},
@@ -179,6 +214,11 @@ TEST(Predict, BadInputsExitNonZeroWithAMessage) {
     EXPECT_NE(result.output.find(c.message), std::string::npos) << c.arguments << "\n"
                                                                 << result.output;
   }
+  // A picture that cannot be written (its path is a folder) leaves no JSON either.
+  const auto no_png =
+      run_command(base + " --images " + images + " --out " + dir + "/q.json --png " + dir);
+  EXPECT_NE(no_png.status, 0) << no_png.output;
+  EXPECT_FALSE(fs::exists(dir + "/q.json"));
   const auto ok = run_command(base + " --images " + images + " --out " + dir + "/p.json");
   EXPECT_EQ(ok.status, 0) << ok.output;
   EXPECT_TRUE(fs::exists(dir + "/p.json"));

@@ -182,6 +182,9 @@ TEST(SequenceTracker, DetectsTheFirstFrameThenTracksEveryOtherAtTheTrainingScale
     EXPECT_EQ(result.passes, f == 0 ? 3 : 1);
     EXPECT_LT(max_error_mm(result, truth[f]), 0.05);
     EXPECT_LT(result.mean_reprojection_px, 1e-3);
+    // A frame keeps its crops' cameras, not their images (which would pile up over a recording).
+    EXPECT_FALSE(result.prediction.sample.images.defined());
+    EXPECT_EQ(result.prediction.sample.cameras.size(), rig.cameras.size());
     for (size_t v = 0; v < rig.cameras.size(); ++v) {
       const data::Box& box = result.boxes[v];
       ASSERT_FALSE(box.empty());
@@ -595,7 +598,13 @@ TEST(FrameSources, ARangeIsStartStepAndCount) {
 
 TEST(FrameBoxes, ACsvOfBoxesIsReadAndItsMistakesNamed) {
   const std::string dir = fresh_dir("sequence_boxes_csv");
-  const std::vector<std::string> cameras = {"left", "right"};
+  std::vector<geometry::Camera> cameras(2);
+  cameras[0].name = "left";
+  cameras[1].name = "right";
+  for (auto& camera : cameras) {
+    camera.width = 64;
+    camera.height = 48;
+  }
   write_bytes(dir + "/boxes.csv", "frame,camera,top,left,bottom,right\n3,right,1,2,30,40\n");
   const FrameBoxes boxes = read_boxes_csv(dir + "/boxes.csv", cameras);
   ASSERT_NE(boxes.find(3, 1), nullptr);
@@ -609,6 +618,13 @@ TEST(FrameBoxes, ACsvOfBoxesIsReadAndItsMistakesNamed) {
   EXPECT_NE(error_for("0,left,1,2,3,4\n0,left,1,2,3,4\n").find("bad.csv:3: a second box"),
             std::string::npos);
   EXPECT_NE(error_for("0,left,5,2,3,4\n").find("bad.csv:2: the box needs"), std::string::npos);
+  EXPECT_NE(error_for("0,left,0,0,inf,40\n").find("bad.csv:2: the box's values must be finite"),
+            std::string::npos);
+  // Off the 64x48 image: below it, and right of it.
+  EXPECT_NE(error_for("0,left,48,0,60,40\n").find("bad.csv:2: the box (48,0,60,40) lies outside"),
+            std::string::npos);
+  EXPECT_NE(error_for("1,right,0,70,10,90\n").find("outside the 64x48 image of camera 'right'"),
+            std::string::npos);
 }
 
 // ---- mvpose predict on recordings ----
@@ -654,6 +670,16 @@ std::string joined(const std::vector<std::string>& items) {
   return out;
 }
 
+// The recording's image folders copied into `dir`, for a test that damages some of its images.
+std::vector<std::string> copied_folders(const Recording& r, const std::string& dir) {
+  std::vector<std::string> folders;
+  for (const auto& folder : r.folders) {
+    folders.push_back(dir + "/" + fs::path(folder).filename().string());
+    fs::copy(folder, folders.back());
+  }
+  return folders;
+}
+
 TEST(PredictSequence, VideosGiveEveryOutputWellFormed) {
   const Recording& r = tiny_recording();
   const std::string out = fresh_dir("sequence_cli_videos") + "/out";
@@ -695,7 +721,7 @@ TEST(PredictSequence, VideosGiveEveryOutputWellFormed) {
                                                      "confidence", "reprojection_px"}));
   EXPECT_GT(detections.size(), 1u);
   // boxes.csv is what --boxes reads.
-  EXPECT_NO_THROW(read_boxes_csv(out + "/boxes.csv", r.cameras));
+  EXPECT_NO_THROW(read_boxes_csv(out + "/boxes.csv", geometry::read_rig_yaml(r.rig).cameras));
 
   for (const auto& camera : r.cameras) {
     cv::VideoCapture overlay(out + "/overlay_" + camera + ".avi");
@@ -711,11 +737,7 @@ TEST(PredictSequence, VideosGiveEveryOutputWellFormed) {
 TEST(PredictSequence, FoldersTakeARangeAndSkipAnUnreadableFrame) {
   const Recording& r = tiny_recording();
   const std::string dir = fresh_dir("sequence_cli_folders");
-  std::vector<std::string> folders;
-  for (const auto& folder : r.folders) {
-    folders.push_back(dir + "/" + fs::path(folder).filename().string());
-    fs::copy(folder, folders.back());
-  }
+  const std::vector<std::string> folders = copied_folders(r, dir);
   // Frame 2 of the second camera is a truncated JPEG.
   const std::string broken = list_images(folders[1])[2];
   write_bytes(broken, read_bytes(broken).substr(0, 200));
@@ -736,6 +758,24 @@ TEST(PredictSequence, FoldersTakeARangeAndSkipAnUnreadableFrame) {
   EXPECT_NE(json["frames"][1]["note"].get<std::string>().find(fs::path(broken).filename()),
             std::string::npos);
   EXPECT_NE(result.output.find("frame 2 skipped"), std::string::npos) << result.output;
+}
+
+TEST(PredictSequence, AMotionFileThatCannotBeMadeLeavesTheFolderAsItWas) {
+  const Recording& r = tiny_recording();
+  const std::string dir = fresh_dir("sequence_cli_no_motion");
+  const std::vector<std::string> folders = copied_folders(r, dir);
+  // Every image of the second camera is a truncated JPEG: every frame is skipped, so no frame
+  // has its joints and a BVH cannot be made. The CSVs could, but are not written without it.
+  for (const auto& image : list_images(folders[1]))
+    write_bytes(image, read_bytes(image).substr(0, 200));
+  const auto result = run_command(kCli + " predict --threads 1 --device cpu --model " + r.model +
+                                  " --rig " + r.rig + " --folders" + joined(folders) +
+                                  " --frames 2 --fps 10 --trc --bvh --out-dir " + dir + "/out");
+  EXPECT_NE(result.status, 0) << result.output;
+  EXPECT_NE(result.output.find("no frame has all its joints finite"), std::string::npos)
+      << result.output;
+  ASSERT_TRUE(fs::is_directory(dir + "/out"));
+  EXPECT_TRUE(fs::is_empty(dir + "/out"));
 }
 
 TEST(PredictSequence, BadInputsAreRefusedBeforeAnythingIsWritten) {
@@ -793,6 +833,13 @@ TEST(PredictSequence, GivenBoxesAreCroppedAsGiven) {
   EXPECT_EQ(json["frames"][0]["boxes"][0], (nlohmann::json{10.0, 20.0, 100.0, 120.0}));
   EXPECT_TRUE(json["frames"][0]["boxes"][2].is_null());
   EXPECT_TRUE(json["frames"][1]["boxes"][1].is_null());
+  // The view left out has no detections (its crop was black); the others have theirs.
+  for (const auto& [joint, confidence] : json["frames"][1]["views"][1]["confidence"].items()) {
+    EXPECT_TRUE(confidence.is_null()) << joint;
+    EXPECT_TRUE(json["frames"][1]["views"][1]["joints_2d"][joint][0].is_null()) << joint;
+    EXPECT_TRUE(json["frames"][1]["views"][0]["confidence"][joint].is_number()) << joint;
+  }
+  EXPECT_FALSE(json["frames"][1]["views"][1]["confidence"].empty());
   // Frame 2 has no box: it is tracked from frame 1 (the untrained model may lose the track, and
   // the note then says so).
   const auto& third = json["frames"][2];
