@@ -41,6 +41,31 @@ Eigen::Vector2d distort(const Distortion& d, const Eigen::Vector2d& x, Eigen::Ma
   return radial * x + r2 * q + a * qx * x;
 }
 
+// Whether the radial part r (1 + k1 r² + k2 r⁴ + k3 r⁶) still rises at every radius up to
+// sqrt(s_max): its slope 1 + 3 k1 s + 5 k2 s² + 7 k3 s³ (s = r²) is positive on [0, s_max], which
+// holds when it is at s_max and at the slope's turning points inside (a continuous function's
+// least value on an interval is at an end or a turning point). Past the first radius where the
+// slope vanishes the lens folds the image back, and a branch that rises again further out holds
+// more preimages of a point that are not its ray.
+bool radial_rises_up_to(const Distortion& d, double s_max) {
+  const double k1 = d.coefficients[0], k2 = d.coefficients[1], k3 = d.coefficients[4];
+  const auto slope = [&](double s) { return 1.0 + s * (3.0 * k1 + s * (5.0 * k2 + s * 7.0 * k3)); };
+  if (!(slope(s_max) > 0.0)) return false;
+  // Turning points: roots of 3 k1 + 10 k2 s + 21 k3 s².
+  const double a = 21.0 * k3, b = 10.0 * k2, c = 3.0 * k1;
+  double turning[2] = {-1.0, -1.0};
+  if (a == 0.0) {
+    if (b != 0.0) turning[0] = -c / b;
+  } else if (b * b - 4.0 * a * c >= 0.0) {
+    const double root = std::sqrt(b * b - 4.0 * a * c);
+    turning[0] = (-b - root) / (2.0 * a);
+    turning[1] = (-b + root) / (2.0 * a);
+  }
+  for (const double s : turning)
+    if (s > 0.0 && s < s_max && !(slope(s) > 0.0)) return false;
+  return true;
+}
+
 // Rotation by `angle` about the camera's z axis, in camera coordinates.
 Eigen::Matrix3d rotation_z(double angle) {
   return Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -76,9 +101,11 @@ Eigen::Vector2d Distortion::remove(const Eigen::Vector2d& distorted) const {
     if (!residual.allFinite()) break;
     const double det = jacobian.determinant();
     if (residual.norm() <= kTolerance * (1.0 + distorted.norm())) {
-      // Past the radius where r (1 + k1 r² + ...) turns back, other preimages exist (folded or
-      // mirrored through the centre): only the one where the lens keeps orientation is the ray.
-      if (det > 0.0 && x.dot(distorted) >= 0.0) return x;
+      // Past the radius where r (1 + k1 r² + ...) turns back, other preimages exist (folded,
+      // mirrored through the centre, or on a branch that rises again further out): only the one
+      // inside that radius, where the lens keeps orientation, is the ray.
+      if (det > 0.0 && x.dot(distorted) >= 0.0 && radial_rises_up_to(*this, x.squaredNorm()))
+        return x;
       break;
     }
     if (!std::isfinite(det) || std::abs(det) < 1e-12) break;

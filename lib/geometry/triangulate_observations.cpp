@@ -258,8 +258,8 @@ std::vector<TriangulatedPoint> triangulate_observations(
 
   std::vector<TriangulatedPoint> out;
   out.reserve(slots.size());
-  int64_t underdetermined = 0, failed = 0;
-  std::string first_failed;
+  int64_t underdetermined = 0, failed = 0, behind = 0;
+  std::string first_failed, first_behind;
   for (const auto& [key, i] : slots) {
     TriangulatedPoint point;
     point.frame = key.first;
@@ -269,9 +269,18 @@ std::vector<TriangulatedPoint> triangulate_observations(
       if (use[i][v]) point.cameras.push_back(static_cast<size_t>(v));
     if (point.views >= 2) {
       point.world = Eigen::Vector3d(x[i][0], x[i][1], x[i][2]);
+      // The DLT meets the views' lines, not their rays: observations that disagree (an outlier,
+      // a swapped joint) can put the solution behind a camera that saw the point, where it
+      // cannot be.
+      const auto in_front = [&](size_t v) {
+        return rig.cameras[v].cam_from_world(point.world).z() > 0.0;
+      };
       if (!point.world.allFinite()) {
         point.world.setConstant(std::numeric_limits<double>::quiet_NaN());
         if (failed++ == 0) first_failed = fmt::format("frame {}, joint {}", key.first, key.second);
+      } else if (!std::all_of(point.cameras.begin(), point.cameras.end(), in_front)) {
+        point.world.setConstant(std::numeric_limits<double>::quiet_NaN());
+        if (behind++ == 0) first_behind = fmt::format("frame {}, joint {}", key.first, key.second);
       } else {
         double sum = 0;
         for (const size_t v : point.cameras) sum += errors(i, static_cast<int64_t>(v));
@@ -292,6 +301,11 @@ std::vector<TriangulatedPoint> triangulate_observations(
         "their views' centres coincide, the point lies at infinity, or the rig's or the "
         "pixels' values overflow double precision; written as NaN",
         failed, n, first_failed);
+  if (behind > 0)
+    spdlog::warn(
+        "{} of {} points seen in 2 or more views are solved behind a camera that saw them "
+        "(first: {}): their views' observations disagree; written as NaN",
+        behind, n, first_behind);
   return out;
 }
 

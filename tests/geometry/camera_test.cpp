@@ -208,6 +208,22 @@ TEST(Distortion, RemoveFindsThePreimageInsideTheTurningRadius) {
   expect_near(d.remove(Eigen::Vector2d(0.5, 0.0)), Eigen::Vector2d(lo, 0.0), 1e-12);
 }
 
+TEST(Distortion, RemoveRefusesAPreimageOnTheBranchPastTheFold) {
+  Distortion d;
+  d.coefficients = {-0.3, 0.03, 0.0, 0.0, 0.0};
+  // f(r) = r (1 - 0.3 r² + 0.03 r⁴) rises to 0.756 at the fold r = 1.21 (f' = 1 - 0.9 r² +
+  // 0.15 r⁴ = 0 at r² = (0.9 - sqrt(0.21)) / 0.3), falls, and rises again past r = 2.13: r_d = 0.8
+  // has its only preimage out there (r = 2.54, where Newton's method from r_d lands), 68 degrees
+  // off the axis and no ray of the lens's image.
+  const double fold = std::sqrt((0.9 - std::sqrt(0.81 - 0.6)) / 0.3);
+  EXPECT_NEAR(fold * (1 - 0.3 * fold * fold + 0.03 * std::pow(fold, 4)), 0.756, 1e-3);
+  EXPECT_THROW(d.remove(Eigen::Vector2d(0.8, 0.0)), Error);
+  // Inside the fold the preimage is found: 0.74 = f(r) for r inside [0, fold].
+  const Eigen::Vector2d x = d.remove(Eigen::Vector2d(0.0, 0.74));
+  EXPECT_LT(x.norm(), fold);
+  expect_near(d.apply(x), Eigen::Vector2d(0.0, 0.74), 1e-12);
+}
+
 TEST(Distortion, ParsesModelNames) {
   EXPECT_EQ(core::parse_enum<DistortionModel>("opencv", "dist_model"), DistortionModel::kOpenCV);
   EXPECT_EQ(core::parse_enum<DistortionModel>("h36m", "dist_model"), DistortionModel::kH36M);

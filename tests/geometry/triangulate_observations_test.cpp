@@ -141,6 +141,34 @@ TEST(TriangulateObservations, DegenerateInputsAreNaNWithAWarning) {
       << log.text();
 }
 
+// Two views whose lines meet behind both cameras (the pixels of a point there, as disagreeing
+// observations can give): the DLT's solution is that point, finite, and no position of what the
+// cameras saw; it is written as NaN and counted in a warning. A point in front stays.
+TEST(TriangulateObservations, ASolutionBehindACameraThatSawItIsNaNWithAWarning) {
+  const Rig rig = three_cameras();
+  // c0 at (3000, 0, 0) and c1 at (0, 3000, 0) look at the origin; this point lies behind both.
+  const Eigen::Vector3d behind(6000, 6000, 0), in_front(100, -50, 200);
+  ASSERT_LT((rig.cameras[0].R * behind + rig.cameras[0].t).z(), 0.0);
+  ASSERT_LT((rig.cameras[1].R * behind + rig.cameras[1].t).z(), 0.0);
+  std::vector<Observation> obs;
+  for (size_t v = 0; v < 2; ++v) {
+    obs.push_back({0, 0, v, pinhole(rig.cameras[v], behind), 1.0, "behind"});
+    obs.push_back({1, 0, v, pinhole(rig.cameras[v], in_front), 1.0, "in front"});
+  }
+  mvpose::testing::CapturedLog log;
+  TriangulateOptions options;
+  options.dlt.iterations = 8;
+  const auto points = triangulate_observations(rig, obs, options);
+  ASSERT_EQ(points.size(), 2u);
+  EXPECT_EQ(points[0].views, 2);
+  EXPECT_TRUE(points[0].world.array().isNaN().all()) << points[0].world.transpose();
+  EXPECT_LT((points[1].world - in_front).norm(), 1e-6);
+  EXPECT_NE(log.text().find("1 of 2 points seen in 2 or more views are solved behind a camera "
+                            "that saw them (first: frame 0, joint 0)"),
+            std::string::npos)
+      << log.text();
+}
+
 TEST(TriangulateObservations, AShiftThatOutweighsTheSystemIsRefused) {
   const Rig rig = three_cameras();
   std::vector<Observation> obs = {{0, 0, 0, {500, 500}, 1.0, "a"}, {0, 0, 1, {500, 500}, 1.0, "a"}};
