@@ -81,6 +81,8 @@ void Loader::start_epoch(int epoch, size_t first_batch) {
     next_to_return_ = next_to_build_;
     ready_.clear();
     skipped_at_epoch_start_ = skipped_;
+    epoch_first_skip_at_ = SIZE_MAX;
+    epoch_first_skip_.clear();
   }
   for (int w = 0; w < options_.workers; ++w) threads_.emplace_back([this] { work(); });
 }
@@ -108,6 +110,10 @@ Loader::Result Loader::build(size_t batch_index) {
         if (!options_.skip_bad_samples) throw;
         std::lock_guard<std::mutex> lock(mutex_);
         if (skipped_++ == 0) first_skip_ = e.what();
+        if (i < epoch_first_skip_at_) {
+          epoch_first_skip_at_ = i;
+          epoch_first_skip_ = e.what();
+        }
         spdlog::debug("skipping sample {}: {}", index, e.what());
       }
     }
@@ -149,7 +155,7 @@ bool Loader::next(Batch* batch) {
         const size_t skipped_now = skipped_ - skipped_at_epoch_start_;
         if (skipped_now > 0) {
           spdlog::warn("epoch {}: skipped {} bad sample(s); first: {}", epoch_, skipped_now,
-                       first_skip_);
+                       epoch_first_skip_);
           skipped_at_epoch_start_ = skipped_;
         }
         return false;

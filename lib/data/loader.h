@@ -117,6 +117,9 @@ class Loader {
   size_t skipped_ = 0;
   size_t skipped_at_epoch_start_ = 0;
   std::string first_skip_;
+  // The epoch's first bad sample in its order (whichever worker met it first), for its warning.
+  size_t epoch_first_skip_at_ = SIZE_MAX;
+  std::string epoch_first_skip_;
 };
 
 }  // namespace mvpose::data

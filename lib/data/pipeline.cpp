@@ -26,8 +26,9 @@ Box fallback_box(const geometry::Camera& camera, const Eigen::Matrix3Xd& joints_
   return box;
 }
 
-// Human3.6M's camera 55011271 frames are 1000x1002 for some subjects although its calibration
-// says 1000x1000 (see the mmpose fixtures); a difference of a few rows is that, more is an error.
+// Human3.6M's frames differ from the sizes its camera tables give by two rows for some subjects
+// (camera 55011271 is 1000x1002 for S7, see the mmpose fixtures); a difference of a few rows is
+// that, more is an error.
 constexpr int kSizeTolerance = 2;
 
 }  // namespace
@@ -85,7 +86,13 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed, bool images) const
       const double dy = view_random.uniform(-options_.shift, options_.shift) * side;
       box = {box.top + dy, box.left + dx, box.bottom + dy, box.right + dx};
     }
-    const geometry::Camera crop = crop_camera(view.camera, box, scale, size, angle);
+    // The crop's errors (a box centre where the lens model cannot be inverted) name the sample.
+    geometry::Camera crop;
+    try {
+      crop = crop_camera(view.camera, box, scale, size, angle);
+    } catch (const Error& e) {
+      throw Error(raw.id.to_string() + ", camera '" + view.camera.name + "': " + e.what());
+    }
     if (valid && images) {
       const cv::Mat image = view.image.empty() ? read_image(view.image_path) : view.image;
       if (std::abs(image.cols - view.camera.width) > kSizeTolerance ||

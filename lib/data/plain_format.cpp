@@ -133,11 +133,18 @@ std::vector<std::string> string_list(const YAML::Node& meta, const std::string& 
   return values;
 }
 
+// What a label file's values are: indices, boxes and flags must be stored as integers (floats
+// would be truncated into them without a word), joints as numbers of any kind.
+enum class LabelValues { kIntegers, kNumbers };
+
 core::NpyArray read_labels(const std::string& dir, const std::string& name,
-                           const std::vector<int64_t>& expected_shape) {
+                           const std::vector<int64_t>& expected_shape, LabelValues values) {
   const std::string path = dir + "/" + name;
   if (!fs::exists(path)) throw Error(path + ": missing (data/README.md lists the label files)");
   core::NpyArray array = core::read_npy(path);
+  if (values == LabelValues::kIntegers && (array.dtype == "<f4" || array.dtype == "<f8"))
+    throw Error(path + ": dtype '" + array.dtype +
+                "', expected integers (int16 or int32, data/README.md)");
   bool ok = array.shape.size() == expected_shape.size();
   for (size_t i = 0; ok && i < expected_shape.size(); ++i)
     ok = expected_shape[i] < 0 || array.shape[i] == expected_shape[i];
@@ -222,24 +229,29 @@ PlainDataset::PlainDataset(const DatasetOptions& options)
     throw Error(meta_path + ": " + e.what());
   }
 
-  const auto subject = read_labels(labels_dir_, "subject_idx.npy", {-1});
+  constexpr auto kIntegers = LabelValues::kIntegers;
+  const auto subject = read_labels(labels_dir_, "subject_idx.npy", {-1}, kIntegers);
   const int64_t frames = subject.shape[0];
   const int64_t joints = joint_set_->size();
   const int64_t cameras = static_cast<int64_t>(camera_names_.size());
   subject_idx_ = subject.as<int32_t>();
-  action_idx_ = read_labels(labels_dir_, "action_idx.npy", {frames}).as<int32_t>();
-  frame_idx_ = read_labels(labels_dir_, "frame_idx.npy", {frames}).as<int32_t>();
-  joints_3d_ = read_labels(labels_dir_, "joints_3d.npy", {frames, joints, 3}).as<float>();
-  bboxes_ = read_labels(labels_dir_, "bboxes.npy", {frames, cameras, 4}).as<int32_t>();
+  action_idx_ = read_labels(labels_dir_, "action_idx.npy", {frames}, kIntegers).as<int32_t>();
+  frame_idx_ = read_labels(labels_dir_, "frame_idx.npy", {frames}, kIntegers).as<int32_t>();
+  joints_3d_ = read_labels(labels_dir_, "joints_3d.npy", {frames, joints, 3}, LabelValues::kNumbers)
+                   .as<float>();
+  bboxes_ = read_labels(labels_dir_, "bboxes.npy", {frames, cameras, 4}, kIntegers).as<int32_t>();
   if (fs::exists(labels_dir_ + "/joints_visible.npy")) {
-    joints_visible_ =
-        read_labels(labels_dir_, "joints_visible.npy", {frames, cameras, joints}).as<uint8_t>();
-    const auto bad = std::find_if(joints_visible_.begin(), joints_visible_.end(),
-                                  [](uint8_t v) { return v > 1; });
-    if (bad != joints_visible_.end())
+    // Checked as read (an int32 256 would be 0 as a byte).
+    const std::vector<int64_t> visible =
+        read_labels(labels_dir_, "joints_visible.npy", {frames, cameras, joints}, kIntegers)
+            .as<int64_t>();
+    const auto bad =
+        std::find_if(visible.begin(), visible.end(), [](int64_t v) { return v != 0 && v != 1; });
+    if (bad != visible.end())
       throw Error(labels_dir_ + "/joints_visible.npy: row " +
-                  std::to_string((bad - joints_visible_.begin()) / (cameras * joints)) + " holds " +
+                  std::to_string((bad - visible.begin()) / (cameras * joints)) + " holds " +
                   std::to_string(*bad) + "; values must be 0 (hidden) or 1 (visible)");
+    joints_visible_.assign(visible.begin(), visible.end());
   }
   check_index(subject_idx_, subject_names_.size(), labels_dir_ + "/subject_idx.npy");
   check_index(action_idx_, action_names_.size(), labels_dir_ + "/action_idx.npy");

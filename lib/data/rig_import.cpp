@@ -180,6 +180,21 @@ std::vector<std::string> storage_names(const cv::FileStorage& storage, const std
   return out;
 }
 
+// The opencv-matrix `node` (`key` of the file at `path`) in doubles. Anything else (a plain list,
+// a number) is an error naming the file and key: OpenCV would assert, or read no values.
+cv::Mat read_storage_matrix(const cv::FileNode& node, const std::string& key,
+                            const std::string& path) {
+  cv::Mat matrix;
+  try {
+    node >> matrix;
+  } catch (const cv::Exception& e) {
+    throw Error(path + ": '" + key + "' is not an opencv-matrix: " + e.msg);
+  }
+  if (matrix.empty()) throw Error(path + ": '" + key + "' is not an opencv-matrix");
+  matrix.convertTo(matrix, CV_64F);
+  return matrix;
+}
+
 // The matrix `key` of `storage`, which must have `rows` x `cols` values (either way round for a
 // vector); empty when absent and not `required`.
 cv::Mat storage_matrix(const cv::FileStorage& storage, const std::string& key, int rows, int cols,
@@ -189,14 +204,7 @@ cv::Mat storage_matrix(const cv::FileStorage& storage, const std::string& key, i
     if (required) throw Error(path + ": no '" + key + "'");
     return {};
   }
-  cv::Mat matrix;
-  try {
-    node >> matrix;
-  } catch (const cv::Exception& e) {
-    throw Error(path + ": '" + key + "' is not an opencv-matrix: " + e.msg);
-  }
-  if (matrix.empty()) throw Error(path + ": '" + key + "' is not an opencv-matrix");
-  matrix.convertTo(matrix, CV_64F);
+  const cv::Mat matrix = read_storage_matrix(node, key, path);
   const bool vector = rows == 1 || cols == 1;
   if (!(matrix.rows == rows && matrix.cols == cols) &&
       !(vector && static_cast<int>(matrix.total()) == rows * cols))
@@ -225,9 +233,7 @@ geometry::Rig import_opencv_intri_extri(const std::string& intri_path,
     const cv::FileNode dist = intri["dist_" + name];
     std::vector<double> coefficients;
     if (!dist.empty() && !dist.isNone()) {
-      cv::Mat values;
-      dist >> values;
-      values.convertTo(values, CV_64F);
+      const cv::Mat values = read_storage_matrix(dist, "dist_" + name, intri_path);
       coefficients.assign(values.begin<double>(), values.end<double>());
     }
     camera.distortion.coefficients = opencv_coefficients(coefficients, where);

@@ -248,10 +248,27 @@ TotalCaptureDataset::TotalCaptureDataset(const DatasetOptions& options) : option
       throw Error(options.root + ": no sequences of subject '" + subject + "' (expected <root>/" +
                   subject + "/<sequence>/gt_skel_gbl_pos.txt)");
 
+  const auto subject_used = [&](const std::string& subject) {
+    return options.subjects.empty() ||
+           std::count(options.subjects.begin(), options.subjects.end(), subject) > 0;
+  };
+  // A sequence named that none of the chosen subjects has (a typo, a missing download) would
+  // shrink the set without a word.
+  for (const auto& action : options.actions)
+    if (std::none_of(found.begin(), found.end(), [&](const auto& f) {
+          return subject_used(f.first) && action_selected({action}, f.second);
+        })) {
+      std::string names;
+      for (const auto& [subject, name] : found)
+        if (subject_used(subject) && names.find(" " + name + ",") == std::string::npos)
+          names += " " + name + ",";
+      if (!names.empty()) names.pop_back();
+      throw Error(options.root + ": no sequence '" + action +
+                  "' of the subjects chosen (their sequences:" + names + ")");
+    }
+
   for (const auto& [subject, name] : found) {
-    const bool subject_used = options.subjects.empty() ||
-                              std::count(options.subjects.begin(), options.subjects.end(), subject);
-    if (!subject_used || !action_selected(options.actions, name)) continue;
+    if (!subject_used(subject) || !action_selected(options.actions, name)) continue;
     Sequence sequence{
         subject, name, options.root + "/" + subject + "/" + name + "/gt_skel_gbl_pos.txt", {}};
     const TotalCaptureSkeleton skeleton = read_totalcapture_skeleton(sequence.gt_path);

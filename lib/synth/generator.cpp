@@ -102,6 +102,9 @@ Studio subject_studio(const RigOptions& options, const std::string& name, uint64
                                                 "S7", "S8", "S9", "S10", "S11"};
     const std::string subject = known.count(name) ? name : real[key % real.size()];
     studio.rig = h36m_rig_from_file(options.h36m_calibration, subject);
+    // The synthetic studio renders square 1000 x 1000 frames for every camera, the real ones'
+    // two extra rows of two cameras left out (as every dataset made so far was rendered).
+    for (auto& camera : studio.rig.cameras) camera.height = camera.width;
     return studio;
   }
   if (options.preset == "totalcapture") {

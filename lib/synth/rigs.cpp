@@ -84,8 +84,11 @@ geometry::Rig h36m_rig_from_file(const std::string& calibration_json, const std:
     }
     // The distortion the dataset's own 2D labels were made with (data/real/h36m-cameras).
     camera.distortion.model = geometry::DistortionModel::kH36M;
+    // The frames' sizes, which the calibration does not state: 1000 x 1002 for these two
+    // cameras, 1000 x 1000 for the others (the `w`, `h` of mmpose's and VideoPose3D's tables).
+    const std::string id = name;
     camera.width = 1000;
-    camera.height = 1000;
+    camera.height = id == "54138969" || id == "60457274" ? 1002 : 1000;
     geometry::accept_file_camera(&camera, calibration_json + ": " + subject);
     rig.cameras.push_back(camera);
   }

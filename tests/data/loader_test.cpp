@@ -6,6 +6,7 @@
 #include <fstream>
 #include <set>
 
+#include "../test_support.h"
 #include "core/error.h"
 #include "core/options.h"
 #include "data/fixture.h"
@@ -161,6 +162,29 @@ TEST(Loader, BadSampleIsAnErrorOrASkipThatIsCounted) {
   EXPECT_EQ(samples, 3u);
   EXPECT_EQ(loader.skipped(), 1u);
   EXPECT_NE(loader.first_skip_message().find("not a decodable image"), std::string::npos);
+}
+
+// Each epoch's warning names that epoch's first bad sample, not one an earlier epoch met.
+TEST(Loader, AnEpochsSkipWarningNamesItsOwnFirstBadSample) {
+  const auto dataset = fixture_dataset("mvpose_loader_epoch_skips_test", 4);
+  const std::string first = dataset->get(2).views[1].image_path,
+                    second = dataset->get(3).views[1].image_path;
+  const std::string good = testing::read_bytes(first);
+  LoaderOptions o = batches_of(2, 2, /*shuffled=*/false);
+  o.skip_bad_samples = true;
+  Loader loader(dataset, crops_of(16), o);
+  testing::CapturedLog log;
+  testing::write_bytes(first, "garbage, not a JPEG");
+  epoch(&loader, 0);
+  testing::write_bytes(first, good);
+  testing::write_bytes(second, "garbage, not a JPEG");
+  epoch(&loader, 1);
+  const std::string text = log.text();
+  const size_t epoch1 = text.find("epoch 1: skipped 1 bad sample(s); first: ");
+  ASSERT_NE(epoch1, std::string::npos) << text;
+  EXPECT_NE(text.find(second, epoch1), std::string::npos) << text;
+  EXPECT_EQ(text.find(first, epoch1), std::string::npos) << text;
+  EXPECT_EQ(loader.skipped(), 2u);
 }
 
 TEST(Loader, OptionsComeFromTheConfig) {

@@ -278,6 +278,24 @@ TEST(Pipeline, ImageOfTheWrongSizeIsAnError) {
   }
 }
 
+TEST(Pipeline, ACropTheLensCannotBeInvertedAtIsAnErrorNamingSampleAndCamera) {
+  auto camera = source_camera(geometry::DistortionModel::kOpenCV);
+  // r (1 - r²/2) never exceeds 0.544: a box centred 0.7 focal lengths off the axis has no ray.
+  camera.distortion.coefficients = {-0.5, 0.0, 0.0, 0.0, 0.0};
+  RawSample raw = one_view_sample(camera, grid_points(camera));
+  const double u = camera.K(0, 2) + 0.7 * camera.K(0, 0), v = camera.K(1, 2);
+  raw.views[0].box = {v - 40, u - 40, v + 40, u + 40};
+  try {
+    Pipeline(PipelineOptions{}).process(raw, 0);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("test:S1/Walk-1/frame 000000, camera 'src': "), std::string::npos)
+        << message;
+    EXPECT_NE(message.find("undistortion did not converge"), std::string::npos) << message;
+  }
+}
+
 TEST(Pipeline, OptionsComeFromTheConfig) {
   core::Schema schema;
   core::declare_options<data::PipelineOptions>(schema, "data");

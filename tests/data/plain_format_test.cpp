@@ -200,6 +200,13 @@ TEST_F(H36mLabels, BadInputsAreErrorsNamingTheFile) {
         dataset.get(1);
       }).find("joints_3d.npy: row 1 (h36m:S1/Directions-1/frame 000001) has non-finite joints"),
       std::string::npos);
+  // Frame indices stored as floats would be truncated into indices: refused, naming the dtype.
+  const auto frame_idx = core::read_npy(bad + "/labels/frame_idx.npy");
+  core::write_npy(bad + "/labels/frame_idx.npy",
+                  core::make_npy(frame_idx.as<float>(), frame_idx.shape));
+  EXPECT_NE(
+      error_of([&] { PlainDataset{o}; }).find("frame_idx.npy: dtype '<f4', expected integers"),
+      std::string::npos);
   std::ofstream(bad + "/labels/frame_idx.npy") << "not a numpy file";
   EXPECT_NE(error_of([&] { PlainDataset{o}; }).find("frame_idx.npy"), std::string::npos);
 }
@@ -407,6 +414,13 @@ TEST(PlainDataset, JointVisibilityIsReadWhenTheLabelsHaveIt) {
   write_plain_labels(root, labels);
   const std::string message = error_of([&] { PlainDataset{o}; });
   EXPECT_NE(message.find("joints_visible.npy: row 1 holds 2"), std::string::npos) << message;
+  // Stored as int32, a 256 is refused as read, not taken for the byte 0.
+  std::vector<int32_t> wide(labels.joints_visible.begin(), labels.joints_visible.end());
+  wide[2 * joints + 5] = 256;
+  core::write_npy(root + "/labels/joints_visible.npy", core::make_npy(wide, {2, 2, joints}));
+  const std::string wide_message = error_of([&] { PlainDataset{o}; });
+  EXPECT_NE(wide_message.find("joints_visible.npy: row 1 holds 256"), std::string::npos)
+      << wide_message;
   fs::remove_all(root);
 }
 

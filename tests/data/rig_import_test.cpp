@@ -223,6 +223,26 @@ TEST(RigImport, OpenCVIntriExtriProjectAsOpenCVDoes) {
   EXPECT_NE(error.find("--image-size"), std::string::npos) << error;
 }
 
+// A distortion that is not an opencv-matrix (a plain list, as a hand-written file may hold) is
+// refused naming the file and key, not read as no distortion or left to OpenCV's assertion.
+TEST(RigImport, OpenCVDistortionThatIsNoMatrixIsAnErrorNamingFileAndKey) {
+  const auto dir = testing::fresh_dir("rig_import_opencv_dist");
+  const std::string matrix_3x3 = "!!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ ";
+  std::ofstream(dir + "/intri.yml")
+      << "%YAML:1.0\n---\nnames:\n   - \"a\"\n"
+      << "K_a: " << matrix_3x3 << "1000., 0., 500., 0., 1000., 500., 0., 0., 1. ]\n"
+      << "dist_a: [ 0.1, 0.2, 0., 0., 0. ]\nH_a: 1000\nW_a: 1000\n";
+  std::ofstream(dir + "/extri.yml")
+      << "%YAML:1.0\n---\nnames:\n   - \"a\"\n"
+      << "Rot_a: " << matrix_3x3 << "1., 0., 0., 0., 1., 0., 0., 0., 1. ]\n"
+      << "T_a: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n"
+      << "   data: [ 0., 0., 3. ]\n";
+  const auto error = error_of([&] {
+    import_opencv_intri_extri(dir + "/intri.yml", dir + "/extri.yml", LengthUnit::kMetre);
+  });
+  EXPECT_NE(error.find("intri.yml: 'dist_a' is not an opencv-matrix"), std::string::npos) << error;
+}
+
 TEST(RigImport, PanopticRealCalibrationProjectsAsOpenCVDoes) {
   const std::string file =
       MVPOSE_SHARED_DIR "/data/real/panoptic-multiview-demo/camera_parameters.json";

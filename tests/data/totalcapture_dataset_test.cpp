@@ -161,6 +161,13 @@ TEST_F(TotalCaptureFiles, SelectsSubjectsSequencesCamerasAndStride) {
   EXPECT_EQ(dataset.size(), 2u);  // acting1 frames 0 and 2
   EXPECT_EQ(dataset.get(1).id.frame, 2);
   EXPECT_EQ(dataset.get(1).id.cameras, (std::vector<std::string>{"2", "8"}));
+  // A sequence that none of the chosen subjects has is an error naming what they have.
+  o = options();
+  o.actions = {"acting", "freestlye3"};
+  const std::string error = error_of([&] { TotalCaptureDataset{o}; });
+  EXPECT_NE(error.find("no sequence 'freestlye3' of the subjects chosen (their sequences: acting1"),
+            std::string::npos)
+      << error;
 }
 
 TEST_F(TotalCaptureFiles, FramesShowTheJointsWhereTheSampleSays) {

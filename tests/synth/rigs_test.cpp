@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 
 #include "core/error.h"
@@ -29,7 +31,17 @@ TEST(Rigs, H36mPresetLoadsTheRealCalibrationWhenPresent) {
   EXPECT_EQ(c.distortion.model, geometry::DistortionModel::kH36M);
   const Vector3d centre = -c.R.transpose() * c.t;
   EXPECT_NEAR((centre - Vector3d(1841.10702775, 4955.28462345, 1563.4453959)).norm(), 0, 1e-3);
-  EXPECT_EQ(c.width, 1000);
+  // Each camera's frame size is what mmpose's camera table (its cameras.pkl, transcribed beside
+  // the calibration) gives as `w` and `h`.
+  std::ifstream table_file(std::string(MVPOSE_SHARED_DIR) +
+                           "/data/real/h36m-cameras/h36m_cameras_mmpose_pkl.json");
+  ASSERT_TRUE(table_file.good());
+  const auto table = nlohmann::json::parse(table_file)["cameras"];
+  for (const auto& camera : rig.cameras) {
+    const auto& entry = table.at("S1/" + camera.name);
+    EXPECT_EQ(camera.width, entry.at("w").get<int>()) << camera.name;
+    EXPECT_EQ(camera.height, entry.at("h").get<int>()) << camera.name;
+  }
   // The options' default path is the shared file.
   EXPECT_NE(RigOptions().h36m_calibration.find("camera-parameters.json"), std::string::npos);
   EXPECT_THROW(h36m_rig_from_file(path, "S99"), Error);
