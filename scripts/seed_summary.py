@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Markdown tables of methods trained with several seeds, from `mvpose eval --json` files.
 
-    seed_summary.py [--layout actions|splits]... [--train METHOD=F1,F2,...]... METHOD=F1,F2,... ...
+    seed_summary.py [--layout actions|splits]... [--train METHOD=F1,F2,...]...
+                    [--paired METHOD,METHOD,...]... METHOD=F1,F2,... ...
 
 Each METHOD=... names one file per seed. Per method: the mean over seeds of the 3D-MPJPE with
 their standard deviation and its share of the mean, a 95% bootstrap interval for the mean that
@@ -11,8 +12,12 @@ training-set error; then the errors per action and/or per split (seen / unseen s
 table per --layout (default: actions); then where each method's seed spread comes from (seeds
 that differ sequence by sequence, which a larger test set averages out, against seeds that
 differ on every sequence alike); then every pair of methods: the difference of their means,
-whether it exceeds the seed spread (|d| > 2 sqrt(s_a^2/n_a + s_b^2/n_b)), and a paired bootstrap
-interval over the sequences.
+whether it exceeds the seed spread (a two-sided t-test at 5%), and a paired bootstrap interval
+over the sequences.
+The t-test is Welch's for methods trained apart. Methods named together in one --paired share
+their training up to a fork with each seed (the second stages forked from one first-stage
+checkpoint per seed): their seeds are not independent, so they are compared by the paired test
+on the per-seed differences, seed i of one against seed i of the other.
 Uses only the standard library and numpy.
 """
 import argparse
@@ -57,6 +62,64 @@ def mean_of(result, metric, path):
     if value is None or not math.isfinite(value):
         fail(f"{path}: {metric} has no finite mean")
     return value
+
+
+def regularized_incomplete_beta(x, a, b):
+    """I_x(a, b) by the continued fraction of its series (modified Lentz), on the side of
+    x = a / (a + b) where it converges fast."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    if x > (a + 1.0) / (a + b + 2.0):
+        return 1.0 - regularized_incomplete_beta(1.0 - x, b, a)
+    front = math.exp(math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) +
+                     a * math.log(x) + b * math.log1p(-x)) / a
+    tiny = 1e-300
+    c, d = 1.0, 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    fraction = d
+    for m in range(1, 500):
+        for numerator in (m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+                          -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1))):
+            d = 1.0 + numerator * d
+            d = 1.0 / (d if abs(d) > tiny else tiny)
+            c = 1.0 + numerator / c
+            c = c if abs(c) > tiny else tiny
+            fraction *= c * d
+        if abs(c * d - 1.0) < 1e-15:
+            break
+    return front * fraction
+
+
+def student_t_critical(degrees, level=0.975):
+    """The `level` quantile of Student's t with `degrees` (not necessarily whole) degrees of
+    freedom, by bisection on its distribution function 1 - I_{v/(v+t^2)}(v/2, 1/2) / 2."""
+    def upper_tail(t):
+        return 0.5 * regularized_incomplete_beta(degrees / (degrees + t * t), degrees / 2.0, 0.5)
+    lo, hi = 0.0, 1.0
+    while upper_tail(hi) > 1.0 - level:
+        hi *= 2.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if upper_tail(mid) > 1.0 - level else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def welch_bound(a, b):
+    """Half-width of the 95% interval of mean(b) - mean(a) for independent seeds (Welch)."""
+    va, vb = statistics.variance(a) / len(a), statistics.variance(b) / len(b)
+    if va + vb == 0.0:
+        return 0.0, float("inf")
+    degrees = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+    return student_t_critical(degrees) * math.sqrt(va + vb), degrees
+
+
+def paired_bound(a, b):
+    """Half-width of the 95% interval of mean(b - a) over seeds paired by position."""
+    differences = [y - x for x, y in zip(a, b)]
+    return (student_t_critical(len(differences) - 1) * statistics.stdev(differences) /
+            math.sqrt(len(differences)), len(differences) - 1)
 
 
 def spread(values):
@@ -190,6 +253,9 @@ def main():
                         help="a breakdown table: per action or per split (repeatable)")
     parser.add_argument("--train", type=group_arg, action="append", default=[],
                         help="METHOD=FILES of the training-set evaluation")
+    parser.add_argument("--paired", action="append", default=[],
+                        help="METHOD,METHOD,...: methods forked from one training per seed, "
+                        "compared seed by seed (repeatable)")
     parser.add_argument("methods", type=group_arg, nargs="+")
     args = parser.parse_args()
 
@@ -199,6 +265,18 @@ def main():
         if not match:
             fail(f"--train {name}: no such method among {[m.name for m in methods]}")
         match[0].train = [mean_of(read_result(p), "mpjpe", p) for p in paths]
+    # Pairs of method names whose seeds are paired; names not among the methods are ignored, so
+    # one --paired can name every fork an experiment may hold.
+    paired = set()
+    for group in args.paired:
+        names = [n for n in group.split(",") if n]
+        present = [m for m in methods if m.name in names]
+        for a in present:
+            for b in present:
+                if a is not b and len(a.mpjpe) != len(b.mpjpe):
+                    fail(f"--paired {group}: {a.name} has {len(a.mpjpe)} seeds and {b.name} "
+                         f"{len(b.mpjpe)}; paired seeds need as many of each")
+                paired.add((a.name, b.name))
 
     print("| method | seeds | 3D-MPJPE (mm) | seed std / mean | 95% interval (sequences) "
           "| root-relative (mm) | 2D-MPJPE (px) | training set (mm) |")
@@ -219,8 +297,10 @@ def main():
 
     if len(methods) > 1:
         print()
-        print("Differences (second minus first, mm). Exceeds the seed spread when |d| > "
-              "2 sqrt(s_a²/n_a + s_b²/n_b); the interval resamples the test sequences, paired:")
+        print("Differences (second minus first, mm). Exceeds the seed spread when |d| is over "
+              "the bound, the half-width of its 95% t interval over seeds (Welch's for methods "
+              "trained apart; paired seed by seed for methods forked from one training per "
+              "seed); the interval after it resamples the test sequences, paired:")
         print()
         for i, a in enumerate(methods):
             for b in methods[i + 1:]:
@@ -235,9 +315,13 @@ def main():
                 if math.isnan(std_a) or math.isnan(std_b):
                     verdict = "one seed: no spread to compare with"
                 else:
-                    bound = 2.0 * math.sqrt(std_a ** 2 / len(a.mpjpe) + std_b ** 2 / len(b.mpjpe))
-                    verdict = (f"**exceeds** the seed spread (bound {bound:.1f})" if abs(d) > bound
-                               else f"within the seed spread (bound {bound:.1f})")
+                    is_paired = (a.name, b.name) in paired
+                    bound, degrees = (paired_bound if is_paired else welch_bound)(a.mpjpe, b.mpjpe)
+                    test = (f"{'paired' if is_paired else 'Welch'}, {degrees:.1f} degrees of "
+                            "freedom" if math.isfinite(degrees) else "no spread in either")
+                    verdict = (f"**exceeds** the seed spread (bound {bound:.1f}, {test})"
+                               if abs(d) > bound else
+                               f"within the seed spread (bound {bound:.1f}, {test})")
                 print(f"- {b.name} − {a.name}: {d:+.1f} mm ({100.0 * d / mean_a:+.1f}%), "
                       f"{verdict}; sequences {lo:+.1f} to {hi:+.1f}")
 

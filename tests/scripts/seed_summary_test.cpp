@@ -91,18 +91,47 @@ TEST_F(SeedSummary, MeansSpreadsIntervalsAndWhichDifferencesExceedTheSpread) {
   expect_in_output(result, "| b | 2 | 30.5 ± 0.7 | 2.3% | 28.5-32.5 |");
   // Per action: Walking 8 and 12 -> 10.0 ± 2.8.
   expect_in_output(result, "| a | 10.0 ± 2.8 | 14.0 ± 2.8 |");
-  // d = 18.5 against 2 sqrt(8/2 + 0.5/2) = 4.1; every sequence differs by 18.5.
+  // d = 18.5; Welch: standard error sqrt(8/2 + 0.5/2) = 2.06 on (4.25^2) / (4^2 + 0.25^2) = 1.12
+  // degrees of freedom, whose 97.5% t quantile is 9.82 (scipy.stats.t.ppf): bound 20.2, so two
+  // seeds a side cannot tell even this apart. Every sequence differs by 18.5.
   expect_in_output(result,
-                   "- b − a: +18.5 mm (+154.2%), **exceeds** the seed spread "
-                   "(bound 4.1); sequences +18.5 to +18.5");
+                   "- b − a: +18.5 mm (+154.2%), within the seed spread "
+                   "(bound 20.2, Welch, 1.1 degrees of freedom); sequences +18.5 to +18.5");
+}
+
+TEST_F(SeedSummary, ForkedMethodsAreComparedSeedBySeed) {
+  // Seed means a: 10, 14, 12; b: 11, 15.2, 12.9 (per sequence the mean -+2 mm).
+  const std::string a = method("a", "a", {{8, 12}, {12, 16}, {10, 14}});
+  const std::string b = method("b", "b", {{9, 13}, {13.2, 17.2}, {10.9, 14.9}});
+  // Trained apart (Welch): standard error sqrt(4/3 + 4.423/3) = 1.68 on 3.99 degrees of freedom,
+  // t quantile 2.78: bound 4.66 > d = 1.03.
+  const auto apart = summarise(a + " " + b);
+  ASSERT_EQ(apart.status, 0) << apart.output;
+  expect_in_output(apart,
+                   "- b − a: +1.0 mm (+8.6%), within the seed spread "
+                   "(bound 4.7, Welch, 4.0 degrees of freedom)");
+  // Forked per seed: the differences 1, 1.2, 0.9 have std 0.153; 4.303 (t quantile on 2 degrees
+  // of freedom) x 0.153 / sqrt(3) = 0.38 < 1.03.
+  const auto forked = summarise("--paired a,b,c " + a + " " + b);
+  ASSERT_EQ(forked.status, 0) << forked.output;
+  expect_in_output(forked,
+                   "- b − a: +1.0 mm (+8.6%), **exceeds** the seed spread "
+                   "(bound 0.4, paired, 2.0 degrees of freedom)");
+  // Paired seeds need as many of each.
+  const auto uneven = summarise("--paired a,b " + a + " " + method("b", "c", {{9, 13}, {13, 17}}));
+  EXPECT_NE(uneven.status, 0);
+  expect_in_output(uneven, "--paired a,b: a has 3 seeds and b 2");
 }
 
 TEST_F(SeedSummary, ADifferenceWithinTheSpreadIsSaidToBe) {
   const auto result = summarise(method("a", "a", {{8, 12}, {12, 16}}) + " " +
                                 method("b", "b", {{10, 12}, {12, 14}}));
   ASSERT_EQ(result.status, 0) << result.output;
-  // d = 12 - 12 = 0 against 2 sqrt(8/2 + 2/2) = 4.5.
-  expect_in_output(result, "- b − a: +0.0 mm (+0.0%), within the seed spread (bound 4.5)");
+  // d = 12 - 12 = 0; Welch: sqrt(8/2 + 2/2) = 2.24 on 25 / (16 + 1) = 1.47 degrees of freedom,
+  // t quantile 6.19 (scipy.stats.t.ppf): bound 13.8.
+  expect_in_output(result,
+                   "- b − a: +0.0 mm (+0.0%), within the seed spread "
+                   "(bound 13.8, Welch, 1.5 degrees of freedom)");
 }
 
 TEST_F(SeedSummary, SplitsTheSeedSpreadIntoPerSequenceAndCommonParts) {
