@@ -51,8 +51,10 @@ case "$variant" in
     test_subjects=(S1 S2 S3 T0{1..6} S{4..21})
     test_1=("val.subjects=[$(IFS=,; echo "${test_subjects[*]}")]")
     test_2=("${test_1[@]}")
-    train_set=("val.subjects=[S1,S2,S3,T01,T02,T03,T04,T05,T06,T07,T08,T09]"
-               "val.actions=[Walking-1,Reaching-1,Waving-1]")
+    train_set_1=("val.subjects=[S1,S2,S3,T01,T02,T03,T04,T05,T06,T07,T08,T09]"
+                 "val.actions=[Walking-1,Reaching-1,Waving-1]")
+    train_set_2=("${train_set_1[@]}")
+    train_set_words="trial 1 of 12 training subjects"
     data_overrides_1=(); data_overrides_2=()
     ;;
   full)
@@ -79,7 +81,11 @@ case "$variant" in
                       "val.subjects=[S4,S5]"
                       "val.actions=[Walking-2,Reaching-2,Crouching-2,Waving-2]")
     test_1=(); test_2=("val.subjects=[S1,S2,S3,S4,S5]")
-    train_set=("val.stride=20")
+    # The training-set error: every 20th frame of the training subjects (and actions).
+    train_set_1=("val.subjects=[S1,S5,S6,S7,S8]" "val.stride=20")
+    train_set_2=("val.subjects=[S1,S2,S3]" "val.actions=[Walking-1,Reaching-1,Crouching-1,Waving-1]"
+                 "val.stride=20")
+    train_set_words="every 20th frame of the training subjects"
     ;;
   *) echo "usage: $0 [small|full] [experiments]" >&2; exit 2 ;;
 esac
@@ -98,12 +104,15 @@ synth() {
 train() { train_run "$1" "$2" "${size[@]}" "${@:3}"; }
 
 # evaluate RUN JSON [eval options and overrides...]: the run's last checkpoint. --cameras takes
-# every word after it, so it comes last.
+# every word after it, so it comes last. A JSON written after that checkpoint is kept; one older
+# than it (the run was trained further since) is written again.
 evaluate() {
   local run="$1" json="$2"
   shift 2
-  [ -f "$json" ] || "$mvpose" eval --checkpoint "$(last_checkpoint_of "$run")" --json "$json" \
-    "$@" > /dev/null
+  local checkpoint
+  checkpoint="$(last_checkpoint_of "$run")"
+  [ -f "$json" ] && [ "$json" -nt "$checkpoint" ] && return
+  "$mvpose" eval --checkpoint "$checkpoint" --json "$json" "$@" > /dev/null
 }
 
 # ablation DIR CONFIG DATA_ROOT [overrides...]: baseline, fusion and canonical fusion for every
@@ -124,15 +133,16 @@ ablation() {
   done
 }
 
-# evaluate_all DIR NAME TEST_OVERRIDES...: every method and seed on the training cameras, and
-# its training-set error.
+# evaluate_all DIR TRAIN_SET TEST_OVERRIDES...: every method and seed on the training cameras,
+# and its training-set error (TRAIN_SET: the name of the array of overrides that select it).
 evaluate_all() {
   local dir="$1"
-  shift
+  local -n training_set="$2"
+  shift 2
   for seed in "${seeds[@]}"; do
     for m in "${methods[@]}"; do
       evaluate "$dir/$m/seed$seed" "$dir/$m/seed$seed.json" --name "$m" "$@"
-      evaluate "$dir/$m/seed$seed" "$dir/$m/seed$seed.train.json" --name "$m" "${train_set[@]}"
+      evaluate "$dir/$m/seed$seed" "$dir/$m/seed$seed.train.json" --name "$m" "${training_set[@]}"
     done
   done
 }
@@ -156,7 +166,9 @@ summary() {  # DIR SUFFIX LAYOUTS METHOD... (LAYOUTS: "actions splits", ...)
   if [ "$suffix" = .json ]; then
     for g in $(groups "$dir" .train.json "$@"); do train_args+=(--train "$g"); done
   fi
-  "$python" scripts/seed_summary.py "${layouts[@]}" "${train_args[@]}" $(groups "$dir" "$suffix" "$@")
+  # canonical, canonical_no_dlt and canonical_svd fork from one first stage per seed.
+  "$python" scripts/seed_summary.py "${layouts[@]}" "${train_args[@]}" \
+    --paired canonical,canonical_no_dlt,canonical_svd $(groups "$dir" "$suffix" "$@")
 }
 
 # hidden_shares EVAL_JSON...: a markdown table of the share of test views that hide each joint,
@@ -206,11 +218,11 @@ if want 5; then synth "$data_random" "$work/data/random_rigs" "${random_full[@]}
 # same models in the small set).
 if want 1 || want 4; then
   ablation "$dir_1" "$config_1" "$work/data/$data_dir_1" "${data_overrides_1[@]}"
-  evaluate_all "$dir_1" "${test_1[@]}"
+  evaluate_all "$dir_1" train_set_1 "${test_1[@]}"
 fi
 if want 2 || want 3; then
   ablation "$dir_2" "$config_tc" "$work/data/totalcapture" "${data_overrides_2[@]}"
-  evaluate_all "$dir_2" "${test_2[@]}"
+  evaluate_all "$dir_2" train_set_2 "${test_2[@]}"
   for seed in "${seeds[@]}"; do
     for m in "${methods[@]}"; do
       evaluate "$dir_2/$m/seed$seed" "$dir_2/$m/seed$seed.unseen_cameras.json" --name "$m" \
@@ -226,7 +238,7 @@ if want 4; then
     evaluate "$dir_1/canonical_svd/seed$seed" "$dir_1/canonical_svd/seed$seed.json" \
       --name canonical_svd "${test_1[@]}"
     evaluate "$dir_1/canonical_svd/seed$seed" "$dir_1/canonical_svd/seed$seed.train.json" \
-      --name canonical_svd "${train_set[@]}"
+      --name canonical_svd "${train_set_1[@]}"
   done
 fi
 
@@ -287,6 +299,21 @@ PY
 }
 runs_of() { local dir="$1" m="$2"; for seed in "${seeds[@]}"; do echo "$dir/$m/seed$seed"; done; }
 
+# training_rig_section DIR TITLE: each method's training time and its table on the training
+# cameras.
+training_rig_section() {
+  local dir="$1"
+  echo
+  echo "## $2"
+  echo
+  for m in baseline fusion; do
+    echo "- $m: $(mean_seconds $(runs_of "$dir" $m)) s of training per seed"
+  done
+  echo "- canonical fusion: $(mean_seconds $(runs_of "$dir" canonical)) s per seed (its first stage $(mean_seconds $(runs_of "$dir" canonical_stage1)) s)"
+  echo
+  summary "$dir" .json "splits actions" "${methods[@]}"
+}
+
 machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(free -g | awk '/Mem:/ {print $2}') GiB"
 {
   echo "# Results"
@@ -308,20 +335,23 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "each model is evaluated at its last step. A row gives the mean over seeds ± their"
   echo "standard deviation, the spread as a share of the mean, and a 95% bootstrap interval for"
   echo "the mean that resamples the test sequences (subject x action); the training-set error is"
-  echo "measured on trial 1 of 12 training subjects. Canonical fusion without DLT fine-tuning"
+  echo "measured on $train_set_words. Canonical fusion without DLT fine-tuning"
   echo "takes the same steps as with it: its second stage is one more epoch of 2D-MPJPE."
   fi
   echo "Experiments run: ${selected[*]}."
-  if want 1 || want 2; then
-  echo
-  echo "## 1-2. Baseline, fusion and canonical fusion on the training cameras 1,3,5,7 (paper Tables 1 and 3)"
-  echo
-  for m in baseline fusion; do
-    echo "- $m: $(mean_seconds $(runs_of "$dir_1" $m)) s of training per seed"
-  done
-  echo "- canonical fusion: $(mean_seconds $(runs_of "$dir_1" canonical)) s per seed (its first stage $(mean_seconds $(runs_of "$dir_1" canonical_stage1)) s)"
-  echo
-  summary "$dir_1" .json "splits actions" "${methods[@]}"
+  # The small set trains experiments 1 and 2 as one set of models (dir_1 = dir_2); the full
+  # set trains them on Human3.6M and TotalCapture apart.
+  if [ "$dir_1" = "$dir_2" ]; then
+    if want 1 || want 2; then
+      training_rig_section "$dir_1" "1-2. Baseline, fusion and canonical fusion on the training cameras 1,3,5,7 (paper Tables 1 and 3)"
+    fi
+  else
+    if want 1; then
+      training_rig_section "$dir_1" "1. Baseline, fusion and canonical fusion on Human3.6M (paper Table 1)"
+    fi
+    if want 2; then
+      training_rig_section "$dir_2" "2. Baseline, fusion and canonical fusion on TotalCapture's training cameras 1,3,5,7 (paper Table 3)"
+    fi
   fi
   if want 3; then
   echo
@@ -369,7 +399,9 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   if want 1 || want 2; then
   # How hard the synthetic images are: the baseline's 2D error on the joints each view sees and
   # on those hidden in it (by the body itself, an occluder, or the image border).
-  difficulty="$dir_1/baseline/seed${seeds[0]}.json"
+  # The full set's experiment 2 alone has only TotalCapture's models.
+  if want 1; then difficulty="$dir_1/baseline/seed${seeds[0]}.json"; else
+    difficulty="$dir_2/baseline/seed${seeds[0]}.json"; fi
   echo
   echo "## Difficulty of the synthetic data: the baseline's 2D error on seen and hidden joints"
   echo
