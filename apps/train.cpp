@@ -62,11 +62,9 @@ void launch_data_parallel(const TrainArgs& args) {
                           worker_arguments(args), args.launch);
 }
 
-void run_train(const TrainArgs& args) {
-  if (args.launch.nproc > 1 || args.launch.nnodes > 1) {
-    launch_data_parallel(args);
-    return;
-  }
+// The combinations of --config, --out, --resume, --fork and --fall-back that mean nothing,
+// refused before any process starts (a data-parallel launch would drop what its workers ignore).
+void check_continuation_arguments(const TrainArgs& args) {
   if (!args.resume.empty() && !args.fork.empty())
     throw Error(
         "--resume and --fork exclude each other: --resume continues a run in its folder, "
@@ -77,11 +75,19 @@ void run_train(const TrainArgs& args) {
                 " continues with the run's own config; drop --config " + args.config.file +
                 " (give key=value overrides instead)");
   if (args.fall_back && !continues) throw Error("--fall-back applies to --resume or --fork only");
+  if (!args.resume.empty() && !args.out.empty())
+    throw Error("--resume continues the run in its own folder; drop --out " + args.out +
+                " (to continue it in another folder, use --fork " + args.resume + " --out " +
+                args.out + ")");
+}
+
+void run_train(const TrainArgs& args) {
+  check_continuation_arguments(args);
+  if (args.launch.nproc > 1 || args.launch.nnodes > 1) {
+    launch_data_parallel(args);
+    return;
+  }
   if (!args.resume.empty()) {
-    if (!args.out.empty())
-      throw Error("--resume continues the run in its own folder; drop --out " + args.out +
-                  " (to continue it in another folder, use --fork " + args.resume + " --out " +
-                  args.out + ")");
     train::resume_training(args.resume, args.fall_back, args.config.overrides);
     return;
   }

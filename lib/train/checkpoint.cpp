@@ -176,10 +176,6 @@ std::string read_file(const std::string& path) {
   return bytes.str();
 }
 
-void write_bytes_atomic(const std::string& path, const std::string& bytes) {
-  core::write_file_atomic(path, [&](std::ostream& out) { out.write(bytes.data(), bytes.size()); });
-}
-
 // Deletes all but the newest `keep_last` step checkpoints in `dir`.
 void prune_step_checkpoints(const std::string& dir, int64_t keep_last) {
   const auto existing = list_checkpoints(dir);
@@ -340,7 +336,7 @@ Checkpoint decode_checkpoint(const std::string& bytes, const std::string& origin
 }
 
 void save_checkpoint(const std::string& path, const Checkpoint& checkpoint) {
-  write_bytes_atomic(path, encode_checkpoint(checkpoint));
+  core::write_string_atomic(path, encode_checkpoint(checkpoint));
 }
 
 Checkpoint load_checkpoint(const std::string& path) {
@@ -401,7 +397,7 @@ CheckpointStore::CheckpointStore(std::string dir, CheckpointStoreOptions options
         "{} was older than {} (metric {:.4g}, better than {:.4g}): a save was interrupted; "
         "best.ckpt is now a copy of it",
         best_path(), path, metric, best_metric_);
-    write_bytes_atomic(best_path(), bytes);
+    core::write_string_atomic(best_path(), bytes);
     best_metric_ = metric;
   }
 }
@@ -412,14 +408,19 @@ std::string CheckpointStore::best_path() const {
 
 std::vector<std::string> CheckpointStore::checkpoints() const { return list_checkpoints(dir_); }
 
-std::string CheckpointStore::save(const Checkpoint& checkpoint) {
+std::string step_checkpoint_name(int64_t step) {
   char name[48];
-  std::snprintf(name, sizeof name, "step_%012lld.ckpt", static_cast<long long>(checkpoint.step));
-  const std::string path = (std::filesystem::path(dir_) / name).string();
+  std::snprintf(name, sizeof name, "step_%012lld.ckpt", static_cast<long long>(step));
+  return name;
+}
+
+std::string CheckpointStore::save(const Checkpoint& checkpoint) {
+  const std::string path =
+      (std::filesystem::path(dir_) / step_checkpoint_name(checkpoint.step)).string();
   const std::string bytes = encode_checkpoint(checkpoint);
-  write_bytes_atomic(path, bytes);
+  core::write_string_atomic(path, bytes);
   if (better(checkpoint.metric, best_metric_, options_.lower_is_better)) {
-    write_bytes_atomic(best_path(), bytes);
+    core::write_string_atomic(best_path(), bytes);
     best_metric_ = checkpoint.metric;
   }
   prune_step_checkpoints(dir_, options_.keep_last);

@@ -106,6 +106,10 @@ class CheckpointStore {
 /// The step checkpoints in `dir`, oldest first (other files are ignored).
 std::vector<std::string> list_checkpoints(const std::string& dir);
 
+/// The file name of the step checkpoint of `step`: step_<12 digits>.ckpt, which
+/// list_checkpoints finds and sorts by step.
+std::string step_checkpoint_name(int64_t step);
+
 struct LoadedCheckpoint {
   std::string path;
   Checkpoint checkpoint;

@@ -35,21 +35,45 @@ void ScheduleOptions::check() const {
   require(warmup_steps >= 0, "warmup_steps must be >= 0");
 }
 
+namespace {
+
+torch::optim::AdamOptions adam_options(const OptimOptions& options) {
+  return torch::optim::AdamOptions(options.lr)
+      .betas({options.adam_beta1, options.adam_beta2})
+      .eps(options.adam_eps)
+      .weight_decay(options.weight_decay);
+}
+
+torch::optim::SGDOptions sgd_options(const OptimOptions& options) {
+  return torch::optim::SGDOptions(options.lr)
+      .momentum(options.momentum)
+      .nesterov(options.nesterov)
+      .weight_decay(options.weight_decay);
+}
+
+}  // namespace
+
 std::unique_ptr<torch::optim::Optimizer> make_optimizer(std::vector<torch::Tensor> parameters,
                                                         const OptimOptions& options) {
   options.check();
-  if (options.algorithm == OptimAlgorithm::kAdam) {
-    return std::make_unique<torch::optim::Adam>(std::move(parameters),
-                                                torch::optim::AdamOptions(options.lr)
-                                                    .betas({options.adam_beta1, options.adam_beta2})
-                                                    .eps(options.adam_eps)
-                                                    .weight_decay(options.weight_decay));
+  if (options.algorithm == OptimAlgorithm::kAdam)
+    return std::make_unique<torch::optim::Adam>(std::move(parameters), adam_options(options));
+  return std::make_unique<torch::optim::SGD>(std::move(parameters), sgd_options(options));
+}
+
+void apply_optim_options(torch::optim::Optimizer& optimizer, const OptimOptions& options) {
+  options.check();
+  for (auto& group : optimizer.param_groups()) {
+    if (options.algorithm == OptimAlgorithm::kAdam) {
+      auto* adam = dynamic_cast<torch::optim::AdamOptions*>(&group.options());
+      if (!adam) throw Error("apply_optim_options: the optimiser is not Adam");
+      *adam = adam_options(options);
+    } else {
+      auto* sgd = dynamic_cast<torch::optim::SGDOptions*>(&group.options());
+      if (!sgd) throw Error("apply_optim_options: the optimiser is not SGD");
+      *sgd = sgd_options(options);
+    }
   }
-  return std::make_unique<torch::optim::SGD>(std::move(parameters),
-                                             torch::optim::SGDOptions(options.lr)
-                                                 .momentum(options.momentum)
-                                                 .nesterov(options.nesterov)
-                                                 .weight_decay(options.weight_decay));
 }
 
 double scheduled_lr(const ScheduleOptions& schedule, double base_lr, double epoch, int64_t epochs) {

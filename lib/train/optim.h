@@ -91,6 +91,12 @@ struct ScheduleOptions {
 std::unique_ptr<torch::optim::Optimizer> make_optimizer(std::vector<torch::Tensor> parameters,
                                                         const OptimOptions& options);
 
+/// Sets every parameter group of `optimizer` (made by make_optimizer with the same algorithm) to
+/// `options`. Loading a saved optimiser restores the options it was saved with in LibTorch 2.x
+/// (1.13 keeps the new ones): this puts back the ones the run goes on with, a fork's overrides
+/// included.
+void apply_optim_options(torch::optim::Optimizer& optimizer, const OptimOptions& options);
+
 /// The learning rate at `epoch` (0-based, fractional within an epoch) of a stage of `epochs`
 /// epochs, before warm-up.
 ///   constant: base; step: base * gamma^(milestones <= epoch);

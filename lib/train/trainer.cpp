@@ -203,11 +203,7 @@ class TrainingRun {
 
     if (resume_from) {
       const Checkpoint& checkpoint = resume_from->checkpoint;
-      if (checkpoint.stage_index < 0 ||
-          checkpoint.stage_index >= static_cast<int64_t>(stages_.size()))
-        throw Error(resume_from->path + ": stage " + std::to_string(checkpoint.stage_index) +
-                    " is not a stage of its config");
-      position_ = {static_cast<size_t>(checkpoint.stage_index), checkpoint.epoch, checkpoint.batch,
+      position_ = {stage_of(checkpoint, resume_from->path), checkpoint.epoch, checkpoint.batch,
                    checkpoint.step};
       counters_ = checkpoint.counters;
       resumed_ = &checkpoint;
@@ -224,8 +220,8 @@ class TrainingRun {
     } else if (writes_run_folder()) {
       run_ = std::make_unique<RunFolder>(RunFolder::create(run_dir, config_, columns()));
       if (model_->pretrained())
-        core::write_file_atomic((fs::path(run_->dir()) / "pretrained_weights.txt").string(),
-                                [&](std::ostream& out) { out << model_->pretrained()->listing(); });
+        core::write_string_atomic((fs::path(run_->dir()) / "pretrained_weights.txt").string(),
+                                  model_->pretrained()->listing());
       spdlog::info(
           "new run in {} on {}, {} thread(s){}", run_dir, device_.str(), at::get_num_threads(),
           world_.distributed() ? fmt::format(" per process, {} processes", world_.size) : "");
@@ -325,8 +321,7 @@ class TrainingRun {
         .key("threads")
         .value(static_cast<int64_t>(at::get_num_threads()))
         .end_object();
-    core::write_file_atomic((fs::path(run_->dir()) / "summary.json").string(),
-                            [&](std::ostream& out) { out << json.str() << "\n"; });
+    core::write_string_atomic((fs::path(run_->dir()) / "summary.json").string(), json.str() + "\n");
   }
 
   RunColumns columns() const { return run_columns(module_groups_, joint_names_); }
@@ -340,6 +335,19 @@ class TrainingRun {
     size_t n = train_loader_->batches_per_epoch();
     if (options_.max_batches > 0) n = std::min(n, static_cast<size_t>(options_.max_batches));
     return n;
+  }
+
+  // The index in this config's stages of the stage `checkpoint` was saved in, found by name: a
+  // fork can switch stages on or off, which moves the others' indices.
+  size_t stage_of(const Checkpoint& checkpoint, const std::string& path) const {
+    for (size_t s = 0; s < stages_.size(); ++s)
+      if (stages_[s].name == checkpoint.stage) return s;
+    if (checkpoint.stage.empty() && checkpoint.stage_index >= 0 &&
+        checkpoint.stage_index < static_cast<int64_t>(stages_.size()))
+      return static_cast<size_t>(checkpoint.stage_index);  // a checkpoint that names no stage
+    throw Error(path + ": saved in stage '" + checkpoint.stage +
+                "', which this config does not run (train." + checkpoint.stage +
+                ".enabled is false?)");
   }
 
   // The loader's epoch number: epochs of the earlier stages plus this one, so every epoch of the
@@ -358,6 +366,7 @@ class TrainingRun {
     // A resumed run starts in the checkpoint's stage: its weights and optimiser state.
     if (resumed_) {
       restore_checkpoint(*resumed_, *model_, optimizer.get(), resumed_path_);
+      apply_optim_options(*optimizer, stage.optim);
       model_->to(device_);
       resumed_ = nullptr;
     }
@@ -542,10 +551,7 @@ class TrainingRun {
       spdlog::info("{} epoch {}: train loss {:.3f}", stage.name, epoch + 1, train_loss);
     }
     counters_[kSeconds] = core::now_seconds() - seconds_at_start_;
-    // A validation pass without a finite 3D error (every prediction failed) is no candidate for
-    // the best checkpoint.
-    const double metric =
-        validating && results.mpjpe.overall.count > 0 ? results.mpjpe.overall.mean : kNaN;
+    const double metric = validating ? best_checkpoint_metric(results.mpjpe.overall) : kNaN;
     count_skipped_samples();
     log_epoch_row(s, epoch + 1, train_loss, validating ? &m : nullptr, scheduler.lr(),
                   counter(kSeconds));
@@ -654,6 +660,11 @@ core::Schema run_schema() {
   declare_stages_options(schema, "train");
   core::declare_options<TrainerOptions>(schema, "train");
   return schema;
+}
+
+double best_checkpoint_metric(const eval::ErrorStat& validation_mpjpe) {
+  return validation_mpjpe.count > 0 && validation_mpjpe.non_finite == 0 ? validation_mpjpe.mean
+                                                                        : kNaN;
 }
 
 data::DatasetOptions validation_dataset_options(const core::Config& config) {
@@ -782,8 +793,14 @@ TrainSummary fork_training(const std::string& from, const std::string& run_dir, 
     }
     config.save((to / "config.yaml").string());
     loaded.checkpoint.config_yaml = config.to_yaml(false);
-    const std::string checkpoint = (to / "checkpoints" / fs::path(loaded.path).filename()).string();
+    // Named as a step checkpoint whatever it was (best.ckpt, say): an interrupted fork resumes
+    // from the newest step checkpoint of its folder.
+    const std::string checkpoint =
+        (to / "checkpoints" / step_checkpoint_name(loaded.checkpoint.step)).string();
     save_checkpoint(checkpoint, loaded.checkpoint);
+    // A checkpoint with a validation metric is the fork's best so far, as it was in its run.
+    if (std::isfinite(loaded.checkpoint.metric))
+      save_checkpoint((to / "checkpoints" / "best.ckpt").string(), loaded.checkpoint);
     std::string overrides_text;
     for (const auto& item : overrides) overrides_text += " " + item;
     core::write_file_atomic((to / "FORKED_FROM").string(), [&](std::ostream& out) {

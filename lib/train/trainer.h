@@ -24,6 +24,10 @@
 #include "models/multiview_pose.h"
 #include "train/nonfinite_guard.h"
 
+namespace mvpose::eval {
+struct ErrorStat;
+}
+
 namespace mvpose::train {
 
 struct TrainerOptions {
@@ -124,6 +128,11 @@ models::ModelOptions model_options(const core::Config& config);
 
 /// The dataset options of the validation split (data.* with val.* applied).
 data::DatasetOptions validation_dataset_options(const core::Config& config);
+
+/// The metric a validation pass gives its checkpoint for the choice of best.ckpt: the pass's mean
+/// 3D-MPJPE, or NaN (no candidate) when a prediction was not finite or none was made. The mean
+/// leaves non-finite errors out, so a model failing on some samples could otherwise look best.
+double best_checkpoint_metric(const eval::ErrorStat& validation_mpjpe);
 
 /// What a finished run reports; also written to summary.json in the run folder (a folder without
 /// it holds an unfinished run).

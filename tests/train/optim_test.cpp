@@ -130,6 +130,27 @@ TEST(Optimizer, AdamFirstStepMovesByTheLearningRate) {
   EXPECT_NEAR(w[1].item<double>(), -1.99, 1e-9);
 }
 
+// What loading a saved optimiser does to its options in LibTorch 2.x (they become the saved
+// ones), undone: the run's own options are back in every group.
+TEST(Optimizer, ApplyingOptionsReplacesWhateverTheGroupsHeld) {
+  auto w = torch::ones({2}, torch::requires_grad());
+  OptimOptions adam;
+  adam.algorithm = OptimAlgorithm::kAdam;
+  adam.lr = 1e-3;
+  adam.weight_decay = 0.0;
+  auto optimizer = make_optimizer({w}, adam);
+  auto& options = static_cast<torch::optim::AdamOptions&>(optimizer->param_groups()[0].options());
+  options.weight_decay(0.5).eps(1e-3).betas({0.5, 0.5});
+  apply_optim_options(*optimizer, adam);
+  EXPECT_DOUBLE_EQ(options.weight_decay(), 0.0);
+  EXPECT_DOUBLE_EQ(options.eps(), adam.adam_eps);
+  EXPECT_DOUBLE_EQ(std::get<0>(options.betas()), adam.adam_beta1);
+  EXPECT_DOUBLE_EQ(std::get<1>(options.betas()), adam.adam_beta2);
+  EXPECT_DOUBLE_EQ(options.lr(), 1e-3);
+  OptimOptions sgd;
+  EXPECT_THROW(apply_optim_options(*optimizer, sgd), Error);
+}
+
 TEST(Optimizer, BadOptionsAreErrors) {
   auto w = torch::ones({1}, torch::requires_grad());
   OptimOptions options;

@@ -9,6 +9,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <iomanip>
+#include <limits>
 #include <sstream>
 #include <thread>
 
@@ -174,6 +176,24 @@ TEST(Trainer, LogsTheTrainingSubsetErrorAndTheInstruments) {
   fs::remove_all(run);
 }
 
+// A validation pass whose mean leaves out failed predictions is no candidate for best.ckpt: its
+// mean over the samples that worked could beat a model that works on all of them.
+TEST(BestCheckpoint, APassWithANonFinitePredictionOrNoneIsNoCandidate) {
+  eval::ErrorStat every_sample_finite;
+  every_sample_finite.mean = 40.0;
+  every_sample_finite.count = 600;
+  EXPECT_DOUBLE_EQ(best_checkpoint_metric(every_sample_finite), 40.0);
+  eval::ErrorStat some_failed = every_sample_finite;
+  some_failed.mean = 30.0;
+  some_failed.count = 599;
+  some_failed.non_finite = 1;
+  EXPECT_TRUE(std::isnan(best_checkpoint_metric(some_failed)));
+  eval::ErrorStat none;
+  none.mean = std::numeric_limits<double>::quiet_NaN();
+  none.non_finite = 600;
+  EXPECT_TRUE(std::isnan(best_checkpoint_metric(none)));
+}
+
 class TrainCommand : public ::testing::Test {
  protected:
   static std::string cli() { return MVPOSE_CLI_PATH; }
@@ -247,6 +267,57 @@ TEST_F(TrainCommand, AFinishedStageForksIntoANewFolderWithASecondStageSwitchedOn
   const core::Config saved = core::Config::resolve(run_schema(), dir + "/fork/config.yaml");
   EXPECT_EQ(saved.get_string("model.triangulation"), "svd");
   EXPECT_TRUE(saved.get_bool("train.stage2.enabled"));
+  fs::remove_all(dir);
+}
+
+// A fork of best.ckpt starts its folder with a step checkpoint, so a fork interrupted before it
+// saved one of its own resumes from where it was forked.
+TEST_F(TrainCommand, AForkOfBestCkptStartsFromAStepCheckpointThatResumeFinds) {
+  const std::string dir = fresh_dir("fork_best");
+  const std::string config = config_file(dir);
+  ASSERT_TRUE(trains(config, dir + "/first", "train.stage2.enabled=false"));
+  const std::string best = dir + "/first/checkpoints/best.ckpt";
+  ASSERT_TRUE(fs::exists(best));
+  const Checkpoint saved = load_checkpoint(best);
+  // Forked to end where the best checkpoint stands: the fork trains nothing and its folder holds
+  // only the checkpoint it copied, as an interrupted fork's would.
+  const auto forked = run_command(cli() + " train --fork " + best + " --out " + dir +
+                                  "/fork train.stage1.epochs=" + std::to_string(saved.epoch));
+  ASSERT_EQ(forked.status, 0) << forked.output;
+  std::ostringstream expected;
+  expected << "step_" << std::setw(12) << std::setfill('0') << saved.step << ".ckpt";
+  const auto steps = list_checkpoints(dir + "/fork/checkpoints");
+  ASSERT_FALSE(steps.empty());
+  EXPECT_EQ(fs::path(steps.front()).filename().string(), expected.str());
+  expect_same_weights(saved.model, final_weights(dir + "/fork"));
+  const auto resumed = run_command(cli() + " train --resume " + dir + "/fork");
+  EXPECT_EQ(resumed.status, 0) << resumed.output;
+  fs::remove_all(dir);
+}
+
+// A checkpoint goes on in the stage it names: switching the first stage on in a fork of a run of
+// the second stage alone moves the second stage's index from 0 to 1, and the fork stays at its end
+// (by index it would have gone back into the first stage and trained both again).
+TEST_F(TrainCommand, AForkGoesOnInTheStageItsCheckpointNamesWhateverItsIndex) {
+  const std::string dir = fresh_dir("fork_stage");
+  const std::string config = config_file(dir);
+  const std::string second_only = dir + "/second_only";
+  ASSERT_TRUE(trains(config, second_only, "train.stage1.enabled=false"));
+  const auto rows = epoch_rows(second_only);
+  const auto forked = run_command(cli() + " train --fork " + second_only + " --out " + dir +
+                                  "/fork train.stage1.enabled=true");
+  ASSERT_EQ(forked.status, 0) << forked.output;
+  expect_same_weights(final_weights(second_only), final_weights(dir + "/fork"));
+  EXPECT_EQ(epoch_rows(dir + "/fork"), rows);
+  // A checkpoint of a stage the config does not run is refused, naming the stage, and no fork is
+  // left behind.
+  const auto refused = run_command(cli() + " train --fork " + second_only + " --out " + dir +
+                                   "/refused train.stage1.enabled=true train.stage2.enabled=false");
+  EXPECT_NE(refused.status, 0);
+  EXPECT_NE(refused.output.find("saved in stage 'stage2', which this config does not run"),
+            std::string::npos)
+      << refused.output;
+  EXPECT_FALSE(fs::exists(dir + "/refused"));
   fs::remove_all(dir);
 }
 
@@ -328,6 +399,11 @@ TEST_F(TrainCommand, BadArgumentsAndConfigsExitNonZeroWithAMessage) {
       {"train --config " + config + " --out " + dir + "/r5 model.views=4",
        "model.views is 4 but the training split has 3 views"},
       {"train --resume " + dir + "/no_run", "no_run"},
+      // Refused before a data-parallel launch too, whose processes would drop them unread.
+      {"train --resume " + dir + "/no_run --nproc 2 --config " + config,
+       "--resume continues with the run's own config; drop --config"},
+      {"train --resume " + dir + "/no_run --nproc 2 --out " + dir + "/r6",
+       "--resume continues the run in its own folder; drop --out"},
       {"train --resume " + dir + " --config " + config, "--resume"},
       // --resume continues a run as it was: settings that change results need --fork.
       {"train --resume " + dir + "/run train.stage1.optim.lr=0.5",
