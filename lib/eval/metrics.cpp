@@ -133,9 +133,17 @@ void check_root(const torch::Tensor& predicted, int64_t root, const char* what) 
                 std::to_string(predicted.size(1)));
 }
 
-double pck(const PoseMatrix& predicted, const PoseMatrix& target, double threshold) {
+// The share of the joints other than `root` within `threshold` of the target, %. Root-relative
+// poses put the root on the target whatever the prediction, so counting it would add a hit to
+// every pose (MPI-INF-3DHP's joint groups leave the pelvis out too). NaN for a pose of the root
+// alone.
+double pck(const PoseMatrix& predicted, const PoseMatrix& target, int64_t root, double threshold) {
   const Eigen::ArrayXd distance = (predicted - target).colwise().norm().transpose().array();
-  return 100.0 * (distance <= threshold).cast<double>().mean();
+  if (distance.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+  int64_t hits = 0;
+  for (Eigen::Index j = 0; j < distance.size(); ++j)
+    if (j != root && distance(j) <= threshold) ++hits;
+  return 100.0 * static_cast<double>(hits) / static_cast<double>(distance.size() - 1);
 }
 
 }  // namespace
@@ -175,7 +183,7 @@ PoseErrors pck3d_per_sample(const torch::Tensor& predicted, const torch::Tensor&
                             int64_t root, double threshold_mm) {
   check_root(predicted, root, "PCK3D");
   return per_pose(predicted, target, "PCK3D", [=](const PoseMatrix& p, const PoseMatrix& t) {
-    return pck(relative_to(p, root), relative_to(t, root), threshold_mm);
+    return pck(relative_to(p, root), relative_to(t, root), root, threshold_mm);
   });
 }
 
@@ -188,7 +196,7 @@ PoseErrors auc3d_per_sample(const torch::Tensor& predicted, const torch::Tensor&
     double sum = 0;
     int thresholds = 0;
     for (double threshold = 0; threshold <= max_mm + 1e-9; threshold += step_mm, ++thresholds)
-      sum += pck(pr, tr, threshold);
+      sum += pck(pr, tr, root, threshold);
     return sum / thresholds;
   });
 }

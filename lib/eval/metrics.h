@@ -50,7 +50,8 @@ PoseErrors mpjpe_3d_root_relative_per_sample(const torch::Tensor& predicted,
 //   N-MPJPE: MPJPE of the root-relative poses after scaling the prediction by the factor that
 //            minimises the squared error, <p, t> / <p, p> (Rhodin et al. 2018), mm.
 //   PCK3D:   percentage of joints within `threshold_mm` of the target, root-relative (both poses
-//            translated so that joint `root` is at the origin, as MPI-INF-3DHP's protocol).
+//            translated so that joint `root` is at the origin, as MPI-INF-3DHP's protocol), over
+//            the joints other than the root (whose root-relative error is 0 by construction).
 //   AUC:     mean of PCK3D over the thresholds 0, 5, ..., `max_mm` (31 of them for 150 mm), %.
 PoseErrors mpjpe_procrustes_per_sample(const torch::Tensor& predicted, const torch::Tensor& target);
 PoseErrors mpjpe_scaled_per_sample(const torch::Tensor& predicted, const torch::Tensor& target,

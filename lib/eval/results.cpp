@@ -609,8 +609,7 @@ std::string results_to_json(const std::vector<Results>& results) {
 }
 
 void write_results_json(const std::string& path, const std::vector<Results>& results) {
-  const std::string text = results_to_json(results);
-  core::write_file_atomic(path, [&](std::ostream& out) { out << text; });
+  core::write_string_atomic(path, results_to_json(results));
 }
 
 std::string results_markdown(const std::vector<Results>& results, const MarkdownOptions& options) {

@@ -188,7 +188,8 @@ for pred, target in zip(poses[0], poses[1]):
     p_mpjpe = np.linalg.norm(aligned - target, axis=1).mean()
     pr, tr = pred - pred[root], target - target[root]
     n_mpjpe = np.linalg.norm((pr * tr).sum() / (pr * pr).sum() * pr - tr, axis=1).mean()
-    d = np.linalg.norm(pr - tr, axis=1)
+    # The root is on its target in root-relative poses: PCK counts the other joints.
+    d = np.delete(np.linalg.norm(pr - tr, axis=1), root)
     pck = 100.0 * (d <= 150).mean()
     auc = np.mean([100.0 * (d <= t).mean() for t in np.arange(0, 151, 5)])
     print(repr(p_mpjpe), repr(n_mpjpe), repr(pck), repr(auc))
