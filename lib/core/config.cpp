@@ -392,8 +392,6 @@ std::string Config::to_yaml(bool with_docs) const {
   return std::string(out.c_str()) + "\n";
 }
 
-void Config::save(const std::string& path) const {
-  write_file_atomic(path, [&](std::ostream& out) { out << to_yaml(); });
-}
+void Config::save(const std::string& path) const { write_string_atomic(path, to_yaml()); }
 
 }  // namespace mvpose::core

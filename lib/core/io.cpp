@@ -164,6 +164,12 @@ void write_path_atomic(const std::string& path,
   if (!parent.empty()) fsync_path(parent.string());
 }
 
+void write_string_atomic(const std::string& path, const std::string& contents) {
+  write_file_atomic(path, [&](std::ostream& out) {
+    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
+  });
+}
+
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write) {
   write_path_atomic(path, [&](const std::string& temporary) {
     std::ofstream out(temporary, std::ios::binary | std::ios::trunc);

@@ -18,6 +18,9 @@ namespace mvpose::core {
 /// whole content was written to a temporary file. A folder is refused.
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write);
 
+/// Same, with `contents` (text or bytes) as the whole file.
+void write_string_atomic(const std::string& path, const std::string& contents);
+
 /// Same, for writers that need a file name (OpenCV, torch::save): `write` gets the temporary path.
 void write_path_atomic(const std::string& path,
                        const std::function<void(const std::string&)>& write);

@@ -41,8 +41,7 @@ void write_plain_labels(const std::string& root, const PlainLabels& labels) {
   list("camera_names", labels.camera_names);
   list("action_names", labels.action_names);
   meta << YAML::EndMap;
-  core::write_file_atomic(dir + "/meta.yaml",
-                          [&](std::ostream& out) { out << meta.c_str() << "\n"; });
+  core::write_string_atomic(dir + "/meta.yaml", std::string(meta.c_str()) + "\n");
 
   for (int64_t f = 0; f < frames; ++f) {
     const int32_t s = labels.subject_idx[f], a = labels.action_idx[f];

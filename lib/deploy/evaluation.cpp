@@ -140,8 +140,7 @@ EvalReport evaluate_model(const EvalRequest& request) {
   report.markdown = results_tables({report.results});
   if (!request.json_out.empty()) eval::write_results_json(request.json_out, {report.results});
   if (!request.markdown_out.empty())
-    core::write_file_atomic(request.markdown_out,
-                            [&](std::ostream& out) { out << report.markdown; });
+    core::write_string_atomic(request.markdown_out, report.markdown);
   spdlog::info("{} samples: 3D-MPJPE {:.2f} mm, root-relative {:.2f} mm, 2D-MPJPE {:.2f} px",
                report.results.samples, report.results.mpjpe.overall.mean,
                report.results.mpjpe_root_relative.overall.mean,

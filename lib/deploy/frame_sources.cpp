@@ -34,18 +34,29 @@ class VideoSource : public FrameSource {
     if (index < next_)
       throw Error(name() + ": frame " + std::to_string(index) + " asked for after frame " +
                   std::to_string(next_ - 1) + " (frames are read in order)");
+    if (lost_at_ >= 0) {
+      *why =
+          fmt::format("{}: frame {} cannot be read: the video could not be read from frame {} on",
+                      name(), index, lost_at_);
+      return false;
+    }
     // Grabbing (no conversion to BGR) up to the frame keeps the count exact, where seeking by
     // CAP_PROP_POS_FRAMES lands on the nearest key frame with some codecs.
-    for (; next_ < index; ++next_)
-      if (!capture_.grab()) return failed(index, why);
-    ++next_;
-    if (!capture_.read(*image) || image->empty()) return failed(index, why);
+    for (; next_ <= index; ++next_)
+      if (!capture_.grab()) return lost(index, why);
+    if (!capture_.retrieve(*image) || image->empty()) {
+      *why = fmt::format("{}: frame {} cannot be decoded", name(), index);
+      return false;
+    }
     return true;
   }
 
  private:
-  bool failed(int64_t index, std::string* why) {
-    next_ = index + 1;
+  // A grab that fails leaves the capture at a frame nobody knows (a backend may have skipped the
+  // bad packet or stopped): every later frame is refused rather than delivered under the wrong
+  // number, which would pair it with other cameras' frames of another time.
+  bool lost(int64_t index, std::string* why) {
+    lost_at_ = next_;
     *why = fmt::format("{}: frame {} cannot be decoded", name(), index);
     return false;
   }
@@ -53,7 +64,8 @@ class VideoSource : public FrameSource {
   cv::VideoCapture capture_;
   int64_t frames_ = 0;
   double fps_ = 0.0;
-  int64_t next_ = 0;  // the frame the capture delivers next
+  int64_t next_ = 0;      // the frame the capture delivers next
+  int64_t lost_at_ = -1;  // the frame a grab failed at (-1: none)
 };
 
 class FolderSource : public FrameSource {

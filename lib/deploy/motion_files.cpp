@@ -248,8 +248,7 @@ std::string trc_text(const MotionSequence& motion, const std::string& path) {
 }
 
 void write_trc(const MotionSequence& motion, const std::string& path) {
-  const std::string text = trc_text(motion, path);
-  core::write_file_atomic(path, [&](std::ostream& out) { out << text; });
+  core::write_string_atomic(path, trc_text(motion, path));
 }
 
 std::string bvh_text(const MotionSequence& motion, const std::string& path) {
@@ -296,8 +295,7 @@ std::string bvh_text(const MotionSequence& motion, const std::string& path) {
 }
 
 void write_bvh(const MotionSequence& motion, const std::string& path) {
-  const std::string text = bvh_text(motion, path);
-  core::write_file_atomic(path, [&](std::ostream& out) { out << text; });
+  core::write_string_atomic(path, bvh_text(motion, path));
 }
 
 }  // namespace mvpose::deploy

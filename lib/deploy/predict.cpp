@@ -113,7 +113,8 @@ double millimetres_per_rig_unit(const geometry::Rig& rig, const std::string& pat
     spdlog::warn("{} states no unit: taking its world unit to be millimetres", path);
     return 1.0;
   }
-  return data::millimetres_per(core::parse_enum<data::LengthUnit>(rig.unit, path + ": unit"));
+  return geometry::millimetres_per(
+      core::parse_enum<geometry::LengthUnit>(rig.unit, path + ": unit"));
 }
 
 CropPredictor model_predictor(LoadedModel& model, torch::Device device, double millimetres_per_unit,
@@ -265,7 +266,7 @@ Prediction run_predict(const PredictRequest& request) {
                            request.png_out);
   }
   if (!request.json_out.empty())
-    core::write_file_atomic(request.json_out, [&](std::ostream& out) { out << json; });
+    core::write_string_atomic(request.json_out, json);
   else
     std::cout << json;
   return prediction;

@@ -887,20 +887,16 @@ SequenceResult run_sequence(const SequenceRequest& request) {
       request.trc ? trc_text(motion_of(result, skeleton), dir + "motion.trc") : std::string();
   const std::string bvh =
       request.bvh ? bvh_text(motion_of(result, skeleton), dir + "motion.bvh") : std::string();
-  const auto write_text = [](const std::string& path, const std::string& text) {
-    core::write_file_atomic(path, [&](std::ostream& out) { out << text; });
-  };
   write_joints_csv(result, dir + "joints_3d.csv");
   write_detections_csv(result, cameras, dir + "detections_2d.csv");
   write_boxes_csv(result, dir + "boxes.csv");
-  if (request.trc) write_text(dir + "motion.trc", trc);
-  if (request.bvh) write_text(dir + "motion.bvh", bvh);
+  if (request.trc) core::write_string_atomic(dir + "motion.trc", trc);
+  if (request.bvh) core::write_string_atomic(dir + "motion.bvh", bvh);
   if (overlays) overlays->finish();
   clock.lap("write");
   result.stages = clock.times();
   result.seconds = core::now_seconds() - started;
-  core::write_file_atomic(dir + "sequence.json",
-                          [&](std::ostream& out) { out << sequence_json(result); });
+  core::write_string_atomic(dir + "sequence.json", sequence_json(result));
 
   std::string summary, shares;
   for (const auto& [status, count] : counts) summary += fmt::format(" {} {},", count, status);

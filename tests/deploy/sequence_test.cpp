@@ -550,6 +550,12 @@ TEST(FrameSources, AVideoIsReadFrameByFrameWithSkipsLandingOnTheFrameAsked) {
   EXPECT_NE(why.find("frame 9 cannot be decoded"), std::string::npos) << why;
   EXPECT_NE(error_of([&] { video->read(3, &image, &why); }).find("read in order"),
             std::string::npos);
+  // Once a frame could not be grabbed, no later frame is delivered under a number it may not
+  // have: the failure says where reading stopped.
+  EXPECT_FALSE(video->read(11, &image, &why));
+  EXPECT_NE(why.find("frame 11 cannot be read: the video could not be read from frame 9 on"),
+            std::string::npos)
+      << why;
 }
 
 TEST(FrameSources, AFolderIsInTheNaturalOrderOfItsImageNames) {
