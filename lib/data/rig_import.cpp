@@ -77,18 +77,6 @@ std::vector<double> toml_numbers(const toml::table& table, const std::string& ke
 
 }  // namespace
 
-double millimetres_per(LengthUnit unit) {
-  switch (unit) {
-    case LengthUnit::kMillimetre:
-      return 1.0;
-    case LengthUnit::kCentimetre:
-      return 10.0;
-    case LengthUnit::kMetre:
-      return 1000.0;
-  }
-  return 1.0;
-}
-
 geometry::Rig import_anipose(const std::string& path, LengthUnit unit) {
   toml::table root;
   try {

@@ -15,16 +15,13 @@
 
 #include "core/enum_names.h"
 #include "geometry/camera.h"
+#include "geometry/length_unit.h"
 
 namespace mvpose::data {
 
 /// The world unit a file's translations are in; every imported rig is in millimetres.
-enum class LengthUnit { kMillimetre, kCentimetre, kMetre };
-constexpr core::EnumName<LengthUnit> kLengthUnitNames[] = {
-    {LengthUnit::kMillimetre, "mm"}, {LengthUnit::kCentimetre, "cm"}, {LengthUnit::kMetre, "m"}};
-constexpr const auto& enum_names(LengthUnit) { return kLengthUnitNames; }
-/// Millimetres per `unit`.
-double millimetres_per(LengthUnit unit);
+using geometry::LengthUnit;
+using geometry::millimetres_per;
 
 /// anipose / aniposelib `calibration.toml`: one `[cam_N]` table per camera with name, size
 /// [width, height], matrix (K), distortions (OpenCV, 1-5 coefficients), rotation (Rodrigues

@@ -270,7 +270,7 @@ TotalCaptureDataset::TotalCaptureDataset(const DatasetOptions& options) : option
   for (const auto& [subject, name] : found) {
     if (!subject_used(subject) || !action_selected(options.actions, name)) continue;
     Sequence sequence{
-        subject, name, options.root + "/" + subject + "/" + name + "/gt_skel_gbl_pos.txt", {}};
+        subject, name, options.root + "/" + subject + "/" + name + "/gt_skel_gbl_pos.txt", {}, {}};
     const TotalCaptureSkeleton skeleton = read_totalcapture_skeleton(sequence.gt_path);
     std::vector<int> columns;
     try {
@@ -284,6 +284,7 @@ TotalCaptureDataset::TotalCaptureDataset(const DatasetOptions& options) : option
       for (size_t j = 0; j < columns.size(); ++j) joints.col(j) = frame.col(columns[j]);
       sequence.joints.push_back(joints);
     }
+    list_extracted_frames(sequence);
     add_items_seen_by_two_cameras(sequence);
     sequences_.push_back(std::move(sequence));
   }
@@ -293,9 +294,43 @@ TotalCaptureDataset::TotalCaptureDataset(const DatasetOptions& options) : option
                 "<root>/<subject>/<sequence>/gt_skel_gbl_pos.txt)");
 }
 
+void TotalCaptureDataset::list_extracted_frames(Sequence& sequence) const {
+  for (const auto& camera : cameras_) {
+    std::vector<bool> extracted;
+    const fs::path dir =
+        frames_dir(options_.root, sequence.subject, sequence.name) + "cam" + camera.name;
+    if (fs::is_directory(dir)) {
+      // `prepare totalcapture --stride` extracts every stride-th frame only.
+      extracted.assign(sequence.joints.size(), false);
+      // <6 digits>.jpg, as extract_totalcapture_frames names them.
+      std::error_code error;
+      for (fs::directory_iterator entry(dir, error), end; !error && entry != end;
+           entry.increment(error)) {
+        const std::string name = entry->path().filename().string();
+        if (name.size() != 10 || name.compare(6, 4, ".jpg") != 0 ||
+            !std::all_of(name.begin(), name.begin() + 6,
+                         [](unsigned char c) { return std::isdigit(c); }))
+          continue;
+        const size_t frame = std::stoul(name.substr(0, 6));
+        if (frame < extracted.size()) extracted[frame] = true;
+      }
+      if (error) throw Error(dir.string() + ": cannot list its frames: " + error.message());
+    }
+    sequence.extracted.push_back(std::move(extracted));
+  }
+}
+
+bool TotalCaptureDataset::view_valid(const Sequence& sequence, size_t c, int f,
+                                     const Box& box) const {
+  const auto& extracted = sequence.extracted[c];
+  return !box.empty() && (extracted.empty() || extracted[static_cast<size_t>(f)]);
+}
+
 void TotalCaptureDataset::add_items_seen_by_two_cameras(const Sequence& sequence) {
-  // Per camera: how many frames it does not see the person in, and the first of them.
+  // Per camera: how many frames it does not see the person in, and the first of them; and the
+  // frames seen whose image was not extracted.
   std::vector<int> unseen(cameras_.size(), 0), first_unseen(cameras_.size(), -1);
+  std::vector<int> unextracted(cameras_.size(), 0), first_unextracted(cameras_.size(), -1);
   int dropped = 0, first_dropped = -1;
   for (int f = 0; f < static_cast<int>(sequence.joints.size()); f += options_.stride) {
     // Non-finite joints are reported by get(), which names the line.
@@ -305,10 +340,13 @@ void TotalCaptureDataset::add_items_seen_by_two_cameras(const Sequence& sequence
     }
     int seen = 0;
     for (size_t c = 0; c < cameras_.size(); ++c) {
-      if (!skeleton_box(cameras_[c], sequence.joints[f], options_.bbox_margin).empty()) {
+      const auto box = skeleton_box(cameras_[c], sequence.joints[f], options_.bbox_margin);
+      if (view_valid(sequence, c, f, box)) {
         ++seen;
-      } else if (unseen[c]++ == 0) {
-        first_unseen[c] = f;
+      } else if (box.empty()) {
+        if (unseen[c]++ == 0) first_unseen[c] = f;
+      } else if (unextracted[c]++ == 0) {
+        first_unextracted[c] = f;
       }
     }
     // Fewer than two views can be neither triangulated nor scored in 3D.
@@ -318,7 +356,7 @@ void TotalCaptureDataset::add_items_seen_by_two_cameras(const Sequence& sequence
       first_dropped = f;
     }
   }
-  for (size_t c = 0; c < cameras_.size(); ++c)
+  for (size_t c = 0; c < cameras_.size(); ++c) {
     if (unseen[c])
       spdlog::warn(
           "{}: camera {} does not see the person in {} frames (first: frame {}): the "
@@ -326,6 +364,14 @@ void TotalCaptureDataset::add_items_seen_by_two_cameras(const Sequence& sequence
           "missing",
           sequence.gt_path, cameras_[c].name, unseen[c], first_unseen[c], cameras_[c].width,
           cameras_[c].height);
+    if (unextracted[c])
+      spdlog::warn(
+          "{}: camera {} has no image of {} frames (first: frame {}) in {}: those views are "
+          "missing (extracted with `prepare totalcapture --stride`? data.stride should be a "
+          "multiple of it)",
+          sequence.gt_path, cameras_[c].name, unextracted[c], first_unextracted[c],
+          frames_dir(options_.root, sequence.subject, sequence.name) + "cam" + cameras_[c].name);
+  }
   if (dropped)
     spdlog::warn(
         "{}: {} frames (first: frame {}) are seen by fewer than two of the selected "
@@ -350,7 +396,7 @@ RawSample TotalCaptureDataset::get(size_t index) const {
     view.image_path =
         frames_dir(options_.root, sequence.subject, sequence.name) + "cam" + camera.name + file;
     view.box = skeleton_box(camera, sample.joints_3d, options_.bbox_margin);
-    view.valid = !view.box.empty();
+    view.valid = view_valid(sequence, sample.views.size(), item.frame, view.box);
     sample.id.cameras.push_back(camera.name);
     sample.views.push_back(std::move(view));
   }

@@ -53,13 +53,22 @@ class TotalCaptureDataset : public Dataset {
   struct Sequence {
     std::string subject, name, gt_path;
     std::vector<Eigen::Matrix3Xd> joints;  // per frame [3, 16] mm
+    // Per selected camera, per frame: whether its image was extracted; empty for a camera whose
+    // frame folder does not exist (its images are looked for when read, and a missing one is an
+    // error naming it).
+    std::vector<std::vector<bool>> extracted;
   };
   struct Item {
     size_t sequence;
     int frame;
   };
-  /// Adds the sequence's frames (every stride-th) that at least two selected cameras see; warns,
-  /// naming the file, about frames a camera does not see (missing views) and frames left out.
+  /// Lists which frames of the sequence each selected camera's folder holds an image of.
+  void list_extracted_frames(Sequence& sequence) const;
+  /// Whether camera `c` sees the person in frame `f`, and that frame's image was extracted.
+  bool view_valid(const Sequence& sequence, size_t c, int f, const Box& box) const;
+  /// Adds the sequence's frames (every stride-th) that at least two selected cameras see in an
+  /// extracted image; warns, naming the file, about frames a camera does not see or has no image
+  /// of (missing views) and frames left out.
   void add_items_seen_by_two_cameras(const Sequence& sequence);
 
   DatasetOptions options_;

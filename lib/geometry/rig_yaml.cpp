@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <limits>
@@ -14,6 +15,7 @@
 #include "core/json.h"
 #include "core/yaml_keys.h"
 #include "geometry/camera.h"
+#include "geometry/length_unit.h"
 
 namespace mvpose::geometry {
 namespace {
@@ -124,7 +126,10 @@ class RigParser {
     Rig rig;
     if (const YAML::Node unit = root["unit"]) {
       if (!unit.IsScalar() || unit.Scalar().empty())
-        fail(unit, "'unit' must be the name of the world unit (mm, m, ...)");
+        fail(unit, "'unit' must be the name of the world unit (mm, cm or m)");
+      const auto units = core::enum_choices<LengthUnit>();
+      if (std::find(units.begin(), units.end(), unit.Scalar()) == units.end())
+        fail(unit, "unit '" + unit.Scalar() + "' is none of mm, cm, m");
       rig.unit = unit.Scalar();
     }
     std::set<std::string> names;

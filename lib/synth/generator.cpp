@@ -153,12 +153,13 @@ void write_meta(const std::string& path, const SynthOptions& options,
   out << YAML::Key << "test_subjects" << YAML::Value << YAML::Flow << options.test_subjects;
   out << YAML::Key << "fps" << YAML::Value << options.fps;
   out << YAML::Key << "test_frame_step" << YAML::Value << options.test_frame_step;
-  out << YAML::Key << "extra_labels" << YAML::Value
-      << "joints_visible.npy: uint8 [F, C, J], 1 where no nearer surface hides the joint";
+  if (options.images)
+    out << YAML::Key << "extra_labels" << YAML::Value
+        << "joints_visible.npy: uint8 [F, C, J], 1 where no nearer surface hides the joint";
   if (!settings_yaml.empty())
     out << YAML::Key << "generator" << YAML::Value << YAML::Load(settings_yaml);
   out << YAML::EndMap;
-  core::write_file_atomic(path, [&](std::ostream& stream) { stream << out.c_str() << "\n"; });
+  core::write_string_atomic(path, std::string(out.c_str()) + "\n");
 }
 
 }  // namespace
@@ -424,8 +425,11 @@ SynthSummary write_labels(const Plan& plan, const std::vector<SequenceLabels>& r
   core::write_npy(labels + "frame_idx.npy", core::make_npy(frame_idx, {rows}));
   core::write_npy(labels + "joints_3d.npy", core::make_npy(joints, {rows, joint::kCount, 3}));
   core::write_npy(labels + "bboxes.npy", core::make_npy(bboxes, {rows, cameras, 4}));
-  core::write_npy(labels + "joints_visible.npy",
-                  core::make_npy(visible, {rows, cameras, joint::kCount}));
+  // Visibility comes from rendering: labels without images leave it unknown (no file), where
+  // zeros would say that every joint is hidden.
+  if (options.images)
+    core::write_npy(labels + "joints_visible.npy",
+                    core::make_npy(visible, {rows, cameras, joint::kCount}));
   if (options.rig.per_sequence) {
     for (const auto& job : plan.jobs)
       geometry::write_rig_yaml(job.studio.rig,

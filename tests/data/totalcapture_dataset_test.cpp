@@ -235,6 +235,53 @@ TEST_F(TotalCaptureFiles, ViewsThatDoNotSeeThePersonAreMissingAndFramesSeenOnceL
   EXPECT_FALSE(outside.views[1].valid);  // camera 3
 }
 
+// What `prepare totalcapture --stride 2` leaves (frames 0 and 2 of each camera) read with
+// data.stride 1: the frames without images are missing views, never samples whose images fail to
+// load.
+TEST_F(TotalCaptureFiles, FramesThatWereNotExtractedAreMissingViewsOrLeftOut) {
+  const std::string root = root_ + "_strided";
+  fs::remove_all(root);
+  fs::copy(root_, root, fs::copy_options::recursive);
+  const std::string frames = root + "/frames/s1/acting1/";
+  // Frame 1 kept by camera 5 alone.
+  for (const char* camera : {"cam1", "cam3", "cam7"}) fs::remove(frames + camera + "/000001.jpg");
+  auto o = options();
+  o.root = root;
+  o.subjects = {"s1"};
+  const std::string gt = root + "/s1/acting1/gt_skel_gbl_pos.txt";
+  {
+    mvpose::testing::CapturedLog log;
+    const TotalCaptureDataset dataset(o);
+    ASSERT_EQ(dataset.size(), 2u);
+    EXPECT_EQ(dataset.get(0).id.frame, 0);
+    EXPECT_EQ(dataset.get(1).id.frame, 2);
+    for (size_t i = 0; i < dataset.size(); ++i)
+      for (const auto& view : dataset.get(i).views) EXPECT_TRUE(view.valid);
+    EXPECT_NE(log.text().find(gt + ": camera 1 has no image of 1 frames (first: frame 1) in " +
+                              frames + "cam1"),
+              std::string::npos)
+        << log.text();
+    EXPECT_NE(log.text().find(gt + ": 1 frames (first: frame 1) are seen by fewer than two"),
+              std::string::npos)
+        << log.text();
+  }
+  // With camera 3's image of frame 1 the only one gone, frame 1 is a sample with that view
+  // missing: its box is where the person is, its image is not read.
+  for (const char* camera : {"cam1", "cam7"})
+    fs::copy_file(root_ + "/frames/s1/acting1/" + camera + "/000001.jpg",
+                  frames + camera + "/000001.jpg");
+  const TotalCaptureDataset one_missing(o);
+  ASSERT_EQ(one_missing.size(), 3u);
+  const RawSample sample = one_missing.get(1);
+  EXPECT_EQ(sample.id.frame, 1);
+  EXPECT_FALSE(sample.views[1].valid);
+  EXPECT_FALSE(sample.views[1].box.empty());
+  for (const int v : {0, 2, 3}) EXPECT_TRUE(sample.views[v].valid) << "view " << v;
+  const Sample processed = Pipeline(PipelineOptions{}).process(sample, 1);
+  EXPECT_FALSE(processed.valid[1].item<bool>());
+  fs::remove_all(root);
+}
+
 TEST_F(TotalCaptureFiles, BadFilesAreErrorsNamingFileAndLine) {
   auto o = options();
   o.cameras = {"1", "9"};

@@ -202,6 +202,9 @@ TEST(RigYaml, EachMalformedInputNamesFileAndLine) {
        "camera 0: key 't' is given twice"},
       {"bad_unit", "unit: [m]\ncameras:\n" + camera_text("a", kGoodK, kGoodR), 1,
        "'unit' must be the name of the world unit"},
+      // Checked when read, not when a command first scales by it.
+      {"unknown_unit", "unit: ft\ncameras:\n" + camera_text("a", kGoodK, kGoodR), 1,
+       "unit 'ft' is none of mm, cm, m"},
       {"bad_yaml", "cameras:\n  - name: [unclosed\n", 3, "not valid YAML"},
   };
   for (const auto& c : cases) {

@@ -167,6 +167,11 @@ TEST_F(Generated, SameSeedGivesIdenticalFilesForAnyThreadCount) {
       reseeded);
   EXPECT_NE(read_bytes(reseeded + "/labels/joints_3d.npy"),
             read_bytes(root_ + "/labels/joints_3d.npy"));
+  // Labels without images know no visibility: no joints_visible.npy (all zeros would say every
+  // joint is hidden), and the plain reader gives "unknown".
+  EXPECT_TRUE(fs::exists(root_ + "/labels/joints_visible.npy"));
+  EXPECT_FALSE(fs::exists(reseeded + "/labels/joints_visible.npy"));
+  EXPECT_EQ(read_bytes(reseeded + "/labels/meta.yaml").find("extra_labels"), std::string::npos);
   fs::remove_all(other);
   fs::remove_all(reseeded);
 }
