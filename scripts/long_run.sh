@@ -33,9 +33,17 @@ print(f"{minutes // 60} h {minutes % 60:02d} min")' "$run/metrics_epochs.csv")"
   --training --rows --title "Canonical fusion, $took of training ($machine)" "canonical=$run"
 commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
 git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
+# The sittings the run trained in (an interrupted run resumed is several): each begins with a
+# "new run in" or "resuming the run in" line of its train.log (the machine's local time).
+sittings=()
+while IFS= read -r started_at; do sittings+=("$started_at"); done < <(
+  sed -nE 's/^\[([0-9-]+ [0-9:]+)\.[0-9]+\] \[info\] (new run in|resuming the run in) .*/\1/p' \
+    "$run/train.log")
 {
   echo
   echo "Written by \`scripts/long_run.sh\` on $(date -u +%Y-%m-%d) at commit $commit, $machine,"
   echo "2 threads; config \`$config\` (the demo's, \`configs/train/demo.yaml\`, trained longer)."
+  echo "The run trained in ${#sittings[@]} sitting(s), begun at $(IFS=';'; echo "${sittings[*]}" | sed 's/;/, /g')"
+  echo "(its train.log, local time, $(date +%Z)); the commit is the one the figure and table were written at."
 } >> "$out/table.md"
 echo "wrote $out/curve.png and $out/table.md"
