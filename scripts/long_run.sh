@@ -19,6 +19,10 @@ run="${1:-experiments/work/long_run/canonical}"
 config=experiments/long_run/train.yaml
 out=experiments/long_run
 mkdir -p "$(dirname "$run")" "$out"
+# The commit the figure and table are written at, read before they are: writing them changes the
+# work tree.
+commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
 
 small_dataset
 train_run "$run" "$config"
@@ -31,8 +35,6 @@ minutes = round(float(rows[-1]["seconds"]) / 60)
 print(f"{minutes // 60} h {minutes % 60:02d} min")' "$run/metrics_epochs.csv")"
 "$python" scripts/plot_learning_curves.py --png "$out/curve.png" --table "$out/table.md" \
   --training --rows --title "Canonical fusion, $took of training ($machine)" "canonical=$run"
-commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
-git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
 # The sittings the run trained in (an interrupted run resumed is several): each begins with a
 # "new run in" or "resuming the run in" line of its train.log (the machine's local time).
 sittings=()
