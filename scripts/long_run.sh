@@ -21,8 +21,7 @@ out=experiments/long_run
 mkdir -p "$(dirname "$run")" "$out"
 # The commit the figure and table are written at, read before they are: writing them changes the
 # work tree.
-commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
-git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
+commit="$(commit_stamp)"
 
 small_dataset
 train_run "$run" "$config"

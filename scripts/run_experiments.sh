@@ -203,8 +203,7 @@ fi
 invocations="$work/invocations.tsv"
 # Columns: start time, experiments, seconds, outcome, commit (with "+changes" when the work tree
 # differed from it); rows written before the commit was recorded have four.
-commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
-git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
+commit="$(commit_stamp)"
 log_invocation() {
   printf '%s\t%s\t%s\t%s\t%s\n' "$(date -u +%Y-%m-%dT%H:%MZ)" "${selected[*]}" \
     "$(( $(date +%s) - started ))" "$1" "$commit" >> "$invocations"

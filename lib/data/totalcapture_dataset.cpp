@@ -96,10 +96,11 @@ class LineReader {
   int line_ = 0;
 };
 
-// <root>/frames/<subject, lower case>/<sequence>/
-std::string frames_dir(const std::string& root, std::string subject, const std::string& sequence) {
+// <root>/frames/<subject, lower case>/<sequence>/cam<camera>: one camera's extracted frames.
+std::string camera_frames_dir(const std::string& root, std::string subject,
+                              const std::string& sequence, const std::string& camera) {
   for (auto& c : subject) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return root + "/frames/" + subject + "/" + sequence + "/";
+  return root + "/frames/" + subject + "/" + sequence + "/cam" + camera;
 }
 
 }  // namespace
@@ -122,7 +123,7 @@ FrameExtraction extract_totalcapture_frames(const std::string& videos_dir,
     const std::string file = video.filename().string();
     std::regex_match(file, m, name);
     const std::string dir =
-        frames_dir(out_root, m[1], m[2]) + "cam" + std::to_string(std::stoi(m[3]));
+        camera_frames_dir(out_root, m[1], m[2], std::to_string(std::stoi(m[3])));
     cv::VideoCapture capture(video.string());
     if (!capture.isOpened())
       throw Error(video.string() + ": OpenCV cannot open this video (is FFmpeg support built in?)");
@@ -298,7 +299,7 @@ void TotalCaptureDataset::list_extracted_frames(Sequence& sequence) const {
   for (const auto& camera : cameras_) {
     std::vector<bool> extracted;
     const fs::path dir =
-        frames_dir(options_.root, sequence.subject, sequence.name) + "cam" + camera.name;
+        camera_frames_dir(options_.root, sequence.subject, sequence.name, camera.name);
     if (fs::is_directory(dir)) {
       // `prepare totalcapture --stride` extracts every stride-th frame only.
       extracted.assign(sequence.joints.size(), false);
@@ -370,7 +371,7 @@ void TotalCaptureDataset::add_items_seen_by_two_cameras(const Sequence& sequence
           "missing (extracted with `prepare totalcapture --stride`? data.stride should be a "
           "multiple of it)",
           sequence.gt_path, cameras_[c].name, unextracted[c], first_unextracted[c],
-          frames_dir(options_.root, sequence.subject, sequence.name) + "cam" + cameras_[c].name);
+          camera_frames_dir(options_.root, sequence.subject, sequence.name, cameras_[c].name));
   }
   if (dropped)
     spdlog::warn(
@@ -394,7 +395,7 @@ RawSample TotalCaptureDataset::get(size_t index) const {
     RawView view;
     view.camera = camera;
     view.image_path =
-        frames_dir(options_.root, sequence.subject, sequence.name) + "cam" + camera.name + file;
+        camera_frames_dir(options_.root, sequence.subject, sequence.name, camera.name) + file;
     view.box = skeleton_box(camera, sample.joints_3d, options_.bbox_margin);
     view.valid = view_valid(sequence, sample.views.size(), item.frame, view.box);
     sample.id.cameras.push_back(camera.name);

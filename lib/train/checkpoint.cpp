@@ -25,7 +25,6 @@ namespace {
 constexpr char kMagic[8] = {'M', 'V', 'P', 'O', 'S', 'E', 'C', 'K'};
 constexpr uint32_t kFormatVersion = 1;
 constexpr size_t kHeaderSize = sizeof kMagic + 4 + 8 + 4;
-const char* const kBestName = "best.ckpt";
 
 // Little-endian writer and bounds-checked reader of the payload.
 class ByteWriter {
@@ -403,7 +402,7 @@ CheckpointStore::CheckpointStore(std::string dir, CheckpointStoreOptions options
 }
 
 std::string CheckpointStore::best_path() const {
-  return (std::filesystem::path(dir_) / kBestName).string();
+  return (std::filesystem::path(dir_) / best_checkpoint_name()).string();
 }
 
 std::vector<std::string> CheckpointStore::checkpoints() const { return list_checkpoints(dir_); }
@@ -413,6 +412,8 @@ std::string step_checkpoint_name(int64_t step) {
   std::snprintf(name, sizeof name, "step_%012lld.ckpt", static_cast<long long>(step));
   return name;
 }
+
+std::string best_checkpoint_name() { return "best.ckpt"; }
 
 std::string CheckpointStore::save(const Checkpoint& checkpoint) {
   const std::string path =

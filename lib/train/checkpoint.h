@@ -109,6 +109,8 @@ std::vector<std::string> list_checkpoints(const std::string& dir);
 /// The file name of the step checkpoint of `step`: step_<12 digits>.ckpt, which
 /// list_checkpoints finds and sorts by step.
 std::string step_checkpoint_name(int64_t step);
+/// The file name of the best checkpoint of a folder: best.ckpt.
+std::string best_checkpoint_name();
 
 struct LoadedCheckpoint {
   std::string path;

@@ -205,6 +205,13 @@ class TrainingRun {
       const Checkpoint& checkpoint = resume_from->checkpoint;
       position_ = {stage_of(checkpoint, resume_from->path), checkpoint.epoch, checkpoint.batch,
                    checkpoint.step};
+      // A checkpoint that does not fit this config (a fork's overrides changed the architecture
+      // or the optimiser) is refused here, where a refused fork's folder is still removed
+      // (fork_training). The stage restores it again into the optimiser it trains with.
+      {
+        auto optimizer = make_optimizer(model_->parameters(), stages_[position_.stage].optim);
+        restore_checkpoint(checkpoint, *model_, optimizer.get(), resume_from->path);
+      }
       counters_ = checkpoint.counters;
       resumed_ = &checkpoint;
       resumed_path_ = resume_from->path;
@@ -797,10 +804,11 @@ TrainSummary fork_training(const std::string& from, const std::string& run_dir, 
     // from the newest step checkpoint of its folder.
     const std::string checkpoint =
         (to / "checkpoints" / step_checkpoint_name(loaded.checkpoint.step)).string();
-    save_checkpoint(checkpoint, loaded.checkpoint);
+    const std::string bytes = encode_checkpoint(loaded.checkpoint);
+    core::write_string_atomic(checkpoint, bytes);
     // A checkpoint with a validation metric is the fork's best so far, as it was in its run.
     if (std::isfinite(loaded.checkpoint.metric))
-      save_checkpoint((to / "checkpoints" / "best.ckpt").string(), loaded.checkpoint);
+      core::write_string_atomic((to / "checkpoints" / best_checkpoint_name()).string(), bytes);
     std::string overrides_text;
     for (const auto& item : overrides) overrides_text += " " + item;
     core::write_file_atomic((to / "FORKED_FROM").string(), [&](std::ostream& out) {

@@ -9,3 +9,13 @@ python=/usr/bin/python3
 small_dataset() {
   [ -d data/small ] || "$mvpose" synth --config configs/data/small.yaml --out data/small
 }
+
+# commit_stamp: the short commit of the work tree, with "+changes" when the tree differs from it
+# ("unknown" outside a git checkout). Read it before writing results: writing them changes the
+# tree.
+commit_stamp() {
+  local commit
+  commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+  git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
+  echo "$commit"
+}

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -556,6 +557,58 @@ TEST(FrameSources, AVideoIsReadFrameByFrameWithSkipsLandingOnTheFrameAsked) {
   EXPECT_NE(why.find("frame 11 cannot be read: the video could not be read from frame 9 on"),
             std::string::npos)
       << why;
+}
+
+// Overwrites the compressed image of frame `frame` of an MJPG AVI written by write_video: its
+// `00dc` chunk in the `movi` list, found by walking the chunks, keeps its size and holds noise.
+void corrupt_avi_frame(const std::string& path, int frame) {
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  size_t at = bytes.find("movi");
+  ASSERT_NE(at, std::string::npos) << path;
+  at += 4;
+  for (int k = 0;; ++k) {
+    ASSERT_LE(at + 8, bytes.size()) << path << ": frame " << frame << " not found";
+    uint32_t size = 0;
+    std::memcpy(&size, bytes.data() + at + 4, 4);  // RIFF sizes are little-endian
+    if (bytes.compare(at, 4, "00dc") == 0 && k == frame) {
+      for (size_t i = at + 8; i < at + 8 + size; ++i) bytes[i] = static_cast<char>(0x5a);
+      break;
+    }
+    if (bytes.compare(at, 4, "00dc") != 0) --k;  // another chunk (padding): not a frame
+    at += 8 + size + (size & 1);
+  }
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << bytes;
+}
+
+// A frame that cannot be decoded in the middle of a video: the frames before it are delivered as
+// they are, it is reported, and no later frame is delivered under a number it may not have.
+TEST(FrameSources, AVideoWithACorruptFrameIsReadUpToItAndNothingAfterIt) {
+  const std::string dir = fresh_dir("sequence_video_corrupt");
+  const std::string path = dir + "/a.avi";
+  write_video(path, numbered_frames(9), 30.0);
+  corrupt_avi_frame(path, 3);
+  const auto video = open_video(path);
+  ASSERT_EQ(video->frames(), 9);
+  cv::Mat image;
+  std::string why;
+  for (const int64_t index : {0, 2}) {
+    ASSERT_TRUE(video->read(index, &image, &why)) << why;
+    EXPECT_NEAR(cv::mean(image)[0], 10 + 20 * index, 3.0) << "frame " << index;
+  }
+  EXPECT_FALSE(video->read(3, &image, &why));
+  EXPECT_NE(why.find("frame 3 cannot be decoded"), std::string::npos) << why;
+  for (const int64_t later : {4, 8}) {
+    EXPECT_FALSE(video->read(later, &image, &why));
+    EXPECT_NE(why.find("frame " + std::to_string(later) +
+                       " cannot be read: the video could not be read from frame 3 on"),
+              std::string::npos)
+        << why;
+  }
 }
 
 TEST(FrameSources, AFolderIsInTheNaturalOrderOfItsImageNames) {

@@ -318,6 +318,13 @@ TEST_F(TrainCommand, AForkGoesOnInTheStageItsCheckpointNamesWhateverItsIndex) {
             std::string::npos)
       << refused.output;
   EXPECT_FALSE(fs::exists(dir + "/refused"));
+  // So is a checkpoint whose weights do not fit the overridden architecture.
+  const auto misfit = run_command(cli() + " train --fork " + second_only + " --out " + dir +
+                                  "/misfit model.decoder.channels=16");
+  EXPECT_NE(misfit.status, 0);
+  EXPECT_NE(misfit.output.find("the weights do not fit the model"), std::string::npos)
+      << misfit.output;
+  EXPECT_FALSE(fs::exists(dir + "/misfit"));
   fs::remove_all(dir);
 }
 
