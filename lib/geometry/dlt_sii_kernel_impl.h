@@ -423,17 +423,86 @@ MVPOSE_INLINE void store_block(T* rows, int64_t row_length, int64_t block,
     for (int l = 0; l < R; ++l) std::memcpy(rows + l * row_length + block, &m[l], sizeof(Values));
   }
 }
+
+// Whether rows of half a register (a point's 4 views x 2 coordinates in 16 floats of AVX-512)
+// move in blocks too: as two blocks of half registers, which are native packs themselves.
+template <typename T, int W>
+constexpr bool kHalfBlockTransposes =
+    kBlockTransposes<T, W>&& kPackKind<T, kBlockLanes<T, W> / 2> == kNativePack;
+
+// One register from two of half its width (a's lanes, then b's), and back.
+template <typename Half, size_t... I>
+MVPOSE_INLINE auto join(Half a, Half b, std::index_sequence<I...>) {
+  return __builtin_shufflevector(a, b, I...);
+}
+template <size_t Offset, typename V, size_t... I>
+MVPOSE_INLINE auto half_of(V x, std::index_sequence<I...>) {
+  return __builtin_shufflevector(x, x, (Offset + I)...);
+}
+
+// Columns [block, block + R/2) of the pack's W rows, R = kBlockLanes, where a row holds fewer
+// than R entries: rows [0, R/2) and [R/2, R) of each register as two blocks of half registers,
+// joined (a paired pack: each half's rows).
+template <typename T, int W>
+MVPOSE_INLINE void load_half_block(const T* rows, int64_t row_length, int64_t block,
+                                   Lanes<T, W>* columns) {
+  constexpr int R = kBlockLanes<T, W>;
+  constexpr int H = R / 2;
+  if constexpr (kPackKind<T, W> == kPairedPack) {
+    Lanes<T, R> low[H], high[H];
+    load_half_block(rows, row_length, block, low);
+    load_half_block(rows + R * row_length, row_length, block, high);
+    for (int c = 0; c < H; ++c) columns[c] = {low[c], high[c]};
+  } else {
+    Lanes<T, H> first[H], second[H];
+    load_block(rows, row_length, block, first);
+    load_block(rows + H * row_length, row_length, block, second);
+    for (int c = 0; c < H; ++c)
+      columns[c] = Lanes<T, W>(join(first[c].v, second[c].v, std::make_index_sequence<R>()));
+  }
+}
+template <typename T, int W>
+MVPOSE_INLINE void store_half_block(T* rows, int64_t row_length, int64_t block,
+                                    const Lanes<T, W>* columns) {
+  constexpr int R = kBlockLanes<T, W>;
+  constexpr int H = R / 2;
+  if constexpr (kPackKind<T, W> == kPairedPack) {
+    Lanes<T, R> low[H], high[H];
+    for (int c = 0; c < H; ++c) {
+      low[c] = columns[c].low;
+      high[c] = columns[c].high;
+    }
+    store_half_block(rows, row_length, block, low);
+    store_half_block(rows + R * row_length, row_length, block, high);
+  } else {
+    Lanes<T, H> first[H], second[H];
+    for (int c = 0; c < H; ++c) {
+      first[c] = Lanes<T, H>(half_of<0>(columns[c].v, std::make_index_sequence<H>()));
+      second[c] = Lanes<T, H>(half_of<H>(columns[c].v, std::make_index_sequence<H>()));
+    }
+    store_block(rows, row_length, block, first);
+    store_block(rows + H * row_length, row_length, block, second);
+  }
+}
 #endif
 
 // Moves a pack's W rows of `row_length` entries to or from columns: `block(first column)` for
-// each block of whole registers where the pack and the row length allow it, else `entry(c)` for
-// each column. (Generic lambdas: a block is compiled only for the packs that move blocks.)
-template <typename T, int W, typename Block, typename Entry>
-MVPOSE_INLINE void by_columns(int64_t row_length, const Block& block, const Entry& entry) {
+// each block of whole registers where the pack and the row length allow it, `half_block(first
+// column)` for each block of half registers where only those fit, else `entry(c)` for each
+// column. (Generic lambdas: a block is compiled only for the packs that move blocks.)
+template <typename T, int W, typename Block, typename HalfBlock, typename Entry>
+MVPOSE_INLINE void by_columns(int64_t row_length, const Block& block, const HalfBlock& half_block,
+                              const Entry& entry) {
 #if defined(MVPOSE_KERNEL_SHUFFLES)
   if constexpr (kBlockTransposes<T, W>) {
     if (row_length % kBlockLanes<T, W> == 0) {
       for (int64_t first = 0; first < row_length; first += kBlockLanes<T, W>) block(first);
+      return;
+    }
+  }
+  if constexpr (kHalfBlockTransposes<T, W>) {
+    if (row_length % (kBlockLanes<T, W> / 2) == 0) {
+      for (int64_t first = 0; first < row_length; first += kBlockLanes<T, W> / 2) half_block(first);
       return;
     }
   }
@@ -446,6 +515,7 @@ template <typename T, int W>
 MVPOSE_INLINE void load_columns(const T* rows, int64_t row_length, Lanes<T, W>* columns) {
   by_columns<T, W>(
       row_length, [&](auto first) { load_block(rows, row_length, first, columns + first); },
+      [&](auto first) { load_half_block(rows, row_length, first, columns + first); },
       [&](int64_t c) { columns[c] = load<T, W>(rows + c, row_length); });
 }
 // The inverse: lane l of every column to row l.
@@ -453,6 +523,7 @@ template <typename T, int W>
 MVPOSE_INLINE void store_columns(T* rows, int64_t row_length, const Lanes<T, W>* columns) {
   by_columns<T, W>(
       row_length, [&](auto first) { store_block(rows, row_length, first, columns + first); },
+      [&](auto first) { store_half_block(rows, row_length, first, columns + first); },
       [&](int64_t c) { store(rows + c, row_length, columns[c]); });
 }
 
@@ -991,33 +1062,68 @@ class PackSolver {
   bool want_cameras_ = true, want_confidences_ = true;
 };
 
+// Asks for the cache lines of `count` entries from `first` (Write: to be written): a pack's rows
+// that are in none of the caches stall its loads where the hardware prefetcher has not guessed.
+template <int Write = 0, typename T>
+MVPOSE_INLINE void prefetch(const T* first, int64_t count) {
+  constexpr int64_t kLine = 64;
+  const char* bytes = reinterpret_cast<const char*>(first);
+  for (int64_t b = 0; b < count * static_cast<int64_t>(sizeof(T)); b += kLine)
+    __builtin_prefetch(bytes + b, Write);
+}
+
+// The inputs of points [first, first + count): their coordinates, confidences and own cameras.
+template <typename T>
+MVPOSE_INLINE void prefetch_inputs(const DltProblem<T>& problem, int64_t first, int64_t count) {
+  const int64_t v_count = problem.views;
+  prefetch(problem.points + first * v_count * 2, count * v_count * 2);
+  if (problem.confidences) prefetch(problem.confidences + first * v_count, count * v_count);
+  if (problem.points_per_rig == 1)
+    prefetch(problem.projections + first * v_count * 12, count * v_count * 12);
+}
+
 // Solves points [begin, end) in packs of two registers, then of halving widths down to 32 bytes,
-// then one by one, and hands each pack to `use(solver, first point)`.
-template <typename T, int W = 2 * register_width<T>(), typename Use>
-void solve_range(const DltProblem<T>& problem, int64_t begin, int64_t end, const Use& use) {
+// then one by one, and hands each pack to `use(solver, first point)`; `ahead(first point, count)`
+// is called for the next pack's points while this one is solved.
+template <typename T, int W = 2 * register_width<T>(), typename Use, typename Ahead>
+void solve_range(const DltProblem<T>& problem, int64_t begin, int64_t end, const Use& use,
+                 const Ahead& ahead) {
   int64_t i = begin;
   if (end - begin >= W) {
     PackSolver<T, W> pack(problem);
     for (; i + W <= end; i += W) {
+      if (i + 2 * W <= end) {
+        prefetch_inputs(problem, i + W, W);
+        ahead(i + W, W);
+      }
       pack.solve(i);
       use(pack, i);
     }
   }
-  if constexpr (W > 1) solve_range<T, (W * sizeof(T) > 32 ? W / 2 : 1)>(problem, i, end, use);
+  if constexpr (W > 1)
+    solve_range<T, (W * sizeof(T) > 32 ? W / 2 : 1)>(problem, i, end, use, ahead);
 }
 
 template <typename T>
 void forward_range(const DltProblem<T>& problem, int64_t begin, int64_t end, T* world) {
-  solve_range(problem, begin, end,
-              [&](const auto& pack, int64_t first) { pack.write_world(world + 3 * first); });
+  solve_range(
+      problem, begin, end,
+      [&](const auto& pack, int64_t first) { pack.write_world(world + 3 * first); },
+      [&](int64_t first, int64_t count) { prefetch<1>(world + 3 * first, 3 * count); });
 }
 
 template <typename T>
 void backward_range(const DltProblem<T>& problem, const T* grad_world, int64_t begin, int64_t end,
                     const DltGradients<T>& gradients) {
-  solve_range(problem, begin, end, [&](auto& pack, int64_t first) {
-    pack.backward(grad_world + 3 * first, first, gradients);
-  });
+  const int64_t v_count = problem.views;
+  solve_range(
+      problem, begin, end,
+      [&](auto& pack, int64_t first) { pack.backward(grad_world + 3 * first, first, gradients); },
+      [&](int64_t first, int64_t count) {
+        prefetch(grad_world + 3 * first, 3 * count);
+        if (gradients.points)
+          prefetch<1>(gradients.points + first * v_count * 2, count * v_count * 2);
+      });
 }
 
 // Runs `rounds` rounds of `step` on 12 independent chains of one register (2 operations each per

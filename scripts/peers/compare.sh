@@ -14,7 +14,7 @@ threads=${2:-2}
 source scripts/lib/tools.sh
 mkdir -p "$out"
 {
-  echo "# $(date -u '+%Y-%m-%d %H:%M UTC'), commit $(git rev-parse --short HEAD 2>/dev/null || echo '?')"
+  echo "# $(date -u '+%Y-%m-%d %H:%M UTC'), commit $(commit_stamp)"
   echo "# $(nproc) cores: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $threads threads"
 } | tee "$out/machine.txt"
 
