@@ -384,6 +384,29 @@ constexpr bool kBlockTransposes =
 template <typename T, int W>
 constexpr int kBlockLanes = kPackKind<T, W> == kPairedPack ? W / 2 : W;
 
+// A paired pack's rows as its two halves' (rows [0, W/2) and [W/2, W)): `move(half's rows, half's
+// columns)` for each, on its first `Columns` columns, joined after a load and split before a
+// store.
+template <int Columns, typename T, int W, typename Move>
+MVPOSE_INLINE void load_by_halves(const T* rows, int64_t row_length, Lanes<T, W>* columns,
+                                  const Move& move) {
+  Lanes<T, W / 2> low[Columns], high[Columns];
+  move(rows, low);
+  move(rows + W / 2 * row_length, high);
+  for (int c = 0; c < Columns; ++c) columns[c] = {low[c], high[c]};
+}
+template <int Columns, typename T, int W, typename Move>
+MVPOSE_INLINE void store_by_halves(T* rows, int64_t row_length, const Lanes<T, W>* columns,
+                                   const Move& move) {
+  Lanes<T, W / 2> low[Columns], high[Columns];
+  for (int c = 0; c < Columns; ++c) {
+    low[c] = columns[c].low;
+    high[c] = columns[c].high;
+  }
+  move(rows, low);
+  move(rows + W / 2 * row_length, high);
+}
+
 // Columns [block, block + R) of the pack's W rows, R = kBlockLanes: loaded as one register per
 // row and R rows, transposed in them (a paired pack: each half's rows).
 template <typename T, int W>
@@ -391,10 +414,8 @@ MVPOSE_INLINE void load_block(const T* rows, int64_t row_length, int64_t block,
                               Lanes<T, W>* columns) {
   constexpr int R = kBlockLanes<T, W>;
   if constexpr (kPackKind<T, W> == kPairedPack) {
-    Lanes<T, R> low[R], high[R];
-    load_block(rows, row_length, block, low);
-    load_block(rows + R * row_length, row_length, block, high);
-    for (int c = 0; c < R; ++c) columns[c] = {low[c], high[c]};
+    load_by_halves<R>(rows, row_length, columns,
+                      [&](const T* half, auto* out) { load_block(half, row_length, block, out); });
   } else {
     using Values = typename Lanes<T, R>::Values;
     Values m[R];
@@ -408,13 +429,8 @@ MVPOSE_INLINE void store_block(T* rows, int64_t row_length, int64_t block,
                                const Lanes<T, W>* columns) {
   constexpr int R = kBlockLanes<T, W>;
   if constexpr (kPackKind<T, W> == kPairedPack) {
-    Lanes<T, R> low[R], high[R];
-    for (int c = 0; c < R; ++c) {
-      low[c] = columns[c].low;
-      high[c] = columns[c].high;
-    }
-    store_block(rows, row_length, block, low);
-    store_block(rows + R * row_length, row_length, block, high);
+    store_by_halves<R>(rows, row_length, columns,
+                       [&](T* half, const auto* in) { store_block(half, row_length, block, in); });
   } else {
     using Values = typename Lanes<T, R>::Values;
     Values m[R];
@@ -449,10 +465,9 @@ MVPOSE_INLINE void load_half_block(const T* rows, int64_t row_length, int64_t bl
   constexpr int R = kBlockLanes<T, W>;
   constexpr int H = R / 2;
   if constexpr (kPackKind<T, W> == kPairedPack) {
-    Lanes<T, R> low[H], high[H];
-    load_half_block(rows, row_length, block, low);
-    load_half_block(rows + R * row_length, row_length, block, high);
-    for (int c = 0; c < H; ++c) columns[c] = {low[c], high[c]};
+    load_by_halves<H>(rows, row_length, columns, [&](const T* half, auto* out) {
+      load_half_block(half, row_length, block, out);
+    });
   } else {
     Lanes<T, H> first[H], second[H];
     load_block(rows, row_length, block, first);
@@ -467,13 +482,9 @@ MVPOSE_INLINE void store_half_block(T* rows, int64_t row_length, int64_t block,
   constexpr int R = kBlockLanes<T, W>;
   constexpr int H = R / 2;
   if constexpr (kPackKind<T, W> == kPairedPack) {
-    Lanes<T, R> low[H], high[H];
-    for (int c = 0; c < H; ++c) {
-      low[c] = columns[c].low;
-      high[c] = columns[c].high;
-    }
-    store_half_block(rows, row_length, block, low);
-    store_half_block(rows + R * row_length, row_length, block, high);
+    store_by_halves<H>(rows, row_length, columns, [&](T* half, const auto* in) {
+      store_half_block(half, row_length, block, in);
+    });
   } else {
     Lanes<T, H> first[H], second[H];
     for (int c = 0; c < H; ++c) {
@@ -1066,10 +1077,12 @@ class PackSolver {
 // that are in none of the caches stall its loads where the hardware prefetcher has not guessed.
 template <int Write = 0, typename T>
 MVPOSE_INLINE void prefetch(const T* first, int64_t count) {
-  constexpr int64_t kLine = 64;
-  const char* bytes = reinterpret_cast<const char*>(first);
-  for (int64_t b = 0; b < count * static_cast<int64_t>(sizeof(T)); b += kLine)
-    __builtin_prefetch(bytes + b, Write);
+  constexpr uintptr_t kLine = 64;
+  // Every line the entries touch, from the one the first starts in.
+  const uintptr_t begin = reinterpret_cast<uintptr_t>(first);
+  const uintptr_t end = begin + static_cast<uintptr_t>(count) * sizeof(T);
+  for (uintptr_t line = begin & ~(kLine - 1); line < end; line += kLine)
+    __builtin_prefetch(reinterpret_cast<const void*>(line), Write);
 }
 
 // The inputs of points [first, first + count): their coordinates, confidences and own cameras.

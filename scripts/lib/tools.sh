@@ -15,7 +15,10 @@ small_dataset() {
 # tree.
 commit_stamp() {
   local commit
-  commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+  if ! commit="$(git rev-parse --short HEAD 2>/dev/null)"; then
+    echo unknown
+    return
+  fi
   git diff --quiet HEAD 2>/dev/null || commit="$commit+changes"
   echo "$commit"
 }

@@ -357,6 +357,13 @@ TEST(DltSiiFused, EveryInstructionSetGivesTheSameBits) {
   ASSERT_EQ(isas.front(), kernel::Isa::kBaseline);
   EXPECT_EQ(kernel::fastest_isa(), isas.back());
   if (isas.size() < 2) GTEST_SKIP() << "this build or CPU runs the portable kernel only";
+  // 2, 4 and 5 views: rows of points and cameras that are whole registers, half registers
+  // (moved as blocks of them) or neither (moved entry by entry), in float and double.
+  for (const int64_t views : {2, 5}) {
+    const auto other_views = mixed_batch(63, views, 95);
+    expect_same_bits_on_every_isa<float>(other_views);
+    expect_same_bits_on_every_isa<double>(other_views);
+  }
   auto batch = mixed_batch(63, 4, 95);
   expect_same_bits_on_every_isa<float>(batch);
   expect_same_bits_on_every_isa<double>(batch);
