@@ -107,13 +107,29 @@ train() { train_run "$1" "$2" "${size[@]}" "${@:3}"; }
 # every word after it, so it comes last. A JSON written after that checkpoint is kept; one older
 # than it (the run was trained further since) is written again.
 evaluate() {
-  local run="$1" json="$2"
+  local run="$1"
+  shift
+  evaluate_checkpoint "$(last_checkpoint_of "$run")" "$@"
+}
+# evaluate_checkpoint CHECKPOINT JSON [eval options and overrides...]: the same for one checkpoint.
+evaluate_checkpoint() {
+  local checkpoint="$1" json="$2"
   shift 2
-  local checkpoint
-  checkpoint="$(last_checkpoint_of "$run")"
   [ -f "$json" ] && [ "$json" -nt "$checkpoint" ] && return
   "$mvpose" eval --checkpoint "$checkpoint" --json "$json" "$@" > /dev/null
 }
+# first_stage_checkpoint RUN: the checkpoint of the run's last step in its first stage (the last
+# stage1 row of metrics_epochs.csv); nothing when the run did not keep it.
+first_stage_checkpoint() {
+  local step checkpoint
+  step=$(awk -F, 'NR == 1 {for (i = 1; i <= NF; ++i) column[$i] = i; next}
+                  $column["stage"] == "stage1" {step = $column["step"]} END {print step}' \
+    "$1/metrics_epochs.csv")
+  checkpoint="$(printf '%s/checkpoints/step_%012d.ckpt' "$1" "$step")"
+  if [ -f "$checkpoint" ]; then echo "$checkpoint"; fi
+}
+# The run holding each method's first stage: canonical fusion's is the run it forks from.
+first_stage_run_of() { if [ "$1" = canonical ]; then echo canonical_stage1; else echo "$1"; fi; }
 
 # ablation DIR CONFIG DATA_ROOT [overrides...]: baseline, fusion and canonical fusion for every
 # seed, and canonical fusion's second-stage variants, in DIR/<method>/seed<N>.
@@ -227,6 +243,15 @@ if want 2 || want 3; then
       evaluate "$dir_2/$m/seed$seed" "$dir_2/$m/seed$seed.unseen_cameras.json" --name "$m" \
         "${test_2[@]}" --cameras 2,4,6,8
     done
+    # Each model at the end of its first stage too, where its seed spread may already be.
+    for m in baseline fusion canonical; do
+      run="$dir_2/$(first_stage_run_of $m)/seed$seed"
+      checkpoint="$(first_stage_checkpoint "$run")"
+      [ -n "$checkpoint" ] || continue
+      evaluate_checkpoint "$checkpoint" "$run.first_stage.json" --name "$m" "${test_2[@]}"
+      evaluate_checkpoint "$checkpoint" "$run.first_stage.unseen_cameras.json" --name "$m" \
+        "${test_2[@]}" --cameras 2,4,6,8
+    done
   done
 fi
 # 4. DLT-SVD in the second stage, forked from the same first stage as canonical fusion (DLT-SII).
@@ -298,6 +323,29 @@ PY
 }
 runs_of() { local dir="$1" m="$2"; for seed in "${seeds[@]}"; do echo "$dir/$m/seed$seed"; done; }
 
+# first_stage_summary SUFFIX ("" or .unseen_cameras): each method at the end of its first stage
+# beside the same runs at their end, compared seed by seed; methods whose first-stage checkpoints
+# were not all kept are left out.
+first_stage_summary() {
+  local suffix="$1" groups=() pairs=()
+  for m in baseline fusion canonical; do
+    local first=() last=() kept=1
+    for seed in "${seeds[@]}"; do
+      first+=("$dir_2/$(first_stage_run_of $m)/seed$seed.first_stage$suffix.json")
+      last+=("$dir_2/$m/seed$seed$suffix.json")
+      [ -f "${first[-1]}" ] || kept=0
+    done
+    [ "$kept" = 1 ] || continue
+    groups+=("$m (first stage)=$(IFS=,; echo "${first[*]}")" "$m=$(IFS=,; echo "${last[*]}")")
+    pairs+=(--paired "$m (first stage),$m")
+  done
+  if [ ${#groups[@]} = 0 ]; then
+    echo "(no run kept its first stage's last checkpoint)"
+    return
+  fi
+  "$python" scripts/seed_summary.py --layout none --only-paired "${pairs[@]}" "${groups[@]}"
+}
+
 # training_rig_section DIR TITLE: each method's training time and its table on the training
 # cameras.
 training_rig_section() {
@@ -357,6 +405,21 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "## 3. The same models on the unseen cameras 2,4,6,8 (paper Table 2)"
   echo
   summary "$dir_2" .unseen_cameras.json splits "${methods[@]}"
+  fi
+  if want 2 && want 3; then
+  echo
+  echo "## Where the seed spread arises: the models at the end of their first stage"
+  echo
+  echo "The same runs evaluated at their last step of 2D-MPJPE (canonical fusion's: the first stage"
+  echo "its second stages fork from) and at their end, each pair compared seed by seed."
+  echo
+  echo "On the training cameras 1,3,5,7:"
+  echo
+  first_stage_summary ""
+  echo
+  echo "On the unseen cameras 2,4,6,8:"
+  echo
+  first_stage_summary .unseen_cameras
   fi
   if want 4; then
   echo

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Markdown tables of methods trained with several seeds, from `mvpose eval --json` files.
 
-    seed_summary.py [--layout actions|splits]... [--train METHOD=F1,F2,...]...
-                    [--paired METHOD,METHOD,...]... METHOD=F1,F2,... ...
+    seed_summary.py [--layout actions|splits|none]... [--train METHOD=F1,F2,...]...
+                    [--paired METHOD,METHOD,...]... [--only-paired] METHOD=F1,F2,... ...
 
 Each METHOD=... names one file per seed. Per method: the mean over seeds of the 3D-MPJPE with
 their standard deviation and its share of the mean, a 95% bootstrap interval for the mean that
@@ -17,7 +17,8 @@ over the sequences.
 The t-test is Welch's for methods trained apart. Methods named together in one --paired share
 their training up to a fork with each seed (the second stages forked from one first-stage
 checkpoint per seed): their seeds are not independent, so they are compared by the paired test
-on the per-seed differences, seed i of one against seed i of the other.
+on the per-seed differences, seed i of one against seed i of the other. --only-paired lists
+the differences of paired methods alone (a model against its own continuation, say).
 Uses only the standard library and numpy.
 """
 import argparse
@@ -249,13 +250,15 @@ def breakdown_table(methods, group):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--layout", choices=["actions", "splits"], action="append",
-                        help="a breakdown table: per action or per split (repeatable)")
+    parser.add_argument("--layout", choices=["actions", "splits", "none"], action="append",
+                        help="a breakdown table: per action or per split (repeatable), or none")
     parser.add_argument("--train", type=group_arg, action="append", default=[],
                         help="METHOD=FILES of the training-set evaluation")
     parser.add_argument("--paired", action="append", default=[],
                         help="METHOD,METHOD,...: methods forked from one training per seed, "
                         "compared seed by seed (repeatable)")
+    parser.add_argument("--only-paired", action="store_true",
+                        help="list the differences of paired methods only")
     parser.add_argument("methods", type=group_arg, nargs="+")
     args = parser.parse_args()
 
@@ -293,7 +296,8 @@ def main():
     spread_sources(methods)
 
     for layout in args.layout or ["actions"]:
-        breakdown_table(methods, "per_action" if layout == "actions" else "per_split")
+        if layout != "none":
+            breakdown_table(methods, "per_action" if layout == "actions" else "per_split")
 
     if len(methods) > 1:
         print()
@@ -304,6 +308,8 @@ def main():
         print()
         for i, a in enumerate(methods):
             for b in methods[i + 1:]:
+                if args.only_paired and (a.name, b.name) not in paired:
+                    continue
                 mean_a, std_a = spread(a.mpjpe)
                 mean_b, std_b = spread(b.mpjpe)
                 d = mean_b - mean_a

@@ -117,6 +117,15 @@ TEST_F(SeedSummary, ForkedMethodsAreComparedSeedBySeed) {
   expect_in_output(forked,
                    "- b − a: +1.0 mm (+8.6%), **exceeds** the seed spread "
                    "(bound 0.4, paired, 2.0 degrees of freedom)");
+  // Only the paired differences, beside a method trained apart, and no breakdown table.
+  const auto only = summarise("--paired a,b --only-paired --layout none " + a + " " + b + " " +
+                              method("c", "c", {{20, 24}, {22, 26}, {21, 25}}));
+  ASSERT_EQ(only.status, 0) << only.output;
+  expect_in_output(only, "- b − a: +1.0 mm (+8.6%), **exceeds** the seed spread");
+  expect_in_output(only, "| c | 3 | 23.0 ± 1.0 |");
+  EXPECT_EQ(only.output.find("- c − a"), std::string::npos) << only.output;
+  EXPECT_EQ(only.output.find("- c − b"), std::string::npos) << only.output;
+  EXPECT_EQ(only.output.find("per action"), std::string::npos) << only.output;
   // Paired seeds need as many of each.
   const auto uneven = summarise("--paired a,b " + a + " " + method("b", "c", {{9, 13}, {13, 17}}));
   EXPECT_NE(uneven.status, 0);
