@@ -443,8 +443,8 @@ MVPOSE_INLINE void store_block(T* rows, int64_t row_length, int64_t block,
 // Whether rows of half a register (a point's 4 views x 2 coordinates in 16 floats of AVX-512)
 // move in blocks too: as two blocks of half registers, which are native packs themselves.
 template <typename T, int W>
-constexpr bool kHalfBlockTransposes =
-    kBlockTransposes<T, W>&& kPackKind<T, kBlockLanes<T, W> / 2> == kNativePack;
+constexpr bool kHalfBlockTransposes = kBlockTransposes<T, W> &&
+                                      (kPackKind<T, kBlockLanes<T, W> / 2> == kNativePack);
 
 // One register from two of half its width (a's lanes, then b's), and back.
 template <typename Half, size_t... I>

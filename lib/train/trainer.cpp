@@ -205,16 +205,15 @@ class TrainingRun {
       const Checkpoint& checkpoint = resume_from->checkpoint;
       position_ = {stage_of(checkpoint, resume_from->path), checkpoint.epoch, checkpoint.batch,
                    checkpoint.step};
-      // A checkpoint that does not fit this config (a fork's overrides changed the architecture
-      // or the optimiser) is refused here, where a refused fork's folder is still removed
-      // (fork_training). The stage restores it again into the optimiser it trains with.
-      {
-        auto optimizer = make_optimizer(model_->parameters(), stages_[position_.stage].optim);
-        restore_checkpoint(checkpoint, *model_, optimizer.get(), resume_from->path);
-      }
+      // The weights and the optimiser the checkpoint's stage goes on with, restored here: a
+      // checkpoint that does not fit this config (a fork's overrides changed the architecture or
+      // the optimiser) is refused before the run folder is touched, where a refused fork's
+      // folder is still removed (fork_training).
+      const OptimOptions& optim = stages_[position_.stage].optim;
+      resumed_optimizer_ = make_optimizer(model_->parameters(), optim);
+      restore_checkpoint(checkpoint, *model_, resumed_optimizer_.get(), resume_from->path);
+      apply_optim_options(*resumed_optimizer_, optim);
       counters_ = checkpoint.counters;
-      resumed_ = &checkpoint;
-      resumed_path_ = resume_from->path;
       if (writes_run_folder()) {
         run_ = std::make_unique<RunFolder>(RunFolder::resume(run_dir, checkpoint.step, columns()));
         // The run goes on with the saved config and any overrides (a second stage switched on,
@@ -367,16 +366,10 @@ class TrainingRun {
 
   void run_stage(size_t s) {
     const Stage& stage = stages_[s];
-    std::vector<torch::Tensor> parameters = model_->parameters();
-    auto optimizer = make_optimizer(parameters, stage.optim);
+    // A resumed run starts in the checkpoint's stage, with the optimiser restored from it.
+    auto optimizer = resumed_optimizer_ ? std::move(resumed_optimizer_)
+                                        : make_optimizer(model_->parameters(), stage.optim);
     LrScheduler scheduler(*optimizer, stage.schedule, stage.optim.lr, stage.epochs);
-    // A resumed run starts in the checkpoint's stage: its weights and optimiser state.
-    if (resumed_) {
-      restore_checkpoint(*resumed_, *model_, optimizer.get(), resumed_path_);
-      apply_optim_options(*optimizer, stage.optim);
-      model_->to(device_);
-      resumed_ = nullptr;
-    }
     NonFiniteGuard guard(options_.nonfinite);
     spdlog::info("{}: {} for {} epoch(s), {} lr {:g}", stage.name, core::enum_name(stage.loss),
                  stage.epochs, core::enum_name(stage.optim.algorithm), stage.optim.lr);
@@ -610,8 +603,8 @@ class TrainingRun {
   std::unique_ptr<CheckpointStore> store_;
   Position position_;
   std::map<std::string, double> counters_;
-  const Checkpoint* resumed_ = nullptr;
-  std::string resumed_path_;
+  // The optimiser of a resumed run's first stage, restored from its checkpoint.
+  std::unique_ptr<torch::optim::Optimizer> resumed_optimizer_;
   std::string last_checkpoint_;
   double seconds_at_start_ = 0.0;
   World world_;

@@ -309,22 +309,20 @@ TEST_F(TrainCommand, AForkGoesOnInTheStageItsCheckpointNamesWhateverItsIndex) {
   ASSERT_EQ(forked.status, 0) << forked.output;
   expect_same_weights(final_weights(second_only), final_weights(dir + "/fork"));
   EXPECT_EQ(epoch_rows(dir + "/fork"), rows);
-  // A checkpoint of a stage the config does not run is refused, naming the stage, and no fork is
-  // left behind.
-  const auto refused = run_command(cli() + " train --fork " + second_only + " --out " + dir +
-                                   "/refused train.stage1.enabled=true train.stage2.enabled=false");
-  EXPECT_NE(refused.status, 0);
-  EXPECT_NE(refused.output.find("saved in stage 'stage2', which this config does not run"),
-            std::string::npos)
-      << refused.output;
-  EXPECT_FALSE(fs::exists(dir + "/refused"));
-  // So is a checkpoint whose weights do not fit the overridden architecture.
-  const auto misfit = run_command(cli() + " train --fork " + second_only + " --out " + dir +
-                                  "/misfit model.decoder.channels=16");
-  EXPECT_NE(misfit.status, 0);
-  EXPECT_NE(misfit.output.find("the weights do not fit the model"), std::string::npos)
-      << misfit.output;
-  EXPECT_FALSE(fs::exists(dir + "/misfit"));
+  // A fork into `name` with `overrides` is refused with `reason`, and leaves no folder behind.
+  const auto expect_refused = [&](const std::string& name, const std::string& overrides,
+                                  const std::string& reason) {
+    const auto refused = run_command(cli() + " train --fork " + second_only + " --out " + dir +
+                                     "/" + name + " " + overrides);
+    EXPECT_NE(refused.status, 0);
+    EXPECT_NE(refused.output.find(reason), std::string::npos) << refused.output;
+    EXPECT_FALSE(fs::exists(dir + "/" + name));
+  };
+  // A checkpoint of a stage the config does not run, naming the stage.
+  expect_refused("refused", "train.stage1.enabled=true train.stage2.enabled=false",
+                 "saved in stage 'stage2', which this config does not run");
+  // A checkpoint whose weights do not fit the overridden architecture.
+  expect_refused("misfit", "model.decoder.channels=16", "the weights do not fit the model");
   fs::remove_all(dir);
 }
 
