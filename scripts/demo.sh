@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The end-to-end demo: generate the small synthetic dataset, train canonical fusion (2D stage,
 # then 3D through DLT-SII), evaluate it on the unseen subject, export it, predict one multi-view
-# frame from the export, and draw predictions. About 14 minutes on a 2-core CPU.
+# frame from the export, and draw predictions. About 12 minutes on a 2-core CPU.
 #
 #   scripts/demo.sh [out_dir]        (default: demo/)
 set -euo pipefail

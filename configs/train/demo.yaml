@@ -19,8 +19,10 @@ data:
   input_size: 96
   crop_scale: 1.0
   batch_size: 16
-  workers: 1
-  prefetch: 4
+  # Batches built in the training thread: on 2 cores a loader thread beside the two compute
+  # threads slows them down by more than the loading costs (120 steps: 37.9 s against 44.9 s
+  # with one worker). The batches are the same for any number of workers.
+  workers: 0
   augment:
     rotation_deg: 15
 val:

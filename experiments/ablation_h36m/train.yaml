@@ -20,6 +20,9 @@ model:
     width: 32
   decoder:
     channels: 128
+    # LibTorch's transposed convolution, not the default sub-pixel one (the same function, other
+    # rounding): the figures of this experiment were trained with it, and stay reproducible.
+    upsampling: transposed
 train:
   threads: 2
   val_every: 0

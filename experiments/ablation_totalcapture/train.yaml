@@ -33,6 +33,9 @@ model:
     width: 32
   decoder:
     channels: 64
+    # LibTorch's transposed convolution, not the default sub-pixel one (the same function, other
+    # rounding): the figures of this experiment were trained with it, and stay reproducible.
+    upsampling: transposed
 train:
   augment: true
   threads: 2

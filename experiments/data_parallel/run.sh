@@ -17,8 +17,12 @@ out=experiments/data_parallel/work
 small_dataset
 rm -rf "$out"
 mkdir -p "$out"
+# LibTorch's transposed convolutions in the decoder and one loader thread, as when RESULTS.md
+# was measured (the demo's sub-pixel ones and loading in the training thread make a step faster
+# and would change the shares).
 common=(train.stage2.enabled=false train.stage1.epochs=1 "train.max_batches=$steps"
-        train.val_at_start=false "val.subjects=[]" val.train_samples=0 train.log_every=5)
+        train.val_at_start=false "val.subjects=[]" val.train_samples=0 train.log_every=5
+        model.decoder.upsampling=transposed data.workers=1)
 "$mvpose" train --config configs/train/demo.yaml --out "$out/1x2" "${common[@]}" \
   train.threads=2 > "$out/1x2.log" 2>&1
 "$mvpose" train --config configs/train/demo.yaml --out "$out/2x1_sync" --nproc 2 "${common[@]}" \

@@ -29,6 +29,9 @@ model:
     channels: 64
     kernel: 4
     init: standard
+    # LibTorch's transposed convolution, not the default sub-pixel one (the same function, other
+    # rounding): the figures of this experiment were trained with it, and stay reproducible.
+    upsampling: transposed
   soft_argmax:
     beta: 1.0
 train:

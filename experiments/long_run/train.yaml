@@ -5,6 +5,11 @@
 # with its own warm-up and cosine decay, so the curve between validations is one schedule, not a
 # string of restarts. Validated on the 12 unseen subjects after every epoch.
 _base_: ../../configs/train/demo.yaml
+model:
+  decoder:
+    # LibTorch's transposed convolution, not the default sub-pixel one (the same function, other
+    # rounding): the figures of this experiment were trained with it, and stay reproducible.
+    upsampling: transposed
 train:
   max_batches: 0
   stage1:

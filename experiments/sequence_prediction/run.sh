@@ -30,11 +30,14 @@ declare -A model_overrides=(
   [demo_jitter]="data.augment.scale=0.25 data.augment.shift=0.1"
 )
 models=(demo demo_jitter_small demo_jitter)
+# LibTorch's transposed convolutions in the decoder (the default sub-pixel ones compute the same
+# function with other rounding): RESULTS.md's models were trained and timed with them.
+transposed=model.decoder.upsampling=transposed
 for model in "${models[@]}"; do
   if [ ! -f "$work/$model.pt" ]; then
     rm -rf "$work/${model}_run"
     # shellcheck disable=SC2086
-    "$mvpose" train --config configs/train/demo.yaml --out "$work/${model}_run" \
+    "$mvpose" train --config configs/train/demo.yaml --out "$work/${model}_run" "$transposed" \
       ${model_overrides[$model]} > "$work/${model}_train.log" 2>&1
     "$mvpose" export --checkpoint "$(ls "$work/${model}_run"/checkpoints/step_*.ckpt | tail -1)" \
       --out "$work/$model.pt"
@@ -42,8 +45,9 @@ for model in "${models[@]}"; do
 done
 if [ ! -f "$work/r50.pt" ]; then
   rm -rf "$work/r50_run"
-  "$mvpose" train --config configs/train/demo.yaml --out "$work/r50_run" model.backbone.depth=50 \
-    model.backbone.width=64 data.input_size=256 data.batch_size=2 train.stage1.epochs=1 \
+  "$mvpose" train --config configs/train/demo.yaml --out "$work/r50_run" "$transposed" \
+    model.backbone.depth=50 model.backbone.width=64 data.input_size=256 data.batch_size=2 \
+    train.stage1.epochs=1 \
     train.stage2.enabled=false train.max_batches=1 train.val_at_start=false "val.subjects=[]" \
     val.train_samples=0 > "$work/r50_train.log" 2>&1
   "$mvpose" export --checkpoint "$(ls "$work"/r50_run/checkpoints/step_*.ckpt | tail -1)" \

@@ -29,6 +29,32 @@ torch::nn::ConvTranspose2d folded(const torch::nn::ConvTranspose2d& deconv,
                       fold_batchnorm(deconv->weight, deconv->bias, bn, 1));
 }
 
+// up2()'s transposed convolution `deconv` applied to x as a sub-pixel convolution: output row
+// 2m + a (a = 0, 1) sums input rows m + d (d = -1, 0, 1) through kernel row k = a + 1 - 2d, where
+// 0 <= k < kernel (so with padding 1, and output padding 1 for kernel 3, the output is 2h). One
+// 3x3 convolution computes the four parities (a, b) as channel groups; a pixel shuffle interleaves
+// them. The convolution's weights are gathered from the transposed convolution's, so the
+// gradients go back to them.
+torch::Tensor as_subpixel_convolution(const torch::Tensor& x,
+                                      const torch::nn::ConvTranspose2dImpl& deconv) {
+  const auto& weight = deconv.weight;  // [in, out, k, k]
+  const int64_t in = weight.size(0), out = weight.size(1), kernel = weight.size(2);
+  // k for (a, d) in row-major order, as indices into the kernel padded with zeros to 5: 3 and 4
+  // stand for "no tap" (3 is a real one for kernel 4: a = 0, d = -1).
+  const auto taps =
+      torch::tensor({3, 1, 4, 4, 2, 0}, torch::dtype(torch::kLong).device(x.device()));
+  const auto padded = torch::constant_pad_nd(weight, {0, 5 - kernel, 0, 5 - kernel});
+  // [in, out, (a, dy), (b, dx)] -> [(out, a, b), in, dy, dx]: pixel_shuffle's channel order.
+  const auto subpixel = padded.index_select(2, taps)
+                            .index_select(3, taps)
+                            .view({in, out, 2, 3, 2, 3})
+                            .permute({1, 2, 4, 0, 3, 5})
+                            .reshape({4 * out, in, 3, 3});
+  auto y = torch::pixel_shuffle(torch::conv2d(x, subpixel, {}, 1, 1), 2);
+  if (deconv.bias.defined()) y = y + deconv.bias.view({1, -1, 1, 1});
+  return y;
+}
+
 }  // namespace
 
 void DecoderOptions::check() const {
@@ -62,8 +88,11 @@ DecoderImpl::DecoderImpl(const DecoderOptions& options) : options_(options) {
 torch::Tensor DecoderImpl::forward(const torch::Tensor& features) {
   namespace F = torch::nn::functional;
   auto x = features;
-  for (auto [deconv, bn] : {std::pair{deconv1, bn1}, {deconv2, bn2}, {deconv3, bn3}})
-    x = F::relu(folded_ ? deconv(x) : apply_batchnorm(*bn, deconv(x), batchnorm_group));
+  const bool subpixel = options_.upsampling == DecoderUpsampling::kSubpixel;
+  for (auto [deconv, bn] : {std::pair{deconv1, bn1}, {deconv2, bn2}, {deconv3, bn3}}) {
+    const auto up = subpixel ? as_subpixel_convolution(x, *deconv) : deconv(x);
+    x = F::relu(folded_ ? up : apply_batchnorm(*bn, up, batchnorm_group));
+  }
   return final_layer(x);
 }
 

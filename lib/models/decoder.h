@@ -33,6 +33,22 @@ constexpr core::EnumName<DecoderInit> kDecoderInitNames[] = {{DecoderInit::kSmal
                                                              {DecoderInit::kStandard, "standard"}};
 constexpr const auto& enum_names(DecoderInit) { return kDecoderInitNames; }
 
+/// How the stride-2 transposed convolutions are computed. Both give the same function of the
+/// same weights (a transposed convolution's [in, out, k, k]), to float rounding.
+enum class DecoderUpsampling {
+  /// As one 3x3 convolution to four times the channels, one per output parity, then a pixel
+  /// shuffle (sub-pixel convolution, Shi et al. 2016). More multiply-adds (9 taps where 4 reach
+  /// an output) but dense ones: on CPU a training step's decoder, forward and backward, takes
+  /// about half the time of LibTorch's transposed convolution.
+  kSubpixel,
+  /// LibTorch's transposed convolution.
+  kTransposed,
+};
+
+constexpr core::EnumName<DecoderUpsampling> kDecoderUpsamplingNames[] = {
+    {DecoderUpsampling::kSubpixel, "subpixel"}, {DecoderUpsampling::kTransposed, "transposed"}};
+constexpr const auto& enum_names(DecoderUpsampling) { return kDecoderUpsamplingNames; }
+
 struct DecoderOptions {
   /// Input channels (the encoder's: 2048, or 512 for ResNet-18/34).
   int64_t in_channels = 2048;
@@ -47,6 +63,8 @@ struct DecoderOptions {
   int64_t kernel = 4;
   /// Initial weights.
   DecoderInit init = DecoderInit::kStandard;
+  /// How the transposed convolutions are computed (the weights are the same either way).
+  DecoderUpsampling upsampling = DecoderUpsampling::kSubpixel;
 
   /// Throws mvpose::Error naming the model.decoder.* key that is wrong.
   void check() const;

@@ -67,6 +67,9 @@ struct ModelOptions {
     b("decoder.kernel", decoder.kernel, "transposed conv kernel: 3|4");
     b("decoder.init", decoder.init,
       "decoder weights: small (normal, std 1e-3) | standard (LibTorch's)");
+    b("decoder.upsampling", decoder.upsampling,
+      "transposed convs computed as: subpixel (3x3 conv + pixel shuffle, faster on CPU) | "
+      "transposed (LibTorch's); the same weights and function");
     b("decoder.pretrained", pretrained_decoder,
       "decoder weights from model.backbone.weights too (a pose_resnet file)");
     b("joints", joints, "number of joints K");

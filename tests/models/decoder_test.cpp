@@ -49,6 +49,54 @@ TEST(Decoder, InitialisationIsSmallOrLibTorchsOwn) {
   EXPECT_THROW(core::parse_enum<models::DecoderInit>("xavier", "decoder_init"), Error);
 }
 
+// The sub-pixel convolution against LibTorch's transposed convolution of the same weights:
+// outputs and every gradient, for both kernels, in training mode and with BatchNorm folded.
+TEST(Decoder, SubpixelAndTransposedConvolutionsAreOneFunctionOfTheSameWeights) {
+  const auto expect_close = [](const torch::Tensor& a, const torch::Tensor& b,
+                               const std::string& what) {
+    ASSERT_EQ(a.sizes(), b.sizes()) << what;
+    const double scale = b.abs().max().item<double>();
+    EXPECT_GT(scale, 0.0) << what;
+    EXPECT_LE((a - b).abs().max().item<double>(), 1e-5 * scale) << what;
+  };
+  for (int64_t kernel : {3, 4}) {
+    torch::manual_seed(kernel);
+    DecoderOptions options{12, 8, 5, kernel};
+    Decoder subpixel(options);
+    options.upsampling = DecoderUpsampling::kTransposed;
+    Decoder transposed(options);
+    {
+      torch::NoGradGuard no_grad;
+      for (const auto& p : transposed->named_parameters())
+        p.value().copy_(subpixel->named_parameters()[p.key()]);
+    }
+    // Odd, unequal sides: every border and both parities of each axis.
+    const auto features = torch::randn({3, 12, 5, 7});
+    const auto upstream = torch::randn({3, 5, 40, 56});
+    std::vector<torch::Tensor> grads[2];
+    torch::Tensor outputs[2];
+    for (int which = 0; which < 2; ++which) {
+      auto& decoder = which == 0 ? subpixel : transposed;
+      const auto input = features.clone().requires_grad_();
+      outputs[which] = decoder->forward(input);
+      auto inputs = decoder->parameters();
+      inputs.push_back(input);
+      grads[which] = torch::autograd::grad({outputs[which]}, inputs, {upstream});
+    }
+    const std::string name = "kernel " + std::to_string(kernel);
+    expect_close(outputs[0], outputs[1], name + " output");
+    for (size_t i = 0; i < grads[0].size(); ++i)
+      expect_close(grads[0][i], grads[1][i], name + " gradient " + std::to_string(i));
+    // The running statistics the training pass left are the same in both: folded, they agree.
+    subpixel->fold_batchnorm();
+    transposed->fold_batchnorm();
+    torch::NoGradGuard no_grad;
+    expect_close(subpixel->forward(features), transposed->forward(features), name + " folded");
+  }
+  EXPECT_EQ(core::parse_enum<DecoderUpsampling>("transposed", "decoder.upsampling"),
+            DecoderUpsampling::kTransposed);
+}
+
 TEST(Decoder, BadOptionsAreErrors) {
   EXPECT_THROW((Decoder{DecoderOptions{32, 8, 5, 5}}), Error);
   EXPECT_THROW((Decoder{DecoderOptions{32, 8, 0, 3}}), Error);
