@@ -13,7 +13,8 @@
 # Every run validates after each epoch, so its metrics_epochs.csv is its curve (`seconds` since the
 # run started, validation passes included). Variants that cost more per step get fewer epochs, so
 # that every run takes about the base's time: the table compares them at a matched budget. The run
-# `demo` is the demo's current configuration (configs/train/demo.yaml) as overrides of the base.
+# `demo` is the demo's configuration (configs/train/demo.yaml) as overrides of the base, with the
+# base's transposed convolutions (model.decoder.upsampling) as when the study was run.
 # Finished runs (summary.json) are kept, unfinished ones resume from their last checkpoint; remove
 # experiments/work/learning_curves/<name> to train one again. Run nothing else on the machine
 # meanwhile: the x axis is wall-clock time.

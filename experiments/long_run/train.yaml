@@ -5,6 +5,8 @@
 # with its own warm-up and cosine decay, so the curve between validations is one schedule, not a
 # string of restarts. Validated on the 12 unseen subjects after every epoch.
 _base_: ../../configs/train/demo.yaml
+data:
+  workers: 1  # as when it ran: its curves are against wall-clock time (the batches are the same)
 model:
   decoder:
     # LibTorch's transposed convolution, not the default sub-pixel one (the same function, other

@@ -1,5 +1,6 @@
 #include "core/config.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
 
@@ -141,6 +142,17 @@ Schema& Schema::add_alias(const std::string& old_path, const std::string& path) 
   return *this;
 }
 
+Schema& Schema::add_saved_default(const std::string& path, const std::string& value) {
+  const OptionSpec* option = find(path);
+  if (!option || option->type != ValueType::kString)
+    throw Error("config schema: saved default for '" + path + "', not a declared string option");
+  if (!option->choices.empty() &&
+      std::find(option->choices.begin(), option->choices.end(), value) == option->choices.end())
+    throw Error("config schema: saved default '" + value + "' is not a choice of '" + path + "'");
+  saved_defaults_[path] = YAML::Node(value);
+  return *this;
+}
+
 const OptionSpec* Schema::find_alias(const std::string& old_path) const {
   auto it = aliases_.find(old_path);
   return it == aliases_.end() ? nullptr : find(it->second);
@@ -191,6 +203,8 @@ Config Config::from_yaml_text(const Schema& schema, const std::string& text,
   }
   if (!tree.IsNull() && !tree.IsMap()) throw Error(origin + ": the saved config is not a mapping");
   Config config = resolve(schema);
+  for (const auto& [path, value] : schema.saved_defaults())
+    config.values_[path] = YAML::Clone(value);
   ++config.source_;
   if (!tree.IsNull()) config.merge_tree(tree, "", origin);
   config.apply_overrides(overrides);

@@ -49,6 +49,13 @@ class Schema {
   /// One file or override giving both names different values is an error.
   Schema& add_alias(const std::string& old_path, const std::string& path);
 
+  /// What a saved config (a run's, a checkpoint's or an export's, read by
+  /// Config::from_yaml_text) that does not name the declared string option `path` meant: the
+  /// behaviour of the version that wrote it, from before `path` existed, where that is not the
+  /// option's default. A user's config without `path` gets the default.
+  Schema& add_saved_default(const std::string& path, const std::string& value);
+  const std::map<std::string, YAML::Node>& saved_defaults() const { return saved_defaults_; }
+
   const OptionSpec* find(const std::string& path) const;
   /// The option that `old_path` is an old name of, or nullptr.
   const OptionSpec* find_alias(const std::string& old_path) const;
@@ -63,6 +70,7 @@ class Schema {
   std::vector<OptionSpec> options_;
   std::map<std::string, size_t> index_;
   std::map<std::string, std::string> aliases_;  // old name -> option path
+  std::map<std::string, YAML::Node> saved_defaults_;
 };
 
 /// A command-line override "key.sub=value" split into its key and its value (YAML text); throws
@@ -82,7 +90,8 @@ class Config {
                         const std::vector<std::string>& overrides = {});
 
   /// As resolve(), from YAML text that was saved by to_yaml() (a checkpoint's or an export's
-  /// copy of a run's config; no `_base_`). `origin` names the text in errors.
+  /// copy of a run's config; no `_base_`), where an option the text does not name takes its
+  /// saved default (Schema::add_saved_default) if it has one. `origin` names the text in errors.
   static Config from_yaml_text(const Schema& schema, const std::string& text,
                                const std::string& origin,
                                const std::vector<std::string>& overrides = {});

@@ -4,6 +4,7 @@
 #include <torch/nn/init.h>
 
 #include <string>
+#include <vector>
 
 #include "core/error.h"
 #include "models/batchnorm_fold.h"
@@ -40,13 +41,17 @@ torch::Tensor as_subpixel_convolution(const torch::Tensor& x,
   const auto& weight = deconv.weight;  // [in, out, k, k]
   const int64_t in = weight.size(0), out = weight.size(1), kernel = weight.size(2);
   // k for (a, d) in row-major order, as indices into the kernel padded with zeros to 5: 3 and 4
-  // stand for "no tap" (3 is a real one for kernel 4: a = 0, d = -1).
-  const auto taps =
-      torch::tensor({3, 1, 4, 4, 2, 0}, torch::dtype(torch::kLong).device(x.device()));
+  // stand for "no tap" (3 is a real one for kernel 4: a = 0, d = -1). Gathered by slices, not
+  // by an index tensor, which on CUDA would be copied to the device (a sync) at every call.
+  constexpr int64_t kTaps[6] = {3, 1, 4, 4, 2, 0};
+  const auto gather = [&](const torch::Tensor& t, int64_t dim) {
+    std::vector<torch::Tensor> slices;
+    for (int64_t k : kTaps) slices.push_back(t.select(dim, k));
+    return torch::stack(slices, dim);
+  };
   const auto padded = torch::constant_pad_nd(weight, {0, 5 - kernel, 0, 5 - kernel});
   // [in, out, (a, dy), (b, dx)] -> [(out, a, b), in, dy, dx]: pixel_shuffle's channel order.
-  const auto subpixel = padded.index_select(2, taps)
-                            .index_select(3, taps)
+  const auto subpixel = gather(gather(padded, 2), 3)
                             .view({in, out, 2, 3, 2, 3})
                             .permute({1, 2, 4, 0, 3, 5})
                             .reshape({4 * out, in, 3, 3});

@@ -7,8 +7,10 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <memory>
+#include <sstream>
 #include <thread>
 
 #include "core/clock.h"
@@ -657,6 +659,9 @@ core::Schema run_schema() {
   core::declare_options(schema, "model", model);
   // One crop side for the pipeline and the model: model.input_size, its key before, must agree.
   schema.add_alias("model.input_size", "data.input_size");
+  // Runs saved before the decoder had this key computed LibTorch's transposed convolutions:
+  // resumed, forked or evaluated, they go on doing so, to the digit.
+  schema.add_saved_default("model.decoder.upsampling", "transposed");
   declare_stages_options(schema, "train");
   core::declare_options<TrainerOptions>(schema, "train");
   return schema;
@@ -752,7 +757,13 @@ TrainSummary resume_training(const std::string& path, bool fall_back,
     // from, so the run starts again from the config it was started with.
     spdlog::warn("{} holds no checkpoint yet: starting its run again from {}", path,
                  config_file.string());
-    return train(core::Config::resolve(run_schema(), config_file.string(), overrides), path);
+    // Read as a saved config: one written before a key existed means what that version did.
+    std::ifstream file(config_file);
+    std::stringstream text;
+    if (!(file && text << file.rdbuf())) throw Error(config_file.string() + ": cannot be read");
+    return train(
+        core::Config::from_yaml_text(run_schema(), text.str(), config_file.string(), overrides),
+        path);
   }
   std::string run_dir;
   LoadedCheckpoint loaded = load_continuation(path, fall_back, &run_dir);

@@ -172,6 +172,32 @@ TEST(Config, TwoNamesOfOneOptionDisagreeingInOneSourceAreAnError) {
   EXPECT_THROW(Schema().add_alias("a", "missing"), Error);
 }
 
+// A key added later: a saved config without it meant what the version that wrote it did, a
+// user's config without it gets the default, and a saved config naming it keeps its value.
+TEST(Config, ASavedConfigWithoutALaterKeyTakesItsSavedDefault) {
+  Schema schema = example_schema();
+  schema.add_saved_default("model.fusion", "baseline");
+  EXPECT_EQ(Config::resolve(schema).get_string("model.fusion"), "canonical");
+  const auto file = write_temp("user.yaml", "train:\n  epochs: 3\n");
+  EXPECT_EQ(Config::resolve(schema, file).get_string("model.fusion"), "canonical");
+  EXPECT_EQ(
+      Config::from_yaml_text(schema, "train:\n  epochs: 3\n", "saved").get_string("model.fusion"),
+      "baseline");
+  EXPECT_EQ(Config::from_yaml_text(schema, "model:\n  fusion: fusion\n", "saved")
+                .get_string("model.fusion"),
+            "fusion");
+  EXPECT_EQ(Config::from_yaml_text(schema, "{}", "saved", {"model.fusion=canonical"})
+                .get_string("model.fusion"),
+            "canonical");
+  // What this version writes names every key, so it reads back as it was.
+  const auto written = Config::resolve(schema).to_yaml(false);
+  EXPECT_EQ(Config::from_yaml_text(schema, written, "saved").get_string("model.fusion"),
+            "canonical");
+  EXPECT_THROW(schema.add_saved_default("model.fusion", "other"), Error);
+  EXPECT_THROW(schema.add_saved_default("train.epochs", "3"), Error);
+  EXPECT_THROW(schema.add_saved_default("missing", "x"), Error);
+}
+
 TEST(Override, SplitsAtTheFirstEqualsSign) {
   const Override parsed = Override::parse("val.subjects=[S9, S11]=x");
   EXPECT_EQ(parsed.key, "val.subjects");

@@ -471,5 +471,22 @@ TEST_F(TrainCommand, ShippedConfigsResolveAndThePaperOnesRefuseWithoutTheirData)
   fs::remove_all(dir);
 }
 
+// A run saved before model.decoder.upsampling existed computed LibTorch's transposed
+// convolutions: resumed, forked, evaluated or exported it still does; a new run gets sub-pixel.
+TEST(RunSchema, ARunSavedBeforeTheUpsamplingKeyKeepsTheTransposedConvolutions) {
+  const core::Config fresh = core::Config::resolve(run_schema());
+  EXPECT_EQ(fresh.get_string("model.decoder.upsampling"), "subpixel");
+  YAML::Node tree = YAML::Load(fresh.to_yaml(false));
+  ASSERT_TRUE(tree["model"]["decoder"].remove("upsampling"));
+  std::stringstream old_text;
+  old_text << tree;
+  EXPECT_EQ(core::Config::from_yaml_text(run_schema(), old_text.str(), "old run")
+                .get_string("model.decoder.upsampling"),
+            "transposed");
+  EXPECT_EQ(core::Config::from_yaml_text(run_schema(), fresh.to_yaml(false), "new run")
+                .get_string("model.decoder.upsampling"),
+            "subpixel");
+}
+
 }  // namespace
 }  // namespace mvpose::train
