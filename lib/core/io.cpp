@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "core/error.h"
@@ -197,6 +199,28 @@ std::vector<std::string> remove_stale_temporaries(const std::string& dir) {
   }
   std::sort(removed.begin(), removed.end());
   return removed;
+}
+
+std::string read_file(const std::string& path, const std::string& what) {
+  const std::string where = "cannot read " + what + " " + path + ": ";
+  std::error_code error;
+  const fs::file_status status = fs::status(path, error);
+  if (fs::is_directory(status)) throw Error(where + "it is a folder, not a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(where + std::strerror(errno));
+  std::string bytes;
+  // A regular file is read in one call into a buffer of its size; anything else (a pipe) as it
+  // comes.
+  const std::uintmax_t size = fs::is_regular_file(status) ? fs::file_size(path, error) : 0;
+  if (fs::is_regular_file(status) && !error) {
+    bytes.resize(static_cast<size_t>(size));
+    in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    bytes.resize(static_cast<size_t>(in.gcount()));  // shorter if it shrank meanwhile
+    in.clear(in.rdstate() & ~(std::ios::failbit | std::ios::eofbit));
+  }
+  bytes.append(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  if (in.bad()) throw Error(where + "the read failed midway (" + std::strerror(errno) + ")");
+  return bytes;
 }
 
 CsvTable CsvTable::read(const std::string& path, const std::vector<std::string>& required) {

@@ -1,7 +1,8 @@
 #pragma once
 
-// File helpers every writer uses: atomic writes (nothing half-written on failure) and a CSV
-// reader whose errors name the file, line and column.
+// File helpers every reader and writer uses: whole-file reads and atomic writes (nothing
+// half-written on failure) whose errors name the file, and a CSV reader whose errors name the
+// file, line and column.
 
 #include <functional>
 #include <map>
@@ -24,6 +25,10 @@ void write_string_atomic(const std::string& path, const std::string& contents);
 /// Same, for writers that need a file name (OpenCV, torch::save): `write` gets the temporary path.
 void write_path_atomic(const std::string& path,
                        const std::function<void(const std::string&)>& write);
+
+/// The whole of a file, as bytes. Throws mvpose::Error "cannot read <what> <path>: <why>" where
+/// the file is missing, a folder or unreadable (the system's reason), or a read fails midway.
+std::string read_file(const std::string& path, const std::string& what = "file");
 
 /// Writes `size` bytes to `path` directly: no temporary file and no fsync. Only for files inside
 /// a folder that is itself built under a temporary name, made durable once with sync_filesystem

@@ -6,12 +6,11 @@
 
 #include <algorithm>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <memory>
 #include <vector>
 
 #include "core/error.h"
+#include "core/io.h"
 
 namespace mvpose::core {
 namespace {
@@ -22,7 +21,7 @@ namespace {
 // reports as an error.
 class BoundedBytesReader final : public caffe2::serialize::ReadAdapterInterface {
  public:
-  explicit BoundedBytesReader(const std::vector<char>& bytes) : bytes_(bytes) {}
+  explicit BoundedBytesReader(const std::string& bytes) : bytes_(bytes) {}
   size_t size() const override { return bytes_.size(); }
   size_t read(uint64_t pos, void* buf, size_t n, const char* /*what*/) const override {
     if (pos >= bytes_.size()) return 0;
@@ -32,12 +31,12 @@ class BoundedBytesReader final : public caffe2::serialize::ReadAdapterInterface 
   }
 
  private:
-  const std::vector<char>& bytes_;
+  const std::string& bytes_;
 };
 
 // What torch::pickle_load does (the archive "data" of a torch.save zip file), through the reader
 // above.
-torch::IValue pickle_load_bounded(const std::vector<char>& bytes) {
+torch::IValue pickle_load_bounded(const std::string& bytes) {
   caffe2::serialize::PyTorchStreamReader reader(std::make_shared<BoundedBytesReader>(bytes));
   return torch::jit::readArchiveAndTensors("data", /*pickle_prefix=*/"", /*tensor_prefix=*/"",
                                            /*type_resolver=*/c10::nullopt,
@@ -48,10 +47,7 @@ torch::IValue pickle_load_bounded(const std::vector<char>& bytes) {
 }  // namespace
 
 std::map<std::string, torch::Tensor> read_tensor_dict(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw Error(path + ": file not found or unreadable");
-  const std::vector<char> bytes((std::istreambuf_iterator<char>(file)),
-                                std::istreambuf_iterator<char>());
+  const std::string bytes = read_file(path, "tensor file");
   torch::IValue loaded;
   try {
     loaded = pickle_load_bounded(bytes);

@@ -6,12 +6,11 @@
 #include <algorithm>
 #include <csetjmp>
 #include <cstdio>
-#include <fstream>
-#include <iterator>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/io.h"
 
 namespace mvpose::data {
 
@@ -106,7 +105,7 @@ constexpr uint64_t kMaxJpegPixels = uint64_t{1} << 27;
 // EXIF rotation: calibration refers to the sensor's pixel grid). Returns an empty Mat for colour
 // spaces it leaves to OpenCV (CMYK, YCCK). No C++ object with a destructor lives between setjmp
 // and a longjmp back to it.
-cv::Mat decode_jpeg(const std::vector<unsigned char>& bytes, const std::string& path) {
+cv::Mat decode_jpeg(const std::string& bytes, const std::string& path) {
   jpeg_decompress_struct info;
   StrictJpegErrors errors;
   cv::Mat image;
@@ -119,7 +118,8 @@ cv::Mat decode_jpeg(const std::vector<unsigned char>& bytes, const std::string& 
                 errors.message + "); re-extract this frame");
   }
   jpeg_create_decompress(&info);
-  jpeg_mem_src(&info, bytes.data(), static_cast<unsigned long>(bytes.size()));
+  jpeg_mem_src(&info, reinterpret_cast<const unsigned char*>(bytes.data()),
+               static_cast<unsigned long>(bytes.size()));
   jpeg_read_header(&info, TRUE);
   if (info.jpeg_color_space == JCS_CMYK || info.jpeg_color_space == JCS_YCCK) {
     jpeg_destroy_decompress(&info);
@@ -147,24 +147,24 @@ cv::Mat decode_jpeg(const std::vector<unsigned char>& bytes, const std::string& 
 }  // namespace
 
 cv::Mat read_image(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": image missing or unreadable");
-  const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
-                                         std::istreambuf_iterator<char>());
+  std::string bytes = core::read_file(path, "image");
+  const auto byte = [&](size_t i) { return static_cast<unsigned char>(bytes[i]); };
   // A JPEG ends with the EOI marker FF D9 (possibly followed by padding); OpenCV decodes a
   // truncated one into a partly grey image without reporting it.
-  const bool jpeg = bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8;
+  const bool jpeg = bytes.size() >= 2 && byte(0) == 0xFF && byte(1) == 0xD8;
   cv::Mat image;
   if (jpeg) {
     size_t end = bytes.size();
-    while (end > 2 && bytes[end - 1] == 0x00) --end;
-    if (end < 4 || bytes[end - 2] != 0xFF || bytes[end - 1] != 0xD9)
+    while (end > 2 && byte(end - 1) == 0x00) --end;
+    if (end < 4 || byte(end - 2) != 0xFF || byte(end - 1) != 0xD9)
       throw Error(path + ": truncated JPEG (no end-of-image marker); re-extract this frame");
     // A file cut short and given an end marker again still decodes with libjpeg's warnings:
     // decode_jpeg refuses it.
     image = decode_jpeg(bytes, path);
   }
-  if (image.empty() && !bytes.empty()) image = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  if (image.empty() && !bytes.empty())
+    image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, bytes.data()),
+                         cv::IMREAD_COLOR);
   if (image.empty()) throw Error(path + ": not a decodable image (corrupt or empty file)");
   return image;
 }

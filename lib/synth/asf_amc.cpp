@@ -3,22 +3,14 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cstring>
-#include <fstream>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/io.h"
 #include "core/math.h"
 
 namespace mvpose::synth {
 namespace {
-
-std::string read_text(const std::string& path, const std::string& kind) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw Error("cannot open " + kind + " file '" + path + "'");
-  std::stringstream text;
-  text << file.rdbuf();
-  return text.str();
-}
 
 std::vector<std::string> split(const std::string& line) {
   std::istringstream stream(line);
@@ -159,7 +151,9 @@ AsfSkeleton parse_asf(const std::string& text, const std::string& origin) {
   return skeleton;
 }
 
-AsfSkeleton read_asf(const std::string& path) { return parse_asf(read_text(path, "ASF"), path); }
+AsfSkeleton read_asf(const std::string& path) {
+  return parse_asf(core::read_file(path, "ASF file"), path);
+}
 
 std::vector<AmcFrame> parse_amc(const std::string& text, const std::string& origin,
                                 const AsfSkeleton& skeleton) {
@@ -196,7 +190,7 @@ std::vector<AmcFrame> parse_amc(const std::string& text, const std::string& orig
 }
 
 std::vector<AmcFrame> read_amc(const std::string& path, const AsfSkeleton& skeleton) {
-  return parse_amc(read_text(path, "AMC"), path, skeleton);
+  return parse_amc(core::read_file(path, "AMC file"), path, skeleton);
 }
 
 std::map<std::string, Eigen::Vector3d> asf_positions(const AsfSkeleton& skeleton,

@@ -2,10 +2,10 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <fstream>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/io.h"
 #include "core/math.h"
 
 namespace mvpose::synth {
@@ -135,11 +135,7 @@ BvhMotion parse_bvh(const std::string& text, const std::string& origin) {
 }
 
 BvhMotion read_bvh(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw Error("cannot open BVH file '" + path + "'");
-  std::stringstream text;
-  text << file.rdbuf();
-  return parse_bvh(text.str(), path);
+  return parse_bvh(core::read_file(path, "BVH file"), path);
 }
 
 std::vector<Eigen::Vector3d> bvh_positions(const BvhMotion& motion, int frame) {

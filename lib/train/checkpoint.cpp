@@ -6,11 +6,9 @@
 
 #include <algorithm>
 #include <array>
-#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <mutex>
 #include <sstream>
 
@@ -163,16 +161,6 @@ void decode_meta(const std::string& text, const std::string& origin, Checkpoint*
   } catch (const YAML::Exception& e) {
     throw Error(origin + ": corrupt checkpoint (meta section: " + e.msg + ")");
   }
-}
-
-std::string read_file(const std::string& path) {
-  if (std::filesystem::is_directory(path))
-    throw Error("cannot read checkpoint " + path + ": it is a folder, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot read checkpoint " + path + ": " + std::strerror(errno));
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  return bytes.str();
 }
 
 // Deletes all but the newest `keep_last` step checkpoints in `dir`.
@@ -340,7 +328,7 @@ void save_checkpoint(const std::string& path, const Checkpoint& checkpoint) {
 
 Checkpoint load_checkpoint(const std::string& path) {
   if (!std::filesystem::exists(path)) throw Error("checkpoint not found: " + path);
-  return decode_checkpoint(read_file(path), path);
+  return decode_checkpoint(core::read_file(path, "checkpoint"), path);
 }
 
 std::vector<std::string> list_checkpoints(const std::string& dir) {
@@ -386,7 +374,7 @@ CheckpointStore::CheckpointStore(std::string dir, CheckpointStoreOptions options
     std::string bytes;
     double metric = std::numeric_limits<double>::quiet_NaN();
     try {
-      bytes = read_file(path);
+      bytes = core::read_file(path, "checkpoint");
       metric = decode_checkpoint(bytes, path).metric;
     } catch (const Error&) {
       continue;  // a corrupt step checkpoint is reported when it is resumed from, not here

@@ -29,11 +29,7 @@ struct Lines {
 
 Lines read_lines(const std::string& path) {
   Lines result;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot read " + path);
-  std::ostringstream all;
-  all << in.rdbuf();
-  const std::string text = all.str();
+  const std::string text = core::read_file(path);
   size_t begin = 0;
   while (begin < text.size()) {
     const size_t end = text.find('\n', begin);

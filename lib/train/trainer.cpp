@@ -7,7 +7,6 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <memory>
 #include <sstream>
@@ -758,11 +757,9 @@ TrainSummary resume_training(const std::string& path, bool fall_back,
     spdlog::warn("{} holds no checkpoint yet: starting its run again from {}", path,
                  config_file.string());
     // Read as a saved config: one written before a key existed means what that version did.
-    std::ifstream file(config_file);
-    std::stringstream text;
-    if (!(file && text << file.rdbuf())) throw Error(config_file.string() + ": cannot be read");
     return train(
-        core::Config::from_yaml_text(run_schema(), text.str(), config_file.string(), overrides),
+        core::Config::from_yaml_text(run_schema(), core::read_file(config_file.string(), "config"),
+                                     config_file.string(), overrides),
         path);
   }
   std::string run_dir;

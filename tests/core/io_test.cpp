@@ -130,6 +130,38 @@ TEST(WriteFileAtomic, AFolderIsRefusedAndKept) {
   EXPECT_TRUE(fs::is_directory(dir + "/target"));
 }
 
+TEST(ReadFile, GivesEveryByteOfAFileAndOfADevice) {
+  const std::string dir = fresh_dir("read_file");
+  std::string bytes = "line 1\r\n";
+  bytes += std::string("\0\xff\x80", 3);
+  for (int i = 0; i < 70000; ++i) bytes += static_cast<char>(i * 7);  // past any one buffer
+  {
+    std::ofstream out(dir + "/data.bin", std::ios::binary);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  }
+  EXPECT_EQ(read_file(dir + "/data.bin"), bytes);
+  std::ofstream(dir + "/empty.txt").close();
+  EXPECT_EQ(read_file(dir + "/empty.txt"), "");
+  EXPECT_EQ(read_file("/dev/null"), "");  // not a regular file: read as it comes
+}
+
+TEST(ReadFile, AMissingFileOrAFolderIsAnErrorNamingItAndWhy) {
+  const std::string dir = fresh_dir("read_file_errors");
+  try {
+    read_file(dir + "/absent.ckpt", "checkpoint");
+    FAIL() << "a missing file was read";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "cannot read checkpoint " + dir + "/absent.ckpt: " + std::strerror(ENOENT));
+  }
+  try {
+    read_file(dir, "config");
+    FAIL() << "a folder was read";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), "cannot read config " + dir + ": it is a folder, not a file");
+  }
+}
+
 TEST(RemoveStaleTemporaries, RemovesThoseOfDeadWritersOnly) {
   const auto dir = fresh_dir("stale");
   const pid_t child = ::fork();

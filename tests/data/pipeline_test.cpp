@@ -257,8 +257,9 @@ TEST(Pipeline, MissingImageIsAnErrorNamingTheFile) {
     Pipeline(PipelineOptions{}).process(raw, 0);
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/img_000001.jpg: image missing"),
-              std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("cannot read image /nonexistent/img_000001.jpg: No such file"),
+        std::string::npos)
         << e.what();
   }
 }

@@ -61,7 +61,9 @@ TEST(ReadImage, MissingCorruptAndTruncatedFilesAreErrorsNamingTheFile) {
   fs::create_directories(dir);
   const std::string missing = (dir / "missing.jpg").string();
   fs::remove(missing);
-  EXPECT_NE(error_of([&] { read_image(missing); }).find(missing + ": image missing"),
+  EXPECT_NE(error_of([&] {
+              read_image(missing);
+            }).find("cannot read image " + missing + ": No such file"),
             std::string::npos);
   const std::string garbage = (dir / "garbage.jpg").string();
   std::ofstream(garbage) << "this is not an image";

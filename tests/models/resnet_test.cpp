@@ -249,9 +249,11 @@ TEST(ResNet, LoadingNamesTheFirstMissingUnexpectedOrMismatchedEntry) {
   auto with_fc = full.copy();
   with_fc.insert("fc.weight", torch::zeros({1000, 512}));
   EXPECT_NO_THROW(load_state_dict(*net, save("with_fc.pt", with_fc), {"fc."}));
-  EXPECT_NE(
-      error_of([&] { load_state_dict(*net, (dir / "absent.pt").string()); }).find("not found"),
-      std::string::npos);
+  const std::string absent = (dir / "absent.pt").string();
+  EXPECT_NE(error_of([&] {
+              load_state_dict(*net, absent);
+            }).find("cannot read tensor file " + absent + ": No such file"),
+            std::string::npos);
 }
 
 }  // namespace
