@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -10,7 +11,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <sstream>
 
 #include "core/error.h"
@@ -202,24 +202,36 @@ std::vector<std::string> remove_stale_temporaries(const std::string& dir) {
 }
 
 std::string read_file(const std::string& path, const std::string& what) {
-  const std::string where = "cannot read " + what + " " + path + ": ";
-  std::error_code error;
-  const fs::file_status status = fs::status(path, error);
-  if (fs::is_directory(status)) throw Error(where + "it is a folder, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(where + std::strerror(errno));
-  std::string bytes;
-  // A regular file is read in one call into a buffer of its size; anything else (a pipe) as it
-  // comes.
-  const std::uintmax_t size = fs::is_regular_file(status) ? fs::file_size(path, error) : 0;
-  if (fs::is_regular_file(status) && !error) {
-    bytes.resize(static_cast<size_t>(size));
-    in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    bytes.resize(static_cast<size_t>(in.gcount()));  // shorter if it shrank meanwhile
-    in.clear(in.rdstate() & ~(std::ios::failbit | std::ios::eofbit));
+  // The message is built only on failure: images are read this way at every training step.
+  const auto failure = [&](const std::string& why) {
+    return Error("cannot read " + what + " " + path + ": " + why);
+  };
+  // POSIX calls rather than a stream: each failure keeps its own errno, and the folder test and
+  // the size are of the file opened, not of whatever the path names a moment later.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw failure(std::strerror(errno));
+  const struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat info {};
+  if (::fstat(fd, &info) != 0) throw failure(std::strerror(errno));
+  if (S_ISDIR(info.st_mode)) throw failure("it is a folder, not a file");
+  // A regular file fills a buffer of its size (one more byte, so that the read that finds its
+  // end needs no larger one); anything else (a pipe, a device) grows the buffer as it comes.
+  std::string bytes(S_ISREG(info.st_mode) ? static_cast<size_t>(info.st_size) + 1 : 1 << 16, '\0');
+  size_t filled = 0;
+  for (;;) {
+    if (filled == bytes.size()) bytes.resize(2 * bytes.size());
+    const ssize_t count = ::read(fd, bytes.data() + filled, bytes.size() - filled);
+    if (count == 0) break;
+    if (count < 0) {
+      if (errno == EINTR) continue;
+      throw failure(std::string("the read failed midway (") + std::strerror(errno) + ")");
+    }
+    filled += static_cast<size_t>(count);
   }
-  bytes.append(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  if (in.bad()) throw Error(where + "the read failed midway (" + std::strerror(errno) + ")");
+  bytes.resize(filled);
   return bytes;
 }
 

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <filesystem>
 #include <limits>
-#include <sstream>
 
 #include "core/config.h"
 #include "core/error.h"
@@ -29,7 +28,7 @@ struct Lines {
 
 Lines read_lines(const std::string& path) {
   Lines result;
-  const std::string text = core::read_file(path);
+  const std::string text = core::read_file(path, "run log");
   size_t begin = 0;
   while (begin < text.size()) {
     const size_t end = text.find('\n', begin);

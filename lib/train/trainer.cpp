@@ -9,7 +9,6 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
-#include <sstream>
 #include <thread>
 
 #include "core/clock.h"

@@ -145,6 +145,28 @@ TEST(ReadFile, GivesEveryByteOfAFileAndOfADevice) {
   EXPECT_EQ(read_file("/dev/null"), "");  // not a regular file: read as it comes
 }
 
+TEST(ReadFile, ReadsAPipeToItsEndAndAFailedReadIsAnErrorWithItsReason) {
+  const std::string dir = fresh_dir("read_file_pipe");
+  const std::string fifo = dir + "/fifo";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0) << std::strerror(errno);
+  const std::string sent(200000, 'x');  // more than the first buffer of a stream
+  const pid_t writer = fork();
+  ASSERT_GE(writer, 0);
+  if (writer == 0) {
+    std::ofstream out(fifo, std::ios::binary);
+    out << sent;
+    _exit(out ? 0 : 1);
+  }
+  EXPECT_EQ(read_file(fifo), sent);
+  int status = 0;
+  waitpid(writer, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  // A file that opens but whose read fails: /proc/self/mem has no page at address 0.
+  EXPECT_EQ(mvpose::testing::error_of([] { read_file("/proc/self/mem", "memory"); }),
+            std::string("cannot read memory /proc/self/mem: the read failed midway (") +
+                std::strerror(EIO) + ")");
+}
+
 TEST(ReadFile, AMissingFileOrAFolderIsAnErrorNamingItAndWhy) {
   const std::string dir = fresh_dir("read_file_errors");
   try {
