@@ -230,12 +230,7 @@ void Config::merge_file(const std::string& file, int depth) {
   if (!std::filesystem::exists(file)) throw Error("config file not found: " + file);
   if (std::filesystem::is_directory(file))
     throw Error("config file " + file + " is a folder, not a YAML file");
-  YAML::Node tree;
-  try {
-    tree = YAML::LoadFile(file);
-  } catch (const YAML::Exception& e) {
-    throw Error(file + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
-  }
+  const YAML::Node tree = load_yaml_file(file, "config file");
   if (tree.IsNull()) return;
   if (!tree.IsMap()) throw Error(file + ": the top level of a config must be a mapping");
   if (const auto base = tree["_base_"]) {

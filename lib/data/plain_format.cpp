@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "core/npy.h"
+#include "core/yaml_keys.h"
 #include "data/joints.h"
 
 namespace mvpose::data {
@@ -181,12 +182,7 @@ PlainDataset::PlainDataset(const DatasetOptions& options)
   if (!fs::exists(meta_path))
     throw Error(meta_path + ": missing; is '" + options.root +
                 "' a dataset root in the plain format (data/README.md)?");
-  YAML::Node meta;
-  try {
-    meta = YAML::LoadFile(meta_path);
-  } catch (const YAML::Exception& e) {
-    throw Error(meta_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
+  const YAML::Node meta = core::load_yaml_file(meta_path, "dataset labels");
   try {
     joint_set_ = &joint_set(meta["joint_set"] ? meta["joint_set"].as<std::string>() : "h36m17");
     if (meta["world_unit"] && meta["world_unit"].as<std::string>() != "mm")

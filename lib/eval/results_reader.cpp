@@ -8,6 +8,7 @@
 
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/yaml_keys.h"
 
 namespace mvpose::eval {
 namespace {
@@ -74,14 +75,7 @@ MetricBreakdown breakdown_from(const YAML::Node& node, const std::string& where)
 std::vector<Results> read_results_json(const std::string& path) {
   if (!std::filesystem::is_regular_file(path))
     throw Error(path + (std::filesystem::exists(path) ? ": not a file" : ": no such file"));
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw Error(path + ": cannot read it");
-  } catch (const YAML::Exception& e) {
-    throw Error(path + ":" + std::to_string(e.mark.line + 1) + ": not a JSON file: " + e.msg);
-  }
+  const YAML::Node root = core::load_yaml_file(path, "results", "JSON");
   std::vector<Results> all;
   try {
     if (!root.IsMap()) throw Error("expected an object with 'results'");

@@ -155,15 +155,7 @@ void write_row(std::ostream& out, const Matrix& row) {
 }  // namespace
 
 Rig read_rig_yaml(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw Error("cannot read rig file " + path);
-  } catch (const YAML::Exception& e) {
-    throw Error(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
-  }
-  return RigParser(path).rig(root);
+  return RigParser(path).rig(core::load_yaml_file(path, "rig file"));
 }
 
 void write_rig_yaml(const Rig& rig, const std::string& path) {

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/math.h"
+#include "core/yaml_keys.h"
 
 namespace mvpose::synth {
 namespace {
@@ -49,12 +50,7 @@ geometry::Rig scaled_rig(const geometry::Rig& rig, double scale) {
 }
 
 geometry::Rig h36m_rig_from_file(const std::string& calibration_json, const std::string& subject) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(calibration_json);
-  } catch (const YAML::Exception& e) {
-    throw Error(calibration_json + ": cannot parse the Human3.6M calibration (" + e.what() + ")");
-  }
+  const YAML::Node root = core::load_yaml_file(calibration_json, "Human3.6M calibration", "JSON");
   const auto intrinsics = root["intrinsics"];
   const auto extrinsics = root["extrinsics"];
   if (!intrinsics || !extrinsics || !extrinsics[subject])

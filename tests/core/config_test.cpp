@@ -113,6 +113,13 @@ TEST(Config, AMissingBaseNamesTheFileThatRefersToIt) {
       << scalar_message;
 }
 
+TEST(Config, AFileThatDoesNotParseIsAnErrorNamingItsLine) {
+  // The flow sequence is still open when the file ends, after its second line.
+  const auto path = write_temp("unclosed.yaml", "train:\n  epochs: [unclosed\n");
+  const auto message = error_of([&] { Config::resolve(example_schema(), path); });
+  EXPECT_NE(message.find(path + ":3: not valid YAML: "), std::string::npos) << message;
+}
+
 TEST(Config, AFolderIsNotAConfigFile) {
   const auto dir = std::filesystem::temp_directory_path() / "mvpose_config_test" / "a_folder";
   std::filesystem::create_directories(dir);
