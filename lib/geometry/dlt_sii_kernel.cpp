@@ -169,16 +169,16 @@ DltFlops dlt_sii_flops(int64_t views, int64_t iterations, bool confidences, bool
       confidences && all_gradients ? grad_weights.data() : nullptr};
   DltFlops flops;
   PackSolver<Counted, 1> forward(problem), backward(problem);  // each as a range starts
-  forward.solve(0);
-  backward.solve(0);
+  forward.solve<false>(0);
+  backward.solve<true>(0);
   backward.backward(grad_world.data(), 0, gradients);
   Counted::operations = Counted::slow_operations = 0;
-  forward.solve(1);
+  forward.solve<false>(1);
   forward.write_world(world.data() + 3);
   flops.forward = Counted::operations;
   flops.forward_slow = Counted::slow_operations;
   Counted::operations = Counted::slow_operations = 0;
-  backward.solve(1);
+  backward.solve<true>(1);
   backward.backward(grad_world.data() + 3, 1, gradients);
   flops.backward = Counted::operations;
   flops.backward_slow = Counted::slow_operations;

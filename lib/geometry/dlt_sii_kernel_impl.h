@@ -564,6 +564,17 @@ T tiny() {
   return T(std::numeric_limits<float>::min());
 }
 
+// One of a view's two rows of A, from the camera to the conditioned system.
+template <typename T, int W>
+struct ViewRows {
+  using S = Lanes<T, W>;
+  S raw[4];  // pʲ - uv_j p³, in the world frame
+  S q[4];    // in the normalised world frame
+  S inverse_length;
+  Mask<T, W> length_clamped;
+  S row[4];  // of the conditioned A
+};
+
 // One view of a pack: its inputs (unused views replaced by a harmless camera, as in
 // triangulation.cpp) and the intermediate values the reverse pass reuses.
 template <typename T, int W>
@@ -574,7 +585,6 @@ struct ViewState {
   S p[3][4];       // with confidences: P, or the harmless camera where the view is unused
   S weight;        // the confidence, 0 for an unused view
   Mask<T, W> used;
-  S raw[2][4];  // rows pʲ - uv_j p³ of A, in the world frame
   // Of the camera as given (a property of the rig, kept while packs share it):
   S adjugate[3][3];  // columns of adj(M), M the left 3x3 block: M⁻¹ = adj(M) / det
   S minus_inverse_det;
@@ -588,10 +598,7 @@ struct ViewState {
   Mask<T, W> distance_clamped;
   S relative;  // confidence / the point's largest
   S normalised_weight;
-  S q[2][4];  // rows in the normalised world frame
-  S inverse_length[2];
-  Mask<T, W> length_clamped[2];
-  S row[2][4];  // rows of the conditioned A
+  ViewRows<T, W> rows[2];  // kept for the reverse pass only (PackSolver::solve<true>)
 
   // The camera the rows are made of.
   const S (&rows_camera(bool weighted) const)[3][4] { return weighted ? p : camera; }
@@ -613,13 +620,17 @@ class PackSolver {
         camera_columns_(static_cast<size_t>(problem.points_per_rig == 1 ? problem.views * 12 : 0)),
         iterates_(static_cast<size_t>(problem.iterations)) {}
 
+  // Keep: store each view's rows for backward(). A forward pass alone builds them one view at a
+  // time into the normal matrix, in registers: storing and loading them again cost more than
+  // their arithmetic.
+  template <bool Keep>
   void solve(int64_t first) {
     load_views(first);
     if (problem_.condition)
       condition();
     else
-      plain_rows();
-    factor_normal_matrix();
+      plain_frame();
+    factor_normal_matrix<Keep>();
     iterate();
   }
 
@@ -693,21 +704,14 @@ class PackSolver {
         view.weight = 1.0;
       }
       used_count_ += select(view.used, S(1.0), S(0.0));
-      // Rows p¹ - u p³ and p² - v p³ (Eqs. 5-6 with the opposite sign).
-      const auto& p = view.rows_camera(weighted);
-      for (int j = 0; j < 2; ++j)
-        for (int c = 0; c < 4; ++c) view.raw[j][c] = p[j][c] - view.uv[j] * p[2][c];
     }
     enough_ = used_count_ > S(1.5);
   }
 
-  void plain_rows() {
+  void plain_frame() {
     valid_ = enough_;
     scale_ = 1.0;
     for (auto& s : shift_) s = 0.0;
-    for (auto& view : views_)
-      for (int j = 0; j < 2; ++j)
-        for (int c = 0; c < 4; ++c) view.row[j][c] = view.raw[j][c] * view.weight;
   }
 
   // Centres of the pack's cameras as given (degenerate ones flagged).
@@ -793,31 +797,51 @@ class PackSolver {
       weight_factor_ = rsqrt(clamp_min(mean_square, tiny_));
       for (auto& view : views_) view.normalised_weight = view.relative * weight_factor_;
     }
-    for (auto& view : views_)
-      for (int j = 0; j < 2; ++j) {
-        const S* r = view.raw[j];
-        S* q = view.q[j];
-        for (int c = 0; c < 3; ++c) q[c] = r[c] * scale_;
-        q[3] = r[3] + dot3(r, shift_);
-        const S squared = dot4(q, q);
-        view.length_clamped[j] = squared < tiny_;
-        view.inverse_length[j] = rsqrt(clamp_min(squared, tiny_));
-        const S factor =
-            weighted ? view.inverse_length[j] * view.normalised_weight : view.inverse_length[j];
-        for (int c = 0; c < 4; ++c) view.row[j][c] = q[c] * factor;
-      }
+  }
+
+  // Row j of a view: p¹ - u p³ or p² - v p³ (Eqs. 5-6 with the opposite sign), then in the
+  // normalised world frame, of unit length and weighted by the normalised confidence (the plain
+  // system: weighted by the confidence alone).
+  MVPOSE_INLINE void make_row(const ViewState<T, W>& view, int j, ViewRows<T, W>* out) const {
+    const bool weighted = problem_.confidences != nullptr;
+    const auto& p = view.rows_camera(weighted);
+    S* r = out->raw;
+    for (int c = 0; c < 4; ++c) r[c] = p[j][c] - view.uv[j] * p[2][c];
+    if (!problem_.condition) {
+      for (int c = 0; c < 4; ++c) out->row[c] = r[c] * view.weight;
+      return;
+    }
+    S* q = out->q;
+    for (int c = 0; c < 3; ++c) q[c] = r[c] * scale_;
+    q[3] = r[3] + dot3(r, shift_);
+    const S squared = dot4(q, q);
+    out->length_clamped = squared < tiny_;
+    out->inverse_length = rsqrt(clamp_min(squared, tiny_));
+    const S factor = weighted ? out->inverse_length * view.normalised_weight : out->inverse_length;
+    for (int c = 0; c < 4; ++c) out->row[c] = q[c] * factor;
   }
 
   // Cholesky factor of AᵀA + σI (the identity's for points that cannot be triangulated, so that
   // their arithmetic stays finite).
+  template <bool Keep>
   void factor_normal_matrix() {
+    // The sums over views of each entry in the order of the views, whichever loop is outside.
     S h[4][4];
     for (int i = 0; i < 4; ++i)
+      for (int k = 0; k <= i; ++k) h[i][k] = 0.0;
+    for (auto& view : views_) {
+      ViewRows<T, W> local[2];
+      ViewRows<T, W>* rows = Keep ? view.rows : local;
+      make_row(view, 0, &rows[0]);
+      make_row(view, 1, &rows[1]);
+      const S* a = rows[0].row;
+      const S* b = rows[1].row;
+      for (int i = 0; i < 4; ++i)
+        for (int k = 0; k <= i; ++k) h[i][k] += a[i] * a[k] + b[i] * b[k];
+    }
+    for (int i = 0; i < 4; ++i)
       for (int k = 0; k <= i; ++k) {
-        S sum = 0.0;
-        for (const auto& view : views_)
-          sum += view.row[0][i] * view.row[0][k] + view.row[1][i] * view.row[1][k];
-        h[i][k] = select(valid_, sum, S(i == k ? 1.0 : 0.0));
+        h[i][k] = select(valid_, h[i][k], S(i == k ? 1.0 : 0.0));
         if (i == k) h[i][k] += S(problem_.sigma);
       }
     inverse_diagonal_[0] = rsqrt(h[0][0]);
@@ -935,25 +959,26 @@ class PackSolver {
           for (auto& entry : row) entry = 0.0;
       for (int j = 0; j < 2; ++j) {
         S row_bar[4];
-        for (int i = 0; i < 4; ++i) row_bar[i] = dot4(symmetric[i], view.row[j]);
+        const ViewRows<T, W>& rows = view.rows[j];
+        for (int i = 0; i < 4; ++i) row_bar[i] = dot4(symmetric[i], rows.row);
         S raw_bar[4];
         if (!problem_.condition) {
           for (int c = 0; c < 4; ++c) raw_bar[c] = row_bar[c] * view.weight;
-          if (want_confidences_) bar.weight += dot4(row_bar, view.raw[j]);
+          if (want_confidences_) bar.weight += dot4(row_bar, rows.raw);
         } else {
-          const S* q = view.q[j];
-          const S* r = view.raw[j];
+          const S* q = rows.q;
+          const S* r = rows.raw;
           const S factor =
-              weighted ? view.inverse_length[j] * view.normalised_weight : view.inverse_length[j];
+              weighted ? rows.inverse_length * view.normalised_weight : rows.inverse_length;
           const S factor_bar = dot4(row_bar, q);
           S inverse_length_bar = factor_bar;
           if (weighted) {
-            if (want_confidences_) bar.normalised_weight += factor_bar * view.inverse_length[j];
+            if (want_confidences_) bar.normalised_weight += factor_bar * rows.inverse_length;
             inverse_length_bar = factor_bar * view.normalised_weight;
           }
-          const S il = view.inverse_length[j];
+          const S il = rows.inverse_length;
           const S squared_bar =
-              select(view.length_clamped[j], S(0.0), S(-0.5) * inverse_length_bar * il * il * il);
+              select(rows.length_clamped, S(0.0), S(-0.5) * inverse_length_bar * il * il * il);
           S q_bar[4];
           for (int c = 0; c < 4; ++c) q_bar[c] = row_bar[c] * factor + S(2.0) * squared_bar * q[c];
           for (int c = 0; c < 3; ++c) raw_bar[c] = q_bar[c] * scale_ + q_bar[3] * shift_[c];
@@ -1097,8 +1122,9 @@ MVPOSE_INLINE void prefetch_inputs(const DltProblem<T>& problem, int64_t first, 
 
 // Solves points [begin, end) in packs of two registers, then of halving widths down to 32 bytes,
 // then one by one, and hands each pack to `use(solver, first point)`; `ahead(first point, count)`
-// is called for the next pack's points while this one is solved.
-template <typename T, int W = 2 * register_width<T>(), typename Use, typename Ahead>
+// is called for the next pack's points while this one is solved. Keep: for a reverse pass
+// (PackSolver::solve).
+template <bool Keep, typename T, int W = 2 * register_width<T>(), typename Use, typename Ahead>
 void solve_range(const DltProblem<T>& problem, int64_t begin, int64_t end, const Use& use,
                  const Ahead& ahead) {
   int64_t i = begin;
@@ -1109,17 +1135,17 @@ void solve_range(const DltProblem<T>& problem, int64_t begin, int64_t end, const
         prefetch_inputs(problem, i + W, W);
         ahead(i + W, W);
       }
-      pack.solve(i);
+      pack.template solve<Keep>(i);
       use(pack, i);
     }
   }
   if constexpr (W > 1)
-    solve_range<T, (W * sizeof(T) > 32 ? W / 2 : 1)>(problem, i, end, use, ahead);
+    solve_range<Keep, T, (W * sizeof(T) > 32 ? W / 2 : 1)>(problem, i, end, use, ahead);
 }
 
 template <typename T>
 void forward_range(const DltProblem<T>& problem, int64_t begin, int64_t end, T* world) {
-  solve_range(
+  solve_range</*Keep=*/false>(
       problem, begin, end,
       [&](const auto& pack, int64_t first) { pack.write_world(world + 3 * first); },
       [&](int64_t first, int64_t count) { prefetch<1>(world + 3 * first, 3 * count); });
@@ -1129,7 +1155,7 @@ template <typename T>
 void backward_range(const DltProblem<T>& problem, const T* grad_world, int64_t begin, int64_t end,
                     const DltGradients<T>& gradients) {
   const int64_t v_count = problem.views;
-  solve_range(
+  solve_range</*Keep=*/true>(
       problem, begin, end,
       [&](auto& pack, int64_t first) { pack.backward(grad_world + 3 * first, first, gradients); },
       [&](int64_t first, int64_t count) {
