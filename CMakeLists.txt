@@ -48,6 +48,15 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
+# at::parallel_for is a template in LibTorch's headers: where LibTorch's parallel backend is
+# OpenMP (Debian's and PyTorch's builds), it splits work between threads only in code compiled
+# with OpenMP, and runs on the calling thread in code compiled without, whatever
+# at::set_num_threads says. mvpose's own parallel loops (the fused DLT-SII) need it.
+find_package(OpenMP)
+if(NOT OpenMP_CXX_FOUND)
+  message(WARNING "OpenMP not found: mvpose's own parallel loops (the fused DLT-SII) will run on "
+                  "one thread")
+endif()
 # Other tools' calibration files (`mvpose rig import`, lib/data/rig_import.cpp): anipose writes
 # TOML, CMU Panoptic JSON; Debian's parsers rather than hand-written ones.
 find_package(tomlplusplus REQUIRED)
@@ -134,6 +143,9 @@ target_include_directories(mvpose_core SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 target_link_libraries(mvpose_core PUBLIC
   ${TORCH_LIBRARIES} Eigen3::Eigen ${OpenCV_LIBS} JPEG::JPEG yaml-cpp spdlog::spdlog
   Threads::Threads)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(mvpose_core PUBLIC OpenMP::OpenMP_CXX)
+endif()
 target_compile_definitions(mvpose_core PUBLIC MVPOSE_VERSION="${PROJECT_VERSION}"
   MVPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The whole library, for the CLI, the tests and the fuzz targets.

@@ -1,9 +1,13 @@
 #include "core/device.h"
 
+#include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <cstring>
+#include <mutex>
+#include <set>
+#include <thread>
 
 #include "../sanitizers/address_sanitizer.h"
 
@@ -40,6 +44,22 @@ TEST(ReuseFreedMemory, LargeBlocksComeFromTheHeapAndStayWhenFreed) {
 #endif
 
 TEST(SetThreads, RefusesANegativeCount) { EXPECT_ANY_THROW(set_threads(-1)); }
+
+// at::parallel_for is a template compiled into mvpose's own code: with LibTorch's OpenMP backend
+// it runs its tasks on the threads set_threads asks for only where that code is compiled with
+// OpenMP (CMakeLists.txt); without, on the calling thread alone.
+TEST(SetThreads, ParallelLoopsInMvposeCodeRunOnThatManyThreads) {
+  const int before = at::get_num_threads();
+  set_threads(2);
+  std::mutex mutex;
+  std::set<std::thread::id> seen;
+  at::parallel_for(0, 2, 1, [&](int64_t, int64_t) {
+    const std::lock_guard<std::mutex> lock(mutex);
+    seen.insert(std::this_thread::get_id());
+  });
+  at::set_num_threads(before);
+  EXPECT_EQ(seen.size(), 2u) << "at::parallel_for ran its two tasks on one thread";
+}
 
 }  // namespace
 }  // namespace mvpose::core

@@ -201,8 +201,8 @@ TEST(DltSiiFused, PointsGradientAloneEqualsTheOneWithEverything) {
 }
 
 TEST(DltSiiFused, SameBitsWhateverTheThreadsAndBatchShape) {
-  // A point's result depends on nothing but its own inputs: not on the thread count, on where
-  // a task boundary falls, or on whether it is solved in a pack or alone.
+  // A point's result and gradients depend on nothing but its own inputs: not on the thread
+  // count, on where a task boundary falls, or on whether it is solved in a pack or alone.
   const int64_t n = 2051;
   const auto batch = mixed_batch(n, 4, 70);
   const auto uv = batch.uv.to(torch::kFloat), p = batch.projections.to(torch::kFloat);
@@ -210,10 +210,17 @@ TEST(DltSiiFused, SameBitsWhateverTheThreadsAndBatchShape) {
   const int threads = at::get_num_threads();
   at::set_num_threads(1);
   const auto one = dlt_sii_fused(uv, p, w);
+  torch::manual_seed(71);
+  const auto upstream = torch::randn({n, 3}, torch::kDouble);
+  const auto one_with_gradients = solve(&dlt_sii_fused, batch, torch::kFloat, true, {}, upstream);
   at::set_num_threads(2);
   const auto two = dlt_sii_fused(uv, p, w);
+  const auto two_with_gradients = solve(&dlt_sii_fused, batch, torch::kFloat, true, {}, upstream);
   at::set_num_threads(threads);
   EXPECT_TRUE(torch::equal(one.nan_to_num(0), two.nan_to_num(0)));
+  for (size_t g = 0; g < one_with_gradients.grads.size(); ++g)
+    EXPECT_TRUE(torch::equal(one_with_gradients.grads[g], two_with_gradients.grads[g]))
+        << "gradient " << g;
   for (int64_t i : {0, 7, 2050}) {
     const auto alone = dlt_sii_fused(uv.narrow(0, i, 1), p.narrow(0, i, 1), w.narrow(0, i, 1));
     EXPECT_TRUE(torch::equal(alone[0].nan_to_num(0), one[i].nan_to_num(0))) << "point " << i;
