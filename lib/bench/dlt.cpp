@@ -184,8 +184,11 @@ void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::D
     for (int64_t batch : batches) {
       const auto world = subject_points(batch);
       const auto options32 = torch::TensorOptions().dtype(torch::kFloat).device(device);
-      const auto uv =
-          (project(world, rig) + 5 * torch::randn({batch, 4, 2}, torch::kDouble)).to(options32);
+      // Contiguous, as a caller's points usually are: the sum takes project()'s permuted layout,
+      // which every DLT call would otherwise copy before it starts.
+      const auto uv = (project(world, rig) + 5 * torch::randn({batch, 4, 2}, torch::kDouble))
+                          .to(options32)
+                          .contiguous();
       const auto proj = rig.to(options32).unsqueeze(0).expand({batch, 4, 3, 4});
       const auto own_proj = proj.contiguous();
       const auto uv_grad = uv.clone().requires_grad_();
