@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "core/yaml_file.h"
 #include "core/yaml_keys.h"
 
 namespace mvpose::core {
@@ -228,8 +229,6 @@ void Config::apply_overrides(const std::vector<std::string>& overrides) {
 void Config::merge_file(const std::string& file, int depth) {
   if (depth > 16) throw Error(file + ": _base_ chain deeper than 16 (a cycle?)");
   if (!std::filesystem::exists(file)) throw Error("config file not found: " + file);
-  if (std::filesystem::is_directory(file))
-    throw Error("config file " + file + " is a folder, not a YAML file");
   const YAML::Node tree = load_yaml_file(file, "config file");
   if (tree.IsNull()) return;
   if (!tree.IsMap()) throw Error(file + ": the top level of a config must be a mapping");

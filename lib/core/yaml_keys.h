@@ -1,9 +1,7 @@
 #pragma once
 
-// What every reader of user YAML (configs, rigs, dataset labels, results) shares: the file's
-// tree with errors that name the file and line, and the keys it must refuse (yaml-cpp keeps both
-// entries of a key written twice and lookups see the first, so the second value would be ignored
-// without a word).
+// yaml-cpp keeps both entries of a key written twice and lookups see the first, so the second
+// value would be ignored without a word: every reader of user YAML (configs, rigs) refuses it.
 
 #include <yaml-cpp/yaml.h>
 
@@ -11,24 +9,7 @@
 #include <set>
 #include <string>
 
-#include "core/error.h"
-#include "core/io.h"
-
 namespace mvpose::core {
-
-/// The tree of a YAML file (JSON is YAML too). Throws mvpose::Error "cannot read <what> <path>:
-/// <why>" where it cannot be read (read_file), "<path>:<line>: not valid <syntax>: <message>"
-/// where it does not parse.
-inline YAML::Node load_yaml_file(const std::string& path, const std::string& what,
-                                 const std::string& syntax = "YAML") {
-  const std::string text = read_file(path, what);
-  try {
-    return YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw Error(path + ":" + std::to_string(e.mark.line + 1) + ": not valid " + syntax + ": " +
-                e.msg);
-  }
-}
 
 /// A key of a YAML mapping that a reader must refuse.
 struct BadYamlKey {

@@ -11,7 +11,7 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "core/npy.h"
-#include "core/yaml_keys.h"
+#include "core/yaml_file.h"
 #include "data/joints.h"
 
 namespace mvpose::data {

@@ -8,7 +8,7 @@
 
 #include "core/enum_names.h"
 #include "core/error.h"
-#include "core/yaml_keys.h"
+#include "core/yaml_file.h"
 
 namespace mvpose::eval {
 namespace {

@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "core/json.h"
+#include "core/yaml_file.h"
 #include "core/yaml_keys.h"
 #include "geometry/camera.h"
 #include "geometry/length_unit.h"

@@ -9,7 +9,7 @@
 
 #include "core/error.h"
 #include "core/math.h"
-#include "core/yaml_keys.h"
+#include "core/yaml_file.h"
 
 namespace mvpose::synth {
 namespace {
