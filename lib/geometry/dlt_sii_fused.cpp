@@ -5,6 +5,9 @@
 #include <ATen/Parallel.h>
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <atomic>
+
 #include "core/error.h"
 #include "geometry/dlt_sii_kernel.h"
 #include "geometry/triangulation.h"
@@ -12,9 +15,36 @@
 namespace mvpose::geometry {
 namespace {
 
-// Points per task: a training batch (about a hundred points) is solved on the calling thread,
-// where handing it to others costs more than it saves.
-constexpr int64_t kPointsPerTask = 512;
+// Points per task at the least: a training batch (about a hundred points) is solved on the
+// calling thread, where handing it to others costs more than it saves.
+constexpr int64_t kMinPointsPerTask = 512;
+// Tasks per thread: enough that a thread whose core is busier (the system's work, a virtual
+// machine's neighbours) takes fewer of them instead of finishing last; few enough that the start
+// of each task (a shared rig's cameras are prepared once per task) stays small.
+constexpr int64_t kTasksPerThread = 8;
+// Tasks hold whole multiples of the kernel's widest pack (32 floats), all but the last.
+constexpr int64_t kPointsPerTaskMultiple = 64;
+
+// Runs solve(begin, end) over [0, n) in tasks that the threads take in turn until none is left,
+// rather than in at::parallel_for's one equal share per thread. Points are independent of each
+// other, so the split changes no bits.
+template <typename Solve>
+void for_each_task(int64_t n, const Solve& solve) {
+  const int64_t threads = at::get_num_threads();
+  const auto round_up = [](int64_t x, int64_t step) { return (x + step - 1) / step * step; };
+  const int64_t per_task = std::max(
+      kMinPointsPerTask, round_up((n + threads * kTasksPerThread - 1) / (threads * kTasksPerThread),
+                                  kPointsPerTaskMultiple));
+  const int64_t tasks = (n + per_task - 1) / per_task;
+  std::atomic<int64_t> next_task{0};
+  const auto drain = [&](int64_t /*first_thread*/, int64_t /*last_thread*/) {
+    for (int64_t task = next_task++; task < tasks; task = next_task++)
+      solve(task * per_task, std::min(n, (task + 1) * per_task));
+  };
+  // One index per thread. Inside a parallel region at::parallel_for calls drain once, on this
+  // thread, and that call solves every task.
+  at::parallel_for(0, std::min(tasks, threads), 1, drain);
+}
 
 template <typename T>
 kernel::DltProblem<T> problem_of(const torch::Tensor& points, const torch::Tensor& projections,
@@ -47,7 +77,7 @@ class FusedDltSii : public torch::autograd::Function<FusedDltSii> {
       const auto problem = problem_of<scalar_t>(points, projections, weights, points_per_rig,
                                                 iterations, sigma, condition);
       auto* out = world.data_ptr<scalar_t>();
-      at::parallel_for(0, points.size(0), kPointsPerTask, [&](int64_t begin, int64_t end) {
+      for_each_task(points.size(0), [&](int64_t begin, int64_t end) {
         kernel::dlt_sii_forward(problem, begin, end, out);
       });
     });
@@ -93,7 +123,7 @@ class FusedDltSii : public torch::autograd::Function<FusedDltSii> {
       const kernel::DltGradients<scalar_t> gradients{
           pointer(grad_points), pointer(grad_projections), pointer(grad_weights)};
       const auto* upstream = grad_world.data_ptr<scalar_t>();
-      at::parallel_for(0, points.size(0), kPointsPerTask, [&](int64_t begin, int64_t end) {
+      for_each_task(points.size(0), [&](int64_t begin, int64_t end) {
         kernel::dlt_sii_backward(problem, upstream, begin, end, gradients);
       });
     });
