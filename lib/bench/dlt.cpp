@@ -167,12 +167,10 @@ void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::D
                                                   /*shared_rig=*/true);
   result->own_cameras_flops = geometry::kernel::dlt_sii_flops(4, iterations, false, false, false);
   result->kernel_isa = geometry::kernel::isa_name(geometry::kernel::fastest_isa());
-  result->cpu_operations_per_second = cpu_operations_per_second(/*slow=*/false);
-  result->cpu_slow_operations_per_second = cpu_operations_per_second(/*slow=*/true);
-  // Seconds per point of `operations`, `slow` of them divisions and square roots.
-  const auto floor = [&](int64_t operations, int64_t slow) {
-    return std::max(static_cast<double>(operations - slow) / result->cpu_operations_per_second,
-                    static_cast<double>(slow) / result->cpu_slow_operations_per_second);
+  // Seconds per point of `operations`, `slow` of them divisions and square roots, at a row's rates.
+  const auto floor = [](const DltTimingRow& row, int64_t operations, int64_t slow) {
+    return std::max(static_cast<double>(operations - slow) / row.cpu_operations_per_second,
+                    static_cast<double>(slow) / row.cpu_slow_operations_per_second);
   };
   const auto& flops = result->flops;
   std::vector<int64_t> batches;
@@ -202,10 +200,14 @@ void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::D
       DltTimingRow row;
       row.device = cuda ? "cuda" : "cpu";
       row.batch = batch;
-      row.svd_forward = time([&] { geometry::dlt_svd(uv, proj); });
+      if (!cuda) {
+        row.cpu_operations_per_second = cpu_operations_per_second(/*slow=*/false);
+        row.cpu_slow_operations_per_second = cpu_operations_per_second(/*slow=*/true);
+      }
       row.sii_forward = time([&] { geometry::dlt_sii(uv, proj); });
-      row.svd_forward_backward = time([&] { backward(geometry::dlt_svd(uv_grad, proj)); });
       row.sii_forward_backward = time([&] { backward(geometry::dlt_sii(uv_grad, proj)); });
+      row.svd_forward = time([&] { geometry::dlt_svd(uv, proj); });
+      row.svd_forward_backward = time([&] { backward(geometry::dlt_svd(uv_grad, proj)); });
       row.svd_only_forward = time([&] { at::linalg_svd(a, /*full_matrices=*/false); });
       row.sii_composite_forward = time([&] { geometry::dlt_sii_composite(uv, proj); });
       row.sii_composite_forward_backward =
@@ -213,9 +215,9 @@ void timing_panel(const DltBenchmarkOptions& options, const std::vector<torch::D
       row.sii_own_cameras_forward_backward =
           time([&] { backward(geometry::dlt_sii(uv_grad, own_proj)); });
       if (!cuda) {
-        row.floor_forward = batch * floor(flops.forward, flops.forward_slow);
-        row.floor_forward_backward =
-            batch * floor(flops.forward + flops.backward, flops.forward_slow + flops.backward_slow);
+        row.floor_forward = batch * floor(row, flops.forward, flops.forward_slow);
+        row.floor_forward_backward = batch * floor(row, flops.forward + flops.backward,
+                                                   flops.forward_slow + flops.backward_slow);
       }
       result->timing.push_back(row);
       progress.advance(1, row.device + " batch " + std::to_string(batch));
@@ -246,7 +248,8 @@ void write_csvs(const DltBenchmarkOptions& options, DltBenchmarkResult* result) 
     os << "device,batch,svd_forward_s,sii_forward_s,forward_ratio,svd_forward_backward_s,"
           "sii_forward_backward_s,forward_backward_ratio,svd_only_forward_s,"
           "sii_composite_forward_s,sii_composite_forward_backward_s,floor_forward_s,"
-          "floor_forward_backward_s,sii_own_cameras_forward_backward_s\n";
+          "floor_forward_backward_s,sii_own_cameras_forward_backward_s,"
+          "cpu_operations_per_s,cpu_slow_operations_per_s\n";
     for (const auto& row : result->timing)
       os << row.device << ',' << row.batch << ',' << number(row.svd_forward) << ','
          << number(row.sii_forward) << ',' << number(row.svd_forward / row.sii_forward) << ','
@@ -255,7 +258,9 @@ void write_csvs(const DltBenchmarkOptions& options, DltBenchmarkResult* result) 
          << number(row.svd_only_forward) << ',' << number(row.sii_composite_forward) << ','
          << number(row.sii_composite_forward_backward) << ',' << number(row.floor_forward) << ','
          << number(row.floor_forward_backward) << ','
-         << number(row.sii_own_cameras_forward_backward) << '\n';
+         << number(row.sii_own_cameras_forward_backward) << ','
+         << number(row.cpu_operations_per_second) << ','
+         << number(row.cpu_slow_operations_per_second) << '\n';
   });
 }
 
@@ -285,7 +290,7 @@ DltBenchmarkResult run_dlt_benchmark(const DltBenchmarkOptions& options) {
 
 std::string format_dlt_benchmark(const DltBenchmarkResult& result) {
   std::ostringstream os;
-  char line[512];
+  char line[768];
   std::snprintf(line, sizeof line,
                 "(a) E[sigma_min(A*)] = %.4g + %.4g * noise_px   R^2 = %.5f (Theorem 1: linear)\n",
                 result.fit_intercept, result.fit_slope, result.fit_r2);
@@ -298,34 +303,49 @@ std::string format_dlt_benchmark(const DltBenchmarkResult& result) {
     os << line;
   }
   os << "(c) median time per call (ms) and SVD/SII ratio, threads " << at::get_num_threads()
-     << "; sii = fused on CPU, composite elsewhere (sii_comp)\n"
+     << "; sii = fused on CPU, composite elsewhere (sii_comp); x_floor = sii_fb / floor_fb\n"
      << "    device     batch   svd_fwd   sii_fwd  ratio    svd_fb    sii_fb  ratio  svd_only"
-        "  comp_fwd   comp_fb  floor_fb    own_fb\n";
+        "  comp_fwd   comp_fb  floor_fb    own_fb  x_floor\n";
   for (const auto& row : result.timing) {
     std::snprintf(
         line, sizeof line,
-        "    %-6s %9lld %9.3f %9.3f %6.1f %9.3f %9.3f %6.1f %9.3f %9.3f %9.3f %9.3f %9.3f\n",
+        "    %-6s %9lld %9.3f %9.3f %6.1f %9.3f %9.3f %6.1f %9.3f %9.3f %9.3f %9.3f %9.3f %8.1f\n",
         row.device.c_str(), static_cast<long long>(row.batch), 1e3 * row.svd_forward,
         1e3 * row.sii_forward, row.svd_forward / row.sii_forward, 1e3 * row.svd_forward_backward,
         1e3 * row.sii_forward_backward, row.svd_forward_backward / row.sii_forward_backward,
         1e3 * row.svd_only_forward, 1e3 * row.sii_composite_forward,
         1e3 * row.sii_composite_forward_backward, 1e3 * row.floor_forward_backward,
-        1e3 * row.sii_own_cameras_forward_backward);
+        1e3 * row.sii_own_cameras_forward_backward,
+        row.floor_forward_backward > 0 ? row.sii_forward_backward / row.floor_forward_backward
+                                       : 0.0);
     os << line;
+  }
+  // The rates of the CPU rows, which the floors of those rows use.
+  double fast_low = 0, fast_high = 0, slow_low = 0, slow_high = 0;
+  for (const auto& row : result.timing) {
+    if (row.cpu_operations_per_second <= 0) continue;
+    const bool first = fast_high == 0;
+    fast_low =
+        first ? row.cpu_operations_per_second : std::min(fast_low, row.cpu_operations_per_second);
+    fast_high = std::max(fast_high, row.cpu_operations_per_second);
+    slow_low = first ? row.cpu_slow_operations_per_second
+                     : std::min(slow_low, row.cpu_slow_operations_per_second);
+    slow_high = std::max(slow_high, row.cpu_slow_operations_per_second);
   }
   std::snprintf(
       line, sizeof line,
       "    floor: %lld operations forward (%lld divisions and square roots), %lld for the reverse "
       "pass with its solve (%lld) per point of a shared rig (own_fb, each point its own "
-      "cameras: %lld and %lld; 4 views, T = 2), at the CPU's measured %.3g multiply-adds/s and "
-      "%.3g divisions and square roots/s, the longer of the two; fused kernel: %s\n",
+      "cameras: %lld and %lld; 4 views, T = 2), at the CPU's rates measured before each batch's "
+      "fused timings (%.3g-%.3g multiply-adds/s, %.3g-%.3g divisions and square roots/s), the "
+      "longer of the two; fused kernel: %s\n",
       static_cast<long long>(result.flops.forward),
       static_cast<long long>(result.flops.forward_slow),
       static_cast<long long>(result.flops.backward),
       static_cast<long long>(result.flops.backward_slow),
       static_cast<long long>(result.own_cameras_flops.forward),
-      static_cast<long long>(result.own_cameras_flops.backward), result.cpu_operations_per_second,
-      result.cpu_slow_operations_per_second, result.kernel_isa.c_str());
+      static_cast<long long>(result.own_cameras_flops.backward), fast_low, fast_high, slow_low,
+      slow_high, result.kernel_isa.c_str());
   os << line;
   return os.str();
 }

@@ -65,10 +65,16 @@ struct DltTimingRow {
   double sii_composite_forward_backward = 0;
   /// The fused operator with the rig copied to every point (no two points known to share one).
   double sii_own_cameras_forward_backward = 0;
-  /// The fused kernel's operations (counted from its code) at the CPU's measured rates over all
-  /// threads, its multiply-adds and its divisions and square roots each at their own (they run on
-  /// separate units, so the floor is the longer of the two): no implementation of this
-  /// arithmetic on this build runs faster. 0 on other devices.
+  /// The CPU's rates (operations per second, all threads: multiply-adds, and divisions and square
+  /// roots), measured just before this batch's fused timings: a virtual machine's speed can drift
+  /// by a third within a minute, so the floor and the times it is compared with are measured
+  /// together. 0 on other devices.
+  double cpu_operations_per_second = 0;
+  double cpu_slow_operations_per_second = 0;
+  /// The fused kernel's operations (counted from its code) at those rates, its multiply-adds and
+  /// its divisions and square roots each at their own (they run on separate units, so the floor
+  /// is the longer of the two): no implementation of this arithmetic on this build runs faster.
+  /// 0 on other devices.
   double floor_forward = 0;
   double floor_forward_backward = 0;
 };
@@ -76,12 +82,8 @@ struct DltTimingRow {
 struct DltBenchmarkResult {
   std::vector<DltNoiseRow> noise;
   std::vector<DltTimingRow> timing;
-  /// The CPU's rates measured for the floors (operations per second, all threads: multiply-adds,
-  /// and divisions and square roots), the instruction set the fused kernel ran, and its
-  /// operations per point (4 views, T = 2) of a shared rig and, in the own_cameras run, each
-  /// point's own.
-  double cpu_operations_per_second = 0;
-  double cpu_slow_operations_per_second = 0;
+  /// The instruction set the fused kernel ran, and its operations per point (4 views, T = 2) of
+  /// a shared rig and, in the own_cameras run, each point's own.
   std::string kernel_isa;
   geometry::kernel::DltFlops flops;
   geometry::kernel::DltFlops own_cameras_flops;

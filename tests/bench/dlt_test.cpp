@@ -2,12 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
 
 #include "core/error.h"
 #include "core/io.h"
+#include "geometry/dlt_sii_kernel.h"
+#include "geometry/triangulation.h"
 
 namespace mvpose::bench {
 namespace {
@@ -56,7 +59,8 @@ TEST(BenchDlt, CommandWritesThreePanelsAndSigmaMinIsLinearInNoise) {
       {"device", "batch", "svd_forward_s", "sii_forward_s", "forward_ratio",
        "svd_forward_backward_s", "sii_forward_backward_s", "forward_backward_ratio",
        "svd_only_forward_s", "sii_composite_forward_s", "sii_composite_forward_backward_s",
-       "floor_forward_s", "floor_forward_backward_s"});
+       "floor_forward_s", "floor_forward_backward_s", "cpu_operations_per_s",
+       "cpu_slow_operations_per_s"});
   ASSERT_EQ(timing.rows(), 3u);  // cpu: 1, 10, 100
   EXPECT_EQ(timing.text(0, "device"), "cpu");
   EXPECT_EQ(timing.integer(2, "batch"), 100);
@@ -69,7 +73,22 @@ TEST(BenchDlt, CommandWritesThreePanelsAndSigmaMinIsLinearInNoise) {
     EXPECT_LT(timing.number(i, "floor_forward_backward_s"),
               timing.number(i, "sii_forward_backward_s"));
   }
-  EXPECT_NEAR(timing.number(2, "floor_forward_s") / timing.number(1, "floor_forward_s"), 10, 1e-6);
+  // Each row's floor is its batch's operations at the rates measured with it: the counted
+  // multiply-adds and the divisions and square roots, each at its own rate, the longer of the two.
+  const auto flops = geometry::kernel::dlt_sii_flops(4, geometry::DltOptions{}.iterations,
+                                                     /*confidences=*/false,
+                                                     /*camera_gradients=*/false,
+                                                     /*shared_rig=*/true);
+  for (size_t i = 0; i < timing.rows(); ++i) {
+    const double fast = timing.number(i, "cpu_operations_per_s");
+    const double slow = timing.number(i, "cpu_slow_operations_per_s");
+    ASSERT_GT(fast, slow);
+    ASSERT_GT(slow, 0);
+    const double batch = static_cast<double>(timing.integer(i, "batch"));
+    const double expected =
+        batch * std::max((flops.forward - flops.forward_slow) / fast, flops.forward_slow / slow);
+    EXPECT_NEAR(timing.number(i, "floor_forward_s"), expected, 1e-6 * expected) << "row " << i;
+  }
 }
 
 TEST(BenchDlt, OptionsOutOfRangeAreErrors) {
