@@ -24,7 +24,10 @@ const std::vector<Isa>& supported_isas() {
     if (__builtin_cpu_supports("avx2")) found.push_back(Isa::kAvx2);
 #endif
 #if defined(MVPOSE_KERNEL_AVX512)
-    if (__builtin_cpu_supports("avx512f")) found.push_back(Isa::kAvx512);
+    // The extensions CMakeLists.txt builds the AVX-512 kernel with.
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+        __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw"))
+      found.push_back(Isa::kAvx512);
 #endif
     return found;
   }();
