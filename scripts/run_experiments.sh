@@ -4,13 +4,15 @@
 #
 #   scripts/run_experiments.sh [small|full] [experiment numbers, default: 1 2 3 4]
 #
-# Writes experiments/RESULTS.md, or experiments/generalisation/RESULTS.md for experiment 5 alone.
+# Writes experiments/RESULTS.md, or experiments/generalisation/RESULTS.md for experiment 5 alone
+# and experiments/seed_spread/RESULTS.md for experiment 6 alone.
 #
 # small: the demo's narrow ResNet-18 at 64 px on a synthetic TotalCapture studio of 80 training
 #        subjects, sized for a 2-core CPU; every method with seeds 0-4 (SEEDS="0 1 2" for fewer,
 #        though from three seeds a standard deviation is known only to about half of itself, from
 #        five to about a third). Experiments 1-4 share one set of models. Experiment 5 (one seed
-#        per variant) is run only when named.
+#        per variant) and experiment 6 (where fusion's seed spread comes from) are run only when
+#        named.
 # full:  the paper's settings (ResNet-152 at 256 px, 20 + 30 epochs, SGD 2.5e-2) on the default
 #        synthetic presets, for a GPU; seed 0 unless SEEDS says otherwise.
 #
@@ -207,10 +209,13 @@ PY
 }
 
 started=$(date +%s)
-# Experiment 5 alone writes its own file, beside its configs; any other selection writes
-# experiments/RESULTS.md (experiment 5's section included when it is selected too).
+# Experiments 5 and 6 alone write their own files; any other selection writes
+# experiments/RESULTS.md (their sections included when they are selected too).
 if [ "${selected[*]}" = "5" ]; then
   results=experiments/generalisation/RESULTS.md results_name=RESULTS_5.md
+elif [ "${selected[*]}" = "6" ]; then
+  mkdir -p experiments/seed_spread
+  results=experiments/seed_spread/RESULTS.md results_name=RESULTS_6.md
 else
   results=experiments/RESULTS.md results_name=RESULTS.md
 fi
@@ -226,7 +231,7 @@ log_invocation() {
 }
 trap 'status=$?; [ "$status" = 0 ] || log_invocation "stopped (exit $status)"' EXIT
 if want 1 || want 4; then synth "$data_1" "$work/data/$data_dir_1"; fi
-if want 2 || want 3 || want 5; then synth "$data_tc" "$work/data/totalcapture"; fi
+if want 2 || want 3 || want 5 || want 6; then synth "$data_tc" "$work/data/totalcapture"; fi
 if want 5; then synth "$data_random" "$work/data/random_rigs" "${random_full[@]}"; fi
 
 # 1 (and 4): the ablation on experiment 1's studio; 2 and 3: on the TotalCapture studio (the
@@ -300,6 +305,26 @@ if want 5; then
     evaluate "$work/5/$m" "$work/5/$m.own.json" --name "$m"
   done
 fi
+# 6. Where fusion's seed spread (experiments 1-3) comes from: fusion trained with the seed of its
+# initialisation varied and that of its sample order and augmentation at 0 (init/seedN:
+# train.init_seed=N), and the other way round (data/seedN: train.seed=N, train.init_seed=0). The
+# run with both at 0 is the first of each group, trained once.
+if want 6; then
+  mkdir -p "$work/6/init" "$work/6/data"
+  for seed in "${seeds[@]}"; do
+    for source in init data; do
+      [ "$source" = data ] && [ "$seed" = 0 ] && continue
+      run="$work/6/$source/seed$seed"
+      if [ "$source" = init ]; then seeds_of_run=(train.seed=0 train.init_seed=$seed)
+      else seeds_of_run=(train.seed=$seed train.init_seed=0); fi
+      train "$run" "$config_tc" data.root="$work/data/totalcapture" "${data_overrides_2[@]}" \
+        model.fusion=fusion "${seeds_of_run[@]}"
+      evaluate "$run" "$run.json" --name "fusion, $source varied" "${test_2[@]}"
+      evaluate "$run" "$run.unseen_cameras.json" --name "fusion, $source varied" "${test_2[@]}" \
+        --cameras 2,4,6,8
+    done
+  done
+fi
 finished=$(date +%s)
 log_invocation finished
 total_minutes=$(awk -F'\t' '{s += $3} END {printf "%.0f", s / 60}' "$invocations")
@@ -370,7 +395,13 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "$(( (finished - started) / 60 )) (runs finished by an earlier one are kept, not trained again;"
   echo "\`$invocations\` lists each; each run's own time is below). Commits of the invocations, with"
   echo "their experiments: $(awk -F'\t' '{c = (NF >= 5 ? $5 : "not recorded"); k = c " (" $2 ")"; if (!(k in seen)) {seen[k]; printf "%s%s", (n++ ? ", " : ""), k}}' "$invocations")."
-  if [ "${selected[*]}" = "5" ]; then
+  if [ "${selected[*]}" = "6" ]; then
+  echo "Seeds ${seeds[*]}, each varied in one of fusion's two seeds while the other stays at 0."
+  echo "Synthetic data from \`$data_tc\`; training settings in \`$config_tc\` (variant overrides:"
+  echo "${size[*]:-none}), with model.fusion=fusion: the models of experiments 1-3. 3D-MPJPE in mm"
+  echo "(world frame, no alignment), each model evaluated at its last step; the rows as in"
+  echo "experiments/RESULTS.md."
+  elif [ "${selected[*]}" = "5" ]; then
   echo "Synthetic data from \`$data_tc\` and \`$data_random\`; training settings in"
   echo "\`experiments/generalisation/\` (variant overrides: ${size[*]:-none}). 3D-MPJPE in mm"
   echo "(world frame, no alignment) per split of the test subjects; each model is evaluated at its"
@@ -457,6 +488,31 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "Unseen studio cameras 2,4,6,8:"
   echo
   "$mvpose" tables --layout splits --metric mpjpe $(for m in "${e5_runs[@]}"; do echo "$work/5/$m.unseen.json"; done)
+  fi
+  if want 6; then
+  echo
+  echo "## 6. Where fusion's seed spread comes from: its initialisation or its data order"
+  echo
+  echo "\"fusion, init varied\": train.init_seed (the weights' initialisation) = each seed, train.seed"
+  echo "(sample order, augmentation) = 0; \"fusion, data varied\": train.seed = each seed,"
+  echo "train.init_seed = 0. The run with both at 0 is in both rows: the rows are not independent,"
+  echo "so their difference is not tested; compare their spreads."
+  echo
+  for suffix in "" .unseen_cameras; do
+    if [ -z "$suffix" ]; then echo "On the training cameras 1,3,5,7:"; else
+      echo "On the unseen cameras 2,4,6,8:"; fi
+    echo
+    init_files=() data_files=()
+    for seed in "${seeds[@]}"; do
+      init_files+=("$work/6/init/seed$seed$suffix.json")
+      if [ "$seed" = 0 ]; then data_files+=("${init_files[-1]}")
+      else data_files+=("$work/6/data/seed$seed$suffix.json"); fi
+    done
+    "$python" scripts/seed_summary.py --layout none --only-paired \
+      "fusion, init varied=$(IFS=,; echo "${init_files[*]}")" \
+      "fusion, data varied=$(IFS=,; echo "${data_files[*]}")"
+    echo
+  done
   fi
   if want 1 || want 2; then
   # How hard the synthetic images are: the baseline's 2D error on the joints each view sees and

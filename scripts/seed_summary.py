@@ -18,7 +18,8 @@ The t-test is Welch's for methods trained apart. Methods named together in one -
 their training up to a fork with each seed (the second stages forked from one first-stage
 checkpoint per seed): their seeds are not independent, so they are compared by the paired test
 on the per-seed differences, seed i of one against seed i of the other. --only-paired lists
-the differences of paired methods alone (a model against its own continuation, say).
+the differences of paired methods alone (a model against its own continuation, say; without
+--paired, none: for rows that are neither independent nor paired).
 Uses only the standard library and numpy.
 """
 import argparse
@@ -299,37 +300,36 @@ def main():
         if layout != "none":
             breakdown_table(methods, "per_action" if layout == "actions" else "per_split")
 
-    if len(methods) > 1:
+    pairs = [(a, b) for i, a in enumerate(methods) for b in methods[i + 1:]
+             if not args.only_paired or (a.name, b.name) in paired]
+    if pairs:
         print()
         print("Differences (second minus first, mm). Exceeds the seed spread when |d| is over "
               "the bound, the half-width of its 95% t interval over seeds (Welch's for methods "
               "trained apart; paired seed by seed for methods forked from one training per "
               "seed); the interval after it resamples the test sequences, paired:")
         print()
-        for i, a in enumerate(methods):
-            for b in methods[i + 1:]:
-                if args.only_paired and (a.name, b.name) not in paired:
-                    continue
-                mean_a, std_a = spread(a.mpjpe)
-                mean_b, std_b = spread(b.mpjpe)
-                d = mean_b - mean_a
-                shared = sorted(set(a.sequences) & set(b.sequences))
-                ia = [a.sequences.index(q) for q in shared]
-                ib = [b.sequences.index(q) for q in shared]
-                lo, hi = bootstrap_interval(b.sequence_error[ib] - a.sequence_error[ia],
-                                            a.sequence_count[ia], draws_for(len(shared)))
-                if math.isnan(std_a) or math.isnan(std_b):
-                    verdict = "one seed: no spread to compare with"
-                else:
-                    is_paired = (a.name, b.name) in paired
-                    bound, degrees = (paired_bound if is_paired else welch_bound)(a.mpjpe, b.mpjpe)
-                    test = (f"{'paired' if is_paired else 'Welch'}, {degrees:.1f} degrees of "
-                            "freedom" if math.isfinite(degrees) else "no spread in either")
-                    verdict = (f"**exceeds** the seed spread (bound {bound:.1f}, {test})"
-                               if abs(d) > bound else
-                               f"within the seed spread (bound {bound:.1f}, {test})")
-                print(f"- {b.name} − {a.name}: {d:+.1f} mm ({100.0 * d / mean_a:+.1f}%), "
-                      f"{verdict}; sequences {lo:+.1f} to {hi:+.1f}")
+        for a, b in pairs:
+            mean_a, std_a = spread(a.mpjpe)
+            mean_b, std_b = spread(b.mpjpe)
+            d = mean_b - mean_a
+            shared = sorted(set(a.sequences) & set(b.sequences))
+            ia = [a.sequences.index(q) for q in shared]
+            ib = [b.sequences.index(q) for q in shared]
+            lo, hi = bootstrap_interval(b.sequence_error[ib] - a.sequence_error[ia],
+                                        a.sequence_count[ia], draws_for(len(shared)))
+            if math.isnan(std_a) or math.isnan(std_b):
+                verdict = "one seed: no spread to compare with"
+            else:
+                is_paired = (a.name, b.name) in paired
+                bound, degrees = (paired_bound if is_paired else welch_bound)(a.mpjpe, b.mpjpe)
+                test = (f"{'paired' if is_paired else 'Welch'}, {degrees:.1f} degrees of "
+                        "freedom" if math.isfinite(degrees) else "no spread in either")
+                verdict = (f"**exceeds** the seed spread (bound {bound:.1f}, {test})"
+                           if abs(d) > bound else
+                           f"within the seed spread (bound {bound:.1f}, {test})")
+            print(f"- {b.name} − {a.name}: {d:+.1f} mm ({100.0 * d / mean_a:+.1f}%), "
+                  f"{verdict}; sequences {lo:+.1f} to {hi:+.1f}")
 
 
 if __name__ == "__main__":

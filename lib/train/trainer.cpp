@@ -139,7 +139,8 @@ class TrainingRun {
     const auto train_set = std::shared_ptr<const data::Dataset>(
         data::make_dataset(core::read_options<data::DatasetOptions>(config_, "data")));
     const models::ModelOptions model = resolve_views(&config_, train_set->views());
-    torch::manual_seed(options_.seed);
+    torch::manual_seed(options_.init_seed >= 0 ? static_cast<uint64_t>(options_.init_seed)
+                                               : options_.seed);
     model_ = models::MultiViewPose(model);
     if (model_->pretrained()) spdlog::info("pretrained {}", model_->pretrained()->summary());
     model_->to(device_);
@@ -620,6 +621,7 @@ class TrainingRun {
 
 void TrainerOptions::check() const {
   if (threads < 0) throw Error("threads must be >= 0 (0: all cores)");
+  if (init_seed < -1) throw Error("init_seed must be >= 0, or -1 (train.seed)");
   if (val_every < 0) throw Error("val_every must be >= 0");
   if (checkpoint_every < 0) throw Error("checkpoint_every must be >= 0");
   if (keep_last < 1) throw Error("keep_last must be >= 1");

@@ -35,6 +35,10 @@ struct TrainerOptions {
   bool augment = true;
   /// Seed of the weights' initialisation, the sample order and the augmentation.
   uint64_t seed = 0;
+  /// Seed of the weights' initialisation alone, in place of `seed` (-1: `seed`): runs that share
+  /// one and differ in the other tell the spread over seeds that the initialisation causes from
+  /// the spread that the sample order and augmentation cause.
+  int64_t init_seed = -1;
   /// auto|cpu|cuda|cuda:N.
   std::string device = "auto";
   /// LibTorch threads (0: all cores).
@@ -66,6 +70,7 @@ struct TrainerOptions {
     b("augment", augment,
       "augment training samples (data.augment.*: rotation with the camera, colour)");
     b("seed", seed, "seed of the initialisation, sample order and augmentation");
+    b("init_seed", init_seed, "seed of the initialisation alone, in place of seed (-1: seed)");
     b("device", device, "auto|cpu|cuda|cuda:N");
     b("threads", threads, "LibTorch threads (0: all cores)");
     b("val_at_start", val_at_start,

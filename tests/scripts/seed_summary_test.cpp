@@ -126,6 +126,12 @@ TEST_F(SeedSummary, ForkedMethodsAreComparedSeedBySeed) {
   EXPECT_EQ(only.output.find("- c − a"), std::string::npos) << only.output;
   EXPECT_EQ(only.output.find("- c − b"), std::string::npos) << only.output;
   EXPECT_EQ(only.output.find("per action"), std::string::npos) << only.output;
+  // --only-paired without --paired: rows that are neither apart nor forked (they share a run)
+  // get no differences, nor the heading of a list of them.
+  const auto none = summarise("--only-paired --layout none " + a + " " + b);
+  ASSERT_EQ(none.status, 0) << none.output;
+  expect_in_output(none, "| b | 3 |");
+  EXPECT_EQ(none.output.find("Differences"), std::string::npos) << none.output;
   // Paired seeds need as many of each.
   const auto uneven = summarise("--paired a,b " + a + " " + method("b", "c", {{9, 13}, {13, 17}}));
   EXPECT_NE(uneven.status, 0);

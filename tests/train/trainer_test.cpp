@@ -176,6 +176,53 @@ TEST(Trainer, LogsTheTrainingSubsetErrorAndTheInstruments) {
   fs::remove_all(run);
 }
 
+// train.init_seed seeds the weights' initialisation in place of train.seed, and leaves the sample
+// order and augmentation to train.seed: runs that share one and differ in the other tell which of
+// the two a spread over seeds comes from.
+TEST(Trainer, InitSeedSeedsTheInitialisationAloneAndDefaultsToSeed) {
+  const std::string dir = fresh_dir("init_seed");
+  fs::remove_all(dir);
+  // One step at a learning rate so small that the parameters stay at their initial values to
+  // within 1e-6 (Adam's first step moves each by about the learning rate).
+  const auto one_step = [&](const std::string& name, const std::vector<std::string>& seeds) {
+    std::vector<std::string> overrides = {"train.stage1.epochs=1",      "train.max_batches=1",
+                                          "train.stage2.enabled=false", "val.subjects=[]",
+                                          "val.train_samples=0",        "train.val_at_start=false",
+                                          "train.stage1.optim.lr=1e-7"};
+    overrides.insert(overrides.end(), seeds.begin(), seeds.end());
+    train(tiny_training_config(overrides), dir + "/" + name);
+    return final_weights(dir + "/" + name);
+  };
+  const auto seed1_init2 = one_step("seed1_init2", {"train.seed=1", "train.init_seed=2"});
+  const auto seed2 = one_step("seed2", {"train.seed=2"});
+  const auto seed1 = one_step("seed1", {"train.seed=1"});
+
+  // The initial weights of seed 2, built here as the trainer builds its network.
+  torch::manual_seed(2);
+  models::MultiViewPose expected(model_options(tiny_training_config()));
+  const auto largest_difference = [](const torch::Tensor& a, const torch::Tensor& b) {
+    return (a - b).abs().max().item<double>();
+  };
+  double seed1_from_init2 = 0;
+  for (const auto& [name, initial] : expected->named_parameters().pairs()) {
+    ASSERT_TRUE(seed1_init2.count(name) && seed2.count(name) && seed1.count(name)) << name;
+    EXPECT_LT(largest_difference(seed1_init2.at(name), initial), 1e-6) << name;
+    EXPECT_LT(largest_difference(seed2.at(name), initial), 1e-6) << name << " (init_seed -1)";
+    seed1_from_init2 = std::max(seed1_from_init2, largest_difference(seed1.at(name), initial));
+  }
+  EXPECT_GT(seed1_from_init2, 1e-2) << "seed 1's initialisation is another one";
+
+  // The same initial weights took other batches under seed 1 than under seed 2: BatchNorm's
+  // running statistics, which the step's batch sets, differ.
+  double running_statistics = 0;
+  for (const auto& [name, tensor] : seed2)
+    if (name.find("running_mean") != std::string::npos)
+      running_statistics =
+          std::max(running_statistics, largest_difference(tensor, seed1_init2.at(name)));
+  EXPECT_GT(running_statistics, 1e-4);
+  fs::remove_all(dir);
+}
+
 // A validation pass whose mean leaves out failed predictions is no candidate for best.ckpt: its
 // mean over the samples that worked could beat a model that works on all of them.
 TEST(BestCheckpoint, APassWithANonFinitePredictionOrNoneIsNoCandidate) {
@@ -395,6 +442,8 @@ TEST_F(TrainCommand, BadArgumentsAndConfigsExitNonZeroWithAMessage) {
       {"train --config " + dir + "/missing.yaml --out " + dir + "/r", "missing.yaml"},
       {"train --config " + config + " --out " + dir + "/r train.stage1.epoch=3", "epochs"},
       {"train --config " + config + " --out " + dir + "/r train.seed=-1", "train.seed"},
+      {"train --config " + config + " --out " + dir + "/r train.init_seed=-2",
+       "train.init_seed must be >= 0, or -1 (train.seed)"},
       {"train --config " + config + " --out " + dir + "/r data.root=" + dir + "/nowhere",
        "nowhere"},
       {"train --config " + config + " --out " + dir + "/r2 val.cameras=[1,1,1]",
