@@ -11,6 +11,8 @@
 #include <cstdio>
 #include <functional>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "bench/measure.h"
 #include "core/device.h"
@@ -320,18 +322,20 @@ std::string format_dlt_benchmark(const DltBenchmarkResult& result) {
                                        : 0.0);
     os << line;
   }
-  // The rates of the CPU rows, which the floors of those rows use.
-  double fast_low = 0, fast_high = 0, slow_low = 0, slow_high = 0;
-  for (const auto& row : result.timing) {
-    if (row.cpu_operations_per_second <= 0) continue;
-    const bool first = fast_high == 0;
-    fast_low =
-        first ? row.cpu_operations_per_second : std::min(fast_low, row.cpu_operations_per_second);
-    fast_high = std::max(fast_high, row.cpu_operations_per_second);
-    slow_low = first ? row.cpu_slow_operations_per_second
-                     : std::min(slow_low, row.cpu_slow_operations_per_second);
-    slow_high = std::max(slow_high, row.cpu_slow_operations_per_second);
-  }
+  // The range of the rates the CPU rows' floors were computed at.
+  std::vector<double> fast_rates, slow_rates;
+  for (const auto& row : result.timing)
+    if (row.cpu_operations_per_second > 0) {
+      fast_rates.push_back(row.cpu_operations_per_second);
+      slow_rates.push_back(row.cpu_slow_operations_per_second);
+    }
+  const auto range = [](const std::vector<double>& rates) {
+    if (rates.empty()) return std::pair<double, double>{0.0, 0.0};
+    const auto [low, high] = std::minmax_element(rates.begin(), rates.end());
+    return std::pair<double, double>{*low, *high};
+  };
+  const auto [fast_low, fast_high] = range(fast_rates);
+  const auto [slow_low, slow_high] = range(slow_rates);
   std::snprintf(
       line, sizeof line,
       "    floor: %lld operations forward (%lld divisions and square roots), %lld for the reverse "
