@@ -24,6 +24,11 @@ void setup_eval(CLI::App& app) {
   command->add_option("--name", request->name, "row title (default: the fusion kind)");
   command->add_option("--json", request->json_out, "write the results as JSON");
   command->add_option("--markdown", request->markdown_out, "write the tables as markdown");
+  command
+      ->add_option("--bn-batches", request->bn_batches,
+                   "re-estimate BatchNorm's statistics over this many training batches first "
+                   "(0: the model's own)")
+      ->capture_default_str();
   command->add_option("--threads", request->threads, "LibTorch threads (0: all cores)")
       ->capture_default_str();
   command->add_option("--device", request->device, "auto|cpu|cuda|cuda:N")->capture_default_str();

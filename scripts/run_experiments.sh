@@ -322,6 +322,13 @@ if want 6; then
       evaluate "$run" "$run.json" --name "fusion, $source varied" "${test_2[@]}"
       evaluate "$run" "$run.unseen_cameras.json" --name "fusion, $source varied" "${test_2[@]}" \
         --cameras 2,4,6,8
+      # The same models with BatchNorm's running statistics averaged over a whole epoch of
+      # training batches (300) in place of the exponential average training leaves.
+      evaluate "$run" "$run.bn.json" --name "fusion ($source varied; BatchNorm re-estimated)" \
+        --bn-batches 300 "${test_2[@]}"
+      evaluate "$run" "$run.bn.unseen_cameras.json" \
+        --name "fusion ($source varied; BatchNorm re-estimated)" --bn-batches 300 "${test_2[@]}" \
+        --cameras 2,4,6,8
     done
   done
 fi
@@ -498,21 +505,49 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "train.init_seed = 0. The run with both at 0 is in both rows: the rows are not independent,"
   echo "so their difference is not tested; compare their spreads."
   echo
-  for suffix in "" .unseen_cameras; do
-    if [ -z "$suffix" ]; then echo "On the training cameras 1,3,5,7:"; else
-      echo "On the unseen cameras 2,4,6,8:"; fi
-    echo
-    init_files=() data_files=()
+  # runs_6 SOURCE SUFFIX: the evaluations of fusion with SOURCE varied, seeds in order.
+  runs_6() {
+    local files=() seed
     for seed in "${seeds[@]}"; do
-      init_files+=("$work/6/init/seed$seed$suffix.json")
-      if [ "$seed" = 0 ]; then data_files+=("${init_files[-1]}")
-      else data_files+=("$work/6/data/seed$seed$suffix.json"); fi
+      if [ "$1" = data ] && [ "$seed" = 0 ]; then files+=("$work/6/init/seed0$2.json")
+      else files+=("$work/6/$1/seed$seed$2.json"); fi
     done
+    (IFS=,; echo "${files[*]}")
+  }
+  # by_cameras COMMAND: COMMAND SUFFIX under a heading, for the training cameras' evaluations
+  # (no suffix) and the unseen cameras' (.unseen_cameras).
+  by_cameras() {
+    local suffix
+    for suffix in "" .unseen_cameras; do
+      if [ -z "$suffix" ]; then echo "On the training cameras 1,3,5,7:"; else
+        echo "On the unseen cameras 2,4,6,8:"; fi
+      echo
+      "$@" "$suffix"
+      echo
+    done
+  }
+  spread_6() {
     "$python" scripts/seed_summary.py --layout none --only-paired \
-      "fusion, init varied=$(IFS=,; echo "${init_files[*]}")" \
-      "fusion, data varied=$(IFS=,; echo "${data_files[*]}")"
-    echo
-  done
+      "fusion, init varied=$(runs_6 init "$1")" "fusion, data varied=$(runs_6 data "$1")"
+  }
+  spread_6_batchnorm() {
+    "$python" scripts/seed_summary.py --layout none --only-paired \
+      --paired "fusion (init varied),fusion (init varied; BatchNorm re-estimated)" \
+      --paired "fusion (data varied),fusion (data varied; BatchNorm re-estimated)" \
+      "fusion (init varied)=$(runs_6 init "$1")" \
+      "fusion (init varied; BatchNorm re-estimated)=$(runs_6 init ".bn$1")" \
+      "fusion (data varied)=$(runs_6 data "$1")" \
+      "fusion (data varied; BatchNorm re-estimated)=$(runs_6 data ".bn$1")"
+  }
+  by_cameras spread_6
+  echo "### The same models with BatchNorm's statistics re-estimated"
+  echo
+  echo "Each model evaluated again after \`mvpose eval --bn-batches 300\` replaced its BatchNorm layers'"
+  echo "running statistics (the exponential average, momentum 0.1, that training leaves: in effect"
+  echo "the last ten or so batches) by their plain average over one epoch's 300 training batches,"
+  echo "the weights unchanged. Were the spread the noise of those statistics, it would shrink here."
+  echo
+  by_cameras spread_6_batchnorm
   fi
   if want 1 || want 2; then
   # How hard the synthetic images are: the baseline's 2D error on the joints each view sees and

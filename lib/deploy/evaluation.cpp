@@ -13,6 +13,7 @@
 #include "data/loader.h"
 #include "deploy/model_file.h"
 #include "eval/evaluator.h"
+#include "train/batchnorm_statistics.h"
 #include "train/trainer.h"
 
 namespace mvpose::deploy {
@@ -37,6 +38,26 @@ void check_cameras(const LoadedModel& model, const std::vector<std::string>& cam
         "fusion was trained on cameras [{}]; on other cameras its view-specific "
         "weights see a rig they were not built for",
         fmt::join(model.training_cameras, ","));
+}
+
+// The model's BatchNorm statistics averaged over request.bn_batches batches of the training split
+// of `config`, drawn as the trainer draws its first epoch.
+void reestimate_batchnorm_on_training_split(LoadedModel* model, const core::Config& config,
+                                            const EvalRequest& request, torch::Device device) {
+  const auto options = core::read_options<train::TrainerOptions>(config, "train");
+  const auto train_set = std::shared_ptr<const data::Dataset>(
+      data::make_dataset(core::read_options<data::DatasetOptions>(config, "data")));
+  data::PipelineOptions pipeline = model->pipeline;
+  pipeline.augment = options.augment;
+  data::LoaderOptions loader_options = core::read_options<data::LoaderOptions>(config, "data");
+  loader_options.seed = options.seed;
+  loader_options.shuffle = true;
+  loader_options.drop_last = true;
+  data::Loader loader(train_set, data::Pipeline(pipeline), loader_options);
+  const train::BatchNormEstimate estimate =
+      train::reestimate_batchnorm(model->model, loader, 0, request.bn_batches, device);
+  spdlog::info("BatchNorm statistics of {} layers re-estimated over {} training batches",
+               estimate.layers, estimate.batches);
 }
 
 }  // namespace
@@ -118,6 +139,8 @@ EvalReport evaluate_model(const EvalRequest& request) {
   pipeline.augment = false;
   data::Loader loader(dataset, data::Pipeline(pipeline), loader_options);
   model.model->to(device);
+  if (request.bn_batches > 0)
+    reestimate_batchnorm_on_training_split(&model, config, request, device);
   model.model->fold_batchnorm();  // inference only from here: the same outputs, faster
   if (device.is_cpu()) model.model->use_channels_last();
   eval::EvaluatorOptions evaluator;

@@ -27,6 +27,10 @@ struct EvalRequest {
   /// Files to write (empty: none): the results as JSON and the tables as markdown.
   std::string json_out;
   std::string markdown_out;
+  /// Re-estimate BatchNorm's running statistics over this many batches of the training split
+  /// (data.*, augmented as train.augment says, train.seed's order) before evaluating
+  /// (train/batchnorm_statistics.h); 0: the model's own statistics. The file is not changed.
+  int64_t bn_batches = 0;
   /// LibTorch threads (0: all cores) and device.
   int64_t threads = 0;
   std::string device = "auto";

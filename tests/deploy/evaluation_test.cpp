@@ -10,7 +10,10 @@
 #include "data/pipeline.h"
 #include "deploy/model_file.h"
 #include "deploy_fixture.h"
+#include "eval/evaluator.h"
 #include "geometry/camera_tensors.h"
+#include "train/batchnorm_statistics.h"
+#include "train/trainer.h"
 
 namespace mvpose::deploy {
 namespace {
@@ -120,6 +123,50 @@ TEST(Evaluation, TablesHoldTheErrorsOfEachSampleByAction) {
   EXPECT_EQ(report.results.mpjpe.per_split.count("unseen"), 1u);
   EXPECT_TRUE(fs::exists(dir + "/results.json"));
   EXPECT_TRUE(fs::exists(dir + "/results.md"));
+  fs::remove_all(dir);
+}
+
+TEST(Evaluation, BatchNormStatisticsReestimatedOnTheTrainingSplitLeaveTheFileAlone) {
+  const std::string dir = fresh_dir("eval_bn");
+  const core::Config config = tiny_training_config();
+  write_untrained_checkpoint(config, dir + "/model.ckpt");
+  const std::string bytes = read_bytes(dir + "/model.ckpt");
+  EvalRequest request;
+  request.model = dir + "/model.ckpt";
+  request.threads = 1;
+  request.device = "cpu";
+  request.progress = false;
+  const double own = evaluate_model(request).results.mpjpe.overall.mean;
+  request.bn_batches = 2;
+  const double reestimated = evaluate_model(request).results.mpjpe.overall.mean;
+  EXPECT_EQ(read_bytes(dir + "/model.ckpt"), bytes);
+
+  // Independently: the statistics over the first two batches of the training split as the
+  // trainer draws them (shuffled with train.seed, augmented), then the validation split.
+  LoadedModel model = load_model(request.model);
+  const auto train_set = std::shared_ptr<const data::Dataset>(
+      data::make_dataset(core::read_options<data::DatasetOptions>(config, "data")));
+  data::LoaderOptions options = core::read_options<data::LoaderOptions>(config, "data");
+  options.seed = core::read_options<train::TrainerOptions>(config, "train").seed;
+  options.shuffle = true;
+  options.drop_last = true;
+  data::PipelineOptions pipeline = model.pipeline;
+  pipeline.augment = true;
+  data::Loader train_loader(train_set, data::Pipeline(pipeline), options);
+  EXPECT_EQ(train::reestimate_batchnorm(model.model, train_loader, 0, 2, torch::kCPU).batches, 2);
+  const auto val_set = std::shared_ptr<const data::Dataset>(
+      data::make_dataset(train::validation_dataset_options(config)));
+  options.shuffle = false;
+  options.drop_last = false;
+  pipeline.augment = false;
+  data::Loader val_loader(val_set, data::Pipeline(pipeline), options);
+  eval::EvaluatorOptions evaluator;
+  evaluator.root = val_set->joints().root;
+  const double expected =
+      eval::Evaluator(evaluator).run(model.model, val_loader).summarize("m").mpjpe.overall.mean;
+  EXPECT_NEAR(reestimated, expected, 1e-3 + 1e-5 * expected);
+  // An untrained network's statistics (zero means, unit variances) are far from its batches'.
+  EXPECT_GT(std::abs(reestimated - own), 1e-2) << own;
   fs::remove_all(dir);
 }
 
