@@ -334,7 +334,15 @@ if want 6; then
 fi
 finished=$(date +%s)
 log_invocation finished
-total_minutes=$(awk -F'\t' '{s += $3} END {printf "%.0f", s / 60}' "$invocations")
+# The invocations of this selection: those that ran one of its experiments (the small set's
+# 1-4 and experiment 6 share a work folder and its invocations.tsv, not their runs).
+own_invocations() {
+  awk -F'\t' -v selected="${selected[*]}" '
+    BEGIN {n = split(selected, wanted, " "); for (i = 1; i <= n; ++i) is_wanted[wanted[i]]}
+    {m = split($2, ran, " "); for (i = 1; i <= m; ++i) if (ran[i] in is_wanted) {print; next}}' \
+    "$invocations"
+}
+total_minutes=$(own_invocations | awk -F'\t' '{s += $3} END {printf "%.0f", s / 60}')
 
 seconds_of() { "$python" -c 'import json,sys; print(round(json.load(open(sys.argv[1]))["seconds"]))' "$1/summary.json"; }
 # The seconds of a run's second stage: its last metrics_epochs.csv row against the first stage's.
@@ -401,7 +409,7 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   echo "($machine). Its invocations took $total_minutes minutes in all, this one"
   echo "$(( (finished - started) / 60 )) (runs finished by an earlier one are kept, not trained again;"
   echo "\`$invocations\` lists each; each run's own time is below). Commits of the invocations, with"
-  echo "their experiments: $(awk -F'\t' '{c = (NF >= 5 ? $5 : "not recorded"); k = c " (" $2 ")"; if (!(k in seen)) {seen[k]; printf "%s%s", (n++ ? ", " : ""), k}}' "$invocations")."
+  echo "their experiments: $(own_invocations | awk -F'\t' '{c = (NF >= 5 ? $5 : "not recorded"); k = c " (" $2 ")"; if (!(k in seen)) {seen[k]; printf "%s%s", (n++ ? ", " : ""), k}}')."
   if [ "${selected[*]}" = "6" ]; then
   echo "Seeds ${seeds[*]}, each varied in one of fusion's two seeds while the other stays at 0."
   echo "Synthetic data from \`$data_tc\`; training settings in \`$config_tc\` (variant overrides:"
