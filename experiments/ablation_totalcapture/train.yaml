@@ -3,7 +3,9 @@
 # trial 2 of seen (S1-S3, T01-T06) and unseen (S4-S21) subjects, on those cameras and on 2,4,6,8.
 # The demo's settings (configs/train/demo.yaml, from experiments/learning_curves/) at 64 px crops
 # instead of its 96: a narrow ResNet-18 from random weights, soft-argmax beta 1, Adam with warm-up and cosine decay;
-# 3 epochs of 2D-MPJPE and 1 of 3D-MPJPE through the DLT (1200 steps of 16 frames x 4 views).
+# 4 epochs of 2D-MPJPE and 1 of 3D-MPJPE through the DLT (1500 steps of 16 frames x 4 views): with
+# 3 epochs of 2D-MPJPE fusion's seeds spread by 5.7% of its mean, with 5 by 3.0%
+# (experiments/README.md, on the seed spread).
 # run_experiments.sh sets model.fusion, train.seed and, for its variants, the second stage.
 data:
   root: experiments/work/small/data/totalcapture
@@ -44,7 +46,7 @@ train:
   log_every: 10
   stage1:
     loss: mpjpe2d
-    epochs: 3
+    epochs: 4
     optim: {algorithm: adam, lr: 1.0e-3, weight_decay: 0.0}
     schedule: {kind: cosine, min_lr: 1.0e-5, warmup_steps: 100}
   stage2:
