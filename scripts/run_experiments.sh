@@ -317,8 +317,10 @@ if want 6; then
       run="$work/6/$source/seed$seed"
       if [ "$source" = init ]; then seeds_of_run=(train.seed=0 train.init_seed=$seed)
       else seeds_of_run=(train.seed=$seed train.init_seed=0); fi
+      # 3 epochs of 2D-MPJPE, as experiments 1-3 had until ab773fc gave them 4: the models
+      # seed_spread/RESULTS.md is of.
       train "$run" "$config_tc" data.root="$work/data/totalcapture" "${data_overrides_2[@]}" \
-        model.fusion=fusion "${seeds_of_run[@]}"
+        model.fusion=fusion train.stage1.epochs=3 "${seeds_of_run[@]}"
       evaluate "$run" "$run.json" --name "fusion, $source varied" "${test_2[@]}"
       evaluate "$run" "$run.unseen_cameras.json" --name "fusion, $source varied" "${test_2[@]}" \
         --cameras 2,4,6,8
@@ -413,7 +415,8 @@ machine="$(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(fr
   if [ "${selected[*]}" = "6" ]; then
   echo "Seeds ${seeds[*]}, each varied in one of fusion's two seeds while the other stays at 0."
   echo "Synthetic data from \`$data_tc\`; training settings in \`$config_tc\` (variant overrides:"
-  echo "${size[*]:-none}), with model.fusion=fusion: the models of experiments 1-3. 3D-MPJPE in mm"
+  echo "${size[*]:-none}), with model.fusion=fusion and train.stage1.epochs=3: the models of"
+  echo "experiments 1-3 until ab773fc, which gave them 4 epochs of 2D-MPJPE. 3D-MPJPE in mm"
   echo "(world frame, no alignment), each model evaluated at its last step; the rows as in"
   echo "experiments/RESULTS.md."
   elif [ "${selected[*]}" = "5" ]; then
