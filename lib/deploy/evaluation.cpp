@@ -44,16 +44,11 @@ void check_cameras(const LoadedModel& model, const std::vector<std::string>& cam
 // of `config`, drawn as the trainer draws its first epoch.
 void reestimate_batchnorm_on_training_split(LoadedModel* model, const core::Config& config,
                                             const EvalRequest& request, torch::Device device) {
-  const auto options = core::read_options<train::TrainerOptions>(config, "train");
   const auto train_set = std::shared_ptr<const data::Dataset>(
       data::make_dataset(core::read_options<data::DatasetOptions>(config, "data")));
   data::PipelineOptions pipeline = model->pipeline;
-  pipeline.augment = options.augment;
-  data::LoaderOptions loader_options = core::read_options<data::LoaderOptions>(config, "data");
-  loader_options.seed = options.seed;
-  loader_options.shuffle = true;
-  loader_options.drop_last = true;
-  data::Loader loader(train_set, data::Pipeline(pipeline), loader_options);
+  pipeline.augment = core::read_options<train::TrainerOptions>(config, "train").augment;
+  data::Loader loader(train_set, data::Pipeline(pipeline), train::training_loader_options(config));
   const train::BatchNormEstimate estimate =
       train::reestimate_batchnorm(model->model, loader, 0, request.bn_batches, device);
   spdlog::info("BatchNorm statistics of {} layers re-estimated over {} training batches",

@@ -152,10 +152,7 @@ class TrainingRun {
       module_groups_.push_back(group);
     data::PipelineOptions pipeline = core::read_options<data::PipelineOptions>(config_, "data");
     pipeline.augment = options_.augment;
-    data::LoaderOptions loader = core::read_options<data::LoaderOptions>(config_, "data");
-    loader.seed = options_.seed;
-    loader.shuffle = true;
-    loader.drop_last = true;
+    data::LoaderOptions loader = training_loader_options(config_);
     loader.pin_memory = device_.is_cuda();
     if (world_.distributed()) {
       check_distributed_batches(loader);
@@ -679,6 +676,14 @@ data::DatasetOptions validation_dataset_options(const core::Config& config) {
   options.actions = validation.actions;
   if (!validation.cameras.empty()) options.cameras = validation.cameras;
   options.stride = static_cast<int>(validation.stride);
+  return options;
+}
+
+data::LoaderOptions training_loader_options(const core::Config& config) {
+  auto options = core::read_options<data::LoaderOptions>(config, "data");
+  options.seed = core::read_options<TrainerOptions>(config, "train").seed;
+  options.shuffle = true;
+  options.drop_last = true;
   return options;
 }
 

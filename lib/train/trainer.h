@@ -21,6 +21,7 @@
 
 #include "core/config_fwd.h"
 #include "data/dataset.h"
+#include "data/loader.h"
 #include "models/multiview_pose.h"
 #include "train/nonfinite_guard.h"
 
@@ -133,6 +134,10 @@ models::ModelOptions model_options(const core::Config& config);
 
 /// The dataset options of the validation split (data.* with val.* applied).
 data::DatasetOptions validation_dataset_options(const core::Config& config);
+
+/// The loader options training draws its batches with: data.*, shuffled in train.seed's order,
+/// whole batches only (one process; the trainer adds the shards of a data-parallel run).
+data::LoaderOptions training_loader_options(const core::Config& config);
 
 /// The metric a validation pass gives its checkpoint for the choice of best.ckpt: the pass's mean
 /// 3D-MPJPE, or NaN (no candidate) when a prediction was not finite or none was made. The mean
