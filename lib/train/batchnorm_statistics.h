@@ -29,7 +29,8 @@ struct BatchNormEstimate {
 /// fewer), the network otherwise as it is: no gradients, weights unchanged, each layer's
 /// momentum restored afterwards, the module's training mode as it was. With a BatchNorm group
 /// set (models/replica_batchnorm.h) each batch's statistics are the group's. Throws
-/// mvpose::Error when `batches` < 1, the epoch holds no batch, or an estimate is not finite.
+/// mvpose::Error when `batches` < 1, the epoch holds no batch, or an estimate is not finite; the
+/// model's statistics are then as they were.
 BatchNormEstimate reestimate_batchnorm(models::MultiViewPose& model, data::Loader& loader,
                                        int epoch, int64_t batches, torch::Device device);
 

@@ -126,5 +126,23 @@ TEST(BatchNormStatistics, NoBatchesIsAnErrorAndMoreThanTheEpochHoldsAreCapped) {
   EXPECT_EQ(reestimate_batchnorm(model, loader, 0, all + 5, torch::kCPU).batches, all);
 }
 
+TEST(BatchNormStatistics, AFailedEstimateLeavesTheStatisticsAsTheyWere) {
+  // Batches larger than the training split: with whole batches only, the epoch holds none.
+  const core::Config config = tiny_training_config({"data.batch_size=64"});
+  auto model = untrained_model(config);
+  data::Loader loader = training_loader(config);
+  ASSERT_EQ(loader.batches_per_epoch(), 0u);
+  auto& bn = *model->encoder->bn1;
+  bn.running_mean.fill_(0.25);
+  bn.running_var.fill_(4.0);
+  const double momentum = *bn.options.momentum();
+  model->eval();
+  EXPECT_THROW(reestimate_batchnorm(model, loader, 0, 3, torch::kCPU), Error);
+  EXPECT_TRUE(torch::all(bn.running_mean == 0.25).item<bool>());
+  EXPECT_TRUE(torch::all(bn.running_var == 4.0).item<bool>());
+  EXPECT_EQ(*bn.options.momentum(), momentum);
+  EXPECT_FALSE(model->is_training());
+}
+
 }  // namespace
 }  // namespace mvpose::train
