@@ -17,7 +17,9 @@ void setup_bench_data(CLI::App& bench) {
   auto workers =
       std::make_shared<int>(static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   auto* command = bench.add_subcommand(
-      "data", "Samples/s of decode + undistort + warp + resize + augment + batch, 1 and N workers");
+      "data",
+      "Samples/s of decode + undistort + warp + resize + augment + batch, 1 and N workers, with "
+      "the images from the files and from the image cache");
   command->add_option("--dir", options->dir, "folder for the generated dataset")
       ->capture_default_str();
   command->add_option("--views", options->views, "views per sample")->capture_default_str();
@@ -33,11 +35,12 @@ void setup_bench_data(CLI::App& bench) {
     options->workers = {1};
     if (*workers > 1) options->workers.push_back(*workers);
     const auto results = bench::benchmark_data_pipeline(*options);
-    std::cout << "views,image_size,input_size,batch_size,workers,samples,seconds,samples_per_s\n";
+    std::cout << "views,image_size,input_size,batch_size,workers,image_cache,samples,seconds,"
+                 "samples_per_s\n";
     for (const auto& r : results)
       std::cout << options->views << "," << options->image_size << "," << options->input_size << ","
-                << options->batch_size << "," << r.workers << "," << r.samples << "," << r.seconds
-                << "," << r.samples_per_second << "\n";
+                << options->batch_size << "," << r.workers << "," << r.image_cache << ","
+                << r.samples << "," << r.seconds << "," << r.samples_per_second << "\n";
   });
 }
 

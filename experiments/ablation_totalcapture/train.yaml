@@ -44,6 +44,9 @@ train:
   device: auto
   val_every: 0
   log_every: 10
+  # Every training image decoded once, not once an epoch: 19,200 images of 480x270, 7.5 GB of the
+  # machine's 24. The batches, and so the models, are the same without it.
+  image_cache_mb: 8192
   stage1:
     loss: mpjpe2d
     epochs: 4

@@ -27,27 +27,33 @@ std::vector<DataBenchResult> benchmark_data_pipeline(const DataBenchOptions& opt
   pipeline_options.input_size = options.input_size;
   pipeline_options.augment = true;
 
+  // Room for every decoded image of the dataset.
+  const int64_t image_bytes = int64_t{options.image_size} * options.image_size * 3;
+  const int64_t cache_mb = (int64_t{options.frames} * options.views * image_bytes >> 20) + 1;
   std::vector<DataBenchResult> results;
-  for (const int workers : options.workers) {
-    data::LoaderOptions loader_options;
-    loader_options.batch_size = options.batch_size;
-    loader_options.workers = workers;
-    loader_options.prefetch = std::max(2, 2 * workers);
-    data::Loader loader(dataset, data::Pipeline(pipeline_options), loader_options);
-    data::Batch batch;
-    loader.start_epoch(0);
-    while (loader.next(&batch)) {
+  for (const int workers : options.workers)
+    for (const bool image_cache : {false, true}) {
+      data::LoaderOptions loader_options;
+      loader_options.batch_size = options.batch_size;
+      loader_options.workers = workers;
+      loader_options.prefetch = std::max(2, 2 * workers);
+      loader_options.image_cache_mb = image_cache ? cache_mb : 0;
+      data::Loader loader(dataset, data::Pipeline(pipeline_options), loader_options);
+      data::Batch batch;
+      loader.start_epoch(0);
+      while (loader.next(&batch)) {
+      }
+      DataBenchResult result;
+      result.workers = workers;
+      result.image_cache = image_cache;
+      const auto start = std::chrono::steady_clock::now();
+      loader.start_epoch(1);
+      while (loader.next(&batch)) result.samples += static_cast<size_t>(batch.size());
+      result.seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      result.samples_per_second = result.samples / result.seconds;
+      results.push_back(result);
     }
-    DataBenchResult result;
-    result.workers = workers;
-    const auto start = std::chrono::steady_clock::now();
-    loader.start_epoch(1);
-    while (loader.next(&batch)) result.samples += static_cast<size_t>(batch.size());
-    result.seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    result.samples_per_second = result.samples / result.seconds;
-    results.push_back(result);
-  }
   return results;
 }
 

@@ -27,13 +27,15 @@ struct DataBenchOptions {
 
 struct DataBenchResult {
   int workers = 0;
+  /// The images came from the loader's image cache (kept in the warm-up epoch), not the files.
+  bool image_cache = false;
   size_t samples = 0;
   double seconds = 0.0;
   double samples_per_second = 0.0;
 };
 
-/// Generates the dataset, then per worker count runs one warm-up epoch and one timed epoch with
-/// augmentation on.
+/// Generates the dataset, then per worker count, with the images read from the files and then
+/// from the image cache, runs one warm-up epoch and one timed epoch with augmentation on.
 std::vector<DataBenchResult> benchmark_data_pipeline(const DataBenchOptions& options);
 
 }  // namespace mvpose::bench

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/random.h"
+#include "data/image_cache.h"
 
 namespace mvpose::data {
 namespace {
@@ -40,6 +41,7 @@ void LoaderOptions::check() const {
     throw Error("shard_index must be in [0, shard_count)");
   if (image_shard_count < 1 || image_shard_index < 0 || image_shard_index >= image_shard_count)
     throw Error("image_shard_index must be in [0, image_shard_count)");
+  if (image_cache_mb < 0) throw Error("image_cache_mb must be >= 0");
 }
 
 uint64_t sample_seed(uint64_t seed, int epoch, size_t index) {
@@ -50,6 +52,8 @@ Loader::Loader(std::shared_ptr<const Dataset> dataset, Pipeline pipeline, Loader
     : dataset_(std::move(dataset)), pipeline_(std::move(pipeline)), options_(options) {
   options_.check();
   if (!dataset_ || dataset_->size() == 0) throw Error("loader: the dataset selection is empty");
+  if (options_.image_cache_mb > 0)
+    pipeline_.use_image_cache(std::make_shared<ImageCache>(options_.image_cache_mb << 20));
 }
 
 Loader::~Loader() { stop_workers(); }
@@ -83,6 +87,10 @@ void Loader::start_epoch(int epoch, size_t first_batch) {
     skipped_at_epoch_start_ = skipped_;
     epoch_first_skip_at_ = SIZE_MAX;
     epoch_first_skip_.clear();
+  }
+  if (const auto& cache = pipeline_.image_cache()) {
+    hits_at_epoch_start_ = cache->hits();
+    misses_at_epoch_start_ = cache->misses();
   }
   for (int w = 0; w < options_.workers; ++w) threads_.emplace_back([this] { work(); });
 }
@@ -178,6 +186,19 @@ bool Loader::next(Batch* batch) {
     *batch = std::move(result.batch);
     return true;
   }
+}
+
+void Loader::log_image_cache(const std::string& what) {
+  const auto& cache = pipeline_.image_cache();
+  if (!cache) return;
+  const int64_t hits = cache->hits(), misses = cache->misses();
+  const int64_t reads = (hits - hits_at_epoch_start_) + (misses - misses_at_epoch_start_);
+  if (reads == 0) return;
+  spdlog::info("{}: {:.0f}% of the images from memory; image cache {} images, {} of {} MiB", what,
+               100.0 * double(hits - hits_at_epoch_start_) / double(reads), cache->images(),
+               cache->bytes() >> 20, cache->budget_bytes() >> 20);
+  hits_at_epoch_start_ = hits;
+  misses_at_epoch_start_ = misses;
 }
 
 size_t Loader::skipped() const {

@@ -51,9 +51,12 @@ struct LoaderOptions {
   /// the network on its own.
   int image_shard_index = 0;
   int image_shard_count = 1;
+  /// Decoded images kept in memory across epochs, in MiB (0: none; data::ImageCache): each image
+  /// is then decoded once instead of once an epoch. The batches are the same.
+  int64_t image_cache_mb = 0;
 
-  /// batch_size, workers, prefetch and skip_bad_samples; shuffle, drop_last, seed, pin_memory
-  /// and the shards are not keys: the command sets them.
+  /// batch_size, workers, prefetch and skip_bad_samples; shuffle, drop_last, seed, pin_memory,
+  /// the shards and the image cache are not keys: the command sets them.
   template <typename Binder>
   void bind(Binder& b) {
     b("batch_size", batch_size, "samples per batch");
@@ -85,6 +88,10 @@ class Loader {
   /// The next batch of the epoch in order; false when the epoch is done. Rethrows a worker's
   /// mvpose::Error (a bad sample when skip_bad_samples is off).
   bool next(Batch* batch);
+
+  /// With an image cache (LoaderOptions::image_cache_mb), logs "<what>: N% of the images from
+  /// memory" for the reads since the epoch started and how full the cache is; nothing without.
+  void log_image_cache(const std::string& what);
 
   /// Samples skipped as bad since construction, and the first such error message.
   size_t skipped() const;
@@ -120,6 +127,7 @@ class Loader {
   // The epoch's first bad sample in its order (whichever worker met it first), for its warning.
   size_t epoch_first_skip_at_ = SIZE_MAX;
   std::string epoch_first_skip_;
+  int64_t hits_at_epoch_start_ = 0, misses_at_epoch_start_ = 0;
 };
 
 }  // namespace mvpose::data

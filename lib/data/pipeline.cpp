@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/math.h"
+#include "data/image_cache.h"
 #include "data/transforms.h"
 
 namespace mvpose::data {
@@ -94,7 +95,9 @@ Sample Pipeline::process(const RawSample& raw, uint64_t seed, bool images) const
       throw Error(raw.id.to_string() + ", camera '" + view.camera.name + "': " + e.what());
     }
     if (valid && images) {
-      const cv::Mat image = view.image.empty() ? read_image(view.image_path) : view.image;
+      const cv::Mat image = !view.image.empty() ? view.image
+                            : image_cache_      ? image_cache_->get(view.image_path)
+                                                : read_image(view.image_path);
       if (std::abs(image.cols - view.camera.width) > kSizeTolerance ||
           std::abs(image.rows - view.camera.height) > kSizeTolerance)
         throw Error((view.image_path.empty() ? raw.id.to_string() : view.image_path) +

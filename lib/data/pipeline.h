@@ -9,11 +9,14 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "data/sample.h"
 
 namespace mvpose::data {
+
+class ImageCache;
 
 struct PipelineOptions {
   /// Crop side in pixels (square crops).
@@ -67,8 +70,14 @@ class Pipeline {
 
   const PipelineOptions& options() const { return options_; }
 
+  /// Reads the views' image files through `cache` (shared by copies of this pipeline; null: from
+  /// the files every time). The samples are the same either way.
+  void use_image_cache(std::shared_ptr<ImageCache> cache) { image_cache_ = std::move(cache); }
+  const std::shared_ptr<ImageCache>& image_cache() const { return image_cache_; }
+
  private:
   PipelineOptions options_;
+  std::shared_ptr<ImageCache> image_cache_;
 };
 
 }  // namespace mvpose::data

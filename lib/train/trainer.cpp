@@ -159,7 +159,10 @@ class TrainingRun {
       loader.shard_index = world_.rank;
       loader.shard_count = world_.size;
     }
+    loader.image_cache_mb = options_.image_cache_mb;
     train_loader_ = std::make_unique<data::Loader>(train_set, data::Pipeline(pipeline), loader);
+    // The validation loaders below read each image once a pass: a cache would only hold memory.
+    loader.image_cache_mb = 0;
     // Evaluation runs batch b on rank b mod N (eval::EvaluatorOptions::replicas): each rank
     // loads the images of its own batches and the labels of all.
     loader.shard_index = 0;
@@ -548,6 +551,7 @@ class TrainingRun {
     } else {
       spdlog::info("{} epoch {}: train loss {:.3f}", stage.name, epoch + 1, train_loss);
     }
+    train_loader_->log_image_cache(fmt::format("{} epoch {}", stage.name, epoch + 1));
     counters_[kSeconds] = core::now_seconds() - seconds_at_start_;
     const double metric = validating ? best_checkpoint_metric(results.mpjpe.overall) : kNaN;
     count_skipped_samples();
@@ -624,6 +628,7 @@ void TrainerOptions::check() const {
   if (keep_last < 1) throw Error("keep_last must be >= 1");
   if (log_every < 0) throw Error("log_every must be >= 0");
   if (max_batches < 0) throw Error("max_batches must be >= 0");
+  if (image_cache_mb < 0) throw Error("image_cache_mb must be >= 0 (0: no cache)");
   if (nonfinite.max_consecutive < 1) throw Error("max_nonfinite_steps must be >= 1");
   if (dist_timeout_s < 1) throw Error("dist_timeout_s must be >= 1");
 }
@@ -690,7 +695,8 @@ data::LoaderOptions training_loader_options(const core::Config& config) {
 namespace {
 
 // The overrides --resume accepts: they change where and how fast the run computes, not what.
-const std::vector<std::string> kResumeOverrides = {"train.device", "train.threads", "data.workers"};
+const std::vector<std::string> kResumeOverrides = {"train.device", "train.threads", "data.workers",
+                                                   "train.image_cache_mb"};
 
 void refuse_result_changing_overrides(const std::vector<std::string>& overrides,
                                       const std::string& run) {
@@ -700,7 +706,8 @@ void refuse_result_changing_overrides(const std::vector<std::string>& overrides,
       continue;
     throw Error("--resume " + run + ": " + key +
                 " would change what the run computes; --resume accepts only train.device, "
-                "train.threads and data.workers. To go on under other settings, fork the run "
+                "train.threads, data.workers and train.image_cache_mb. To go on under other "
+                "settings, fork the run "
                 "into a new folder: mvpose train --fork " +
                 run + " --out NEW_FOLDER " + override_text);
   }

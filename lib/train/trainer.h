@@ -57,6 +57,9 @@ struct TrainerOptions {
   int64_t log_every = 10;
   /// Batches per epoch (0: the whole training split), for short runs.
   int64_t max_batches = 0;
+  /// MiB of decoded training images kept in memory across epochs (0: none): each image is
+  /// decoded once, not once an epoch, and the batches are the same (data::ImageCache).
+  int64_t image_cache_mb = 0;
   NonFiniteGuardOptions nonfinite;
   /// Data-parallel runs (distributed.h): BatchNorm statistics over the global batch (true) or
   /// over each process's share (false: N processes then train another network than one).
@@ -82,6 +85,9 @@ struct TrainerOptions {
     b("keep_last", keep_last, "step checkpoints kept (besides best.ckpt)");
     b("log_every", log_every, "a metrics_steps.csv row every n steps");
     b("max_batches", max_batches, "batches per epoch (0: the whole split)");
+    b("image_cache_mb", image_cache_mb,
+      "MiB of decoded training images kept in memory, each decoded once instead of every epoch "
+      "(0: none); the same batches, faster where decoding is a large part of a step");
     b("max_nonfinite_steps", nonfinite.max_consecutive,
       "non-finite steps in a row after which the run stops");
     b("sync_bn", sync_bn,

@@ -187,6 +187,40 @@ TEST(Loader, AnEpochsSkipWarningNamesItsOwnFirstBadSample) {
   EXPECT_EQ(loader.skipped(), 2u);
 }
 
+// With the decoded images kept in memory, the batches are the same bits as read from the files,
+// and from the second epoch on no image file is read: the files can be gone.
+TEST(Loader, AnImageCacheGivesTheSameBatchesAndReadsEachImageFileOnce) {
+  const auto dataset = fixture_dataset("mvpose_loader_image_cache_test", 7);
+  LoaderOptions o = batches_of(3, 2, /*shuffled=*/true);
+  o.seed = 11;
+  Loader from_files(dataset, Pipeline(small_augmented()), o);
+  const auto expected_first = epoch(&from_files, 0), expected_second = epoch(&from_files, 1);
+  o.image_cache_mb = 1;  // 28 images of 96 x 80, 0.6 MiB
+  Loader cached(dataset, Pipeline(small_augmented()), o);
+  const auto first = epoch(&cached, 0);
+  size_t removed = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(fs::temp_directory_path() /
+                                                            "mvpose_loader_image_cache_test"))
+    if (entry.path().extension() == ".jpg") removed += fs::remove(entry.path());
+  ASSERT_EQ(removed, 28u);
+  const auto second = epoch(&cached, 1);
+  const auto expect_same = [](const std::vector<Batch>& got, const std::vector<Batch>& want) {
+    ASSERT_EQ(got.size(), want.size());
+    for (size_t i = 0; i < got.size(); ++i) {
+      EXPECT_TRUE(torch::equal(got[i].images, want[i].images)) << "batch " << i;
+      EXPECT_TRUE(torch::equal(got[i].proj, want[i].proj)) << "batch " << i;
+    }
+  };
+  expect_same(first, expected_first);
+  expect_same(second, expected_second);
+  // And without the cache the same second epoch needs the files.
+  o.image_cache_mb = 0;
+  Loader without(dataset, Pipeline(small_augmented()), o);
+  without.start_epoch(1);
+  Batch batch;
+  EXPECT_THROW(without.next(&batch), Error);
+}
+
 TEST(Loader, OptionsComeFromTheConfig) {
   core::Schema schema;
   core::declare_options<data::LoaderOptions>(schema, "data");

@@ -176,6 +176,26 @@ TEST(Trainer, LogsTheTrainingSubsetErrorAndTheInstruments) {
   fs::remove_all(run);
 }
 
+// The decoded training images kept in memory change how fast a run trains, not what: the same
+// weights, and from the second epoch on every image comes from memory.
+TEST(Trainer, AnImageCacheTrainsTheSameWeights) {
+  const std::string dir = fresh_dir("image_cache");
+  const std::vector<std::string> two_epochs = {"train.stage1.epochs=2",
+                                               "train.stage2.enabled=false", "val.subjects=[]",
+                                               "val.train_samples=0", "train.val_at_start=false"};
+  auto cached = two_epochs;
+  cached.push_back("train.image_cache_mb=64");
+  train(tiny_training_config(two_epochs), dir + "/files");
+  train(tiny_training_config(cached), dir + "/cached");
+  expect_same_weights(final_weights(dir + "/files"), final_weights(dir + "/cached"));
+  const auto log = testing::read_bytes(dir + "/cached/train.log");
+  EXPECT_NE(log.find(": 0% of the images from memory"), std::string::npos) << log;
+  EXPECT_NE(log.find(": 100% of the images from memory"), std::string::npos) << log;
+  EXPECT_EQ(testing::read_bytes(dir + "/files/train.log").find("from memory"), std::string::npos);
+  EXPECT_THROW(train(tiny_training_config({"train.image_cache_mb=-1"}), dir + "/negative"), Error);
+  fs::remove_all(dir);
+}
+
 // train.init_seed seeds the weights' initialisation in place of train.seed, and leaves the sample
 // order and augmentation to train.seed: runs that share one and differ in the other tell which of
 // the two a spread over seeds comes from.
