@@ -704,12 +704,11 @@ void refuse_result_changing_overrides(const std::vector<std::string>& overrides,
     const std::string key = core::Override::parse(override_text).key;
     if (std::find(kResumeOverrides.begin(), kResumeOverrides.end(), key) != kResumeOverrides.end())
       continue;
-    throw Error("--resume " + run + ": " + key +
-                " would change what the run computes; --resume accepts only train.device, "
-                "train.threads, data.workers and train.image_cache_mb. To go on under other "
-                "settings, fork the run "
-                "into a new folder: mvpose train --fork " +
-                run + " --out NEW_FOLDER " + override_text);
+    throw Error(fmt::format(
+        "--resume {}: {} would change what the run computes; --resume accepts only {}. To go on "
+        "under other settings, fork the run into a new folder: mvpose train --fork {} --out "
+        "NEW_FOLDER {}",
+        run, key, fmt::join(kResumeOverrides, ", "), run, override_text));
   }
 }
 
